@@ -1,5 +1,6 @@
 #include "graspxfer/warp.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -56,19 +57,44 @@ NonrigidWarp::NonrigidWarp(Cloud centres, Cloud coefficients, double beta, const
   if (!(source_scale > 0.0) || !(target_scale > 0.0)) throw std::invalid_argument("NonrigidWarp: scales must be positive");
 }
 
+namespace {
+
+// Points are evaluated in blocks: one block's kernel values against every centre form a
+// (block x M) array, and the sums over centres become matrix products.
+constexpr Eigen::Index kWarpBlock = 64;
+
+using KernelBlock = Eigen::Array<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// G(b, m) = exp(k |u_b - c_m|^2), differences formed explicitly (no |u|^2 + |c|^2 - 2 u.c
+// cancellation), for the normalised points U (B x 3) and centres C (M x 3).
+using CentreRows = Eigen::Array<double, 3, Eigen::Dynamic, Eigen::RowMajor>;  // each coordinate contiguous
+
+void kernel_block(const Eigen::Ref<const Eigen::Array<double, Eigen::Dynamic, 3, Eigen::RowMajor>>& U,
+                  const CentreRows& Ct, double k, KernelBlock& G) {
+  G.resize(U.rows(), Ct.cols());
+  for (Eigen::Index b = 0; b < U.rows(); ++b) {
+    G.row(b) = (Ct.row(0) - U(b, 0)).square() + (Ct.row(1) - U(b, 1)).square() + (Ct.row(2) - U(b, 2)).square();
+  }
+  // glibc's scalar exp beats Eigen's 2-wide SSE2 one on this baseline build.
+  double* g = G.data();
+  for (Eigen::Index j = 0, n = G.size(); j < n; ++j) g[j] = std::exp(k * g[j]);
+}
+
+}  // namespace
+
 Cloud NonrigidWarp::transform(const CloudRef& points) const {
   check_cloud(points, "points", 0);
   const double k = -0.5 / (beta_ * beta_);
+  const CentreRows Ct = centres_.transpose().array();
+  const Cloud U = (points.rowwise() - source_mean_.transpose()) / source_scale_;
   Cloud out(points.rows(), 3);
-  const Eigen::Index M = centres_.rows();
-  for (Eigen::Index i = 0; i < points.rows(); ++i) {
-    const Eigen::RowVector3d u = (points.row(i) - source_mean_.transpose()) / source_scale_;
-    Eigen::RowVector3d v = Eigen::RowVector3d::Zero();
-    for (Eigen::Index m = 0; m < M; ++m) {
-      const double g = std::exp(k * (u - centres_.row(m)).squaredNorm());
-      v += g * coefficients_.row(m);
-    }
-    out.row(i) = target_mean_.transpose() + target_scale_ * (u + v);
+  KernelBlock G;
+  for (Eigen::Index i0 = 0; i0 < U.rows(); i0 += kWarpBlock) {
+    const Eigen::Index n = std::min(kWarpBlock, U.rows() - i0);
+    kernel_block(U.middleRows(i0, n).array(), Ct, k, G);
+    const Cloud V = G.matrix() * coefficients_;
+    out.middleRows(i0, n) =
+        (target_scale_ * (U.middleRows(i0, n) + V)).rowwise() + target_mean_.transpose();
   }
   return out;
 }
@@ -77,17 +103,28 @@ Matrix3dList NonrigidWarp::jacobian(const CloudRef& points) const {
   check_cloud(points, "points", 0);
   const double k = -0.5 / (beta_ * beta_);
   const double inv_beta2 = 1.0 / (beta_ * beta_);
+  const CentreRows Ct = centres_.transpose().array();
+  const Cloud U = (points.rowwise() - source_mean_.transpose()) / source_scale_;
   Matrix3dList out(static_cast<std::size_t>(points.rows()));
-  const Eigen::Index M = centres_.rows();
-  for (Eigen::Index i = 0; i < points.rows(); ++i) {
-    const Eigen::Vector3d u = ((points.row(i) - source_mean_.transpose()) / source_scale_).transpose();
-    Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
-    for (Eigen::Index m = 0; m < M; ++m) {
-      const Eigen::Vector3d d = u - centres_.row(m).transpose();
-      const double g = std::exp(k * d.squaredNorm());
-      S.noalias() += (g * coefficients_.row(m).transpose()) * d.transpose();
+  KernelBlock G;
+  // d v / d u = -1/beta^2 sum_m g_m w_m (u - c_m)^T = -1/beta^2 [(g W)^T u^T - sum_m g_m w_m c_m^T];
+  // the last sum for a whole block is one product with WC(m, 3p + q) = W(m, p) C(m, q).
+  Eigen::Matrix<double, Eigen::Dynamic, 9> WC(centres_.rows(), 9);
+  for (int p = 0; p < 3; ++p)
+    for (int q = 0; q < 3; ++q) WC.col(3 * p + q) = coefficients_.col(p).cwiseProduct(centres_.col(q));
+  const double f = target_scale_ / source_scale_;
+  for (Eigen::Index i0 = 0; i0 < U.rows(); i0 += kWarpBlock) {
+    const Eigen::Index n = std::min(kWarpBlock, U.rows() - i0);
+    kernel_block(U.middleRows(i0, n).array(), Ct, k, G);
+    const Cloud GW = G.matrix() * coefficients_;  // rows: g_b W
+    const Eigen::Matrix<double, Eigen::Dynamic, 9, Eigen::RowMajor> GWC = G.matrix() * WC;
+    for (Eigen::Index b = 0; b < n; ++b) {
+      const Eigen::Index i = i0 + b;
+      Eigen::Matrix3d S = GW.row(b).transpose() * U.row(i);
+      for (int p = 0; p < 3; ++p)
+        for (int q = 0; q < 3; ++q) S(p, q) -= GWC(b, 3 * p + q);
+      out[static_cast<std::size_t>(i)] = f * (Eigen::Matrix3d::Identity() - inv_beta2 * S);
     }
-    out[static_cast<std::size_t>(i)] = (target_scale_ / source_scale_) * (Eigen::Matrix3d::Identity() - inv_beta2 * S);
   }
   return out;
 }
