@@ -44,13 +44,17 @@ void bind_recognition(py::module_& m) {
   GX_RW(nonrigid_points, "Template points carrying the displacement field.");
   GX_RW(nonrigid_target_points, "Object points the field is fitted to.");
   GX_RW(nonrigid_iterations, "Non-rigid CPD iterations.");
+  GX_RW(nonrigid_starts, "Best rigid fits the non-rigid stage starts from; the lowest D + strain penalty wins.");
+  GX_RW(strain_weight, "Weight of the non-rigid RMS Hencky strain against D / rms_radius(object).");
   GX_RW(w, "CPD outlier weight.");
   GX_RW(tol, "CPD relative objective tolerance.");
   GX_RW(num_threads, "E-step threads of each CPD.");
 #undef GX_RW
 
   py::enum_<Criterion>(m, "Criterion", "Which residual ranks the templates.")
-      .value("rigid", Criterion::Rigid, "D after the rigid (similarity) stage (default).")
+      .value("deformation", Criterion::Deformation,
+             "D of the full warp + strain_weight * strain * rms_radius(object) (default).")
+      .value("rigid", Criterion::Rigid, "D after the rigid (similarity) stage.")
       .value("nonrigid", Criterion::Nonrigid, "D after the composed rigid + non-rigid warp (eq. 19 literally).");
 
   py::class_<RecognitionOptions>(m, "RecognitionOptions", "Options of recognize(); keyword arguments set fields.")
@@ -60,7 +64,7 @@ void bind_recognition(py::module_& m) {
         return self.cast<RecognitionOptions>();
       }))
       .def_readwrite("align", &RecognitionOptions::align, "Per-template alignment options.")
-      .def_readwrite("criterion", &RecognitionOptions::criterion, "Which D ranks the templates (Criterion).")
+      .def_readwrite("criterion", &RecognitionOptions::criterion, "Which score ranks the templates (Criterion).")
       .def_readwrite("unknown_threshold", &RecognitionOptions::unknown_threshold,
                      "'unknown' when the best template's normalized_score exceeds this.")
       .def_readwrite("num_threads", &RecognitionOptions::num_threads, "Templates aligned in parallel; 0 = all cores.");
@@ -78,6 +82,8 @@ void bind_recognition(py::module_& m) {
                     "Spacing of T(X) + spacing of Y: the D that sampling alone explains, metres.")
       .def_readonly("rigid_sigma2", &AlignResult::rigid_sigma2)
       .def_readonly("nonrigid_sigma2", &AlignResult::nonrigid_sigma2)
+      .def_readonly("strain", &AlignResult::strain, "RMS Hencky strain of the non-rigid stage (0 = isometric).")
+      .def_readonly("nonrigid_start", &AlignResult::nonrigid_start, "Rigid fit (0 = best) the non-rigid stage started from.")
       .def_readonly("hypotheses", &AlignResult::hypotheses)
       .def_readonly("hypothesis", &AlignResult::hypothesis)
       .def_readonly("rigid_iterations", &AlignResult::rigid_iterations)
@@ -101,6 +107,7 @@ void bind_recognition(py::module_& m) {
                     "max(0, score - sampling_dissimilarity) / rms_radius(object).")
       .def_readonly("rigid_sigma2", &TemplateScore::rigid_sigma2)
       .def_readonly("nonrigid_sigma2", &TemplateScore::nonrigid_sigma2)
+      .def_readonly("strain", &TemplateScore::strain, "RMS Hencky strain of the non-rigid stage (0 = isometric).")
       .def_readonly("seconds", &TemplateScore::seconds)
       .def_readonly("alignment", &TemplateScore::alignment)
       .def("__repr__", [](const TemplateScore& s) {

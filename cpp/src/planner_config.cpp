@@ -30,8 +30,8 @@ struct EnumNames<perception::Frame> {
 };
 template <>
 struct EnumNames<Criterion> {
-  static constexpr std::pair<Criterion, const char*> values[] = {{Criterion::Rigid, "rigid"},
-                                                                 {Criterion::Nonrigid, "nonrigid"}};
+  static constexpr std::pair<Criterion, const char*> values[] = {
+      {Criterion::Deformation, "deformation"}, {Criterion::Rigid, "rigid"}, {Criterion::Nonrigid, "nonrigid"}};
 };
 template <>
 struct EnumNames<IkMethod> {
@@ -218,6 +218,8 @@ void visit(F& f, AlignOptions& o) {
   f("nonrigid_points", o.nonrigid_points);
   f("nonrigid_target_points", o.nonrigid_target_points);
   f("nonrigid_iterations", o.nonrigid_iterations);
+  f("nonrigid_starts", o.nonrigid_starts);
+  f("strain_weight", o.strain_weight);
   f("w", o.w);
   f("tol", o.tol);
 }

@@ -23,6 +23,7 @@
 #include "graspxfer/registration.hpp"
 #include "point_search.hpp"
 
+#include <Eigen/SVD>
 #include <omp.h>
 
 #include <algorithm>
@@ -88,6 +89,8 @@ void check_options(const AlignOptions& o) {
   if (o.fine_iterations < 0) fail("fine_iterations: must be >= 0", o.fine_iterations);
   if (o.nonrigid_iterations < 1) fail("nonrigid_iterations: must be at least 1", o.nonrigid_iterations);
   if (o.keep < 1) fail("keep: must be at least 1", o.keep);
+  if (o.nonrigid_starts < 1) fail("nonrigid_starts: must be at least 1", o.nonrigid_starts);
+  if (!(o.strain_weight >= 0.0) || !std::isfinite(o.strain_weight)) fail("strain_weight: must be >= 0", o.strain_weight);
   if (!(o.coarse_sigma2 > 0.0) || !std::isfinite(o.coarse_sigma2)) fail("coarse_sigma2: must be positive", o.coarse_sigma2);
   if (!(o.beta > 0.0) || !std::isfinite(o.beta)) fail("beta: must be positive", o.beta);
   if (!(o.lambda > 0.0) || !std::isfinite(o.lambda)) fail("lambda: must be positive", o.lambda);
@@ -180,6 +183,21 @@ Candidate refine(const Cloud& X, const Similarity& start, const Cloud& Y, const 
   return c;
 }
 
+// sqrt(mean of (log s)^2) over the principal stretches s of each Jacobian: the RMS logarithmic
+// (Hencky) strain, 0 for any rotation. A fold (s -> 0) counts as a 1000-fold squeeze.
+double rms_hencky_strain(const Matrix3dList& J) {
+  if (J.empty()) return 0.0;
+  double sum = 0.0;
+  for (const Eigen::Matrix3d& j : J) {
+    const Eigen::Vector3d s = Eigen::JacobiSVD<Eigen::Matrix3d>(j).singularValues();
+    for (int k = 0; k < 3; ++k) {
+      const double l = std::log(std::max(s[k], 1e-3));
+      sum += l * l;
+    }
+  }
+  return std::sqrt(sum / (3.0 * static_cast<double>(J.size())));
+}
+
 double rotation_angle(const Eigen::Matrix3d& R) {
   return std::acos(std::clamp((R.trace() - 1.0) / 2.0, -1.0, 1.0));
 }
@@ -214,60 +232,91 @@ AlignResult align_prepared(const Template& tmpl, const ObjectData& obj, const Al
   res.seconds_coarse = since(t0);
 
   const auto t1 = Clock::now();
-  Candidate best = kept.front();
+  std::vector<Candidate> fits = kept;  // refined rigid fits, best first
   if (o.fine_iterations > 0) {
     const Cloud Xf = detail::farthest_point_subsample(tmpl.cloud, o.fine_points);
-    bool first = true;
-    for (const Candidate& k : kept) {
+    for (Candidate& k : fits) {
       const double s2 = std::max(k.sigma2 / (obj.rms_fine * obj.rms_fine), 1e-6);
-      Candidate c = refine(Xf, k.pose, obj.fine, *obj.tree_fine, o.fine_iterations, s2, o);
-      c.hypothesis = k.hypothesis;
-      if (first || c.score < best.score) best = c;
-      first = false;
+      const int h = k.hypothesis;
+      k = refine(Xf, k.pose, obj.fine, *obj.tree_fine, o.fine_iterations, s2, o);
+      k.hypothesis = h;
     }
+    std::stable_sort(fits.begin(), fits.end(), [](const Candidate& a, const Candidate& b) { return a.score < b.score; });
   }
-  res.hypothesis = best.hypothesis;
-  res.rigid_iterations = best.iterations;
-  res.rigid_sigma2 = best.sigma2;
-  res.rigid = std::make_shared<RigidWarp>(best.pose.s, best.pose.R, best.pose.t);
-  res.warp = res.rigid;
+  const int n_free = std::min<int>(o.nonrigid_starts, static_cast<int>(fits.size()));
   res.seconds_fine = since(t1);
 
+  // The non-rigid stage from each start; the lowest D + strain penalty wins.
+  struct Stage {
+    int start = 0;
+    WarpPtr nonrigid;
+    double d = 0.0, sigma2 = 0.0, strain = 0.0, score = 0.0;
+    int iterations = 0;
+  };
+  auto rigid_of = [&](int i) {
+    const Similarity& p = fits[static_cast<std::size_t>(i)].pose;
+    return std::make_shared<RigidWarp>(p.s, p.R, p.t);
+  };
+  Stage best;
   if (o.nonrigid) {
-    const auto t2 = Clock::now();
-    const Cloud Xn = best.pose.apply(detail::farthest_point_subsample(tmpl.cloud, o.nonrigid_points));
-    cpd::NonrigidOptions no;
-    no.beta = o.beta;
-    no.lambda = o.lambda;
-    no.w = o.w;
-    no.tol = o.tol;
-    no.max_iterations = o.nonrigid_iterations;
-    no.num_threads = o.num_threads;
-    // Start where the rigid fit ended: the clouds are aligned, so a broad start would only waste
-    // iterations re-shrinking sigma^2 (EM units: the target at unit RMS radius).
+    const Cloud Xsub = detail::farthest_point_subsample(tmpl.cloud, o.nonrigid_points);
     const double rms_t = rms_radius(obj.nonrigid_target);
-    no.sigma2 = std::max(best.sigma2 / (rms_t * rms_t), 1e-6);
-    const cpd::NonrigidResult nr = cpd::nonrigid(Xn, obj.nonrigid_target, no);
-    res.nonrigid = nr.warp;
-    res.nonrigid_sigma2 = nr.sigma2;
-    res.nonrigid_iterations = nr.iterations;
-    res.warp = compose(res.rigid, nr.warp);
-    res.seconds_nonrigid = since(t2);
+    for (int i = 0; i < n_free; ++i) {
+      const Candidate& c = fits[static_cast<std::size_t>(i)];
+      const auto t2 = Clock::now();
+      const Cloud Xn = c.pose.apply(Xsub);
+      cpd::NonrigidOptions no;
+      no.beta = o.beta;
+      no.lambda = o.lambda;
+      no.w = o.w;
+      no.tol = o.tol;
+      no.max_iterations = o.nonrigid_iterations;
+      no.num_threads = o.num_threads;
+      // Start where the rigid fit ended: the clouds are aligned, so a broad start would only waste
+      // iterations re-shrinking sigma^2 (EM units: the target at unit RMS radius).
+      no.sigma2 = std::max(c.sigma2 / (rms_t * rms_t), 1e-6);
+      const cpd::NonrigidResult nr = cpd::nonrigid(Xn, obj.nonrigid_target, no);
+      res.seconds_nonrigid += since(t2);
+
+      const auto t3 = Clock::now();
+      Stage st;
+      st.start = i;
+      st.nonrigid = nr.warp;
+      st.sigma2 = nr.sigma2;
+      st.iterations = nr.iterations;
+      st.strain = rms_hencky_strain(nr.warp->jacobian(Xn));
+      const Cloud Tn = nr.warp->transform(c.pose.apply(tmpl.cloud));
+      const detail::KdTree tree_n(Tn);
+      st.d = detail::symmetric_distance(Tn, tree_n, obj.full, *obj.tree_full);
+      st.score = st.d + o.strain_weight * st.strain * obj.rms;
+      res.seconds_score += since(t3);
+      if (i == 0 || st.score < best.score) best = std::move(st);
+    }
   }
 
   const auto t3 = Clock::now();
+  const Candidate& won = fits[static_cast<std::size_t>(best.start)];
+  res.hypothesis = won.hypothesis;
+  res.rigid_iterations = won.iterations;
+  res.rigid_sigma2 = won.sigma2;
+  res.rigid = rigid_of(best.start);
   const Cloud Tr = res.rigid->transform(tmpl.cloud);
   const detail::KdTree tree_r(Tr);
   res.rigid_dissimilarity = detail::symmetric_distance(Tr, tree_r, obj.full, *obj.tree_full);
   res.sampling_dissimilarity = tree_r.mean_spacing() + obj.spacing;
   if (o.nonrigid) {
-    const Cloud Tn = res.warp->transform(tmpl.cloud);
-    const detail::KdTree tree_n(Tn);
-    res.dissimilarity = detail::symmetric_distance(Tn, tree_n, obj.full, *obj.tree_full);
+    res.nonrigid = best.nonrigid;
+    res.warp = compose(res.rigid, best.nonrigid);
+    res.dissimilarity = best.d;
+    res.nonrigid_sigma2 = best.sigma2;
+    res.nonrigid_iterations = best.iterations;
+    res.strain = best.strain;
+    res.nonrigid_start = best.start;
   } else {
+    res.warp = res.rigid;
     res.dissimilarity = res.rigid_dissimilarity;
   }
-  res.seconds_score = since(t3);
+  res.seconds_score += since(t3);
   res.seconds = since(t0);
   return res;
 }
@@ -323,7 +372,14 @@ RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& datab
       s.dissimilarity = s.alignment.dissimilarity;
       s.rigid_dissimilarity = s.alignment.rigid_dissimilarity;
       s.sampling_dissimilarity = s.alignment.sampling_dissimilarity;
-      s.score = options.criterion == Criterion::Rigid ? s.rigid_dissimilarity : s.dissimilarity;
+      s.strain = s.alignment.strain;
+      switch (options.criterion) {
+        case Criterion::Rigid: s.score = s.rigid_dissimilarity; break;
+        case Criterion::Nonrigid: s.score = s.dissimilarity; break;
+        case Criterion::Deformation:
+          s.score = s.dissimilarity + options.align.strain_weight * s.strain * obj->rms;
+          break;
+      }
       s.normalized_score = std::max(0.0, s.score - s.sampling_dissimilarity) / obj->rms;
       s.rigid_sigma2 = s.alignment.rigid_sigma2;
       s.nonrigid_sigma2 = s.alignment.nonrigid_sigma2;
@@ -335,10 +391,15 @@ RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& datab
   for (const auto& e : errors)
     if (e) std::rethrow_exception(e);
 
+  // Ranked by the part of the score sampling does not explain: a template scanned denser than
+  // another would otherwise win on its finer spacing alone.
+  auto excess = [&](int k) {
+    const TemplateScore& s = res.scores[static_cast<std::size_t>(k)];
+    return s.score - s.sampling_dissimilarity;
+  };
   int best = 0;
   for (int k = 1; k < n; ++k)
-    if (res.scores[static_cast<std::size_t>(k)].score < res.scores[static_cast<std::size_t>(best)].score)
-      best = k;
+    if (excess(k) < excess(best)) best = k;
   const TemplateScore& b = res.scores[static_cast<std::size_t>(best)];
   res.template_index = best;
   res.nearest_category = b.category;

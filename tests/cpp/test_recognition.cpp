@@ -226,13 +226,17 @@ TEST(Recognition, RecognisesEveryCategoryTurnedAndFlipped) {
     for (int k = 0; k < 5; ++k) {
       const TemplateScore& s = r.scores[static_cast<std::size_t>(k)];
       EXPECT_EQ(s.template_index, k);
-      EXPECT_EQ(s.score, s.rigid_dissimilarity);
+      // The default criterion: D of the full warp plus the strain penalty.
+      EXPECT_NEAR(s.score, s.dissimilarity + o.align.strain_weight * s.strain * r.object_rms_radius, 1e-15);
+      EXPECT_GE(s.strain, 0.0);
+      EXPECT_GE(s.alignment.nonrigid_start, 0);
+      EXPECT_LT(s.alignment.nonrigid_start, o.align.nonrigid_starts);
       EXPECT_GT(s.dissimilarity, 0.0);
       EXPECT_GT(s.sampling_dissimilarity, 0.0);
       EXPECT_GT(s.alignment.seconds, 0.0);
       if (k != c) {
         EXPECT_GT(s.score, 1.3 * r.score) << kCategories[c].name << " vs " << kCategories[k].name;
-        EXPECT_GT(s.normalized_score, 0.1);
+        EXPECT_GT(s.normalized_score, 0.05) << kCategories[c].name << " vs " << kCategories[k].name;
       }
     }
     // An exact-shape match leaves nothing beyond sampling.

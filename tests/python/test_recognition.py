@@ -72,7 +72,10 @@ def test_turned_and_flipped_mug_is_recognised_and_grasps_land_on_the_truth(db, y
     assert res.known and res.category == "mug" and res.template_index == res.template == 0
     assert [s.category for s in res.scores] == ["mug", "box"]
     assert res.scores[1].score > 1.3 * res.scores[0].score
-    assert res.score == res.scores[0].rigid_dissimilarity
+    best = res.scores[0]
+    assert res.score == best.score
+    assert best.score == pytest.approx(best.dissimilarity + 0.1 * best.strain * res.object_rms_radius, rel=1e-12)
+    assert 0.0 <= best.strain < 0.3  # a new scan of the template's own shape barely strains it
     assert res.scores[0].alignment.hypotheses == 48
     tmpl = db[res.template_index]
     moved = graspxfer.transfer_grasps(tmpl.grasps, res.warp)

@@ -4,10 +4,12 @@
 ///
 /// Dissimilarity (paper eq. 17-18): D = d(T(X), Y) + d(Y, T(X)), with d(A, B) the mean distance
 /// from each point of A to its nearest neighbour in B, X the template cloud and Y the object.
-/// Category = argmin_k D_k (eq. 19), with D taken after the rigid stage or after the full warp
-/// (RecognitionOptions::criterion), or "unknown" when the part of the best D that sampling does
-/// not explain, relative to the object's size, (D - D_sampling) / rms_radius(Y), exceeds
-/// unknown_threshold.
+/// Category = argmin_k of a score (RecognitionOptions::criterion): by default the D of the full warp
+/// plus a penalty for how far the non-rigid stage strays from an isometry (a bent cable or a turned
+/// joint keeps lengths; squashing one category into another does not), or D after the rigid stage,
+/// or D after the full warp alone (eq. 19 literally). "unknown" when the part of the best score that
+/// sampling does not explain, relative to the object's size, (score - D_sampling) / rms_radius(Y),
+/// exceeds unknown_threshold.
 
 #include <graspxfer/templates.hpp>
 #include <graspxfer/types.hpp>
@@ -40,6 +42,13 @@ struct AlignOptions {
   int nonrigid_points = 400;       ///< template points carrying the displacement field
   int nonrigid_target_points = 600;///< object points the field is fitted to
   int nonrigid_iterations = 30;    ///< non-rigid CPD iterations
+  /// The best rigid fits the non-rigid stage starts from; the start with the lowest
+  /// D + strain_weight * strain * rms_radius(object) wins. An articulated or bent instance often
+  /// fits the template best rigidly in a pose the warp cannot bend out of; a runner-up pose it can.
+  int nonrigid_starts = 3;
+  /// Weight of the non-rigid stage's RMS Hencky strain (dimensionless) against D / rms_radius(object)
+  /// in the start selection and in Criterion::Deformation.
+  double strain_weight = 0.1;
   double w = 0.1;                  ///< CPD outlier weight (clutter, missing parts)
   double tol = 1e-4;               ///< CPD relative objective tolerance
   int num_threads = 1;             ///< E-step threads of each CPD (recognize parallelises over templates instead)
@@ -57,6 +66,11 @@ struct AlignResult {
   double sampling_dissimilarity = 0.0;
   double rigid_sigma2 = 0.0;             ///< final rigid CPD variance, m^2
   double nonrigid_sigma2 = 0.0;          ///< final non-rigid CPD variance, m^2 (0 when disabled)
+  /// RMS Hencky strain of the non-rigid stage: sqrt(mean over template points and the 3 principal
+  /// stretches s of (log s)^2), from its Jacobian. 0 for a rigid motion; ~0.1 is a 10 % stretch or
+  /// squeeze everywhere. 0 when the non-rigid stage is disabled.
+  double strain = 0.0;
+  int nonrigid_start = -1;               ///< which of the rigid fits (0 = best) the non-rigid stage started from
   int hypotheses = 0;                    ///< coarse hypotheses tried
   int hypothesis = -1;                   ///< index of the one that won
   int rigid_iterations = 0;              ///< EM iterations of the winning rigid refinement
@@ -73,10 +87,14 @@ AlignResult align(const Template& tmpl, const CloudRef& object, const AlignOptio
 
 /// Which residual ranks the templates.
 enum class Criterion {
-  /// D of the rigid (similarity) stage: shape up to pose and size. The default: the non-rigid
-  /// field (beta = 2, lambda = 50 in normalised units) is flexible enough to pull most compact
-  /// shapes onto one another, which compresses the gaps between categories (on the synthetic
-  /// shapes the runner-up/best ratio drops from ~2.4-4.4 rigid to ~1.4-2.3 non-rigid).
+  /// D of the composed warp + strain_weight * strain * rms_radius(object): how well the category
+  /// explains the object and how much non-isometric deformation it needed to. The default. Bending
+  /// and articulation keep lengths (low strain); pulling another category's shape onto the object
+  /// stretches or squeezes it, which D alone does not see (the field is flexible enough to make D
+  /// of most compact shapes small).
+  Deformation,
+  /// D of the rigid (similarity) stage: shape up to pose and size. Rejects bent and articulated
+  /// instances of a category.
   Rigid,
   /// D of the composed rigid + non-rigid warp: the paper's eq. 19 read literally.
   Nonrigid,
@@ -85,7 +103,7 @@ enum class Criterion {
 /// Options of recognize().
 struct RecognitionOptions {
   AlignOptions align;                    ///< per-template alignment
-  Criterion criterion = Criterion::Rigid;///< which D ranks the templates and decides "unknown"
+  Criterion criterion = Criterion::Deformation;///< which score ranks the templates and decides "unknown"
   /// "unknown" when the best template's normalized_score exceeds this: the part of D that
   /// sampling does not explain, as a fraction of the object's RMS radius. On the synthetic shapes
   /// a re-scan scores < 0.01, a 20-30 % aspect change 0.03-0.10, another category 0.11-0.32
@@ -106,6 +124,7 @@ struct TemplateScore {
   double normalized_score = 0.0;         ///< max(0, score - sampling_dissimilarity) / rms_radius(object)
   double rigid_sigma2 = 0.0;             ///< rigid CPD residual variance, m^2
   double nonrigid_sigma2 = 0.0;          ///< non-rigid CPD residual variance, m^2
+  double strain = 0.0;                   ///< RMS Hencky strain of the non-rigid stage (AlignResult::strain)
   double seconds = 0.0;                  ///< time of this template's alignment
   AlignResult alignment;                 ///< everything align() returned, warps included
 };
