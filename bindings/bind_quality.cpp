@@ -24,7 +24,8 @@ Parameters
     search_radius : float
         Points this close to the closing axis are contact candidates; at least the cloud's point spacing.
     contact_depth : float
-        Points within this of the outermost point along the axis form the contact patch.
+        Points within this of a jaw's first point along the axis form its contact patch; points near
+        the axis that all lie within it of each other are one surface (NoContact).
     axis_tolerance : float
         A contact farther than this from the axis makes the grasp OffAxis.
     max_opening : float
@@ -37,6 +38,9 @@ Parameters
         Edges of the polygon replacing each friction cone (epsilon).
     oriented_normals : bool
         True: normals point out of the object and an inward one fails the cone test; False: sign ignored.
+    ignore_approach_tilt : bool
+        True (default): the cone test and antipodal score use the normals' components across the
+        approach axis only (a flat pad rests on a flank that slopes along the approach); False: full 3-D angle.
     characteristic_length : float
         Torque scaling length L; 0 = RMS radius of the cloud about the reference point.
     centre_of_mass : (3,) array or None
@@ -58,7 +62,7 @@ void bind_quality(py::module_& m) {
   py::class_<QualityOptions>(m, "QualityOptions", kOptionsDoc)
       .def(py::init([](double search_radius, double contact_depth, double axis_tolerance, double max_opening,
                        double friction, double torsional_friction, int friction_cone_edges, bool oriented_normals,
-                       double characteristic_length, std::optional<Eigen::Vector3d> centre_of_mass, int num_threads) {
+                       bool ignore_approach_tilt, double characteristic_length, std::optional<Eigen::Vector3d> centre_of_mass, int num_threads) {
              QualityOptions o;
              o.search_radius = search_radius;
              o.contact_depth = contact_depth;
@@ -68,6 +72,7 @@ void bind_quality(py::module_& m) {
              o.torsional_friction = torsional_friction;
              o.friction_cone_edges = friction_cone_edges;
              o.oriented_normals = oriented_normals;
+             o.ignore_approach_tilt = ignore_approach_tilt;
              o.characteristic_length = characteristic_length;
              o.centre_of_mass = centre_of_mass;
              o.num_threads = num_threads;
@@ -77,6 +82,7 @@ void bind_quality(py::module_& m) {
            py::arg("axis_tolerance") = d.axis_tolerance, py::arg("max_opening") = d.max_opening,
            py::arg("friction") = d.friction, py::arg("torsional_friction") = d.torsional_friction,
            py::arg("friction_cone_edges") = d.friction_cone_edges, py::arg("oriented_normals") = d.oriented_normals,
+           py::arg("ignore_approach_tilt") = d.ignore_approach_tilt,
            py::arg("characteristic_length") = d.characteristic_length, py::arg("centre_of_mass") = py::none(),
            py::arg("num_threads") = d.num_threads)
       .def_readwrite("search_radius", &QualityOptions::search_radius)
@@ -87,6 +93,7 @@ void bind_quality(py::module_& m) {
       .def_readwrite("torsional_friction", &QualityOptions::torsional_friction)
       .def_readwrite("friction_cone_edges", &QualityOptions::friction_cone_edges)
       .def_readwrite("oriented_normals", &QualityOptions::oriented_normals)
+      .def_readwrite("ignore_approach_tilt", &QualityOptions::ignore_approach_tilt)
       .def_readwrite("characteristic_length", &QualityOptions::characteristic_length)
       .def_readwrite("centre_of_mass", &QualityOptions::centre_of_mass)
       .def_readwrite("num_threads", &QualityOptions::num_threads);
@@ -96,10 +103,11 @@ void bind_quality(py::module_& m) {
       .def_readonly("reason", &GraspQuality::reason, "Why the grasp was rejected; empty when Ok.")
       .def_readonly("contacts", &GraspQuality::contacts, "(2, 3): row 0 the -y jaw's contact, row 1 the +y jaw's.")
       .def_readonly("normals", &GraspQuality::normals, "(2, 3) outward unit normals at the contacts.")
-      .def_readonly("points_near_axis", &GraspQuality::points_near_axis, "Candidate points on each side.")
+      .def_readonly("points_near_axis", &GraspQuality::points_near_axis, "Candidate points on each side of the grasp centre (s <= 0, s > 0).")
       .def_readonly("axis_offsets", &GraspQuality::axis_offsets, "Distance of each contact from the axis, m.")
       .def_readonly("cone_angles", &GraspQuality::cone_angles,
-                    "Angle between each jaw's pushing direction (+-y) and the inward normal, rad.")
+                    "Angle between each jaw's pushing direction (+-y) and the inward normal (its part across the "
+                    "approach with ignore_approach_tilt), rad.")
       .def_readonly("width", &GraspQuality::width, "Distance between the contacts, m.")
       .def_readonly("isotropy", &GraspQuality::isotropy, "Eq. 20: s_min(G) / s_max(G).")
       .def_readonly("epsilon", &GraspQuality::epsilon, "Ferrari-Canny L1 epsilon.")

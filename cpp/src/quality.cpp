@@ -314,41 +314,53 @@ GraspQuality GraspEvaluator::Impl::evaluate(const Grasp& grasp) const {
     std::sort(found.begin(), found.end());
     found.erase(std::unique(found.begin(), found.end()), found.end());
   }
-  std::array<std::vector<std::pair<double, int>>, 2> side;  // (|s|, index)
+  // Each jaw closes from its end of the opening and stops at the first object point it meets: the
+  // -y jaw at the least s, the +y jaw at the greatest. The centre need not lie between them (a
+  // part thinner than the cloud's spacing, or off the grasp centre), but they must be two
+  // surfaces: points all within contact_depth of each other are one seen face whose far side is
+  // unseen (a partial view, a hole), and no jaw would have anything to press against.
+  std::vector<std::pair<double, int>> near;  // (s, index)
   for (int i : found) {
     const Eigen::Vector3d d = cloud.row(i).transpose() - centre;
     const double s = d.dot(y);
     const double rho2 = std::max(0.0, d.squaredNorm() - s * s);
-    if (rho2 > r * r || s == 0.0 || std::abs(s) > h) continue;
-    side[s > 0.0 ? 1 : 0].emplace_back(std::abs(s), i);
+    if (rho2 > r * r || std::abs(s) > h) continue;
+    near.emplace_back(s, i);
   }
-  q.points_near_axis << static_cast<int>(side[0].size()), static_cast<int>(side[1].size());
+  for (const auto& [s, i] : near) q.points_near_axis(s > 0.0 ? 1 : 0) += 1;
   auto finish = [&](QualityStatus st, std::string why) {
     q.status = st;
     q.reason = std::move(why);
     q.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return q;
   };
-  for (int k = 0; k < 2; ++k) {
-    if (side[static_cast<std::size_t>(k)].empty()) {
-      std::ostringstream msg;
-      msg << "no object point within " << r << " of the grasp axis on the " << (k == 0 ? "-y" : "+y")
-          << " side inside the opening (" << grasp.width << ")";
-      return finish(QualityStatus::NoContact, msg.str());
-    }
+  if (near.empty()) {
+    std::ostringstream msg;
+    msg << "no object point within " << r << " of the grasp axis inside the opening (" << grasp.width << ")";
+    return finish(QualityStatus::NoContact, msg.str());
+  }
+  double s_min = near.front().first, s_max = s_min;
+  for (const auto& [s, i] : near) {
+    s_min = std::min(s_min, s);
+    s_max = std::max(s_max, s);
+  }
+  if (s_max - s_min <= o.contact_depth) {
+    const bool seen_minus = q.points_near_axis(0) >= q.points_near_axis(1);
+    std::ostringstream msg;
+    msg << "one surface near the grasp axis (its " << near.size() << " points span " << s_max - s_min
+        << " <= contact_depth " << o.contact_depth << "), nothing seen for the " << (seen_minus ? "+y" : "-y")
+        << " side's jaw to press against";
+    return finish(QualityStatus::NoContact, msg.str());
   }
 
-  // Contact patch of each jaw: points within contact_depth of the outermost one.
+  // Contact patch of each jaw: points within contact_depth of the one it meets first.
   bool normals_cancel = false;
   for (int k = 0; k < 2; ++k) {
-    const auto& pts = side[static_cast<std::size_t>(k)];
-    double outer = 0.0;
-    for (const auto& [s, i] : pts) outer = std::max(outer, s);
     const Eigen::Vector3d jaw = (k == 0 ? -1.0 : 1.0) * y;  // from the centre towards this jaw
     Eigen::Vector3d c = Eigen::Vector3d::Zero(), n = Eigen::Vector3d::Zero();
     int count = 0;
-    for (const auto& [s, i] : pts) {
-      if (s < outer - o.contact_depth) continue;
+    for (const auto& [s, i] : near) {
+      if (k == 0 ? s > s_min + o.contact_depth : s < s_max - o.contact_depth) continue;
       c += cloud.row(i).transpose();
       Eigen::Vector3d ni = normals.row(i).transpose();
       if (!o.oriented_normals && ni.dot(jaw) < 0.0) ni = -ni;
@@ -369,7 +381,21 @@ GraspQuality GraspEvaluator::Impl::evaluate(const Grasp& grasp) const {
   // handle) that line tilts with any lateral offset of the patches that is comparable to the
   // thickness, while the pads still squeeze squarely.
   const Eigen::Vector3d in0 = -q.normals.row(0).transpose(), in1 = -q.normals.row(1).transpose();
-  q.cone_angles << std::acos(std::clamp(in0.dot(y), -1.0, 1.0)), std::acos(std::clamp(-in1.dot(y), -1.0, 1.0));
+  // With ignore_approach_tilt the normals' components along the approach axis z are dropped
+  // first: a pad, long along z, rests on the widest section of a flank that slopes along z (a
+  // rounded edge, a voxel that mixes a top face with a side wall) instead of pushing the part along
+  // the approach, so only the tilt about z (across the pad) can make it slip.
+  const Eigen::Vector3d z = grasp.pose.linear().col(2);
+  auto cone_angle = [&](const Eigen::Vector3d& inward, const Eigen::Vector3d& push) {
+    Eigen::Vector3d v = inward;
+    if (o.ignore_approach_tilt) {
+      v -= v.dot(z) * z;
+      if (v.norm() < 1e-9) return M_PI / 2;  // a face normal to the approach: nothing to squeeze
+      v.normalize();
+    }
+    return std::acos(std::clamp(v.dot(push), -1.0, 1.0));
+  };
+  q.cone_angles << cone_angle(in0, y), cone_angle(in1, -y);
 
   if (q.width > o.max_opening) {
     std::ostringstream msg;

@@ -217,7 +217,7 @@ TEST(Quality, NoContactWhenASideHasNoPointsNearTheAxis) {
   EXPECT_EQ(off.status, QualityStatus::NoContact);
   EXPECT_EQ(off.isotropy, -1.0);
   EXPECT_EQ(off.points_near_axis.sum(), 0);
-  EXPECT_NE(off.reason.find("-y side"), std::string::npos) << off.reason;
+  EXPECT_NE(off.reason.find("no object point"), std::string::npos) << off.reason;
   // A hole (sparse region) in the +y face around the axis.
   std::vector<Eigen::Vector3d> p, n;
   for (Eigen::Index i = 0; i < s.points.rows(); ++i) {
@@ -231,8 +231,64 @@ TEST(Quality, NoContactWhenASideHasNoPointsNearTheAxis) {
   EXPECT_EQ(hole.status, QualityStatus::NoContact);
   EXPECT_GT(hole.points_near_axis(0), 0);
   EXPECT_EQ(hole.points_near_axis(1), 0);
+  // Only the -y face is seen near the axis: one surface, nothing for the +y jaw to press against.
+  EXPECT_NE(hole.reason.find("one surface"), std::string::npos) << hole.reason;
   EXPECT_NE(hole.reason.find("+y side"), std::string::npos) << hole.reason;
   EXPECT_STREQ(to_string(hole.status), "no_contact");
+}
+
+TEST(Quality, EachJawTouchesThePointNearestToItEvenPastTheCentre) {
+  // A 3 mm plate (faces at y = 0.006 and 0.009) lies wholly on the +y side of the grasp centre:
+  // the -y jaw closes across the centre and meets the y = 0.006 face.
+  std::vector<Eigen::Vector3d> p, n;
+  for (int i = -10; i <= 10; ++i)
+    for (int j = -10; j <= 10; ++j)
+      for (double y : {0.006, 0.009}) {
+        p.emplace_back(0.001 * i, y, 0.001 * j);
+        n.emplace_back(0.0, y < 0.0075 ? -1.0 : 1.0, 0.0);
+      }
+  const Surface s = from_rows(p, n);
+  const GraspQuality q = evaluate_grasp(s.points, s.normals, grasp_at(top_down(), Eigen::Vector3d::Zero(), 0.03));
+  ASSERT_TRUE(q.ok()) << q.reason;
+  EXPECT_EQ(q.points_near_axis(0), 0);
+  EXPECT_GT(q.points_near_axis(1), 0);
+  EXPECT_NEAR(q.contacts(0, 1), 0.006, 1e-12);
+  EXPECT_NEAR(q.contacts(1, 1), 0.009, 1e-12);
+  EXPECT_NEAR(q.width, 0.003, 1e-12);
+  EXPECT_NEAR(q.antipodal_score, 1.0, 1e-12);
+  // A single seen face (the plate's far side missing) is one surface: NoContact.
+  std::vector<Eigen::Vector3d> p1, n1;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (p[i].y() < 0.0075) {
+      p1.push_back(p[i]);
+      n1.push_back(n[i]);
+    }
+  const Surface face = from_rows(p1, n1);
+  const GraspQuality one = evaluate_grasp(face.points, face.normals, grasp_at(top_down(), Eigen::Vector3d::Zero(), 0.03));
+  EXPECT_EQ(one.status, QualityStatus::NoContact);
+  EXPECT_NE(one.reason.find("one surface"), std::string::npos) << one.reason;
+}
+
+TEST(Quality, NormalTiltAlongTheApproachIsIgnoredByDefault) {
+  // The box's side-face normals are tilted 40 deg towards the approach side (as voxels that mix a
+  // top face with a side wall give them): the full angle is outside atan(0.5) = 26.6 deg, the part
+  // across the approach axis is 0. A tilt about the approach axis still counts (see the oblique test).
+  Surface s = box(0.03, 0.02, 0.05, 0.0025);
+  const double tilt = 40.0 * M_PI / 180.0;
+  for (Eigen::Index i = 0; i < s.normals.rows(); ++i)
+    if (std::abs(s.normals(i, 1)) > 0.5)
+      s.normals.row(i) = Eigen::RowVector3d(0.0, s.normals(i, 1) * std::cos(tilt), std::sin(tilt));
+  const Grasp g = grasp_at(top_down(), Eigen::Vector3d::Zero(), 0.06);
+  const GraspQuality q = evaluate_grasp(s.points, s.normals, g);
+  ASSERT_TRUE(q.ok()) << q.reason;
+  EXPECT_NEAR(q.cone_angles.maxCoeff(), 0.0, 1e-7);
+  EXPECT_NEAR(q.antipodal_score, 1.0, 1e-7);
+  QualityOptions full;
+  full.ignore_approach_tilt = false;
+  const GraspQuality f = evaluate_grasp(s.points, s.normals, g, full);
+  EXPECT_EQ(f.status, QualityStatus::OutsideFrictionCone) << f.reason;
+  EXPECT_NEAR(f.cone_angles(0), tilt, 1e-9);
+  EXPECT_NEAR(f.cone_angles(1), tilt, 1e-9);
 }
 
 TEST(Quality, TooWideWhenContactsExceedTheMaximumOpening) {

@@ -104,6 +104,25 @@ def test_statuses_and_metrics_of_rejected_grasps():
     np.testing.assert_allclose(oblique.cone_angles, [a, a], atol=1e-9)
 
 
+def test_approach_tilt_is_ignored_unless_asked_and_jaws_meet_the_nearest_point():
+    p, n = box(0.03, 0.02, 0.05, 0.0025)
+    side = np.abs(n[:, 1]) > 0.5
+    tilt = np.radians(40)
+    n = n.copy()
+    n[side] = np.c_[np.zeros(side.sum()), n[side, 1] * np.cos(tilt), np.full(side.sum(), np.sin(tilt))]
+    g = graspxfer.Grasp(top_down(), 0.06)
+    q = quality.evaluate_grasp(p, n, g)
+    assert quality.QualityOptions().ignore_approach_tilt is True
+    assert q.ok and q.antipodal_score == pytest.approx(1.0, abs=1e-7)
+    full = quality.evaluate_grasp(p, n, g, quality.QualityOptions(ignore_approach_tilt=False))
+    assert full.status == quality.QualityStatus.OutsideFrictionCone
+    np.testing.assert_allclose(full.cone_angles, [tilt, tilt], atol=1e-9)
+    # A grasp centred 15 mm off the box's middle (inside it): the -y jaw closes past the centre.
+    off = quality.evaluate_grasp(p, n, graspxfer.Grasp(top_down((0, 0.03, 0)), 0.12))
+    assert off.ok and off.width == pytest.approx(0.04, abs=1e-12)
+    assert list(off.points_near_axis) == [off.points_near_axis[0], 0]
+
+
 def test_batch_matches_single_and_releases_the_gil():
     p, n = box(0.03, 0.02, 0.05, 0.0025)
     rng = np.random.default_rng(1)

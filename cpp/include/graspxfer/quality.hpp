@@ -2,14 +2,18 @@
 /// Grasp quality of a parallel-jaw grasp on an object cloud (paper section IV.B, eq. 20).
 ///
 /// Contacts: the points of the cloud within `search_radius` of the closing axis (gripper y through
-/// the grasp centre) and inside the opening (|s| <= width / 2, s the coordinate along y) are split
-/// into the -y and the +y side. Each jaw first touches the outermost point of its side; the contact
-/// is the centroid of the points within `contact_depth` of that outermost point (the patch a flat
-/// pad presses on), its normal the mean of their normals. Row 0 of every 2-row result is the -y
-/// jaw's contact, row 1 the +y jaw's.
+/// the grasp centre) and inside the opening (|s| <= width / 2, s the coordinate along y) are the
+/// candidates. Each jaw closes from its end of the opening and first touches the candidate nearest
+/// to it: the -y jaw the one of least s, the +y jaw the one of greatest s (the grasp centre need not
+/// lie between them). The contact is the centroid of the candidates within `contact_depth` of that
+/// first point (the patch a flat pad presses on), its normal the mean of their normals. Candidates
+/// that all lie within `contact_depth` of each other along the axis are one seen surface with an
+/// unseen far side (NoContact). Row 0 of every 2-row result is the -y jaw's contact, row 1 the +y jaw's.
 ///
 /// Antipodal test: flat parallel pads push along the closing axis, so each contact's inward normal
-/// must lie within atan(friction) of its jaw's pushing direction (+y for the -y jaw).
+/// must lie within atan(friction) of its jaw's pushing direction (+y for the -y jaw). With
+/// `ignore_approach_tilt` (default) the normal's component along the approach axis is dropped
+/// first (see the option).
 ///
 /// Contact model: soft finger (point contact with friction plus a torsional moment about the
 /// normal). Two point contacts with friction can never resist a torque about the line through
@@ -48,7 +52,7 @@ using ContactPair = Eigen::Matrix<double, 2, 3, Eigen::RowMajor>;
 /// Why a grasp was rejected (isotropy, epsilon and antipodal_score are then -1).
 enum class QualityStatus {
   Ok,                   ///< both contacts found and every test passed
-  NoContact,            ///< a side has no object point near the axis (sparse region, or off the object)
+  NoContact,            ///< no object point near the axis, or only one surface (the far side unseen)
   TooWide,              ///< the contacts are farther apart than the gripper's maximum opening
   OffAxis,              ///< a contact lies farther than axis_tolerance from the closing axis
   OutsideFrictionCone,  ///< a contact normal is farther than atan(friction) from the closing axis (not antipodal)
@@ -60,13 +64,20 @@ const char* to_string(QualityStatus status);
 /// Parameters of the quality evaluation. Lengths in metres.
 struct QualityOptions {
   double search_radius = 0.005;        ///< points this close to the closing axis are contact candidates; at least the cloud's point spacing
-  double contact_depth = 0.002;        ///< points within this of the outermost point along the axis form the contact patch
+  double contact_depth = 0.002;        ///< points within this of a jaw's first point along the axis form its contact patch; the two patches must be farther apart
   double axis_tolerance = 0.004;       ///< a contact patch centroid farther than this from the axis is OffAxis
   double max_opening = 0.085;          ///< gripper's maximum opening; contacts farther apart are TooWide
   double friction = 0.5;               ///< Coulomb friction coefficient mu (antipodal test, epsilon)
   double torsional_friction = 0.005;   ///< soft-finger torsion limit per unit normal force, m (epsilon)
   int friction_cone_edges = 8;         ///< k, edges of the polygon replacing each friction cone (epsilon)
   bool oriented_normals = false;       ///< true: normals point out of the object (an inward normal fails the cone test); false: sign ignored
+  /// true: the cone test and antipodal score use the contact normals' components across the approach
+  /// axis only. A flat pad is long along the approach, so a flank that slopes along it (a rounded or
+  /// voxelised edge of a flat part: a voxel mixing its top face and side wall) meets the pad face at
+  /// its widest section rather than pushing the part along the approach. On the ACRONYM mug (Panda,
+  /// physics-simulated outcomes) this raises the ROC AUC of the antipodal score from 0.63 to 0.68.
+  /// false: the full 3-D angle (point-finger model).
+  bool ignore_approach_tilt = true;
   double characteristic_length = 0.0;  ///< L for the torque scaling; 0 = RMS radius of the cloud about the reference
   std::optional<Eigen::Vector3d> centre_of_mass;  ///< reference point of the wrenches; unset = the cloud centroid
   int num_threads = 0;                 ///< batch threads; 0 = OpenMP's default
@@ -78,9 +89,9 @@ struct GraspQuality {
   std::string reason;                                                       ///< human-readable explanation, empty when Ok
   ContactPair contacts = ContactPair::Zero();  ///< row 0: -y jaw, row 1: +y jaw (object frame, m)
   ContactPair normals = ContactPair::Zero();   ///< outward unit normals at the contacts (facing their jaw unless oriented_normals)
-  Eigen::Vector2i points_near_axis = Eigen::Vector2i::Zero();                ///< candidate points on each side
+  Eigen::Vector2i points_near_axis = Eigen::Vector2i::Zero();                ///< candidate points on each side of the grasp centre (s <= 0, s > 0)
   Eigen::Vector2d axis_offsets = Eigen::Vector2d::Zero();                    ///< distance of each contact from the closing axis, m
-  Eigen::Vector2d cone_angles = Eigen::Vector2d::Zero();                     ///< angle between each jaw's pushing direction (+-y) and the inward normal, rad
+  Eigen::Vector2d cone_angles = Eigen::Vector2d::Zero();                     ///< angle between each jaw's pushing direction (+-y) and the inward normal (across the approach with ignore_approach_tilt), rad
   double width = 0.0;                ///< distance between the two contacts, m
   double isotropy = -1.0;            ///< eq. 20, s_min(G) / s_max(G) in (0, 1]; -1 unless Ok
   double epsilon = -1.0;             ///< Ferrari-Canny L1 epsilon (scaled wrench units); -1 unless Ok
