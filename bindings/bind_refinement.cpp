@@ -48,10 +48,16 @@ Parameters
         Search at most this many candidates (0 = all).
     exhaustive : bool
         Evaluate every sample of each searched candidate instead of stopping at the first feasible one.
+    backoff_step : float
+        m; a colliding gripper is drawn back along its approach axis in these steps until free (0 = never).
+    min_tip_reach : float
+        m; the fingertips must still reach this far past the grasp centre, which bounds the backoff
+        at gripper.finger_tip - min_tip_reach.
     T_grasp_tcp : (4, 4) array
         The robot's TCP frame in the gripper frame; IK gets T_base_object @ T_object_grasp @ T_grasp_tcp.)doc")
       .def(py::init([](int num_rotations, bool include_flipped, double infeasible_cost, bool skip_negative_quality,
-                       int max_candidates, bool exhaustive, const Eigen::Matrix4d& T_grasp_tcp) {
+                       int max_candidates, bool exhaustive, double backoff_step, double min_tip_reach,
+                       const Eigen::Matrix4d& T_grasp_tcp) {
              RefinementOptions o;
              o.num_rotations = num_rotations;
              o.include_flipped = include_flipped;
@@ -59,6 +65,8 @@ Parameters
              o.skip_negative_quality = skip_negative_quality;
              o.max_candidates = max_candidates;
              o.exhaustive = exhaustive;
+             o.backoff_step = backoff_step;
+             o.min_tip_reach = min_tip_reach;
              check_pose(T_grasp_tcp, "T_grasp_tcp");
              o.T_grasp_tcp = Eigen::Isometry3d(T_grasp_tcp);
              return o;
@@ -66,6 +74,7 @@ Parameters
            py::arg("num_rotations") = d.num_rotations, py::arg("include_flipped") = d.include_flipped,
            py::arg("infeasible_cost") = d.infeasible_cost, py::arg("skip_negative_quality") = d.skip_negative_quality,
            py::arg("max_candidates") = d.max_candidates, py::arg("exhaustive") = d.exhaustive,
+           py::arg("backoff_step") = d.backoff_step, py::arg("min_tip_reach") = d.min_tip_reach,
            py::arg("T_grasp_tcp") = Eigen::Matrix4d::Identity().eval())
       .def_readwrite("num_rotations", &RefinementOptions::num_rotations)
       .def_readwrite("include_flipped", &RefinementOptions::include_flipped)
@@ -73,6 +82,8 @@ Parameters
       .def_readwrite("skip_negative_quality", &RefinementOptions::skip_negative_quality)
       .def_readwrite("max_candidates", &RefinementOptions::max_candidates)
       .def_readwrite("exhaustive", &RefinementOptions::exhaustive)
+      .def_readwrite("backoff_step", &RefinementOptions::backoff_step)
+      .def_readwrite("min_tip_reach", &RefinementOptions::min_tip_reach)
       .def_property(
           "T_grasp_tcp", [](const RefinementOptions& o) { return mat(o.T_grasp_tcp); },
           [](RefinementOptions& o, const Eigen::Matrix4d& T) {
@@ -84,6 +95,7 @@ Parameters
       .def_readonly("angle", &OrientationSample::angle, "Rotation about the grasp axis, rad, in (-pi, pi].")
       .def_readonly("flipped", &OrientationSample::flipped)
       .def_property_readonly("T_object_grasp", [](const OrientationSample& s) { return mat(s.T_object_grasp); })
+      .def_readonly("backoff", &OrientationSample::backoff, "m drawn back along the approach axis when evaluated.")
       .def_readonly("deviation", &OrientationSample::deviation, "1 - |q(R0) . q(Ri)|.")
       .def_readonly("evaluated", &OrientationSample::evaluated)
       .def_readonly("collides", &OrientationSample::collides)
@@ -96,7 +108,8 @@ Parameters
       .def_readonly("skipped", &CandidateReport::skipped)
       .def_readonly("feasible", &CandidateReport::feasible)
       .def_readonly("samples_evaluated", &CandidateReport::samples_evaluated)
-      .def_readonly("collisions", &CandidateReport::collisions)
+      .def_readonly("collisions", &CandidateReport::collisions, "Evaluated samples in collision at every backoff.")
+      .def_readonly("backed_off", &CandidateReport::backed_off, "Evaluated samples freed by backing off.")
       .def_readonly("ik_failures", &CandidateReport::ik_failures)
       .def_readonly("best_sample", &CandidateReport::best_sample)
       .def_readonly("reason", &CandidateReport::reason)
@@ -111,6 +124,7 @@ Parameters
       .def_readonly("joints", &RefinementResult::joints)
       .def_readonly("angle", &RefinementResult::angle)
       .def_readonly("flipped", &RefinementResult::flipped)
+      .def_readonly("backoff", &RefinementResult::backoff, "m, the chosen gripper's draw-back along its approach axis.")
       .def_readonly("deviation", &RefinementResult::deviation)
       .def_readonly("cost", &RefinementResult::cost)
       .def_readonly("ik_calls", &RefinementResult::ik_calls)

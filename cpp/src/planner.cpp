@@ -65,6 +65,9 @@ void PlannerConfig::validate() const {
   check_positive(quality.friction, "quality.friction");
   check_positive(collision.resolution, "collision.resolution");
   check_positive(refinement.num_rotations, "refinement.num_rotations");
+  if (refinement.backoff_step < 0.0 || !std::isfinite(refinement.backoff_step))
+    throw std::invalid_argument("refinement.backoff_step: must be >= 0 (0 = never back off)");
+  if (!std::isfinite(refinement.min_tip_reach)) throw std::invalid_argument("refinement.min_tip_reach: must be finite");
   if (refinement.infeasible_cost <= 1.0) throw std::invalid_argument("refinement.infeasible_cost: must exceed 1, the largest deviation");
   check_positive(ik.timeout, "ik.timeout");
   if (table_plane && (!table_plane->allFinite() || table_plane->head<3>().norm() < 1e-9))
@@ -196,6 +199,7 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
   msg << plan.category << ": grasp '" << plan.grasp.name << "' (" << to_string(config_.rank_by) << " "
       << plan.candidates[static_cast<std::size_t>(plan.chosen)].rank_score << "), rotated "
       << plan.refinement.angle * 180.0 / M_PI << " deg about its axis" << (plan.refinement.flipped ? ", flipped" : "");
+  if (plan.refinement.backoff > 0.0) msg << ", backed off " << plan.refinement.backoff * 1000.0 << " mm";
   return finish(PlanStatus::Ok, msg.str());
 }
 
@@ -288,13 +292,14 @@ json plan_json(const GraspPlan& p) {
                    {"T_base_flange", pose_json(p.T_base_flange)},
                    {"joints", joints},
                    {"rotation_about_axis", p.refinement.angle},
-                   {"flipped", p.refinement.flipped}};
+                   {"flipped", p.refinement.flipped},
+                   {"backoff", p.refinement.backoff}};
   } else {
     j["chosen"] = nullptr;
   }
   json reasons = json::array();
   for (const auto& c : p.refinement.candidates)
-    reasons.push_back({{"index", c.index}, {"feasible", c.feasible}, {"collisions", c.collisions},
+    reasons.push_back({{"index", c.index}, {"feasible", c.feasible}, {"collisions", c.collisions}, {"backed_off", c.backed_off},
                        {"ik_failures", c.ik_failures}, {"reason", c.reason}});
   j["refinement"] = {{"status", to_string(p.refinement.status)}, {"message", p.refinement.message}, {"candidates", reasons}};
   json timings = json::object();

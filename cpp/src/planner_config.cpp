@@ -236,6 +236,7 @@ void visit(F& f, QualityOptions& o) {
   f("torsional_friction", o.torsional_friction);
   f("friction_cone_edges", o.friction_cone_edges);
   f("oriented_normals", o.oriented_normals);
+  f("ignore_approach_tilt", o.ignore_approach_tilt);
   f("characteristic_length", o.characteristic_length);
   f("centre_of_mass", o.centre_of_mass);
 }
@@ -261,6 +262,8 @@ void visit(F& f, RefinementOptions& o) {
   f("skip_negative_quality", o.skip_negative_quality);
   f("max_candidates", o.max_candidates);
   f("exhaustive", o.exhaustive);
+  f("backoff_step", o.backoff_step);
+  f("min_tip_reach", o.min_tip_reach);
 }
 template <class F>
 void visit(F& f, IkOptions& o) {

@@ -21,13 +21,19 @@ void check_options(const RefinementOptions& o) {
     throw std::invalid_argument(msg.str());
   }
   if (o.max_candidates < 0) throw std::invalid_argument("options.max_candidates: must be >= 0");
+  if (!(o.backoff_step >= 0.0) || !std::isfinite(o.backoff_step)) {
+    std::ostringstream msg;
+    msg << "options.backoff_step: must be >= 0 and finite (got " << o.backoff_step << ")";
+    throw std::invalid_argument(msg.str());
+  }
+  if (!std::isfinite(o.min_tip_reach)) throw std::invalid_argument("options.min_tip_reach: must be finite");
   check_pose(o.T_grasp_tcp.matrix(), "options.T_grasp_tcp");
 }
 
 std::string infeasible_reason(const CandidateReport& c, bool with_scene) {
   std::ostringstream msg;
   msg << c.samples_evaluated << " orientations, none feasible: ";
-  if (with_scene) msg << c.collisions << " in collision, ";
+  if (with_scene) msg << c.collisions << " in collision, " << c.backed_off << " freed by backing off, ";
   msg << c.ik_failures << " unreachable (IK failed)";
   return msg.str();
 }
@@ -46,6 +52,15 @@ RefinementResult search(const std::vector<Grasp>& candidates, const std::vector<
   check_pose(T_base_object.matrix(), "T_base_object");
   for (std::size_t i = 0; i < candidates.size(); ++i)
     check_grasp(candidates[i], ("candidates[" + std::to_string(i) + "]").c_str());
+
+  // Approach-depth search: backoffs 0, step, 2 step, ... up to what keeps the fingertips reaching
+  // min_tip_reach past the grasp centre (the last step shortened to land on that limit).
+  std::vector<double> backoffs{0.0};
+  if (scene && o.backoff_step > 0.0) {
+    const double limit = scene->gripper().finger_tip - o.min_tip_reach;
+    for (int k = 1; k * o.backoff_step < limit + 1e-12 && k <= 1000; ++k) backoffs.push_back(k * o.backoff_step);
+    if (limit > backoffs.back() + 1e-9 && backoffs.size() <= 1000) backoffs.push_back(limit);
+  }
 
   std::vector<int> order(candidates.size());
   std::iota(order.begin(), order.end(), 0);
@@ -90,8 +105,15 @@ RefinementResult search(const std::vector<Grasp>& candidates, const std::vector<
       smp.evaluated = true;
       ++rep.samples_evaluated;
       if (scene) {
-        smp.collides = scene->collides(smp.T_object_grasp, g.width);
+        const Eigen::Isometry3d T0 = smp.T_object_grasp;
+        for (double d : backoffs) {
+          smp.backoff = d;
+          smp.T_object_grasp = T0 * Eigen::Translation3d(0.0, 0.0, -d);
+          smp.collides = scene->collides(smp.T_object_grasp, g.width);
+          if (!smp.collides) break;
+        }
         rep.collisions += smp.collides;
+        rep.backed_off += !smp.collides && smp.backoff > 0.0;
       }
       std::optional<Eigen::VectorXd> q;
       if (!smp.collides || o.exhaustive) {
@@ -127,11 +149,14 @@ RefinementResult search(const std::vector<Grasp>& candidates, const std::vector<
       res.joints = *best_joints;
       res.angle = b.angle;
       res.flipped = b.flipped;
+      res.backoff = b.backoff;
       res.deviation = b.deviation;
       res.cost = b.cost;
       std::ostringstream msg;
       msg << "candidate " << idx << " (quality " << rep.quality << ") turned by " << b.angle * 180.0 / M_PI
-          << " deg about its grasp axis" << (b.flipped ? ", flipped" : "") << "; " << res.candidates.size()
+          << " deg about its grasp axis" << (b.flipped ? ", flipped" : "");
+      if (b.backoff > 0.0) msg << ", backed off " << b.backoff * 1000.0 << " mm along its approach";
+      msg << "; " << res.candidates.size()
           << " candidate(s) before it";
       res.message = msg.str();
       res.candidates.push_back(std::move(rep));

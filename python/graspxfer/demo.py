@@ -40,9 +40,6 @@ def demo_config(T_camera_table: np.ndarray) -> PlannerConfig:
     # The table plane in the camera frame (normal away from the table, towards the camera).
     n_cam = T_camera_table[:3, :3] @ np.array([0.0, 0.0, 1.0])
     config.table_plane = np.r_[n_cam, -n_cam @ T_camera_table[:3, 3]]
-    # Flat parts (wrenches, pliers, cables) lie a few millimetres high: the demo gripper pinches
-    # with its fingertips, which end 2 mm past the grasp centre, so they clear the table.
-    config.gripper.finger_tip = 0.002
     return config
 
 

@@ -10,6 +10,13 @@
 /// Collision is checked first (cheap); IK only for collision-free samples. Candidates are tried in
 /// order of decreasing quality; negative-quality ones are skipped.
 ///
+/// Approach depth: a gripper that collides at an orientation (fingertips in the table under a
+/// flat part, or in a neighbouring part) is drawn back along its approach axis in steps of
+/// `backoff_step`, keeping the orientation and so the contacts' line, until it is free or its
+/// fingertips would no longer reach `min_tip_reach` past the contacts' line (the pads would stop
+/// covering the contacts): at most gripper.finger_tip - min_tip_reach. Backing off leaves the
+/// eq. 21 cost unchanged, so each orientation is taken at its least collision-free backoff.
+///
 /// IK comes in as a callback, so this layer does not depend on the robot model; it is called from
 /// the calling thread, one sample at a time.
 
@@ -37,6 +44,8 @@ struct RefinementOptions {
   bool skip_negative_quality = true;  ///< skip candidates whose quality is negative (rejected by the quality stage)
   int max_candidates = 0;         ///< search at most this many candidates (0 = all)
   bool exhaustive = false;        ///< evaluate every sample (IK and collision) of each searched candidate
+  double backoff_step = 0.001;    ///< m, step of the approach-depth search on collision; 0 = never back off
+  double min_tip_reach = 0.0;     ///< m, the fingertips must still reach this far past the grasp centre along the approach
   Eigen::Isometry3d T_grasp_tcp = Eigen::Isometry3d::Identity();  ///< the robot's TCP frame in the gripper frame
 };
 
@@ -53,7 +62,8 @@ const char* to_string(RefinementStatus status);
 struct OrientationSample {
   double angle = 0.0;             ///< rotation about the grasp axis, rad, in (-pi, pi]
   bool flipped = false;           ///< turned by pi about the approach axis
-  Eigen::Isometry3d T_object_grasp = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d T_object_grasp = Eigen::Isometry3d::Identity();  ///< the gripper, backed off by `backoff` when evaluated
+  double backoff = 0.0;           ///< m, how far the gripper was drawn back along its approach axis (-z)
   double deviation = 0.0;         ///< 1 - |q(R0) . q(R_i)|
   bool evaluated = false;         ///< false when the search stopped before this sample
   bool collides = false;          ///< gripper in collision (evaluated samples with a scene)
@@ -69,7 +79,8 @@ struct CandidateReport {
   bool skipped = false;           ///< not searched (negative quality)
   bool feasible = false;
   int samples_evaluated = 0;
-  int collisions = 0;             ///< evaluated samples in collision
+  int collisions = 0;             ///< evaluated samples in collision at every backoff tried
+  int backed_off = 0;             ///< evaluated samples made collision-free by backing off
   int ik_failures = 0;            ///< samples where IK was tried and failed
   int best_sample = -1;           ///< index into `samples` of the least-cost sample (-1 when none evaluated)
   std::string reason;             ///< why it was skipped or infeasible; empty when feasible
@@ -81,12 +92,13 @@ struct RefinementResult {
   RefinementStatus status = RefinementStatus::NoCandidates;
   std::string message;            ///< one line that says what happened
   int candidate = -1;             ///< input index of the chosen candidate
-  Grasp grasp;                    ///< the chosen candidate with its refined pose (T_object_grasp)
+  Grasp grasp;                    ///< the chosen candidate with its refined pose (T_object_grasp, the gripper as executed)
   Eigen::Isometry3d T_base_grasp = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_base_tcp = Eigen::Isometry3d::Identity();  ///< the pose handed to IK
   Eigen::VectorXd joints;         ///< the IK solution
   double angle = 0.0;             ///< rotation about the grasp axis, rad
   bool flipped = false;
+  double backoff = 0.0;           ///< m, the chosen sample's draw-back along the approach axis
   double deviation = 0.0;
   double cost = std::numeric_limits<double>::infinity();
   int ik_calls = 0;
