@@ -71,6 +71,9 @@ TEST(PlannerConfig, JsonAndYamlRoundTrip) {
   c.recognition.align.yaw_steps = 6;
   c.rank_by = RankBy::Antipodal;
   c.ik_seed = Eigen::VectorXd::Constant(6, 0.1);
+  c.quality.ignore_approach_tilt = false;
+  c.refinement.backoff_step = 0.0025;
+  c.refinement.min_tip_reach = 0.003;
   const std::string dir = ::testing::TempDir();
   for (const char* ext : {".json", ".yaml"}) {
     const std::string path = dir + "/planner_config" + ext;
@@ -80,6 +83,9 @@ TEST(PlannerConfig, JsonAndYamlRoundTrip) {
     EXPECT_DOUBLE_EQ(d.quality.friction, 0.37);
     EXPECT_EQ(d.recognition.align.yaw_steps, 6);
     EXPECT_EQ(d.rank_by, RankBy::Antipodal);
+    EXPECT_FALSE(d.quality.ignore_approach_tilt);
+    EXPECT_DOUBLE_EQ(d.refinement.backoff_step, 0.0025);
+    EXPECT_DOUBLE_EQ(d.refinement.min_tip_reach, 0.003);
     ASSERT_TRUE(d.table_plane.has_value());
     EXPECT_DOUBLE_EQ((*d.table_plane)[2], 1.0);
     EXPECT_LT((d.T_base_camera.matrix() - c.T_base_camera.matrix()).cwiseAbs().maxCoeff(), 1e-15);
@@ -100,6 +106,7 @@ TEST(PlannerConfig, RejectsBadFilesNamingTheField) {
   expect_error(R"({"rank_by": "best"})", "cfg.json.rank_by: expected one of isotropy, epsilon, antipodal");
   expect_error(R"({"T_base_camera": [[1,0,0,0],[0,1,0,0],[0,0,2,0],[0,0,0,1]]})", "T_base_camera");
   expect_error(R"({"max_distortion": 0.5})", "max_distortion");
+  expect_error(R"({"refinement": {"backoff_step": -0.001}})", "refinement.backoff_step");
   expect_error("{not json", "not valid JSON");
   EXPECT_THROW(PlannerConfig::load("/nonexistent/config.yaml"), ConfigError);
   EXPECT_THROW(PlannerConfig::load("config.toml"), ConfigError);

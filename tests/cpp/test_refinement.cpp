@@ -198,6 +198,53 @@ TEST(Refinement, ReportsReasonsWhenNothingIsFeasible) {
             RefinementStatus::NoCandidates);
 }
 
+TEST(Refinement, BacksOffAlongTheApproachToClearTheTableUnderAFlatPart) {
+  // A bar 100 x 20 x 6 mm lying on the table z = 0 (its top and long sides, 2 mm grid), grasped
+  // from above across its width with the grasp centre 3.5 mm above the table: the fingertips
+  // (10 mm past the centre) would be 6.5 mm into the table at every orientation, so the gripper is
+  // drawn back 7 mm (1 mm steps), where its tips are 0.5 mm above the table.
+  std::vector<Eigen::Vector3d> p;
+  for (int i = -25; i <= 25; ++i) {
+    for (int j = -5; j <= 5; ++j) p.emplace_back(0.002 * i, 0.002 * j, 0.006);
+    for (int k = 0; k < 3; ++k)
+      for (double y : {-0.01, 0.01}) p.emplace_back(0.002 * i, y, 0.002 * k);
+  }
+  Cloud bar(static_cast<Eigen::Index>(p.size()), 3);
+  for (std::size_t i = 0; i < p.size(); ++i) bar.row(static_cast<Eigen::Index>(i)) = p[i].transpose();
+  CollisionSceneOptions copt;
+  copt.table_plane = Eigen::Vector4d(0, 0, 1, 0);
+  const CollisionScene scene(bar, GripperModel{}, copt);
+  const Grasp g = grasp_with(-Eigen::Vector3d::UnitZ(), Eigen::Vector3d(0, 0, 0.0035), 0.03, "across");
+  ASSERT_TRUE(scene.collides(g.pose, g.width));
+
+  const RefinementResult r = refine_orientation({g}, std::vector<double>{0.5}, object_on_table(), downward_ik(0.6), &scene);
+  ASSERT_TRUE(r.ok()) << r.message;
+  EXPECT_EQ(r.angle, 0.0);
+  EXPECT_NEAR(r.backoff, 0.007, 1e-12);
+  EXPECT_NEAR(r.grasp.pose.translation().z(), 0.0035 + 0.007, 1e-12);  // drawn back along -approach = up
+  EXPECT_NEAR(r.T_base_grasp.translation().z(), 0.0035 + 0.007, 1e-12);
+  EXPECT_LT((r.grasp.pose.linear() - g.pose.linear()).norm(), 1e-12);
+  EXPECT_EQ(r.candidates[0].backed_off, 1);
+  EXPECT_EQ(r.candidates[0].samples[0].backoff, r.backoff);
+  EXPECT_FALSE(scene.collides(r.grasp.pose, g.width));
+  EXPECT_NE(r.message.find("backed off 7 mm"), std::string::npos) << r.message;
+
+  // The fingertips must still reach 5 mm past the centre: at most 5 mm back, not enough.
+  RefinementOptions o;
+  o.min_tip_reach = 0.005;
+  const RefinementResult shallow = refine_orientation({g}, std::vector<double>{0.5}, object_on_table(), downward_ik(0.6), &scene, o);
+  EXPECT_EQ(shallow.status, RefinementStatus::NoneFeasible);
+  EXPECT_EQ(shallow.candidates[0].collisions, 72);
+  EXPECT_EQ(shallow.candidates[0].backed_off, 0);
+  EXPECT_NEAR(shallow.candidates[0].samples[0].backoff, 0.005, 1e-12);  // the last depth tried
+  EXPECT_NE(shallow.candidates[0].reason.find("0 freed by backing off"), std::string::npos) << shallow.candidates[0].reason;
+  // No backoff search at all.
+  o = {};
+  o.backoff_step = 0.0;
+  EXPECT_EQ(refine_orientation({g}, std::vector<double>{0.5}, object_on_table(), downward_ik(0.6), &scene, o).status,
+            RefinementStatus::NoneFeasible);
+}
+
 TEST(Refinement, RejectsInvalidInput) {
   const Grasp g = grasp_with(-Eigen::Vector3d::UnitZ(), Eigen::Vector3d(0, 0, 0.09), 0.04, "g");
   EXPECT_THROW(refine_orientation({g}, std::vector<double>{}, object_on_table(), downward_ik(1.0)),
@@ -210,5 +257,8 @@ TEST(Refinement, RejectsInvalidInput) {
                std::invalid_argument);
   o = {};
   o.num_rotations = 0;
+  EXPECT_THROW(orientation_samples(g, o), std::invalid_argument);
+  o = {};
+  o.backoff_step = -0.001;
   EXPECT_THROW(orientation_samples(g, o), std::invalid_argument);
 }

@@ -52,10 +52,15 @@ def test_config_round_trip_and_errors(tmp_path):
     c = PlannerConfig()
     c.quality.friction = 0.4
     c.rank_by = "epsilon"
+    c.quality.ignore_approach_tilt = False
+    c.refinement.backoff_step = 0.002
+    c.refinement.min_tip_reach = 0.001
     for name in ("c.json", "c.yaml"):
         c.save(str(tmp_path / name))
         d = PlannerConfig.load(str(tmp_path / name))
         assert d.quality.friction == pytest.approx(0.4) and d.rank_by == "epsilon"
+        assert d.quality.ignore_approach_tilt is False
+        assert (d.refinement.backoff_step, d.refinement.min_tip_reach) == (0.002, 0.001)
     (tmp_path / "bad.yaml").write_text("quality:\n  frictoin: 0.3\n")
     with pytest.raises(graspxfer.ConfigError, match="unknown field 'frictoin'"):
         PlannerConfig.load(str(tmp_path / "bad.yaml"))

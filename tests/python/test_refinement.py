@@ -87,6 +87,31 @@ def test_colliding_candidate_skipped_then_reasons_when_none_feasible():
     assert res.candidate == -1
 
 
+def test_backoff_clears_the_table_under_a_flat_part():
+    # A 6 mm bar on the table z = 0, grasped from above with the centre 3.5 mm up: the 10 mm
+    # fingertips are drawn back 7 mm (1 mm steps) to clear the table.
+    x = np.arange(-0.05, 0.0501, 0.002)
+    top = np.array([[a, b, 0.006] for a in x for b in np.arange(-0.01, 0.0101, 0.002)])
+    sides = np.array([[a, b, c] for a in x for b in (-0.01, 0.01) for c in (0.0, 0.002, 0.004)])
+    opts = graspxfer.CollisionSceneOptions()
+    opts.table_plane = np.array([0.0, 0, 1, 0])
+    scene = graspxfer.CollisionScene(np.vstack([top, sides]), graspxfer.GripperModel(), opts)
+    g = grasp([0, 0, -1], [0, 0, 0.0035], 0.03)
+    o = refinement.RefinementOptions()
+    assert (o.backoff_step, o.min_tip_reach) == (0.001, 0.0)
+    res = graspxfer.refine_orientation([g], [0.5], T_BASE_OBJECT, downward_ik(30), scene)
+    assert res.ok and res.angle == 0.0
+    assert res.backoff == pytest.approx(0.007, abs=1e-12)
+    assert res.grasp.pose[2, 3] == pytest.approx(0.0105, abs=1e-12)
+    assert res.candidates[0].backed_off == 1 and res.candidates[0].samples[0].backoff == res.backoff
+    none = graspxfer.refine_orientation([g], [0.5], T_BASE_OBJECT, downward_ik(30), scene,
+                                        refinement.RefinementOptions(backoff_step=0.0))
+    assert not none.ok and none.candidates[0].collisions == 72
+    with pytest.raises(ValueError, match="backoff_step"):
+        graspxfer.refine_orientation([g], [0.5], T_BASE_OBJECT, downward_ik(30), scene,
+                                     refinement.RefinementOptions(backoff_step=-1.0))
+
+
 def test_options_and_samples():
     g = grasp([0, 0, -1], [0, 0, 0.09], 0.04)
     o = refinement.RefinementOptions(num_rotations=12, include_flipped=False, exhaustive=True)
