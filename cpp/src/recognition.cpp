@@ -54,7 +54,7 @@ struct ObjectData {
   double rms = 0.0;
   double spacing = 0.0;  // mean nearest-neighbour spacing of the full cloud
   double rms_coarse = 0.0, rms_fine = 0.0;
-  std::unique_ptr<detail::KdTree> tree_full, tree_coarse, tree_fine;
+  std::unique_ptr<detail::KdTree> tree_full, tree_coarse, tree_fine, tree_nonrigid;
 };
 
 std::unique_ptr<ObjectData> prepare_object(const CloudRef& cloud, const AlignOptions& o) {
@@ -71,6 +71,7 @@ std::unique_ptr<ObjectData> prepare_object(const CloudRef& cloud, const AlignOpt
   d->spacing = d->tree_full->mean_spacing();
   d->tree_coarse = std::make_unique<detail::KdTree>(d->coarse);
   d->tree_fine = std::make_unique<detail::KdTree>(d->fine);
+  d->tree_nonrigid = std::make_unique<detail::KdTree>(d->nonrigid_target);
   return d;
 }
 
@@ -250,7 +251,7 @@ AlignResult align_prepared(const Template& tmpl, const ObjectData& obj, const Al
   struct Stage {
     int start = 0;
     WarpPtr nonrigid;
-    double d = 0.0, sigma2 = 0.0, strain = 0.0, score = 0.0;
+    double sigma2 = 0.0, strain = 0.0, score = 0.0;  // score on the subsamples
     int iterations = 0;
   };
   auto rigid_of = [&](int i) {
@@ -285,10 +286,10 @@ AlignResult align_prepared(const Template& tmpl, const ObjectData& obj, const Al
       st.sigma2 = nr.sigma2;
       st.iterations = nr.iterations;
       st.strain = rms_hencky_strain(nr.warp->jacobian(Xn));
-      const Cloud Tn = nr.warp->transform(c.pose.apply(tmpl.cloud));
-      const detail::KdTree tree_n(Tn);
-      st.d = detail::symmetric_distance(Tn, tree_n, obj.full, *obj.tree_full);
-      st.score = st.d + o.strain_weight * st.strain * obj.rms;
+      // Starts compete on the clouds the field was fitted to; the full clouds score the winner.
+      const detail::KdTree tree_w(nr.warped);
+      const double d = detail::symmetric_distance(nr.warped, tree_w, obj.nonrigid_target, *obj.tree_nonrigid);
+      st.score = d + o.strain_weight * st.strain * rms_t;
       res.seconds_score += since(t3);
       if (i == 0 || st.score < best.score) best = std::move(st);
     }
@@ -307,7 +308,9 @@ AlignResult align_prepared(const Template& tmpl, const ObjectData& obj, const Al
   if (o.nonrigid) {
     res.nonrigid = best.nonrigid;
     res.warp = compose(res.rigid, best.nonrigid);
-    res.dissimilarity = best.d;
+    const Cloud Tn = best.nonrigid->transform(Tr);
+    const detail::KdTree tree_n(Tn);
+    res.dissimilarity = detail::symmetric_distance(Tn, tree_n, obj.full, *obj.tree_full);
     res.nonrigid_sigma2 = best.sigma2;
     res.nonrigid_iterations = best.iterations;
     res.strain = best.strain;

@@ -104,10 +104,11 @@ enum class Criterion {
 struct RecognitionOptions {
   AlignOptions align;                    ///< per-template alignment
   Criterion criterion = Criterion::Deformation;///< which score ranks the templates and decides "unknown"
-  /// "unknown" when the best template's normalized_score exceeds this: the part of D that
-  /// sampling does not explain, as a fraction of the object's RMS radius. On the synthetic shapes
-  /// a re-scan scores < 0.01, a 20-30 % aspect change 0.03-0.10, another category 0.11-0.32
-  /// (derivation in recognition.cpp).
+  /// "unknown" when the best template's normalized_score exceeds this: the part of the score that
+  /// sampling does not explain, as a fraction of the object's RMS radius. With the default
+  /// criterion, on the built-in demo data the best template of a known object scores <= 0.14 (a
+  /// re-scan of the template's own shape < 0.02); an object no template explains, > 0.15
+  /// (tests/cpp/test_recognition.cpp; derivation of the rigid variant in recognition.cpp).
   double unknown_threshold = 0.15;
   int num_threads = 0;                   ///< templates aligned in parallel; 0 = all cores
 };
