@@ -54,6 +54,8 @@ every field optional and unknown keys rejected.)doc")
       .def_readwrite("max_distortion", &PlannerConfig::max_distortion)
       .def_readwrite("table_plane", &PlannerConfig::table_plane, "(a, b, c, d) in the camera frame, or None.")
       .def_readwrite("plan_all_objects", &PlannerConfig::plan_all_objects)
+      .def_readwrite("template_fallbacks", &PlannerConfig::template_fallbacks,
+                     "Runner-up templates (within the unknown threshold) tried when the recognised one gives no executable grasp.")
       .def_readwrite("num_threads", &PlannerConfig::num_threads)
       .def_property(
           "ik_timeout", [](const PlannerConfig& c) { return c.ik.timeout; },
@@ -75,6 +77,8 @@ every field optional and unknown keys rejected.)doc")
       .def_property_readonly("status", [](const GraspPlan& p) { return std::string(to_string(p.status)); })
       .def_readonly("message", &GraspPlan::message)
       .def_readonly("category", &GraspPlan::category)
+      .def_readonly("template_index", &GraspPlan::template_index,
+                    "Database index of the template whose grasps were planned (a runner-up when the best gave none).")
       .def_readonly("recognition", &GraspPlan::recognition)
       .def_readonly("candidates", &GraspPlan::candidates)
       .def_readonly("refinement", &GraspPlan::refinement)

@@ -60,6 +60,8 @@ void PlannerConfig::validate() const {
   check_positive(max_distortion, "max_distortion");
   if (max_distortion < 1.0) throw std::invalid_argument("max_distortion: s_max / s_min is at least 1 (got " + std::to_string(max_distortion) + ")");
   if (num_threads < 0) throw std::invalid_argument("num_threads: must be >= 0 (0 = all cores)");
+  if (template_fallbacks < 0)
+    throw std::invalid_argument("template_fallbacks: must be >= 0 (got " + std::to_string(template_fallbacks) + ")");
   check_positive(recognition.unknown_threshold, "recognition.unknown_threshold");
   check_positive(quality.search_radius, "quality.search_radius");
   check_positive(quality.friction, "quality.friction");
@@ -137,57 +139,113 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
     return finish(PlanStatus::UnknownCategory, msg.str());
   }
 
-  t = Clock::now();
-  const Template& tmpl = database_.at(static_cast<std::size_t>(plan.recognition.template_index));
-  std::vector<TransferredGrasp> transferred = transfer_grasps(tmpl.grasps, plan.recognition.warp);
-  plan.timings.emplace_back("transfer", since(t));
-
-  t = Clock::now();
-  std::vector<Grasp> grasps;
-  grasps.reserve(transferred.size());
-  for (const auto& g : transferred) grasps.push_back(g.grasp);
-  const GraspEvaluator evaluator(cloud, normals, config_.quality);
-  const std::vector<GraspQuality> qualities = evaluator.evaluate(grasps);
-  std::vector<double> scores;
-  int valid = 0;
-  for (std::size_t i = 0; i < transferred.size(); ++i) {
-    CandidateGrasp c;
-    c.transferred = transferred[i];
-    c.quality = qualities[i];
-    c.rank_score = metric(qualities[i], config_.rank_by);
-    if (!qualities[i].ok()) {
-      c.rejection = std::string(to_string(qualities[i].status)) + ": " + qualities[i].reason;
-    } else if (!(transferred[i].distortion <= config_.max_distortion)) {
-      std::ostringstream msg;
-      msg << "distortion: the warp stretches this region by " << transferred[i].distortion << " > "
-          << config_.max_distortion;
-      c.rejection = msg.str();
-      c.rank_score = -1.0;
-    }
-    if (c.rank_score >= 0.0) ++valid;
-    scores.push_back(c.rank_score);
-    plan.candidates.push_back(std::move(c));
+  // The recognised template first, then runner-ups that also fit (ambiguous recognition), best
+  // score first, until one gives an executable grasp.
+  std::vector<int> order{plan.recognition.template_index};
+  {
+    std::vector<int> rest;
+    for (const auto& s : plan.recognition.scores)
+      if (s.template_index != plan.recognition.template_index &&
+          s.normalized_score <= config_.recognition.unknown_threshold)
+        rest.push_back(s.template_index);
+    auto excess = [&](int k) {
+      const TemplateScore& s = plan.recognition.scores[static_cast<std::size_t>(k)];
+      return s.score - s.sampling_dissimilarity;
+    };
+    std::stable_sort(rest.begin(), rest.end(), [&](int a, int b) { return excess(a) < excess(b); });
+    for (int k : rest)
+      if (static_cast<int>(order.size()) <= config_.template_fallbacks) order.push_back(k);
   }
-  plan.timings.emplace_back("quality", since(t));
-  if (valid == 0) {
-    std::string why = plan.candidates.empty() ? "the template has no taught grasp" : plan.candidates.front().rejection;
-    return finish(PlanStatus::NoValidGrasp, "none of the " + std::to_string(plan.candidates.size()) +
-                                                " transferred grasps passed the quality stage (first: " + why + ")");
-  }
-
-  t = Clock::now();
+  double s_transfer = 0.0, s_quality = 0.0, s_refine = 0.0;
+  auto add_timings = [&] {
+    plan.timings.emplace_back("transfer", s_transfer);
+    plan.timings.emplace_back("quality", s_quality);
+    plan.timings.emplace_back("refinement", s_refine);
+  };
   CollisionSceneOptions copt = config_.collision;
   copt.table_plane = plane;
   copt.num_threads = 1;
-  const CollisionScene scene(cloud, config_.gripper, copt);
+  std::optional<CollisionScene> scene;  // built once, on first use
+  const GraspEvaluator evaluator(cloud, normals, config_.quality);
   const std::optional<Eigen::VectorXd> seed =
       config_.ik_seed.size() ? std::optional<Eigen::VectorXd>(config_.ik_seed) : std::nullopt;
   const IkFunction ik = [&](const Eigen::Isometry3d& T_base_flange) {
     return robot_.ik(T_base_flange, seed, config_.ik);
   };
-  plan.refinement = refine_orientation(grasps, scores, config_.T_base_camera, ik, &scene, config_.refinement);
-  plan.timings.emplace_back("refinement", since(t));
-  if (!plan.refinement.ok()) return finish(PlanStatus::NoFeasibleGrasp, plan.refinement.message);
+
+  PlanStatus first_status = PlanStatus::NoValidGrasp;
+  std::string first_message;
+  for (std::size_t attempt = 0; attempt < order.size(); ++attempt) {
+    const int index = order[attempt];
+    const Template& tmpl = database_.at(static_cast<std::size_t>(index));
+    plan.template_index = index;
+    plan.candidates.clear();
+    plan.refinement = RefinementResult{};
+
+    t = Clock::now();
+    const std::vector<TransferredGrasp> transferred =
+        transfer_grasps(tmpl.grasps, plan.recognition.scores[static_cast<std::size_t>(index)].alignment.warp);
+    s_transfer += since(t);
+
+    t = Clock::now();
+    std::vector<Grasp> grasps;
+    grasps.reserve(transferred.size());
+    for (const auto& g : transferred) grasps.push_back(g.grasp);
+    const std::vector<GraspQuality> qualities = evaluator.evaluate(grasps);
+    std::vector<double> scores;
+    int valid = 0;
+    for (std::size_t i = 0; i < transferred.size(); ++i) {
+      CandidateGrasp c;
+      c.transferred = transferred[i];
+      c.quality = qualities[i];
+      c.rank_score = metric(qualities[i], config_.rank_by);
+      if (!qualities[i].ok()) {
+        c.rejection = std::string(to_string(qualities[i].status)) + ": " + qualities[i].reason;
+      } else if (!(transferred[i].distortion <= config_.max_distortion)) {
+        std::ostringstream msg;
+        msg << "distortion: the warp stretches this region by " << transferred[i].distortion << " > "
+            << config_.max_distortion;
+        c.rejection = msg.str();
+        c.rank_score = -1.0;
+      }
+      if (c.rank_score >= 0.0) ++valid;
+      scores.push_back(c.rank_score);
+      plan.candidates.push_back(std::move(c));
+    }
+    s_quality += since(t);
+
+    PlanStatus status = PlanStatus::Ok;
+    std::string why;
+    if (valid == 0) {
+      status = PlanStatus::NoValidGrasp;
+      why = "none of the " + std::to_string(plan.candidates.size()) + " transferred grasps of '" + tmpl.name +
+            "' passed the quality stage (first: " +
+            (plan.candidates.empty() ? std::string("the template has no taught grasp") : plan.candidates.front().rejection) +
+            ")";
+    } else {
+      t = Clock::now();
+      if (!scene) scene.emplace(cloud, config_.gripper, copt);
+      plan.refinement = refine_orientation(grasps, scores, config_.T_base_camera, ik, &*scene, config_.refinement);
+      s_refine += since(t);
+      if (!plan.refinement.ok()) {
+        status = PlanStatus::NoFeasibleGrasp;
+        why = plan.refinement.message;
+      }
+    }
+    if (status == PlanStatus::Ok) break;
+    if (attempt == 0) {
+      first_status = status;
+      first_message = why;
+    }
+    if (attempt + 1 == order.size()) {
+      add_timings();
+      if (order.size() > 1)
+        first_message += "; " + std::to_string(order.size() - 1) + " runner-up template(s) gave none either";
+      plan.template_index = order.front();
+      return finish(first_status, first_message);
+    }
+  }
+  add_timings();
 
   plan.chosen = plan.refinement.candidate;
   plan.grasp = plan.refinement.grasp;
@@ -200,6 +258,9 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
       << plan.candidates[static_cast<std::size_t>(plan.chosen)].rank_score << "), rotated "
       << plan.refinement.angle * 180.0 / M_PI << " deg about its axis" << (plan.refinement.flipped ? ", flipped" : "");
   if (plan.refinement.backoff > 0.0) msg << ", backed off " << plan.refinement.backoff * 1000.0 << " mm";
+  if (plan.template_index != plan.recognition.template_index)
+    msg << ", from runner-up template '" << database_.at(static_cast<std::size_t>(plan.template_index)).name
+        << "' (the best template's grasps were not executable)";
   return finish(PlanStatus::Ok, msg.str());
 }
 
@@ -258,6 +319,7 @@ json plan_json(const GraspPlan& p) {
   j["status"] = to_string(p.status);
   j["message"] = p.message;
   j["category"] = p.category;
+  j["template_index"] = p.template_index;
   j["object_points"] = p.object_points;
   json scores = json::array();
   for (const auto& s : p.recognition.scores)

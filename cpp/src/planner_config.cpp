@@ -285,6 +285,7 @@ void visit(F& f, PlannerConfig& c) {
   f("max_distortion", c.max_distortion);
   f("table_plane", c.table_plane);
   f("plan_all_objects", c.plan_all_objects);
+  f("template_fallbacks", c.template_fallbacks);
   f("num_threads", c.num_threads);
   f("segmentation", c.segmentation);
   f("recognition", c.recognition);

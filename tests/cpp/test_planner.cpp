@@ -187,3 +187,46 @@ TEST(Planner, ReportsWhyNothingIsExecutable) {
   EXPECT_EQ(planner.plan(ball).status, PlanStatus::UnknownCategory);
   EXPECT_THROW(Planner(TemplateDatabase(), Robot::fanuc_lr_mate_200id_7l()), std::invalid_argument);
 }
+
+TEST(Planner, FallsBackToARunnerUpTemplateThatAlsoFits) {
+  // The best fit (an exact bar) has no taught grasp; a 10 % longer bar of another category fits
+  // within the unknown threshold too and carries one.
+  TemplateDatabase db;
+  Template a;
+  a.category = "bar";
+  a.name = "bar_plain";
+  a.cloud = bar(1200, 11);
+  a.normals = bar_normals(a.cloud);
+  db.add(a);
+  Template b;
+  b.category = "long_bar";
+  b.name = "bar_taught";
+  b.cloud = bar(1200, 12, 0.132);
+  b.normals = bar_normals(b.cloud, 0.132);
+  b.grasps = {top_grasp()};
+  db.add(b);
+  const Cloud obj = bar(1500, 13);
+  const Cloud nrm = bar_normals(obj);
+
+  const Planner planner(db, Robot::fanuc_lr_mate_200id_7l(), cell_config());
+  const GraspPlan plan = planner.plan(obj, &nrm);
+  ASSERT_TRUE(plan.ok()) << plan.message;
+  EXPECT_EQ(plan.recognition.template_index, 0);
+  EXPECT_EQ(plan.category, "bar");  // the recognised category is reported as it is
+  EXPECT_EQ(plan.template_index, 1);
+  EXPECT_LE(plan.recognition.scores[1].normalized_score, planner.config().recognition.unknown_threshold);
+  EXPECT_NE(plan.message.find("runner-up template 'bar_taught'"), std::string::npos) << plan.message;
+  ASSERT_EQ(plan.candidates.size(), 1u);
+  EXPECT_EQ(plan.candidates[0].transferred.source_name, "middle");
+  EXPECT_NE(to_json(plan).find("\"template_index\": 1"), std::string::npos);
+
+  PlannerConfig strict = cell_config();
+  strict.template_fallbacks = 0;
+  const GraspPlan none = Planner(db, Robot::fanuc_lr_mate_200id_7l(), strict).plan(obj, &nrm);
+  EXPECT_EQ(none.status, PlanStatus::NoValidGrasp) << none.message;
+  EXPECT_EQ(none.template_index, 0);
+  EXPECT_NE(none.message.find("no taught grasp"), std::string::npos) << none.message;
+
+  strict.template_fallbacks = -1;
+  EXPECT_THROW(Planner(db, Robot::fanuc_lr_mate_200id_7l(), strict), std::invalid_argument);
+}

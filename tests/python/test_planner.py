@@ -26,6 +26,7 @@ def test_plan_cup_gives_an_executable_grasp(small_demo):
     plan = planner.plan(cup.cloud, cup.normals)
     assert plan.ok(), plan.message
     assert plan.category == "cup"
+    assert plan.template_index == plan.recognition.template_index  # the recognised template's grasps
     assert len(plan.recognition.scores) == 6
     robot = Robot.fanuc_lr_mate_200id_7l()
     np.testing.assert_allclose(robot.fk(plan.joints), plan.T_base_flange, atol=1e-6)
@@ -55,12 +56,19 @@ def test_config_round_trip_and_errors(tmp_path):
     c.quality.ignore_approach_tilt = False
     c.refinement.backoff_step = 0.002
     c.refinement.min_tip_reach = 0.001
+    assert PlannerConfig().template_fallbacks == 2
+    c.template_fallbacks = 0
+    c.recognition.align.nonrigid_starts = 2
+    c.recognition.align.strain_weight = 0.2
     for name in ("c.json", "c.yaml"):
         c.save(str(tmp_path / name))
         d = PlannerConfig.load(str(tmp_path / name))
         assert d.quality.friction == pytest.approx(0.4) and d.rank_by == "epsilon"
         assert d.quality.ignore_approach_tilt is False
         assert (d.refinement.backoff_step, d.refinement.min_tip_reach) == (0.002, 0.001)
+        assert d.template_fallbacks == 0
+        assert (d.recognition.align.nonrigid_starts, d.recognition.align.strain_weight) == (2, 0.2)
+        assert d.recognition.criterion == graspxfer.Criterion.deformation
     (tmp_path / "bad.yaml").write_text("quality:\n  frictoin: 0.3\n")
     with pytest.raises(graspxfer.ConfigError, match="unknown field 'frictoin'"):
         PlannerConfig.load(str(tmp_path / "bad.yaml"))

@@ -59,6 +59,10 @@ struct PlannerConfig {
   std::optional<Eigen::Vector4d> table_plane;
   /// plan_scene(): plan every object and take the best executable grasp (false: stop at the first).
   bool plan_all_objects = true;
+  /// When the recognised template's grasps give no executable grasp, also try up to this many
+  /// runner-up templates whose normalized score is within recognition.unknown_threshold (the
+  /// object fits them too), best score first. 0 = only the recognised template.
+  int template_fallbacks = 2;
   int num_threads = 0;  ///< threads for recognition and quality; 0 = all cores
 
   /// Reads a config from .json, .yaml or .yml; every field is optional (defaults above), unknown
@@ -100,7 +104,10 @@ struct GraspPlan {
   std::string message;                    ///< one line saying what happened
   std::string category = "unknown";       ///< recognised category ("unknown" when none fits)
   RecognitionResult recognition;          ///< every template's score, the warp, timings
-  std::vector<CandidateGrasp> candidates; ///< every transferred grasp of the recognised template
+  /// Database index of the template whose grasps were planned: the recognised one, or the runner-up
+  /// that gave the executable grasp (PlannerConfig::template_fallbacks); -1 when none was (unknown category).
+  int template_index = -1;
+  std::vector<CandidateGrasp> candidates; ///< every transferred grasp of template_index
   RefinementResult refinement;            ///< orientation search, per-candidate reasons
   int chosen = -1;                        ///< index into candidates of the executed grasp (-1 when none)
   Grasp grasp;                            ///< the chosen grasp after refinement, pose T_camera_grasp
