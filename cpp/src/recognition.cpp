@@ -244,7 +244,7 @@ AlignResult align_prepared(const Template& tmpl, const ObjectData& obj, const Al
     }
     std::stable_sort(fits.begin(), fits.end(), [](const Candidate& a, const Candidate& b) { return a.score < b.score; });
   }
-  const int n_free = std::min<int>(o.nonrigid_starts, static_cast<int>(fits.size()));
+  const int starts = std::min<int>(o.nonrigid_starts, static_cast<int>(fits.size()));
   res.seconds_fine = since(t1);
 
   // The non-rigid stage from each start; the lowest D + strain penalty wins.
@@ -254,15 +254,11 @@ AlignResult align_prepared(const Template& tmpl, const ObjectData& obj, const Al
     double sigma2 = 0.0, strain = 0.0, score = 0.0;  // score on the subsamples
     int iterations = 0;
   };
-  auto rigid_of = [&](int i) {
-    const Similarity& p = fits[static_cast<std::size_t>(i)].pose;
-    return std::make_shared<RigidWarp>(p.s, p.R, p.t);
-  };
   Stage best;
   if (o.nonrigid) {
     const Cloud Xsub = detail::farthest_point_subsample(tmpl.cloud, o.nonrigid_points);
     const double rms_t = rms_radius(obj.nonrigid_target);
-    for (int i = 0; i < n_free; ++i) {
+    for (int i = 0; i < starts; ++i) {
       const Candidate& c = fits[static_cast<std::size_t>(i)];
       const auto t2 = Clock::now();
       const Cloud Xn = c.pose.apply(Xsub);
@@ -300,7 +296,7 @@ AlignResult align_prepared(const Template& tmpl, const ObjectData& obj, const Al
   res.hypothesis = won.hypothesis;
   res.rigid_iterations = won.iterations;
   res.rigid_sigma2 = won.sigma2;
-  res.rigid = rigid_of(best.start);
+  res.rigid = std::make_shared<RigidWarp>(won.pose.s, won.pose.R, won.pose.t);
   const Cloud Tr = res.rigid->transform(tmpl.cloud);
   const detail::KdTree tree_r(Tr);
   res.rigid_dissimilarity = detail::symmetric_distance(Tr, tree_r, obj.full, *obj.tree_full);

@@ -57,7 +57,9 @@ struct AlignOptions {
 /// The alignment of one template (source) to an object (target).
 struct AlignResult {
   WarpPtr warp;                          ///< template frame -> object frame: compose(rigid, nonrigid)
-  std::shared_ptr<const RigidWarp> rigid;///< the best rigid stage (scale, rotation, translation)
+  /// The rigid stage `warp` starts with (scale, rotation, translation): the rigid fit whose non-rigid
+  /// stage won (nonrigid_start), or the best rigid fit when the non-rigid stage is off.
+  std::shared_ptr<const RigidWarp> rigid;
   WarpPtr nonrigid;                      ///< the non-rigid stage alone; null when disabled
   double dissimilarity = 0.0;            ///< D of `warp` on the full clouds, metres
   double rigid_dissimilarity = 0.0;      ///< D of `rigid` on the full clouds, metres
@@ -94,7 +96,8 @@ enum class Criterion {
   /// of most compact shapes small).
   Deformation,
   /// D of the rigid (similarity) stage: shape up to pose and size. Rejects bent and articulated
-  /// instances of a category.
+  /// instances of a category. With align.nonrigid off (or nonrigid_starts = 1) it is the best
+  /// rigid fit's D.
   Rigid,
   /// D of the composed rigid + non-rigid warp: the paper's eq. 19 read literally.
   Nonrigid,
