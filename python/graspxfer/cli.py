@@ -73,6 +73,14 @@ def cmd_demo(args) -> int:
     _print_table(["true \\ predicted", *res.categories, "unknown"],
                  [[c, *res.confusion[i].tolist()] for i, c in enumerate(res.categories)])
     print(f"\naccuracy {100 * res.accuracy:.2f}%  (paper: 94.17%)   executable grasps {100 * res.executable_rate:.1f}%")
+    median_total = float(np.median([r.timings.get("total", 0.0) for r in res.objects])) if res.objects else 0.0
+    print("\nTargets")
+    _print_table(["measure", "value", "target", "met"], [
+        ["classification accuracy", f"{100 * res.accuracy:.1f}%", ">= 99%", "yes" if res.accuracy >= 0.99 else "no"],
+        ["objects with an executable grasp", f"{100 * res.executable_rate:.1f}%", ">= 95%",
+         "yes" if res.executable_rate >= 0.95 else "no"],
+        ["median time per object", f"{1e3 * median_total:.0f} ms", "<= 500 ms", "yes" if median_total <= 0.5 else "no"],
+    ])
     print("\nPer category (Table II)")
     _print_table(*demo.category_table(res))
     if res.example is not None:
