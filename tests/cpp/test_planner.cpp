@@ -54,6 +54,17 @@ Grasp top_grasp() {
   return g;
 }
 
+Template bar_template(const std::string& category, const std::string& name, int n, std::uint32_t seed,
+                      std::vector<Grasp> grasps, double length = 0.12) {
+  Template t;
+  t.category = category;
+  t.name = name;
+  t.cloud = bar(n, seed, length);
+  t.normals = bar_normals(t.cloud, length);
+  t.grasps = std::move(grasps);
+  return t;
+}
+
 PlannerConfig cell_config() {
   PlannerConfig c;
   // The robot base 0.5 m behind the table origin, camera frame = table frame (z up).
@@ -116,13 +127,7 @@ TEST(PlannerConfig, RejectsBadFilesNamingTheField) {
 
 TEST(Planner, PlansAReachableCollisionFreeGraspOnAKnownObject) {
   TemplateDatabase db;
-  Template t;
-  t.category = "bar";
-  t.name = "bar_a";
-  t.cloud = bar(1500, 1);
-  t.normals = bar_normals(t.cloud);
-  t.grasps = {top_grasp()};
-  db.add(t);
+  db.add(bar_template("bar", "bar_a", 1500, 1, {top_grasp()}));
   const Planner planner(db, Robot::fanuc_lr_mate_200id_7l(), cell_config());
   // The object: another scan of the bar, turned by 40 degrees and moved on the table.
   const Eigen::Isometry3d T_move = Eigen::Translation3d(0.03, -0.05, 0.0) * Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitZ());
@@ -158,13 +163,7 @@ TEST(Planner, PlansAReachableCollisionFreeGraspOnAKnownObject) {
 
 TEST(Planner, ReportsWhyNothingIsExecutable) {
   TemplateDatabase db;
-  Template t;
-  t.category = "bar";
-  t.name = "bar_a";
-  t.cloud = bar(600, 3);
-  t.normals = bar_normals(t.cloud);
-  t.grasps = {top_grasp()};
-  db.add(t);
+  db.add(bar_template("bar", "bar_a", 600, 3, {top_grasp()}));
   PlannerConfig far = cell_config();
   far.T_base_camera = Eigen::Translation3d(3.0, 0.0, 0.0) * Eigen::Isometry3d::Identity();  // out of reach
   const Planner planner(db, Robot::fanuc_lr_mate_200id_7l(), far);
@@ -192,19 +191,8 @@ TEST(Planner, FallsBackToARunnerUpTemplateThatAlsoFits) {
   // The best fit (an exact bar) has no taught grasp; a 10 % longer bar of another category fits
   // within the unknown threshold too and carries one.
   TemplateDatabase db;
-  Template a;
-  a.category = "bar";
-  a.name = "bar_plain";
-  a.cloud = bar(1200, 11);
-  a.normals = bar_normals(a.cloud);
-  db.add(a);
-  Template b;
-  b.category = "long_bar";
-  b.name = "bar_taught";
-  b.cloud = bar(1200, 12, 0.132);
-  b.normals = bar_normals(b.cloud, 0.132);
-  b.grasps = {top_grasp()};
-  db.add(b);
+  db.add(bar_template("bar", "bar_plain", 1200, 11, {}));
+  db.add(bar_template("long_bar", "bar_taught", 1200, 12, {top_grasp()}, 0.132));
   const Cloud obj = bar(1500, 13);
   const Cloud nrm = bar_normals(obj);
 
