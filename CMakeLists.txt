@@ -116,10 +116,11 @@ if(GRASPXFER_BUILD_BENCHMARKS)
   endforeach()
 endif()
 
-# The CPD kernels are written to vectorise; let the compiler fuse multiply-adds there.
-set_source_files_properties(${PROJECT_SOURCE_DIR}/cpp/src/cpd_kernels_generic.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=fast")
+# The CPD kernels are written to vectorise; let the compiler fuse multiply-adds there, and treat
+# floating-point compares as non-trapping so that the clamps in their loops can be vectorised.
+set_source_files_properties(${PROJECT_SOURCE_DIR}/cpp/src/cpd_kernels_generic.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=fast;-fno-trapping-math")
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
-  set_source_files_properties(${PROJECT_SOURCE_DIR}/cpp/src/cpd_kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma;-ffp-contract=fast")
+  set_source_files_properties(${PROJECT_SOURCE_DIR}/cpp/src/cpd_kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma;-ffp-contract=fast;-fno-trapping-math")
   set_source_files_properties(${PROJECT_SOURCE_DIR}/cpp/src/cpd_kernels_avx512.cpp PROPERTIES
-    COMPILE_OPTIONS "-mavx512f;-mfma;-mprefer-vector-width=512;-ffp-contract=fast;-Wno-maybe-uninitialized")
+    COMPILE_OPTIONS "-mavx512f;-mfma;-mprefer-vector-width=512;-ffp-contract=fast;-fno-trapping-math;-Wno-maybe-uninitialized")
 endif()
