@@ -13,6 +13,14 @@ cpd::EStep parse_estep(const std::string& s) {
   throw std::invalid_argument("estep: expected 'auto', 'exact' or 'truncated', got '" + s + "'");
 }
 
+cpd::Precision parse_precision(const std::string& s) {
+  if (s == "single") return cpd::Precision::Single;
+  if (s == "double") return cpd::Precision::Double;
+  throw std::invalid_argument("precision: expected 'single' or 'double', got '" + s + "'");
+}
+
+const char* precision_name(cpd::Precision p) { return p == cpd::Precision::Single ? "single" : "double"; }
+
 cpd::Stop parse_stop(const std::string& s) {
   if (s == "objective") return cpd::Stop::Objective;
   if (s == "sigma2") return cpd::Stop::Sigma2;
@@ -20,7 +28,7 @@ cpd::Stop parse_stop(const std::string& s) {
 }
 
 void fill(cpd::Options& o, double w, double tol, const std::string& stop, int max_iterations, bool normalize,
-          double sigma2, int num_threads, const std::string& estep, double truncation) {
+          double sigma2, int num_threads, const std::string& estep, double truncation, const std::string& precision) {
   o.w = w;
   o.tol = tol;
   o.stop = parse_stop(stop);
@@ -30,13 +38,15 @@ void fill(cpd::Options& o, double w, double tol, const std::string& stop, int ma
   o.num_threads = num_threads;
   o.estep = parse_estep(estep);
   o.truncation = truncation;
+  o.precision = parse_precision(precision);
 }
 
 #define GX_COMMON_ARGS                                                                                     \
   py::arg("w") = cpd::Options{}.w, py::arg("tol") = cpd::Options{}.tol, py::arg("stop") = "objective",          \
       py::arg("max_iterations") = cpd::Options{}.max_iterations, py::arg("normalize") = cpd::Options{}.normalize, \
       py::arg("sigma2") = cpd::Options{}.sigma2, py::arg("num_threads") = cpd::Options{}.num_threads,            \
-      py::arg("estep") = "auto", py::arg("truncation") = cpd::Options{}.truncation
+      py::arg("estep") = "auto", py::arg("truncation") = cpd::Options{}.truncation,                              \
+      py::arg("precision") = precision_name(cpd::Options{}.precision)
 
 constexpr const char* kCommonDoc = R"doc(
     w : float
@@ -58,6 +68,11 @@ constexpr const char* kCommonDoc = R"doc(
         "auto", "exact" or "truncated" (kernel values below `truncation` skipped).
     truncation : float
         Kernel cut-off of the truncated E-step.
+    precision : str
+        "single": E-step kernel values in float32 (coordinates rounded to float32 relative to a
+        local origin, sums in double); each kernel value is within 3e-7 + 7e-8 * d^2 / (2 sigma^2)
+        relative error of the exact kernel of the rounded coordinates (see registration.hpp).
+        "double": everything in float64 (with estep="exact", the reference arithmetic).
 )doc";
 
 }  // namespace
@@ -117,6 +132,9 @@ void bind_registration(py::module_& root) {
 
   py::module_ m = root.def_submodule("cpd", "Coherent Point Drift registration.");
 
+  m.def("kernel_isa", &cpd::kernel_isa,
+        "The instruction set of the CPD kernels picked for this CPU: 'avx512', 'avx2' or 'generic'.");
+
   auto warp_of = [](const cpd::Result& r) { return std::const_pointer_cast<Warp>(r.warp); };
   py::class_<cpd::Result>(m, "Result", "What every CPD registration returns.")
       .def_readonly("warped", &cpd::Result::warped, "The source moved onto the target (M, 3).")
@@ -163,11 +181,11 @@ void bind_registration(py::module_& root) {
       "rigid",
       [](const py::object& source, const py::object& target, bool scale, double w, double tol, const std::string& stop,
          int max_iterations, bool normalize, double sigma2, int num_threads, const std::string& estep,
-         double truncation) {
+         double truncation, const std::string& precision) {
         const CloudArray s = cloud_array(source, "source"), t = cloud_array(target, "target");
         cpd::RigidOptions o;
         o.scale = scale;
-        fill(o, w, tol, stop, max_iterations, normalize, sigma2, num_threads, estep, truncation);
+        fill(o, w, tol, stop, max_iterations, normalize, sigma2, num_threads, estep, truncation, precision);
         py::gil_scoped_release nogil;
         return cpd::rigid(view(s), view(t), o);
       },
@@ -184,10 +202,10 @@ Parameters
       "affine",
       [](const py::object& source, const py::object& target, double w, double tol, const std::string& stop,
          int max_iterations, bool normalize, double sigma2, int num_threads, const std::string& estep,
-         double truncation) {
+         double truncation, const std::string& precision) {
         const CloudArray s = cloud_array(source, "source"), t = cloud_array(target, "target");
         cpd::AffineOptions o;
-        fill(o, w, tol, stop, max_iterations, normalize, sigma2, num_threads, estep, truncation);
+        fill(o, w, tol, stop, max_iterations, normalize, sigma2, num_threads, estep, truncation, precision);
         py::gil_scoped_release nogil;
         return cpd::affine(view(s), view(t), o);
       },
@@ -202,7 +220,8 @@ Parameters
       "nonrigid",
       [](const py::object& source, const py::object& target, double beta, double lam, bool low_rank,
          double low_rank_tol, int max_rank, double w, double tol, const std::string& stop, int max_iterations,
-         bool normalize, double sigma2, int num_threads, const std::string& estep, double truncation) {
+         bool normalize, double sigma2, int num_threads, const std::string& estep, double truncation,
+         const std::string& precision) {
         const CloudArray s = cloud_array(source, "source"), t = cloud_array(target, "target");
         cpd::NonrigidOptions o;
         o.beta = beta;
@@ -210,7 +229,7 @@ Parameters
         o.low_rank = low_rank;
         o.low_rank_tol = low_rank_tol;
         o.max_rank = max_rank;
-        fill(o, w, tol, stop, max_iterations, normalize, sigma2, num_threads, estep, truncation);
+        fill(o, w, tol, stop, max_iterations, normalize, sigma2, num_threads, estep, truncation, precision);
         py::gil_scoped_release nogil;
         return cpd::nonrigid(view(s), view(t), o);
       },

@@ -68,3 +68,175 @@ void accumulate4(const double* const* kr, Index koff, Index b, Index e, const do
     pz[i] += (v0 * z0 + v1 * z1) + (v2 * z2 + v3 * z3);
   }
 }
+
+// ---- single precision ------------------------------------------------------------------------
+
+// exp(-t) in float32 for t >= 0: Cody-Waite reduction -t = n ln2 + r (|r| <= ln2/2, ln2 split in
+// a 9-bit head and a tail), written as r = -r' with r' = t + n ln2; then a degree-5 polynomial
+// fitted for minimal relative error on |r| <= ln2/2 (fit error 9.2e-8; 1.7e-7 with float32 Horner
+// rounding), evaluated in r' with alternating signs; 2^n from the exponent bits. For t >= 87 the
+// result is 0 (the true value is below 1.7e-38), so no subnormal is ever produced.
+constexpr float kExpC1 = -9.999997072e-01f, kExpC2 = 4.999914952e-01f, kExpC3 = -1.666763620e-01f,
+                kExpC4 = 4.189793026e-02f, kExpC5 = -8.290314642e-03f;
+constexpr float kLn2Hi = 0.693359375f, kLn2Lo = -2.12194440e-4f, kLog2e = 1.44269504088896341f;
+
+inline float exp_neg_f32(float t) {
+  const float tc = t < 87.0f ? t : 87.0f;
+  const float shift = 12582912.0f;  // 1.5 * 2^23: adding it rounds to an integer
+  const float n = (tc * -kLog2e + shift) - shift;
+  float r = tc + n * kLn2Hi;
+  r = r + n * kLn2Lo;
+  float p = kExpC5;
+  p = p * r + kExpC4;
+  p = p * r + kExpC3;
+  p = p * r + kExpC2;
+  p = p * r + kExpC1;
+  p = p * r + 1.0f;
+  const std::int32_t bits = (static_cast<std::int32_t>(n) + 127) * (1 << 23);
+  const float out = p * __builtin_bit_cast(float, bits);
+  return t < 87.0f ? out : 0.0f;
+}
+
+// Two passes (values, then their double sum) so that both loops vectorise.
+double kernel_row_f32(const float* __restrict sx, const float* __restrict sy, const float* __restrict sz, Index n,
+                      float y0, float y1, float y2, float* __restrict k) {
+#pragma omp simd
+  for (Index i = 0; i < n; ++i) {
+    const float d0 = sx[i] - y0, d1 = sy[i] - y1, d2 = sz[i] - y2;
+    k[i] = exp_neg_f32(d0 * d0 + d1 * d1 + d2 * d2);
+  }
+  double sum = 0.0;
+#pragma omp simd reduction(+ : sum)
+  for (Index i = 0; i < n; ++i) sum += static_cast<double>(k[i]);
+  return sum;
+}
+
+template <int NT>
+void accumulate_f32_n(const float* const* kr, Index n, const float* w, double* __restrict p1, double* __restrict px,
+                      double* __restrict py, double* __restrict pz) {
+  const float* k[NT];
+  float wi[NT], w0[NT], w1[NT], w2[NT];
+  for (int j = 0; j < NT; ++j) {
+    k[j] = kr[j];
+    wi[j] = w[j];
+    w0[j] = w[8 + j];
+    w1[j] = w[16 + j];
+    w2[j] = w[24 + j];
+  }
+#pragma omp simd
+  for (Index i = 0; i < n; ++i) {
+    float t1 = 0.0f, tx = 0.0f, ty = 0.0f, tz = 0.0f;
+    for (int j = 0; j < NT; ++j) {
+      const float v = k[j][i];
+      t1 += v * wi[j];
+      tx += v * w0[j];
+      ty += v * w1[j];
+      tz += v * w2[j];
+    }
+    p1[i] += static_cast<double>(t1);
+    px[i] += static_cast<double>(tx);
+    py[i] += static_cast<double>(ty);
+    pz[i] += static_cast<double>(tz);
+  }
+}
+
+void accumulate_f32(int nt, const float* const* kr, Index n, const float* w, double* p1, double* px, double* py,
+                    double* pz) {
+  switch (nt) {
+    case 1: accumulate_f32_n<1>(kr, n, w, p1, px, py, pz); break;
+    case 2: accumulate_f32_n<2>(kr, n, w, p1, px, py, pz); break;
+    case 3: accumulate_f32_n<3>(kr, n, w, p1, px, py, pz); break;
+    case 4: accumulate_f32_n<4>(kr, n, w, p1, px, py, pz); break;
+    case 5: accumulate_f32_n<5>(kr, n, w, p1, px, py, pz); break;
+    case 6: accumulate_f32_n<6>(kr, n, w, p1, px, py, pz); break;
+    case 7: accumulate_f32_n<7>(kr, n, w, p1, px, py, pz); break;
+    default: accumulate_f32_n<8>(kr, n, w, p1, px, py, pz); break;
+  }
+}
+
+void gather_f32(const double* __restrict sx, const double* __restrict sy, const double* __restrict sz, Index b,
+                Index e, double o0, double o1, double o2, double scale, float* __restrict gx, float* __restrict gy,
+                float* __restrict gz) {
+#pragma omp simd
+  for (Index i = b; i < e; ++i) {
+    gx[i - b] = static_cast<float>((sx[i] - o0) * scale);
+    gy[i - b] = static_cast<float>((sy[i] - o1) * scale);
+    gz[i - b] = static_cast<float>((sz[i] - o2) * scale);
+  }
+}
+
+// ---- M-step ------------------------------------------------------------------------------------
+
+// One TI x TJ tile of A^T B: lane-wise partial sums over blocks of 8 rows (vectorised by the
+// compiler for the file's instruction set), then a fixed-order reduction of the lanes.
+template <int TI, int TJ>
+void atb_tile(const double* A, const double* B, Index M, Index p, Index i0, Index j0, double* C) {
+  constexpr int V = 8;
+  const double* a[TI];
+  const double* b[TJ];
+  for (int i = 0; i < TI; ++i) a[i] = A + (i0 + i) * M;
+  for (int j = 0; j < TJ; ++j) b[j] = B + (j0 + j) * M;
+  double acc[TI][TJ][V] = {};
+  Index m = 0;
+  for (; m + V <= M; m += V)
+    for (int i = 0; i < TI; ++i)
+      for (int j = 0; j < TJ; ++j)
+#pragma omp simd
+        for (int v = 0; v < V; ++v) acc[i][j][v] += a[i][m + v] * b[j][m + v];
+  for (int i = 0; i < TI; ++i)
+    for (int j = 0; j < TJ; ++j) {
+      double s = ((acc[i][j][0] + acc[i][j][1]) + (acc[i][j][2] + acc[i][j][3])) +
+                 ((acc[i][j][4] + acc[i][j][5]) + (acc[i][j][6] + acc[i][j][7]));
+      for (Index t = m; t < M; ++t) s += a[i][t] * b[j][t];
+      C[(j0 + j) * p + i0 + i] = s;
+    }
+}
+
+void atb(const double* A, Index p, const double* B, Index q, Index M, bool lower, double* C) {
+  for (Index j0 = 0; j0 < q; j0 += 2) {
+    const bool two = j0 + 1 < q;
+    Index i0 = lower ? (j0 / 4) * 4 : 0;
+    for (; i0 + 4 <= p; i0 += 4) {
+      if (two) atb_tile<4, 2>(A, B, M, p, i0, j0, C);
+      else atb_tile<4, 1>(A, B, M, p, i0, j0, C);
+    }
+    for (; i0 < p; ++i0) {
+      if (two) atb_tile<1, 2>(A, B, M, p, i0, j0, C);
+      else atb_tile<1, 1>(A, B, M, p, i0, j0, C);
+    }
+  }
+}
+
+void ab3(const double* A, Index M, Index r, const double* C, double* __restrict Y) {
+  double* __restrict y0 = Y;
+  double* __restrict y1 = Y + M;
+  double* __restrict y2 = Y + 2 * M;
+  for (Index i = 0; i < M; ++i) y0[i] = y1[i] = y2[i] = 0.0;
+  Index j = 0;
+  for (; j + 4 <= r; j += 4) {
+    const double* __restrict a0 = A + j * M;
+    const double* __restrict a1 = a0 + M;
+    const double* __restrict a2 = a1 + M;
+    const double* __restrict a3 = a2 + M;
+    const double c00 = C[j], c10 = C[j + 1], c20 = C[j + 2], c30 = C[j + 3];
+    const double c01 = C[r + j], c11 = C[r + j + 1], c21 = C[r + j + 2], c31 = C[r + j + 3];
+    const double c02 = C[2 * r + j], c12 = C[2 * r + j + 1], c22 = C[2 * r + j + 2], c32 = C[2 * r + j + 3];
+#pragma omp simd
+    for (Index i = 0; i < M; ++i) {
+      const double v0 = a0[i], v1 = a1[i], v2 = a2[i], v3 = a3[i];
+      y0[i] += (v0 * c00 + v1 * c10) + (v2 * c20 + v3 * c30);
+      y1[i] += (v0 * c01 + v1 * c11) + (v2 * c21 + v3 * c31);
+      y2[i] += (v0 * c02 + v1 * c12) + (v2 * c22 + v3 * c32);
+    }
+  }
+  for (; j < r; ++j) {
+    const double* __restrict a0 = A + j * M;
+    const double c0 = C[j], c1 = C[r + j], c2 = C[2 * r + j];
+#pragma omp simd
+    for (Index i = 0; i < M; ++i) {
+      y0[i] += a0[i] * c0;
+      y1[i] += a0[i] * c1;
+      y2[i] += a0[i] * c2;
+    }
+  }
+}

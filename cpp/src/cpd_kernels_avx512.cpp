@@ -1,5 +1,6 @@
 // The CPD kernels built with AVX-512F (this file alone gets -mavx512f -mfma); used only when the
-// CPU reports it. Same arithmetic as the generic exp_nonpositive, eight lanes at a time.
+// CPU reports it. Same arithmetic as the generic exp_nonpositive, eight lanes at a time (sixteen in
+// float32).
 #if defined(__x86_64__) && defined(__GNUC__)
 #include <immintrin.h>
 
@@ -69,6 +70,65 @@ double kernel_row_simd(const double* __restrict sx, const double* __restrict sy,
   }
   alignas(64) double lanes[8];
   _mm512_store_pd(lanes, acc);
+  return ((lanes[0] + lanes[1]) + (lanes[2] + lanes[3])) + ((lanes[4] + lanes[5]) + (lanes[6] + lanes[7]));
+}
+
+namespace {
+// exp_neg_f32 of cpd_kernels.inc, sixteen lanes: round with roundscale, scale with a zero-masked
+// scalef (lanes with t >= 87 give 0, as in the portable code, without clamping t first).
+inline __m512 exp_neg16(__m512 t) {
+  const __mmask16 keep = _mm512_cmp_ps_mask(t, _mm512_set1_ps(87.0f), _CMP_LT_OQ);
+  const __m512 n = _mm512_roundscale_ps(_mm512_mul_ps(t, _mm512_set1_ps(-kLog2e)),
+                                        _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+  __m512 r = _mm512_fmadd_ps(n, _mm512_set1_ps(kLn2Hi), t);
+  r = _mm512_fmadd_ps(n, _mm512_set1_ps(kLn2Lo), r);
+  __m512 p = _mm512_set1_ps(kExpC5);
+  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(kExpC4));
+  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(kExpC3));
+  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(kExpC2));
+  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(kExpC1));
+  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f));
+  return _mm512_maskz_scalef_ps(keep, p, n);
+}
+
+inline __m512 sqdist16(__m512 x, __m512 y, __m512 z, __m512 Y0, __m512 Y1, __m512 Y2) {
+  const __m512 d0 = _mm512_sub_ps(x, Y0), d1 = _mm512_sub_ps(y, Y1), d2 = _mm512_sub_ps(z, Y2);
+  return _mm512_fmadd_ps(d2, d2, _mm512_fmadd_ps(d1, d1, _mm512_mul_ps(d0, d0)));
+}
+
+// The sixteen floats of v added to two double accumulators.
+inline void add_to_double(__m512 v, __m512d& lo, __m512d& hi) {
+  lo = _mm512_add_pd(lo, _mm512_cvtps_pd(_mm512_castps512_ps256(v)));
+  hi = _mm512_add_pd(hi, _mm512_cvtps_pd(_mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd(v), 1))));
+}
+}  // namespace
+
+double kernel_row_f32_simd(const float* __restrict sx, const float* __restrict sy, const float* __restrict sz,
+                           Index n, float y0, float y1, float y2, float* __restrict k) {
+  const __m512 Y0 = _mm512_set1_ps(y0), Y1 = _mm512_set1_ps(y1), Y2 = _mm512_set1_ps(y2);
+  __m512d lo = _mm512_setzero_pd(), hi = _mm512_setzero_pd();
+  Index i = 0;
+  // Two independent vectors per step hide the polynomial's latency; their sum is one float32
+  // addition per lane before it goes to the double accumulators.
+  for (; i + 32 <= n; i += 32) {
+    const __m512 va =
+        exp_neg16(sqdist16(_mm512_loadu_ps(sx + i), _mm512_loadu_ps(sy + i), _mm512_loadu_ps(sz + i), Y0, Y1, Y2));
+    const __m512 vb = exp_neg16(
+        sqdist16(_mm512_loadu_ps(sx + i + 16), _mm512_loadu_ps(sy + i + 16), _mm512_loadu_ps(sz + i + 16), Y0, Y1, Y2));
+    _mm512_storeu_ps(k + i, va);
+    _mm512_storeu_ps(k + i + 16, vb);
+    add_to_double(_mm512_add_ps(va, vb), lo, hi);
+  }
+  for (; i < n; i += 16) {  // masked tail: lanes past n contribute nothing
+    const __mmask16 m = n - i >= 16 ? static_cast<__mmask16>(0xFFFF) : static_cast<__mmask16>((1u << (n - i)) - 1u);
+    const __m512 v = _mm512_maskz_mov_ps(
+        m, exp_neg16(sqdist16(_mm512_maskz_loadu_ps(m, sx + i), _mm512_maskz_loadu_ps(m, sy + i),
+                              _mm512_maskz_loadu_ps(m, sz + i), Y0, Y1, Y2)));
+    _mm512_mask_storeu_ps(k + i, m, v);
+    add_to_double(v, lo, hi);
+  }
+  alignas(64) double lanes[8];
+  _mm512_store_pd(lanes, _mm512_add_pd(lo, hi));
   return ((lanes[0] + lanes[1]) + (lanes[2] + lanes[3])) + ((lanes[4] + lanes[5]) + (lanes[6] + lanes[7]));
 }
 

@@ -21,9 +21,15 @@
 #include <stdexcept>
 
 
+#include <cstdio>
+#include <cstdlib>
 namespace graspxfer {
 namespace cpd {
 namespace {
+double g_t[8]; int g_n[8];
+#include <ctime>
+inline double tcpu(){timespec ts; clock_gettime(CLOCK_THREAD_CPUTIME_ID,&ts); return ts.tv_sec+1e-9*ts.tv_nsec;}
+struct Tm{int k;double t=tcpu();~Tm(){g_t[k]+=tcpu()-t;g_n[k]++;}};
 
 using Eigen::Index;
 using Eigen::MatrixXd;
@@ -90,7 +96,12 @@ struct EStepOutput {
 class EStepEngine {
  public:
   EStepEngine(const Cloud& target, Index M, const Options& o)
-      : N_(target.rows()), M_(M), mode_(o.estep), tau_(-std::log(o.truncation)) {
+      : N_(target.rows()),
+        M_(M),
+        mode_(o.estep),
+        single_(o.precision == Precision::Single),
+        group_(single_ ? 8 : 4),
+        tau_(-std::log(o.truncation)) {
     threads_ = o.num_threads > 0 ? o.num_threads : omp_get_max_threads();
     ty_[0] = target.col(0);
     ty_[1] = target.col(1);
@@ -98,7 +109,7 @@ class EStepEngine {
     chunks_ = static_cast<int>(std::clamp<Index>(N_ / 256, 1, 32));
     acc_.resize(static_cast<std::size_t>(chunks_) * 4 * static_cast<std::size_t>(M_));
     sumlog_.resize(static_cast<std::size_t>(chunks_));
-    kbuf_.resize(static_cast<std::size_t>(threads_));
+    buf_.resize(static_cast<std::size_t>(threads_));
   }
 
   void run(const Cloud& TX, double sigma2, double w, EStepOutput& out) {
@@ -107,76 +118,36 @@ class EStepEngine {
     const double r = std::sqrt(2.0 * sigma2 * tau_);
     const Eigen::RowVector3d lo = TX.colwise().minCoeff(), hi = TX.colwise().maxCoeff();
     const double extent = (hi - lo).maxCoeff();
-    bool truncate = mode_ == EStep::Truncated || (mode_ == EStep::Auto && 3.0 * r < extent);
-    if (truncate) build_grid(TX, lo, r);
-    else {
+    const bool truncate = mode_ == EStep::Truncated || (mode_ == EStep::Auto && 3.0 * r < extent);
+    if (truncate) {
+      build_grid(TX, lo, r);
+    } else {
       order_.resize(0);
       for (int d = 0; d < 3; ++d) sx_[d] = TX.col(d);
+      if (single_) {
+        // float32 coordinates relative to the cloud's centre keep their rounding relative to its size.
+        origin_ = TX.colwise().mean();
+        const double scale = std::sqrt(inv2s2);
+        for (int d = 0; d < 3; ++d) {
+          sf_[d].resize(static_cast<std::size_t>(M_));
+          for (Index i = 0; i < M_; ++i)
+            sf_[d][static_cast<std::size_t>(i)] = static_cast<float>((TX(i, d) - origin_[d]) * scale);
+        }
+      }
     }
     group_targets(truncate);
     out.truncated = truncate;
     out.Pt1.resize(N_);
-    const Index M = M_;
-    const double eps = std::numeric_limits<double>::epsilon();
     const detail::Kernels& kern = detail::kernels();
 
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads_) if (threads_ > 1)
     for (int ch = 0; ch < chunks_; ++ch) {
-      std::vector<double>& kb = kbuf_[static_cast<std::size_t>(omp_get_thread_num())];
-      if (kb.size() < static_cast<std::size_t>(4 * M)) kb.resize(static_cast<std::size_t>(4 * M));
-      double* a = acc_.data() + static_cast<std::size_t>(ch) * 4 * static_cast<std::size_t>(M);
-      std::fill(a, a + 4 * M, 0.0);
-      double* p1 = a;
-      double* px = a + M;
-      double* py = a + 2 * M;
-      double* pz = a + 3 * M;
-      double sumlog = 0.0;
-      Index ranges[9][2];
-      const Index g0 = chunk_groups_[static_cast<std::size_t>(ch)], g1 = chunk_groups_[static_cast<std::size_t>(ch + 1)];
-      for (Index g = g0; g < g1; ++g) {
-        // Up to four targets of one grid cell: they share the neighbour ranges.
-        const Index t0 = group_start_[static_cast<std::size_t>(g)], t1 = group_start_[static_cast<std::size_t>(g + 1)];
-        int nr = 1;
-        if (truncate) {
-          const Index n = torder_[static_cast<std::size_t>(t0)];
-          nr = neighbour_ranges(ty_[0][n], ty_[1][n], ty_[2][n], ranges);
-        } else {
-          ranges[0][0] = 0;
-          ranges[0][1] = M;
-        }
-        double inv[4] = {0, 0, 0, 0}, a0[4] = {0, 0, 0, 0}, a1[4] = {0, 0, 0, 0}, a2[4] = {0, 0, 0, 0};
-        const double* krow[4];
-        for (Index q = 0; q < 4; ++q) krow[q] = kb.data();
-        for (Index t = t0; t < t1; ++t) {
-          const Index q = t - t0;
-          const Index n = torder_[static_cast<std::size_t>(t)];
-          const double y0 = ty_[0][n], y1 = ty_[1][n], y2 = ty_[2][n];
-          double* kq = kb.data() + q * M;
-          double s = 0.0;
-          Index off = 0;
-          for (int j = 0; j < nr; ++j) {
-            s += kern.row(sx_[0].data(), sx_[1].data(), sx_[2].data(), ranges[j][0], ranges[j][1], y0, y1, y2, inv2s2,
-                          kq + off);
-            off += ranges[j][1] - ranges[j][0];
-          }
-          const double den = (s == 0.0 ? eps : s) + c;
-          inv[q] = 1.0 / den;
-          a0[q] = y0 * inv[q];
-          a1[q] = y1 * inv[q];
-          a2[q] = y2 * inv[q];
-          out.Pt1[n] = s * inv[q];
-          sumlog += std::log(den);
-          krow[q] = kq;
-        }
-        Index off = 0;
-        for (int j = 0; j < nr; ++j) {
-          kern.accumulate4(krow, off, ranges[j][0], ranges[j][1], inv, a0, a1, a2, p1, px, py, pz);
-          off += ranges[j][1] - ranges[j][0];
-        }
-      }
-      sumlog_[static_cast<std::size_t>(ch)] = sumlog;
+      Buffers& b = buf_[static_cast<std::size_t>(omp_get_thread_num())];
+      if (single_) chunk_single(ch, truncate, inv2s2, c, kern, b, out);
+      else chunk_double(ch, truncate, inv2s2, c, kern, b, out);
     }
 
+    const Index M = M_;
     out.P1.resize(M);
     out.PX.resize(M, 3);
     const bool permuted = truncate;
@@ -199,6 +170,158 @@ class EStepEngine {
   }
 
  private:
+  struct Buffers {
+    std::vector<double> kd;  // double kernel rows, group_ x M
+    std::vector<float> kf;   // float32 kernel rows, group_ x M
+    std::vector<float> g;    // gathered float32 sources, 3 x M
+  };
+
+  // The chunk's accumulators P1, PX (x, y, z), zeroed.
+  double* chunk_accumulators(int ch) {
+    double* a = acc_.data() + static_cast<std::size_t>(ch) * 4 * static_cast<std::size_t>(M_);
+    std::fill(a, a + 4 * M_, 0.0);
+    return a;
+  }
+
+  void chunk_double(int ch, bool truncate, double inv2s2, double c, const detail::Kernels& kern, Buffers& buf,
+                    EStepOutput& out) {
+    const Index M = M_;
+    const double eps = std::numeric_limits<double>::epsilon();
+    std::vector<double>& kb = buf.kd;
+    if (kb.size() < static_cast<std::size_t>(4 * M)) kb.resize(static_cast<std::size_t>(4 * M));
+    double* a = chunk_accumulators(ch);
+    double* p1 = a;
+    double* px = a + M;
+    double* py = a + 2 * M;
+    double* pz = a + 3 * M;
+    double sumlog = 0.0;
+    Index ranges[9][2];
+    const Index g0 = chunk_groups_[static_cast<std::size_t>(ch)], g1 = chunk_groups_[static_cast<std::size_t>(ch + 1)];
+    for (Index g = g0; g < g1; ++g) {
+      // Up to four targets of one grid cell: they share the neighbour ranges.
+      const Index t0 = group_start_[static_cast<std::size_t>(g)], t1 = group_start_[static_cast<std::size_t>(g + 1)];
+      int nr = 1;
+      if (truncate) {
+        const Index n = torder_[static_cast<std::size_t>(t0)];
+        nr = neighbour_ranges(ty_[0][n], ty_[1][n], ty_[2][n], ranges);
+      } else {
+        ranges[0][0] = 0;
+        ranges[0][1] = M;
+      }
+      double inv[4] = {0, 0, 0, 0}, a0[4] = {0, 0, 0, 0}, a1[4] = {0, 0, 0, 0}, a2[4] = {0, 0, 0, 0};
+      const double* krow[4];
+      for (Index q = 0; q < 4; ++q) krow[q] = kb.data();
+      for (Index t = t0; t < t1; ++t) {
+        const Index q = t - t0;
+        const Index n = torder_[static_cast<std::size_t>(t)];
+        const double y0 = ty_[0][n], y1 = ty_[1][n], y2 = ty_[2][n];
+        double* kq = kb.data() + q * M;
+        double s = 0.0;
+        Index off = 0;
+        for (int j = 0; j < nr; ++j) {
+          s += kern.row(sx_[0].data(), sx_[1].data(), sx_[2].data(), ranges[j][0], ranges[j][1], y0, y1, y2, inv2s2,
+                        kq + off);
+          off += ranges[j][1] - ranges[j][0];
+        }
+        const double den = (s == 0.0 ? eps : s) + c;
+        inv[q] = 1.0 / den;
+        a0[q] = y0 * inv[q];
+        a1[q] = y1 * inv[q];
+        a2[q] = y2 * inv[q];
+        out.Pt1[n] = s * inv[q];
+        sumlog += std::log(den);
+        krow[q] = kq;
+      }
+      Index off = 0;
+      for (int j = 0; j < nr; ++j) {
+        kern.accumulate4(krow, off, ranges[j][0], ranges[j][1], inv, a0, a1, a2, p1, px, py, pz);
+        off += ranges[j][1] - ranges[j][0];
+      }
+    }
+    sumlog_[static_cast<std::size_t>(ch)] = sumlog;
+  }
+
+  // float32 kernel values, double sums. Truncated mode gathers the neighbour sources of a group
+  // once, relative to the centre of the group's cell, so every target needs one long kernel row
+  // and the float32 coordinates are rounded relative to the cell size, not the cloud's.
+  void chunk_single(int ch, bool truncate, double inv2s2, double c, const detail::Kernels& kern, Buffers& buf,
+                    EStepOutput& out) {
+    const Index M = M_;
+    const double eps = std::numeric_limits<double>::epsilon();
+    if (buf.kf.size() < static_cast<std::size_t>(8 * M)) buf.kf.resize(static_cast<std::size_t>(8 * M));
+    if (truncate && buf.g.size() < static_cast<std::size_t>(3 * M)) buf.g.resize(static_cast<std::size_t>(3 * M));
+    double* a = chunk_accumulators(ch);
+    double* p1 = a;
+    double* px = a + M;
+    double* py = a + 2 * M;
+    double* pz = a + 3 * M;
+    const double scale = std::sqrt(inv2s2);  // float32 coordinates in units of sqrt(2) sigma
+    double sumlog = 0.0;
+    Index ranges[9][2];
+    const Index g0 = chunk_groups_[static_cast<std::size_t>(ch)], g1 = chunk_groups_[static_cast<std::size_t>(ch + 1)];
+    for (Index g = g0; g < g1; ++g) {
+      const Index t0 = group_start_[static_cast<std::size_t>(g)], t1 = group_start_[static_cast<std::size_t>(g + 1)];
+      int nr = 1;
+      Index L = M;
+      const float *gx = nullptr, *gy = nullptr, *gz = nullptr;
+      double o[3];
+      if (truncate) {
+        const Index n = torder_[static_cast<std::size_t>(t0)];
+        const double y[3] = {ty_[0][n], ty_[1][n], ty_[2][n]};
+        nr = neighbour_ranges(y[0], y[1], y[2], ranges);
+        for (int d = 0; d < 3; ++d) o[d] = lo_[d] + (std::floor((y[d] - lo_[d]) / h_) + 0.5) * h_;
+        float* g = buf.g.data();
+        L = 0;
+        for (int j = 0; j < nr; ++j) {
+          kern.gather_f32(sx_[0].data(), sx_[1].data(), sx_[2].data(), ranges[j][0], ranges[j][1], o[0], o[1], o[2],
+                          scale, g + L, g + M + L, g + 2 * M + L);
+          L += ranges[j][1] - ranges[j][0];
+        }
+        gx = g;
+        gy = g + M;
+        gz = g + 2 * M;
+      } else {
+        ranges[0][0] = 0;
+        ranges[0][1] = M;
+        for (int d = 0; d < 3; ++d) o[d] = origin_[d];
+        gx = sf_[0].data();
+        gy = sf_[1].data();
+        gz = sf_[2].data();
+      }
+      float wts[32] = {};
+      const float* krow[8];
+      for (Index t = t0; t < t1; ++t) {
+        const Index q = t - t0;
+        const Index n = torder_[static_cast<std::size_t>(t)];
+        const double y0 = ty_[0][n], y1 = ty_[1][n], y2 = ty_[2][n];
+        float* kq = buf.kf.data() + q * M;
+        const double s = L > 0 ? kern.row_f32(gx, gy, gz, L, static_cast<float>((y0 - o[0]) * scale),
+                                              static_cast<float>((y1 - o[1]) * scale),
+                                              static_cast<float>((y2 - o[2]) * scale), kq)
+                               : 0.0;
+        const double den = (s == 0.0 ? eps : s) + c;
+        const double inv = 1.0 / den;
+        wts[q] = static_cast<float>(inv);
+        wts[8 + q] = static_cast<float>(y0 * inv);
+        wts[16 + q] = static_cast<float>(y1 * inv);
+        wts[24 + q] = static_cast<float>(y2 * inv);
+        out.Pt1[n] = s * inv;
+        sumlog += std::log(den);
+        krow[q] = kq;
+      }
+      const int nt = static_cast<int>(t1 - t0);
+      Index off = 0;
+      for (int j = 0; j < nr; ++j) {
+        const Index b = ranges[j][0], len = ranges[j][1] - ranges[j][0];
+        const float* kr[8];
+        for (int q = 0; q < nt; ++q) kr[q] = krow[q] + off;
+        kern.accumulate_f32(nt, kr, len, wts, p1 + b, px + b, py + b, pz + b);
+        off += len;
+      }
+    }
+    sumlog_[static_cast<std::size_t>(ch)] = sumlog;
+  }
+
   void build_grid(const Cloud& TX, const Eigen::RowVector3d& lo, double r) {
     const Eigen::RowVector3d ext = TX.colwise().maxCoeff() - lo;
     double h = std::max(r, 1e-300);
@@ -235,7 +358,7 @@ class EStepEngine {
   }
 
   // Orders the targets so that those of one grid cell are adjacent (truncated mode), and splits
-  // them into groups of at most four that share neighbour ranges, then into the fixed chunks.
+  // them into groups of at most group_ that share neighbour ranges, then into the fixed chunks.
   void group_targets(bool truncate) {
     torder_.resize(static_cast<std::size_t>(N_));
     std::vector<Index> key(static_cast<std::size_t>(N_), 0);
@@ -254,7 +377,7 @@ class EStepEngine {
         group_start_.push_back(t);
         const Index k = key[static_cast<std::size_t>(torder_[static_cast<std::size_t>(t)])];
         Index u = t + 1;
-        while (u < t1 && u - t < 4 && key[static_cast<std::size_t>(torder_[static_cast<std::size_t>(u)])] == k) ++u;
+        while (u < t1 && u - t < group_ && key[static_cast<std::size_t>(torder_[static_cast<std::size_t>(u)])] == k) ++u;
         t = u;
       }
     }
@@ -301,12 +424,16 @@ class EStepEngine {
 
   Index N_, M_;
   EStep mode_;
+  bool single_;
+  Index group_;
   double tau_;
   int threads_ = 1;
   int chunks_ = 1;
   VectorXd ty_[3], sx_[3];
+  std::vector<float> sf_[3];  // single precision, untruncated: sources relative to origin_
+  Eigen::RowVector3d origin_ = Eigen::RowVector3d::Zero();
   std::vector<double> acc_, sumlog_;
-  std::vector<std::vector<double>> kbuf_;
+  std::vector<Buffers> buf_;
   // grid
   double h_ = 1.0;
   Eigen::RowVector3d lo_;
@@ -343,12 +470,13 @@ void run_em(const Cloud& X, const Cloud& Y, const Options& o, Model& model, Clou
   res.converged = false;
   res.objective.clear();
   while (res.iterations < o.max_iterations) {
-    engine.run(TX, sigma2, o.w, e);
+    { double te=tcpu(); engine.run(TX, sigma2, o.w, e); g_t[e.truncated?6:5]+=tcpu()-te; }
+    g_n[e.truncated?1:0]++;
     const double objective = -e.sum_log_den + 1.5 * N * std::log(sigma2) + model.penalty();
     res.objective.push_back(objective);
     if (!(e.Np > 0.0)) break;  // every target is an outlier: nothing to fit
-    model.mstep(e, sigma2, TX);
-    double s2 = update_sigma2(Y, TX, e);
+    { Tm tm{2}; model.mstep(e, sigma2, TX); }
+    double s2; { Tm tm{3}; s2 = update_sigma2(Y, TX, e); }
     ++res.iterations;
     bool floor_hit = false;
     if (!(s2 > 0.0) || !std::isfinite(s2)) {
@@ -466,6 +594,9 @@ struct NonrigidModel {
   MatrixXd Q;        // low-rank mode
   VectorXd lambda;
   Cloud W, GW;
+  // low-rank M-step work space, column-major for the kernels
+  MatrixXd PQ, K;
+  Eigen::MatrixX3d Fc, Wc, T, QtF;
   NonrigidModel(const Cloud& X_, const NonrigidOptions& o_) : X(X_), o(o_), dense(!o_.low_rank) {
     const Index M = X.rows();
     W = Cloud::Zero(M, 3);
@@ -482,7 +613,8 @@ struct NonrigidModel {
   double penalty() const { return 0.5 * o.lambda * (W.array() * GW.array()).sum(); }
   void mstep(const EStepOutput& e, double sigma2, Cloud& TX) {
     const double a = o.lambda * sigma2;
-    const MatrixXd F = e.PX - (X.array().colwise() * e.P1.array()).matrix();
+    Fc = e.PX - (X.array().colwise() * e.P1.array()).matrix();
+    const Eigen::MatrixX3d& F = Fc;
     if (dense) {
       MatrixXd A = e.P1.asDiagonal() * G;
       A.diagonal().array() += a;
@@ -491,16 +623,25 @@ struct NonrigidModel {
     } else {
       // (dP G + a I)^{-1} F with G = Q L Q^T (Woodbury):
       //   W = (F - dP Q (a L^{-1} + Q^T dP Q)^{-1} Q^T F) / a
-      const MatrixXd PQ = e.P1.asDiagonal() * Q;
-      // K = Q^T diag(P1) Q as a symmetric rank-k update: half the flops of the general product.
-      const MatrixXd SQ = e.P1.cwiseSqrt().asDiagonal() * Q;
-      MatrixXd K = MatrixXd::Zero(Q.cols(), Q.cols());
-      K.selfadjointView<Eigen::Lower>().rankUpdate(SQ.transpose());
-      K.triangularView<Eigen::StrictlyUpper>() = K.transpose();
+      // The O(M rank^2) and O(M rank) products run in the ISA-specific kernels (raw pointers,
+      // column-major), the rank x rank solve in Eigen.
+      const detail::Kernels& kern = detail::kernels();
+      const Index M = X.rows(), r = Q.cols();
+      PQ = e.P1.asDiagonal() * Q;
+      K.setZero(r, r);
+      kern.atb(PQ.data(), r, Q.data(), r, M, true, K.data());  // lower triangle of Q^T dP Q
       K.diagonal().array() += a / lambda.array();
-      const MatrixXd inner = K.ldlt().solve(Q.transpose() * F);
-      W = (F - PQ * inner) / a;
-      GW = Q * (lambda.asDiagonal() * (Q.transpose() * W));
+      QtF.resize(r, 3);
+      kern.atb(Q.data(), r, Fc.data(), 3, M, false, QtF.data());
+      const Eigen::MatrixX3d inner = K.ldlt().solve(QtF);  // ldlt() reads the lower triangle
+      T.resize(M, 3);
+      kern.ab3(Q.data(), M, r, inner.data(), T.data());
+      Wc = (Fc - (T.array().colwise() * e.P1.array()).matrix()) / a;
+      kern.atb(Q.data(), r, Wc.data(), 3, M, false, QtF.data());
+      QtF = lambda.asDiagonal() * QtF;
+      kern.ab3(Q.data(), M, r, QtF.data(), T.data());
+      W = Wc;
+      GW = T;
     }
     TX = X + GW;
   }
@@ -519,6 +660,8 @@ void report_in_caller_units(Result& res, const Cloud& TX, double sigma2, const N
 }
 
 }  // namespace
+
+const char* kernel_isa() { return detail::kernels().isa; }
 
 Eigen::Matrix4d RigidResult::matrix() const {
   Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
@@ -594,11 +737,15 @@ NonrigidResult nonrigid(const CloudRef& source, const CloudRef& target, const No
     nt = normalization_of(target);
   }
   const Cloud X = apply(source, ns), Y = apply(target, nt);
+  std::fill(g_t,g_t+8,0.0); std::fill(g_n,g_n+8,0);
+  double tk=tcpu();
   NonrigidModel model(X, options);
+  g_t[4]=tcpu()-tk;
   NonrigidResult res;
   Cloud TX;
   double sigma2 = 0.0;
   run_em(X, Y, options, model, TX, res, sigma2);
+  if(std::getenv("GX_PROF")) std::fprintf(stderr,"PROF setup %.4f exact %.4f (%d its) trunc %.4f (%d its) mstep %.4f s2 %.4f rank %d\n",g_t[4],g_t[5],g_n[0],g_t[6],g_n[1],g_t[2],g_t[3],(int)model.lambda.size());
   res.coefficients = model.W;
   res.rank = model.dense ? static_cast<int>(X.rows()) : static_cast<int>(model.lambda.size());
   if (!model.dense) res.eigenvalues.assign(model.lambda.data(), model.lambda.data() + model.lambda.size());

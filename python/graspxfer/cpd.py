@@ -6,6 +6,6 @@
 """
 from __future__ import annotations
 
-from ._core.cpd import AffineResult, NonrigidResult, Result, RigidResult, affine, nonrigid, rigid
+from ._core.cpd import AffineResult, NonrigidResult, Result, RigidResult, affine, kernel_isa, nonrigid, rigid
 
-__all__ = ["AffineResult", "NonrigidResult", "Result", "RigidResult", "affine", "nonrigid", "rigid"]
+__all__ = ["AffineResult", "NonrigidResult", "Result", "RigidResult", "affine", "kernel_isa", "nonrigid", "rigid"]

@@ -55,6 +55,7 @@ TEST(Rigid, RecoversSimilarityToMachinePrecision) {
   cpd::RigidOptions o;
   o.tol = 1e-12;
   o.max_iterations = 500;
+  o.precision = cpd::Precision::Double;  // machine precision needs float64 kernel values
   const auto res = cpd::rigid(X, Y, o);
   EXPECT_NEAR(res.scale, s, 1e-9);
   EXPECT_LT((res.rotation - R).cwiseAbs().maxCoeff(), 1e-9);
@@ -72,6 +73,7 @@ TEST(Rigid, WithoutScaleKeepsUnitScale) {
   o.scale = false;
   o.tol = 1e-12;
   o.max_iterations = 500;
+  o.precision = cpd::Precision::Double;
   const auto res = cpd::rigid(X, Y, o);
   EXPECT_DOUBLE_EQ(res.scale, 1.0);
   EXPECT_LT((res.rotation - R).cwiseAbs().maxCoeff(), 1e-9);
@@ -138,6 +140,7 @@ TEST(Nonrigid, TruncatedMatchesExactEStep) {
   const Cloud X = mug(800, 8);
   const Cloud Y = bend(mug(900, 9));
   cpd::NonrigidOptions o;
+  o.precision = cpd::Precision::Double;
   o.estep = cpd::EStep::Exact;
   const auto exact = cpd::nonrigid(X, Y, o);
   o.estep = cpd::EStep::Truncated;

@@ -44,7 +44,7 @@ def test_rigid_recovers_similarity():
     X = mug(400, 1)
     R, s, t = rot(0.4, -0.3, 1.2), 0.8, np.array([0.2, -0.1, 0.05])
     Y = s * X @ R.T + t
-    res = cpd.rigid(X, Y, tol=1e-12, max_iterations=500)
+    res = cpd.rigid(X, Y, tol=1e-12, max_iterations=500, precision="double")
     assert res.scale == pytest.approx(s, abs=1e-9)
     np.testing.assert_allclose(res.rotation, R, atol=1e-9)
     np.testing.assert_allclose(res.translation, t, atol=1e-9)
@@ -59,7 +59,7 @@ def test_affine_recovers_known_affine():
     X = mug(400, 2)
     B = np.array([[1.2, 0.1, 0.0], [-0.05, 0.9, 0.1], [0.02, 0.0, 1.1]])
     t = np.array([0.02, 0.03, -0.01])
-    res = cpd.affine(X, X @ B.T + t, tol=1e-12, max_iterations=1000)
+    res = cpd.affine(X, X @ B.T + t, tol=1e-12, max_iterations=1000, precision="double")
     np.testing.assert_allclose(res.B, B, atol=1e-7)
     np.testing.assert_allclose(res.translation, t, atol=1e-8)
 
@@ -72,7 +72,7 @@ def test_nonrigid_reproduces_pycpd(w):
     ref = pycpd.DeformableRegistration(X=Y, Y=X, alpha=50.0, beta=2.0, w=w, tolerance=1e-3, max_iterations=100)
     ty, _ = ref.register()
     res = cpd.nonrigid(X, Y, beta=2.0, lam=50.0, w=w, normalize=False, low_rank=False, estep="exact",
-                       stop="sigma2", tol=1e-3, max_iterations=100)
+                       precision="double", stop="sigma2", tol=1e-3, max_iterations=100)
     assert res.iterations == ref.iteration
     scale = np.abs(ty).max()
     assert np.abs(res.warped - ty).max() <= 1e-6 * scale

@@ -24,6 +24,8 @@ namespace cpd {
 
 /// How the E-step evaluates the Gaussian mixture.
 enum class EStep { Auto, Exact, Truncated };
+/// Arithmetic of the E-step's kernel values (see the header comment for the error bound).
+enum class Precision { Double, Single };
 /// When EM stops: relative change of the objective (negative log-likelihood, Myronenko's rule),
 /// or absolute change of sigma^2 (pycpd's rule, in the units EM runs in).
 enum class Stop { Objective, Sigma2 };
@@ -39,6 +41,7 @@ struct Options {
   int num_threads = 0;         ///< E-step threads; 0 = OpenMP's default
   EStep estep = EStep::Auto;   ///< E-step mode
   double truncation = 1e-10;   ///< truncated E-step: kernel values below this are skipped
+  Precision precision = Precision::Single;  ///< E-step kernel values in float32 (sums in double) or float64
 };
 
 struct RigidOptions : Options {
@@ -89,6 +92,9 @@ struct NonrigidResult : Result {
   int rank = 0;                        ///< rank of the kernel factor (M when dense)
   std::vector<double> eigenvalues;     ///< kernel eigenvalues kept, largest first (low-rank mode)
 };
+
+/// The instruction set of the E-step and M-step kernels picked for this CPU: "avx512", "avx2" or "generic".
+const char* kernel_isa();
 
 /// Rigid CPD (rotation, translation, optional uniform scale).
 RigidResult rigid(const CloudRef& source, const CloudRef& target, const RigidOptions& options = {});
