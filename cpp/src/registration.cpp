@@ -21,15 +21,9 @@
 #include <stdexcept>
 
 
-#include <cstdio>
-#include <cstdlib>
 namespace graspxfer {
 namespace cpd {
 namespace {
-double g_t[8]; int g_n[8];
-#include <ctime>
-inline double tcpu(){timespec ts; clock_gettime(CLOCK_THREAD_CPUTIME_ID,&ts); return ts.tv_sec+1e-9*ts.tv_nsec;}
-struct Tm{int k;double t=tcpu();~Tm(){g_t[k]+=tcpu()-t;g_n[k]++;}};
 
 using Eigen::Index;
 using Eigen::MatrixXd;
@@ -470,13 +464,12 @@ void run_em(const Cloud& X, const Cloud& Y, const Options& o, Model& model, Clou
   res.converged = false;
   res.objective.clear();
   while (res.iterations < o.max_iterations) {
-    { double te=tcpu(); engine.run(TX, sigma2, o.w, e); g_t[e.truncated?6:5]+=tcpu()-te; }
-    g_n[e.truncated?1:0]++;
+    engine.run(TX, sigma2, o.w, e);
     const double objective = -e.sum_log_den + 1.5 * N * std::log(sigma2) + model.penalty();
     res.objective.push_back(objective);
     if (!(e.Np > 0.0)) break;  // every target is an outlier: nothing to fit
-    { Tm tm{2}; model.mstep(e, sigma2, TX); }
-    double s2; { Tm tm{3}; s2 = update_sigma2(Y, TX, e); }
+    model.mstep(e, sigma2, TX);
+    double s2 = update_sigma2(Y, TX, e);
     ++res.iterations;
     bool floor_hit = false;
     if (!(s2 > 0.0) || !std::isfinite(s2)) {
@@ -737,15 +730,11 @@ NonrigidResult nonrigid(const CloudRef& source, const CloudRef& target, const No
     nt = normalization_of(target);
   }
   const Cloud X = apply(source, ns), Y = apply(target, nt);
-  std::fill(g_t,g_t+8,0.0); std::fill(g_n,g_n+8,0);
-  double tk=tcpu();
   NonrigidModel model(X, options);
-  g_t[4]=tcpu()-tk;
   NonrigidResult res;
   Cloud TX;
   double sigma2 = 0.0;
   run_em(X, Y, options, model, TX, res, sigma2);
-  if(std::getenv("GX_PROF")) std::fprintf(stderr,"PROF setup %.4f exact %.4f (%d its) trunc %.4f (%d its) mstep %.4f s2 %.4f rank %d\n",g_t[4],g_t[5],g_n[0],g_t[6],g_n[1],g_t[2],g_t[3],(int)model.lambda.size());
   res.coefficients = model.W;
   res.rank = model.dense ? static_cast<int>(X.rows()) : static_cast<int>(model.lambda.size());
   if (!model.dense) res.eigenvalues.assign(model.lambda.data(), model.lambda.data() + model.lambda.size());
