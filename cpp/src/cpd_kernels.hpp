@@ -33,9 +33,9 @@ struct Kernels {
                      double o2, double scale, float* gx, float* gy, float* gz);
 
   // ---- M-step (column-major matrices, leading dimension = rows) ----------------------------
-  /// C (p x q) = A^T B for A (M x p), B (M x q); lower: only the entries C(i, j) with i >= j are
-  /// guaranteed (a few above the diagonal may be written too).
-  void (*atb)(const double* A, Index p, const double* B, Index q, Index M, bool lower, double* C);
+  /// C (p x q) = A^T diag(w) B for A (M x p), B (M x q), w (M; nullptr = ones); lower: only the
+  /// entries C(i, j) with i >= j are guaranteed (a few above the diagonal may be written too).
+  void (*atb)(const double* A, const double* w, Index p, const double* B, Index q, Index M, bool lower, double* C);
   /// Y (M x 3) = A C for A (M x r), C (r x 3).
   void (*ab3)(const double* A, Index M, Index r, const double* C, double* Y);
 

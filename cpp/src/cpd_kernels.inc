@@ -167,10 +167,10 @@ void gather_f32(const double* __restrict sx, const double* __restrict sy, const 
 
 // ---- M-step ------------------------------------------------------------------------------------
 
-// One TI x TJ tile of A^T B: lane-wise partial sums over blocks of 8 rows (vectorised by the
-// compiler for the file's instruction set), then a fixed-order reduction of the lanes.
+// One TI x TJ tile of A^T diag(w) B: lane-wise partial sums over blocks of 8 rows, then a
+// fixed-order reduction of the lanes.
 template <int TI, int TJ>
-void atb_tile(const double* A, const double* B, Index M, Index p, Index i0, Index j0, double* C) {
+void atb_tile(const double* A, const double* w, const double* B, Index M, Index p, Index i0, Index j0, double* C) {
   constexpr int V = 8;
   const double* a[TI];
   const double* b[TJ];
@@ -182,27 +182,27 @@ void atb_tile(const double* A, const double* B, Index M, Index p, Index i0, Inde
     for (int i = 0; i < TI; ++i)
       for (int j = 0; j < TJ; ++j)
 #pragma omp simd
-        for (int v = 0; v < V; ++v) acc[i][j][v] += a[i][m + v] * b[j][m + v];
+        for (int v = 0; v < V; ++v) acc[i][j][v] += (w ? a[i][m + v] * w[m + v] : a[i][m + v]) * b[j][m + v];
   for (int i = 0; i < TI; ++i)
     for (int j = 0; j < TJ; ++j) {
       double s = ((acc[i][j][0] + acc[i][j][1]) + (acc[i][j][2] + acc[i][j][3])) +
                  ((acc[i][j][4] + acc[i][j][5]) + (acc[i][j][6] + acc[i][j][7]));
-      for (Index t = m; t < M; ++t) s += a[i][t] * b[j][t];
+      for (Index t = m; t < M; ++t) s += (w ? a[i][t] * w[t] : a[i][t]) * b[j][t];
       C[(j0 + j) * p + i0 + i] = s;
     }
 }
 
-void atb(const double* A, Index p, const double* B, Index q, Index M, bool lower, double* C) {
+void atb(const double* A, const double* w, Index p, const double* B, Index q, Index M, bool lower, double* C) {
   for (Index j0 = 0; j0 < q; j0 += 2) {
     const bool two = j0 + 1 < q;
     Index i0 = lower ? (j0 / 4) * 4 : 0;
     for (; i0 + 4 <= p; i0 += 4) {
-      if (two) atb_tile<4, 2>(A, B, M, p, i0, j0, C);
-      else atb_tile<4, 1>(A, B, M, p, i0, j0, C);
+      if (two) atb_tile<4, 2>(A, w, B, M, p, i0, j0, C);
+      else atb_tile<4, 1>(A, w, B, M, p, i0, j0, C);
     }
     for (; i0 < p; ++i0) {
-      if (two) atb_tile<1, 2>(A, B, M, p, i0, j0, C);
-      else atb_tile<1, 1>(A, B, M, p, i0, j0, C);
+      if (two) atb_tile<1, 2>(A, w, B, M, p, i0, j0, C);
+      else atb_tile<1, 1>(A, w, B, M, p, i0, j0, C);
     }
   }
 }

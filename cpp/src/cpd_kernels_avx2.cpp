@@ -4,6 +4,8 @@
 #if defined(__x86_64__) && defined(__GNUC__)
 #include <immintrin.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 
 #include "cpd_kernels.hpp"
@@ -148,6 +150,112 @@ double kernel_row_f32_simd(const float* __restrict sx, const float* __restrict s
     sum += static_cast<double>(v);
   }
   return sum;
+}
+
+namespace {
+inline void add8(double* p, __m256 t) {
+  _mm256_storeu_pd(p, _mm256_add_pd(_mm256_loadu_pd(p), _mm256_cvtps_pd(_mm256_castps256_ps128(t))));
+  _mm256_storeu_pd(p + 4, _mm256_add_pd(_mm256_loadu_pd(p + 4), _mm256_cvtps_pd(_mm256_extractf128_ps(t, 1))));
+}
+
+template <int NT>
+void accumulate_f32_simd_n(const float* const* kr, Index n, const float* w, double* p1, double* px, double* py,
+                           double* pz) {
+  Index i = 0;
+  for (; i + 8 <= n; i += 8) {
+    __m256 t1 = _mm256_setzero_ps(), tx = _mm256_setzero_ps(), ty = _mm256_setzero_ps(), tz = _mm256_setzero_ps();
+    for (int j = 0; j < NT; ++j) {
+      const __m256 v = _mm256_loadu_ps(kr[j] + i);
+      t1 = _mm256_fmadd_ps(v, _mm256_set1_ps(w[j]), t1);
+      tx = _mm256_fmadd_ps(v, _mm256_set1_ps(w[8 + j]), tx);
+      ty = _mm256_fmadd_ps(v, _mm256_set1_ps(w[16 + j]), ty);
+      tz = _mm256_fmadd_ps(v, _mm256_set1_ps(w[24 + j]), tz);
+    }
+    add8(p1 + i, t1);
+    add8(px + i, tx);
+    add8(py + i, ty);
+    add8(pz + i, tz);
+  }
+  for (; i < n; ++i) {
+    float t1 = 0.0f, tx = 0.0f, ty = 0.0f, tz = 0.0f;
+    for (int j = 0; j < NT; ++j) {
+      const float v = kr[j][i];
+      t1 = std::fma(v, w[j], t1);
+      tx = std::fma(v, w[8 + j], tx);
+      ty = std::fma(v, w[16 + j], ty);
+      tz = std::fma(v, w[24 + j], tz);
+    }
+    p1[i] += static_cast<double>(t1);
+    px[i] += static_cast<double>(tx);
+    py[i] += static_cast<double>(ty);
+    pz[i] += static_cast<double>(tz);
+  }
+}
+}  // namespace
+
+// The float32 group sums of accumulate_f32 (same order: target 0 first), eight sources at a time.
+void accumulate_f32_simd(int nt, const float* const* kr, Index n, const float* w, double* p1, double* px, double* py,
+                         double* pz) {
+  switch (nt) {
+    case 1: accumulate_f32_simd_n<1>(kr, n, w, p1, px, py, pz); break;
+    case 2: accumulate_f32_simd_n<2>(kr, n, w, p1, px, py, pz); break;
+    case 3: accumulate_f32_simd_n<3>(kr, n, w, p1, px, py, pz); break;
+    case 4: accumulate_f32_simd_n<4>(kr, n, w, p1, px, py, pz); break;
+    case 5: accumulate_f32_simd_n<5>(kr, n, w, p1, px, py, pz); break;
+    case 6: accumulate_f32_simd_n<6>(kr, n, w, p1, px, py, pz); break;
+    case 7: accumulate_f32_simd_n<7>(kr, n, w, p1, px, py, pz); break;
+    default: accumulate_f32_simd_n<8>(kr, n, w, p1, px, py, pz); break;
+  }
+}
+
+namespace {
+// One TI x TJ tile (TI <= 4, TJ <= 2: the accumulators and operands fit the 16 registers) of
+// A^T diag(w) B, four rows per step, the row tail in scalar code, then a fixed-order sum.
+template <int TI, int TJ>
+void atb_tile_simd(const double* A, const double* w, const double* B, Index M, Index p, Index i0, Index j0,
+                   double* C) {
+  __m256d acc[TI][TJ];
+  for (int i = 0; i < TI; ++i)
+    for (int j = 0; j < TJ; ++j) acc[i][j] = _mm256_setzero_pd();
+  Index m = 0;
+  for (; m + 4 <= M; m += 4) {
+    __m256d a[TI], b[TJ];
+    const __m256d wv = w ? _mm256_loadu_pd(w + m) : _mm256_set1_pd(1.0);
+    for (int i = 0; i < TI; ++i) a[i] = _mm256_mul_pd(_mm256_loadu_pd(A + (i0 + i) * M + m), wv);
+    for (int j = 0; j < TJ; ++j) b[j] = _mm256_loadu_pd(B + (j0 + j) * M + m);
+    for (int i = 0; i < TI; ++i)
+      for (int j = 0; j < TJ; ++j) acc[i][j] = _mm256_fmadd_pd(a[i], b[j], acc[i][j]);
+  }
+  for (int i = 0; i < TI; ++i)
+    for (int j = 0; j < TJ; ++j) {
+      alignas(32) double l[4];
+      _mm256_store_pd(l, acc[i][j]);
+      double s = (l[0] + l[1]) + (l[2] + l[3]);
+      for (Index t = m; t < M; ++t) s += (w ? A[(i0 + i) * M + t] * w[t] : A[(i0 + i) * M + t]) * B[(j0 + j) * M + t];
+      C[(j0 + j) * p + i0 + i] = s;
+    }
+}
+
+template <int TI>
+void atb_tiles(int tj, const double* A, const double* w, const double* B, Index M, Index p, Index i0, Index j0,
+               double* C) {
+  if (tj == 1) atb_tile_simd<TI, 1>(A, w, B, M, p, i0, j0, C);
+  else atb_tile_simd<TI, 2>(A, w, B, M, p, i0, j0, C);
+}
+}  // namespace
+
+void atb_simd(const double* A, const double* w, Index p, const double* B, Index q, Index M, bool lower, double* C) {
+  for (Index j0 = 0; j0 < q; j0 += 2) {
+    const int tj = static_cast<int>(std::min<Index>(2, q - j0));
+    for (Index i0 = lower ? j0 : 0; i0 < p; i0 += 4) {
+      switch (std::min<Index>(4, p - i0)) {
+        case 1: atb_tiles<1>(tj, A, w, B, M, p, i0, j0, C); break;
+        case 2: atb_tiles<2>(tj, A, w, B, M, p, i0, j0, C); break;
+        case 3: atb_tiles<3>(tj, A, w, B, M, p, i0, j0, C); break;
+        default: atb_tiles<4>(tj, A, w, B, M, p, i0, j0, C); break;
+      }
+    }
+  }
 }
 
 }  // namespace graspxfer::cpd::detail::avx2

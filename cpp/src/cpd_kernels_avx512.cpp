@@ -4,6 +4,7 @@
 #if defined(__x86_64__) && defined(__GNUC__)
 #include <immintrin.h>
 
+#include <algorithm>
 #include <cstdint>
 
 #include "cpd_kernels.hpp"
@@ -130,6 +131,112 @@ double kernel_row_f32_simd(const float* __restrict sx, const float* __restrict s
   alignas(64) double lanes[8];
   _mm512_store_pd(lanes, _mm512_add_pd(lo, hi));
   return ((lanes[0] + lanes[1]) + (lanes[2] + lanes[3])) + ((lanes[4] + lanes[5]) + (lanes[6] + lanes[7]));
+}
+
+namespace {
+// p[0..7] += lo, p[8..15] += hi for the first `m` of the 16 lanes.
+inline void add16(double* p, __m512 t, __mmask16 m) {
+  const __mmask8 ml = static_cast<__mmask8>(m & 0xFF), mh = static_cast<__mmask8>(m >> 8);
+  const __m512d lo = _mm512_cvtps_pd(_mm512_castps512_ps256(t));
+  const __m512d hi = _mm512_cvtps_pd(_mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd(t), 1)));
+  _mm512_mask_storeu_pd(p, ml, _mm512_add_pd(_mm512_maskz_loadu_pd(ml, p), lo));
+  _mm512_mask_storeu_pd(p + 8, mh, _mm512_add_pd(_mm512_maskz_loadu_pd(mh, p + 8), hi));
+}
+
+template <int NT>
+void accumulate_f32_simd_n(const float* const* kr, Index n, const float* w, double* p1, double* px, double* py,
+                           double* pz) {
+  __m512 wi[NT], w0[NT], w1[NT], w2[NT];
+  for (int j = 0; j < NT; ++j) {
+    wi[j] = _mm512_set1_ps(w[j]);
+    w0[j] = _mm512_set1_ps(w[8 + j]);
+    w1[j] = _mm512_set1_ps(w[16 + j]);
+    w2[j] = _mm512_set1_ps(w[24 + j]);
+  }
+  for (Index i = 0; i < n; i += 16) {
+    const __mmask16 m = n - i >= 16 ? static_cast<__mmask16>(0xFFFF) : static_cast<__mmask16>((1u << (n - i)) - 1u);
+    __m512 t1 = _mm512_setzero_ps(), tx = _mm512_setzero_ps(), ty = _mm512_setzero_ps(), tz = _mm512_setzero_ps();
+    for (int j = 0; j < NT; ++j) {
+      const __m512 v = _mm512_maskz_loadu_ps(m, kr[j] + i);
+      t1 = _mm512_fmadd_ps(v, wi[j], t1);
+      tx = _mm512_fmadd_ps(v, w0[j], tx);
+      ty = _mm512_fmadd_ps(v, w1[j], ty);
+      tz = _mm512_fmadd_ps(v, w2[j], tz);
+    }
+    add16(p1 + i, t1, m);
+    add16(px + i, tx, m);
+    add16(py + i, ty, m);
+    add16(pz + i, tz, m);
+  }
+}
+}  // namespace
+
+// The float32 group sums of accumulate_f32 (same order: target 0 first), sixteen sources at a
+// time, the tail masked instead of scalar.
+void accumulate_f32_simd(int nt, const float* const* kr, Index n, const float* w, double* p1, double* px, double* py,
+                         double* pz) {
+  switch (nt) {
+    case 1: accumulate_f32_simd_n<1>(kr, n, w, p1, px, py, pz); break;
+    case 2: accumulate_f32_simd_n<2>(kr, n, w, p1, px, py, pz); break;
+    case 3: accumulate_f32_simd_n<3>(kr, n, w, p1, px, py, pz); break;
+    case 4: accumulate_f32_simd_n<4>(kr, n, w, p1, px, py, pz); break;
+    case 5: accumulate_f32_simd_n<5>(kr, n, w, p1, px, py, pz); break;
+    case 6: accumulate_f32_simd_n<6>(kr, n, w, p1, px, py, pz); break;
+    case 7: accumulate_f32_simd_n<7>(kr, n, w, p1, px, py, pz); break;
+    default: accumulate_f32_simd_n<8>(kr, n, w, p1, px, py, pz); break;
+  }
+}
+
+namespace {
+// One TI x TJ tile (TI, TJ <= 4) of A^T diag(w) B: eight rows per step in TI * TJ vector
+// accumulators, the row tail masked, then a fixed-order horizontal sum.
+template <int TI, int TJ>
+void atb_tile_simd(const double* A, const double* w, const double* B, Index M, Index p, Index i0, Index j0,
+                   double* C) {
+  __m512d acc[TI][TJ];
+  for (int i = 0; i < TI; ++i)
+    for (int j = 0; j < TJ; ++j) acc[i][j] = _mm512_setzero_pd();
+  for (Index m = 0; m < M; m += 8) {
+    const __mmask8 k = M - m >= 8 ? static_cast<__mmask8>(0xFF) : static_cast<__mmask8>((1u << (M - m)) - 1u);
+    __m512d a[TI], b[TJ];
+    const __m512d wv = w ? _mm512_maskz_loadu_pd(k, w + m) : _mm512_set1_pd(1.0);
+    for (int i = 0; i < TI; ++i) a[i] = _mm512_mul_pd(_mm512_maskz_loadu_pd(k, A + (i0 + i) * M + m), wv);
+    for (int j = 0; j < TJ; ++j) b[j] = _mm512_maskz_loadu_pd(k, B + (j0 + j) * M + m);
+    for (int i = 0; i < TI; ++i)
+      for (int j = 0; j < TJ; ++j) acc[i][j] = _mm512_fmadd_pd(a[i], b[j], acc[i][j]);
+  }
+  for (int i = 0; i < TI; ++i)
+    for (int j = 0; j < TJ; ++j) {
+      alignas(64) double l[8];
+      _mm512_store_pd(l, acc[i][j]);
+      C[(j0 + j) * p + i0 + i] = ((l[0] + l[1]) + (l[2] + l[3])) + ((l[4] + l[5]) + (l[6] + l[7]));
+    }
+}
+
+template <int TI>
+void atb_tiles(int tj, const double* A, const double* w, const double* B, Index M, Index p, Index i0, Index j0,
+               double* C) {
+  switch (tj) {
+    case 1: atb_tile_simd<TI, 1>(A, w, B, M, p, i0, j0, C); break;
+    case 2: atb_tile_simd<TI, 2>(A, w, B, M, p, i0, j0, C); break;
+    case 3: atb_tile_simd<TI, 3>(A, w, B, M, p, i0, j0, C); break;
+    default: atb_tile_simd<TI, 4>(A, w, B, M, p, i0, j0, C); break;
+  }
+}
+}  // namespace
+
+void atb_simd(const double* A, const double* w, Index p, const double* B, Index q, Index M, bool lower, double* C) {
+  for (Index j0 = 0; j0 < q; j0 += 4) {
+    const int tj = static_cast<int>(std::min<Index>(4, q - j0));
+    for (Index i0 = lower ? j0 : 0; i0 < p; i0 += 4) {
+      switch (std::min<Index>(4, p - i0)) {
+        case 1: atb_tiles<1>(tj, A, w, B, M, p, i0, j0, C); break;
+        case 2: atb_tiles<2>(tj, A, w, B, M, p, i0, j0, C); break;
+        case 3: atb_tiles<3>(tj, A, w, B, M, p, i0, j0, C); break;
+        default: atb_tiles<4>(tj, A, w, B, M, p, i0, j0, C); break;
+      }
+    }
+  }
 }
 
 }  // namespace graspxfer::cpd::detail::avx512

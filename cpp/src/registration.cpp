@@ -103,6 +103,7 @@ class EStepEngine {
     chunks_ = static_cast<int>(std::clamp<Index>(N_ / 256, 1, 32));
     acc_.resize(static_cast<std::size_t>(chunks_) * 4 * static_cast<std::size_t>(M_));
     sumlog_.resize(static_cast<std::size_t>(chunks_));
+    span_.resize(static_cast<std::size_t>(2 * chunks_));
     buf_.resize(static_cast<std::size_t>(threads_));
   }
 
@@ -149,6 +150,7 @@ class EStepEngine {
     for (Index i = 0; i < M; ++i) {
       double v[4] = {0.0, 0.0, 0.0, 0.0};
       for (int ch = 0; ch < chunks_; ++ch) {
+        if (i < span_[static_cast<std::size_t>(2 * ch)] || i >= span_[static_cast<std::size_t>(2 * ch + 1)]) continue;
         const double* a = acc_.data() + static_cast<std::size_t>(ch) * 4 * static_cast<std::size_t>(M);
         for (int d = 0; d < 4; ++d) v[d] += a[d * M + i];
       }
@@ -170,10 +172,27 @@ class EStepEngine {
     std::vector<float> g;    // gathered float32 sources, 3 x M
   };
 
-  // The chunk's accumulators P1, PX (x, y, z), zeroed.
-  double* chunk_accumulators(int ch) {
+  // The chunk's accumulators P1, PX (x, y, z). Only the span of sources its targets reach is
+  // zeroed and later reduced: in truncated mode that is a slab of the grid, not all of M.
+  double* chunk_accumulators(int ch, bool truncate) {
+    Index b = 0, e = M_;
+    if (truncate) {
+      b = M_;
+      e = 0;
+      Index ranges[9][2];
+      for (Index g = chunk_groups_[static_cast<std::size_t>(ch)]; g < chunk_groups_[static_cast<std::size_t>(ch + 1)]; ++g) {
+        const Index n = torder_[static_cast<std::size_t>(group_start_[static_cast<std::size_t>(g)])];
+        const int nr = neighbour_ranges(ty_[0][n], ty_[1][n], ty_[2][n], ranges);
+        if (nr == 0) continue;
+        b = std::min(b, ranges[0][0]);  // ranges come in grid order
+        e = std::max(e, ranges[nr - 1][1]);
+      }
+      if (e < b) b = e = 0;
+    }
+    span_[static_cast<std::size_t>(2 * ch)] = b;
+    span_[static_cast<std::size_t>(2 * ch + 1)] = e;
     double* a = acc_.data() + static_cast<std::size_t>(ch) * 4 * static_cast<std::size_t>(M_);
-    std::fill(a, a + 4 * M_, 0.0);
+    for (int d = 0; d < 4; ++d) std::fill(a + d * M_ + b, a + d * M_ + e, 0.0);
     return a;
   }
 
@@ -183,7 +202,7 @@ class EStepEngine {
     const double eps = std::numeric_limits<double>::epsilon();
     std::vector<double>& kb = buf.kd;
     if (kb.size() < static_cast<std::size_t>(4 * M)) kb.resize(static_cast<std::size_t>(4 * M));
-    double* a = chunk_accumulators(ch);
+    double* a = chunk_accumulators(ch, truncate);
     double* p1 = a;
     double* px = a + M;
     double* py = a + 2 * M;
@@ -244,7 +263,7 @@ class EStepEngine {
     const double eps = std::numeric_limits<double>::epsilon();
     if (buf.kf.size() < static_cast<std::size_t>(8 * M)) buf.kf.resize(static_cast<std::size_t>(8 * M));
     if (truncate && buf.g.size() < static_cast<std::size_t>(3 * M)) buf.g.resize(static_cast<std::size_t>(3 * M));
-    double* a = chunk_accumulators(ch);
+    double* a = chunk_accumulators(ch, truncate);
     double* p1 = a;
     double* px = a + M;
     double* py = a + 2 * M;
@@ -427,6 +446,7 @@ class EStepEngine {
   std::vector<float> sf_[3];  // single precision, untruncated: sources relative to origin_
   Eigen::RowVector3d origin_ = Eigen::RowVector3d::Zero();
   std::vector<double> acc_, sumlog_;
+  std::vector<Index> span_;  // per chunk: [begin, end) of the sources its accumulators hold
   std::vector<Buffers> buf_;
   // grid
   double h_ = 1.0;
@@ -588,7 +608,7 @@ struct NonrigidModel {
   VectorXd lambda;
   Cloud W, GW;
   // low-rank M-step work space, column-major for the kernels
-  MatrixXd PQ, K;
+  MatrixXd K;
   Eigen::MatrixX3d Fc, Wc, T, QtF;
   NonrigidModel(const Cloud& X_, const NonrigidOptions& o_) : X(X_), o(o_), dense(!o_.low_rank) {
     const Index M = X.rows();
@@ -620,17 +640,16 @@ struct NonrigidModel {
       // column-major), the rank x rank solve in Eigen.
       const detail::Kernels& kern = detail::kernels();
       const Index M = X.rows(), r = Q.cols();
-      PQ = e.P1.asDiagonal() * Q;
       K.setZero(r, r);
-      kern.atb(PQ.data(), r, Q.data(), r, M, true, K.data());  // lower triangle of Q^T dP Q
+      kern.atb(Q.data(), e.P1.data(), r, Q.data(), r, M, true, K.data());  // lower triangle of Q^T dP Q
       K.diagonal().array() += a / lambda.array();
       QtF.resize(r, 3);
-      kern.atb(Q.data(), r, Fc.data(), 3, M, false, QtF.data());
+      kern.atb(Q.data(), nullptr, r, Fc.data(), 3, M, false, QtF.data());
       const Eigen::MatrixX3d inner = K.ldlt().solve(QtF);  // ldlt() reads the lower triangle
       T.resize(M, 3);
       kern.ab3(Q.data(), M, r, inner.data(), T.data());
       Wc = (Fc - (T.array().colwise() * e.P1.array()).matrix()) / a;
-      kern.atb(Q.data(), r, Wc.data(), 3, M, false, QtF.data());
+      kern.atb(Q.data(), nullptr, r, Wc.data(), 3, M, false, QtF.data());
       QtF = lambda.asDiagonal() * QtF;
       kern.ab3(Q.data(), M, r, QtF.data(), T.data());
       W = Wc;
