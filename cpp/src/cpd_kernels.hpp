@@ -8,6 +8,9 @@ namespace graspxfer::cpd::detail {
 
 using Eigen::Index;
 
+/// log2(e): the single-precision kernel's coordinates carry a factor sqrt(log2(e)).
+constexpr double kLog2eForKernels = 1.44269504088896340736;
+
 struct Kernels {
   // ---- E-step, double precision ------------------------------------------------------------
   /// k[i - b] = exp(-|s_i - y|^2 * inv2s2) for i in [b, e); returns their sum.
@@ -19,8 +22,8 @@ struct Kernels {
                       const double* a1, const double* a2, double* p1, double* px, double* py, double* pz);
 
   // ---- E-step, single precision (float32 kernel values, double sums) ----------------------
-  /// k[i] = exp(-|s_i - y|^2) in float32 for i in [0, n), coordinates pre-scaled by 1 / (sqrt(2) sigma);
-  /// returns their sum, accumulated in double.
+  /// k[i] = 2^-|s_i - y|^2 in float32 for i in [0, n), coordinates pre-scaled by
+  /// sqrt(log2(e) / (2 sigma^2)) so that this is exp(-d^2 / (2 sigma^2)); returns their sum in double.
   double (*row_f32)(const float* sx, const float* sy, const float* sz, Index n, float y0, float y1, float y2,
                     float* k);
   /// For nt in [1, 8] targets sharing n sources: t1 = sum_j kr[j][i] w[j], tx = sum_j kr[j][i] w[8 + j], ...

@@ -71,30 +71,28 @@ void accumulate4(const double* const* kr, Index koff, Index b, Index e, const do
 
 // ---- single precision ------------------------------------------------------------------------
 
-// exp(-t) in float32 for t >= 0: Cody-Waite reduction -t = n ln2 + r (|r| <= ln2/2, ln2 split in
-// a 9-bit head and a tail), written as r = -r' with r' = t + n ln2; then a degree-5 polynomial
-// fitted for minimal relative error on |r| <= ln2/2 (fit error 9.2e-8; 1.7e-7 with float32 Horner
-// rounding), evaluated in r' with alternating signs; 2^n from the exponent bits. For t >= 87 the
-// result is 0 (the true value is below 1.7e-38), so no subnormal is ever produced.
-constexpr float kExpC1 = -9.999997072e-01f, kExpC2 = 4.999914952e-01f, kExpC3 = -1.666763620e-01f,
-                kExpC4 = 4.189793026e-02f, kExpC5 = -8.290314642e-03f;
-constexpr float kLn2Hi = 0.693359375f, kLn2Lo = -2.12194440e-4f, kLog2e = 1.44269504088896341f;
+// 2^-t in float32 for t >= 0 (the single-precision kernel works in base 2: its coordinates are
+// pre-scaled so that t = d^2 log2(e) / (2 sigma^2)). -t = n + f with n an integer and |f| <= 1/2
+// (f is exact); 2^f by a degree-5 polynomial fitted for minimal relative error on [-1/2, 1/2]
+// (fit error 9.2e-8, 1.9e-7 with float32 Horner rounding); 2^n from the exponent bits. For
+// t >= 125 the result is 0 (the true value is below 2.4e-38), so no subnormal is ever produced.
+constexpr float kExp2C1 = 6.931469776e-01f, kExp2C2 = 2.402224208e-01f, kExp2C3 = 5.550733745e-02f,
+                kExp2C4 = 9.671512812e-03f, kExp2C5 = 1.326472721e-03f;
 
-inline float exp_neg_f32(float t) {
-  const float tc = t < 87.0f ? t : 87.0f;
+inline float exp2_neg_f32(float t) {
+  const float u = -(t < 125.0f ? t : 125.0f);
   const float shift = 12582912.0f;  // 1.5 * 2^23: adding it rounds to an integer
-  const float n = (tc * -kLog2e + shift) - shift;
-  float r = tc + n * kLn2Hi;
-  r = r + n * kLn2Lo;
-  float p = kExpC5;
-  p = p * r + kExpC4;
-  p = p * r + kExpC3;
-  p = p * r + kExpC2;
-  p = p * r + kExpC1;
-  p = p * r + 1.0f;
+  const float n = (u + shift) - shift;
+  const float f = u - n;
+  float p = kExp2C5;
+  p = p * f + kExp2C4;
+  p = p * f + kExp2C3;
+  p = p * f + kExp2C2;
+  p = p * f + kExp2C1;
+  p = p * f + 1.0f;
   const std::int32_t bits = (static_cast<std::int32_t>(n) + 127) * (1 << 23);
   const float out = p * __builtin_bit_cast(float, bits);
-  return t < 87.0f ? out : 0.0f;
+  return t < 125.0f ? out : 0.0f;
 }
 
 // Two passes (values, then their double sum) so that both loops vectorise.
@@ -103,7 +101,7 @@ double kernel_row_f32(const float* __restrict sx, const float* __restrict sy, co
 #pragma omp simd
   for (Index i = 0; i < n; ++i) {
     const float d0 = sx[i] - y0, d1 = sy[i] - y1, d2 = sz[i] - y2;
-    k[i] = exp_neg_f32(d0 * d0 + d1 * d1 + d2 * d2);
+    k[i] = exp2_neg_f32(d0 * d0 + d1 * d1 + d2 * d2);
   }
   double sum = 0.0;
 #pragma omp simd reduction(+ : sum)

@@ -92,29 +92,26 @@ double kernel_row_simd(const double* __restrict sx, const double* __restrict sy,
 }
 
 namespace {
-// exp_neg_f32 of cpd_kernels.inc, eight lanes.
-inline __m256 exp_neg8f(__m256 t) {
-  const __m256 keep = _mm256_cmp_ps(t, _mm256_set1_ps(87.0f), _CMP_LT_OQ);
-  const __m256 tc = _mm256_min_ps(t, _mm256_set1_ps(87.0f));
-  const __m256 shift = _mm256_set1_ps(12582912.0f);
-  const __m256 n = _mm256_sub_ps(_mm256_fmadd_ps(tc, _mm256_set1_ps(-kLog2e), shift), shift);
-  __m256 r = _mm256_fmadd_ps(n, _mm256_set1_ps(kLn2Hi), tc);
-  r = _mm256_fmadd_ps(n, _mm256_set1_ps(kLn2Lo), r);
-  __m256 p = _mm256_set1_ps(kExpC5);
-  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(kExpC4));
-  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(kExpC3));
-  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(kExpC2));
-  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(kExpC1));
-  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(1.0f));
-  const __m256i e = _mm256_slli_epi32(_mm256_add_epi32(_mm256_cvtps_epi32(n), _mm256_set1_epi32(127)), 23);
-  return _mm256_and_ps(_mm256_mul_ps(p, _mm256_castsi256_ps(e)), keep);
-}
-
+// 2^-|s - y|^2 (exp2_neg_f32 of cpd_kernels.inc), eight lanes.
 inline __m256 kernel8f(const float* x, const float* y, const float* z, __m256 Y0, __m256 Y1, __m256 Y2) {
   const __m256 d0 = _mm256_sub_ps(_mm256_loadu_ps(x), Y0);
   const __m256 d1 = _mm256_sub_ps(_mm256_loadu_ps(y), Y1);
   const __m256 d2 = _mm256_sub_ps(_mm256_loadu_ps(z), Y2);
-  return exp_neg8f(_mm256_fmadd_ps(d2, d2, _mm256_fmadd_ps(d1, d1, _mm256_mul_ps(d0, d0))));
+  const __m256 floor = _mm256_set1_ps(-125.0f);
+  const __m256 u0 = _mm256_fnmadd_ps(d2, d2, _mm256_fnmadd_ps(d1, d1, _mm256_fnmadd_ps(d0, d0, _mm256_setzero_ps())));
+  const __m256 keep = _mm256_cmp_ps(u0, floor, _CMP_GT_OQ);
+  const __m256 u = _mm256_max_ps(u0, floor);
+  const __m256 shift = _mm256_set1_ps(12582912.0f);
+  const __m256 n = _mm256_sub_ps(_mm256_add_ps(u, shift), shift);
+  const __m256 f = _mm256_sub_ps(u, n);
+  __m256 p = _mm256_set1_ps(kExp2C5);
+  p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(kExp2C4));
+  p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(kExp2C3));
+  p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(kExp2C2));
+  p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(kExp2C1));
+  p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(1.0f));
+  const __m256i e = _mm256_slli_epi32(_mm256_add_epi32(_mm256_cvtps_epi32(n), _mm256_set1_epi32(127)), 23);
+  return _mm256_and_ps(_mm256_mul_ps(p, _mm256_castsi256_ps(e)), keep);
 }
 
 inline void add_to_double(__m256 v, __m256d& lo, __m256d& hi) {
@@ -145,7 +142,7 @@ double kernel_row_f32_simd(const float* __restrict sx, const float* __restrict s
   double sum = (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]);
   for (; i < n; ++i) {
     const float d0 = sx[i] - y0, d1 = sy[i] - y1, d2 = sz[i] - y2;
-    const float v = exp_neg_f32(d0 * d0 + d1 * d1 + d2 * d2);
+    const float v = exp2_neg_f32(d0 * d0 + d1 * d1 + d2 * d2);
     k[i] = v;
     sum += static_cast<double>(v);
   }

@@ -75,26 +75,22 @@ double kernel_row_simd(const double* __restrict sx, const double* __restrict sy,
 }
 
 namespace {
-// exp_neg_f32 of cpd_kernels.inc, sixteen lanes: round with roundscale, scale with a zero-masked
-// scalef (lanes with t >= 87 give 0, as in the portable code, without clamping t first).
-inline __m512 exp_neg16(__m512 t) {
-  const __mmask16 keep = _mm512_cmp_ps_mask(t, _mm512_set1_ps(87.0f), _CMP_LT_OQ);
-  const __m512 n = _mm512_roundscale_ps(_mm512_mul_ps(t, _mm512_set1_ps(-kLog2e)),
-                                        _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
-  __m512 r = _mm512_fmadd_ps(n, _mm512_set1_ps(kLn2Hi), t);
-  r = _mm512_fmadd_ps(n, _mm512_set1_ps(kLn2Lo), r);
-  __m512 p = _mm512_set1_ps(kExpC5);
-  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(kExpC4));
-  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(kExpC3));
-  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(kExpC2));
-  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(kExpC1));
-  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f));
-  return _mm512_maskz_scalef_ps(keep, p, n);
-}
-
-inline __m512 sqdist16(__m512 x, __m512 y, __m512 z, __m512 Y0, __m512 Y1, __m512 Y2) {
+// 2^-|s - y|^2 (exp2_neg_f32 of cpd_kernels.inc), sixteen lanes: -|d|^2 by negated multiply-adds,
+// rounded with roundscale, scaled by a zero-masked scalef (lanes with t >= 125 give 0, as in the
+// portable code, without clamping first).
+inline __m512 kernel16(__m512 x, __m512 y, __m512 z, __m512 Y0, __m512 Y1, __m512 Y2) {
   const __m512 d0 = _mm512_sub_ps(x, Y0), d1 = _mm512_sub_ps(y, Y1), d2 = _mm512_sub_ps(z, Y2);
-  return _mm512_fmadd_ps(d2, d2, _mm512_fmadd_ps(d1, d1, _mm512_mul_ps(d0, d0)));
+  const __m512 u = _mm512_fnmadd_ps(d2, d2, _mm512_fnmadd_ps(d1, d1, _mm512_fnmadd_ps(d0, d0, _mm512_setzero_ps())));
+  const __mmask16 keep = _mm512_cmp_ps_mask(u, _mm512_set1_ps(-125.0f), _CMP_GT_OQ);
+  const __m512 n = _mm512_roundscale_ps(u, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+  const __m512 f = _mm512_sub_ps(u, n);
+  __m512 p = _mm512_set1_ps(kExp2C5);
+  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(kExp2C4));
+  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(kExp2C3));
+  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(kExp2C2));
+  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(kExp2C1));
+  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(1.0f));
+  return _mm512_maskz_scalef_ps(keep, p, n);
 }
 
 // The sixteen floats of v added to two double accumulators.
@@ -112,19 +108,17 @@ double kernel_row_f32_simd(const float* __restrict sx, const float* __restrict s
   // Two independent vectors per step hide the polynomial's latency; their sum is one float32
   // addition per lane before it goes to the double accumulators.
   for (; i + 32 <= n; i += 32) {
-    const __m512 va =
-        exp_neg16(sqdist16(_mm512_loadu_ps(sx + i), _mm512_loadu_ps(sy + i), _mm512_loadu_ps(sz + i), Y0, Y1, Y2));
-    const __m512 vb = exp_neg16(
-        sqdist16(_mm512_loadu_ps(sx + i + 16), _mm512_loadu_ps(sy + i + 16), _mm512_loadu_ps(sz + i + 16), Y0, Y1, Y2));
+    const __m512 va = kernel16(_mm512_loadu_ps(sx + i), _mm512_loadu_ps(sy + i), _mm512_loadu_ps(sz + i), Y0, Y1, Y2);
+    const __m512 vb =
+        kernel16(_mm512_loadu_ps(sx + i + 16), _mm512_loadu_ps(sy + i + 16), _mm512_loadu_ps(sz + i + 16), Y0, Y1, Y2);
     _mm512_storeu_ps(k + i, va);
     _mm512_storeu_ps(k + i + 16, vb);
     add_to_double(_mm512_add_ps(va, vb), lo, hi);
   }
   for (; i < n; i += 16) {  // masked tail: lanes past n contribute nothing
     const __mmask16 m = n - i >= 16 ? static_cast<__mmask16>(0xFFFF) : static_cast<__mmask16>((1u << (n - i)) - 1u);
-    const __m512 v = _mm512_maskz_mov_ps(
-        m, exp_neg16(sqdist16(_mm512_maskz_loadu_ps(m, sx + i), _mm512_maskz_loadu_ps(m, sy + i),
-                              _mm512_maskz_loadu_ps(m, sz + i), Y0, Y1, Y2)));
+    const __m512 v = _mm512_maskz_mov_ps(m, kernel16(_mm512_maskz_loadu_ps(m, sx + i), _mm512_maskz_loadu_ps(m, sy + i),
+                                                     _mm512_maskz_loadu_ps(m, sz + i), Y0, Y1, Y2));
     _mm512_mask_storeu_ps(k + i, m, v);
     add_to_double(v, lo, hi);
   }

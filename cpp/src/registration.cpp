@@ -122,7 +122,7 @@ class EStepEngine {
       if (single_) {
         // float32 coordinates relative to the cloud's centre keep their rounding relative to its size.
         origin_ = TX.colwise().mean();
-        const double scale = std::sqrt(inv2s2);
+        const double scale = std::sqrt(inv2s2 * detail::kLog2eForKernels);
         for (int d = 0; d < 3; ++d) {
           sf_[d].resize(static_cast<std::size_t>(M_));
           for (Index i = 0; i < M_; ++i)
@@ -268,7 +268,8 @@ class EStepEngine {
     double* px = a + M;
     double* py = a + 2 * M;
     double* pz = a + 3 * M;
-    const double scale = std::sqrt(inv2s2);  // float32 coordinates in units of sqrt(2) sigma
+    // float32 coordinates in units of sqrt(2 ln 2) sigma: the kernel is 2^-|s - y|^2 there
+    const double scale = std::sqrt(inv2s2 * detail::kLog2eForKernels);
     double sumlog = 0.0;
     Index ranges[9][2];
     const Index g0 = chunk_groups_[static_cast<std::size_t>(ch)], g1 = chunk_groups_[static_cast<std::size_t>(ch + 1)];
