@@ -26,9 +26,9 @@ struct Kernels {
   /// sqrt(log2(e) / (2 sigma^2)) so that this is exp(-d^2 / (2 sigma^2)); returns their sum in double.
   double (*row_f32)(const float* sx, const float* sy, const float* sz, Index n, float y0, float y1, float y2,
                     float* k);
-  /// For nt in [1, 8] targets sharing n sources: t1 = sum_j kr[j][i] w[j], tx = sum_j kr[j][i] w[8 + j], ...
-  /// (w holds inv, a0, a1, a2 in blocks of 8), summed in float32, then p1[i] += t1, px[i] += tx, ...
-  /// in double.
+  /// For nt in [1, 16] targets sharing n sources: t1 = sum_j kr[j][i] w[j], tx = sum_j kr[j][i] w[16 + j],
+  /// ... (w holds inv, a0, a1, a2 in blocks of 16), summed in float32 in target order, then
+  /// p1[i] += t1, px[i] += tx, ... in double.
   void (*accumulate_f32)(int nt, const float* const* kr, Index n, const float* w, double* p1, double* px,
                          double* py, double* pz);
   /// g[i - b] = float((s_i - o) * scale) for i in [b, e), per coordinate (sources relative to a local origin).

@@ -117,9 +117,9 @@ void accumulate_f32_n(const float* const* kr, Index n, const float* w, double* _
   for (int j = 0; j < NT; ++j) {
     k[j] = kr[j];
     wi[j] = w[j];
-    w0[j] = w[8 + j];
-    w1[j] = w[16 + j];
-    w2[j] = w[24 + j];
+    w0[j] = w[16 + j];
+    w1[j] = w[32 + j];
+    w2[j] = w[48 + j];
   }
 #pragma omp simd
   for (Index i = 0; i < n; ++i) {
@@ -148,7 +148,15 @@ void accumulate_f32(int nt, const float* const* kr, Index n, const float* w, dou
     case 5: accumulate_f32_n<5>(kr, n, w, p1, px, py, pz); break;
     case 6: accumulate_f32_n<6>(kr, n, w, p1, px, py, pz); break;
     case 7: accumulate_f32_n<7>(kr, n, w, p1, px, py, pz); break;
-    default: accumulate_f32_n<8>(kr, n, w, p1, px, py, pz); break;
+    case 8: accumulate_f32_n<8>(kr, n, w, p1, px, py, pz); break;
+    case 9: accumulate_f32_n<9>(kr, n, w, p1, px, py, pz); break;
+    case 10: accumulate_f32_n<10>(kr, n, w, p1, px, py, pz); break;
+    case 11: accumulate_f32_n<11>(kr, n, w, p1, px, py, pz); break;
+    case 12: accumulate_f32_n<12>(kr, n, w, p1, px, py, pz); break;
+    case 13: accumulate_f32_n<13>(kr, n, w, p1, px, py, pz); break;
+    case 14: accumulate_f32_n<14>(kr, n, w, p1, px, py, pz); break;
+    case 15: accumulate_f32_n<15>(kr, n, w, p1, px, py, pz); break;
+    default: accumulate_f32_n<16>(kr, n, w, p1, px, py, pz); break;
   }
 }
 

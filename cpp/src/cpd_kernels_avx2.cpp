@@ -164,9 +164,9 @@ void accumulate_f32_simd_n(const float* const* kr, Index n, const float* w, doub
     for (int j = 0; j < NT; ++j) {
       const __m256 v = _mm256_loadu_ps(kr[j] + i);
       t1 = _mm256_fmadd_ps(v, _mm256_set1_ps(w[j]), t1);
-      tx = _mm256_fmadd_ps(v, _mm256_set1_ps(w[8 + j]), tx);
-      ty = _mm256_fmadd_ps(v, _mm256_set1_ps(w[16 + j]), ty);
-      tz = _mm256_fmadd_ps(v, _mm256_set1_ps(w[24 + j]), tz);
+      tx = _mm256_fmadd_ps(v, _mm256_set1_ps(w[16 + j]), tx);
+      ty = _mm256_fmadd_ps(v, _mm256_set1_ps(w[32 + j]), ty);
+      tz = _mm256_fmadd_ps(v, _mm256_set1_ps(w[48 + j]), tz);
     }
     add8(p1 + i, t1);
     add8(px + i, tx);
@@ -178,9 +178,9 @@ void accumulate_f32_simd_n(const float* const* kr, Index n, const float* w, doub
     for (int j = 0; j < NT; ++j) {
       const float v = kr[j][i];
       t1 = std::fma(v, w[j], t1);
-      tx = std::fma(v, w[8 + j], tx);
-      ty = std::fma(v, w[16 + j], ty);
-      tz = std::fma(v, w[24 + j], tz);
+      tx = std::fma(v, w[16 + j], tx);
+      ty = std::fma(v, w[32 + j], ty);
+      tz = std::fma(v, w[48 + j], tz);
     }
     p1[i] += static_cast<double>(t1);
     px[i] += static_cast<double>(tx);
@@ -201,7 +201,15 @@ void accumulate_f32_simd(int nt, const float* const* kr, Index n, const float* w
     case 5: accumulate_f32_simd_n<5>(kr, n, w, p1, px, py, pz); break;
     case 6: accumulate_f32_simd_n<6>(kr, n, w, p1, px, py, pz); break;
     case 7: accumulate_f32_simd_n<7>(kr, n, w, p1, px, py, pz); break;
-    default: accumulate_f32_simd_n<8>(kr, n, w, p1, px, py, pz); break;
+    case 8: accumulate_f32_simd_n<8>(kr, n, w, p1, px, py, pz); break;
+    case 9: accumulate_f32_simd_n<9>(kr, n, w, p1, px, py, pz); break;
+    case 10: accumulate_f32_simd_n<10>(kr, n, w, p1, px, py, pz); break;
+    case 11: accumulate_f32_simd_n<11>(kr, n, w, p1, px, py, pz); break;
+    case 12: accumulate_f32_simd_n<12>(kr, n, w, p1, px, py, pz); break;
+    case 13: accumulate_f32_simd_n<13>(kr, n, w, p1, px, py, pz); break;
+    case 14: accumulate_f32_simd_n<14>(kr, n, w, p1, px, py, pz); break;
+    case 15: accumulate_f32_simd_n<15>(kr, n, w, p1, px, py, pz); break;
+    default: accumulate_f32_simd_n<16>(kr, n, w, p1, px, py, pz); break;
   }
 }
 

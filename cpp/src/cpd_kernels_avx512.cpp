@@ -143,9 +143,9 @@ void accumulate_f32_simd_n(const float* const* kr, Index n, const float* w, doub
   __m512 wi[NT], w0[NT], w1[NT], w2[NT];
   for (int j = 0; j < NT; ++j) {
     wi[j] = _mm512_set1_ps(w[j]);
-    w0[j] = _mm512_set1_ps(w[8 + j]);
-    w1[j] = _mm512_set1_ps(w[16 + j]);
-    w2[j] = _mm512_set1_ps(w[24 + j]);
+    w0[j] = _mm512_set1_ps(w[16 + j]);
+    w1[j] = _mm512_set1_ps(w[32 + j]);
+    w2[j] = _mm512_set1_ps(w[48 + j]);
   }
   for (Index i = 0; i < n; i += 16) {
     const __mmask16 m = n - i >= 16 ? static_cast<__mmask16>(0xFFFF) : static_cast<__mmask16>((1u << (n - i)) - 1u);
@@ -177,7 +177,15 @@ void accumulate_f32_simd(int nt, const float* const* kr, Index n, const float* w
     case 5: accumulate_f32_simd_n<5>(kr, n, w, p1, px, py, pz); break;
     case 6: accumulate_f32_simd_n<6>(kr, n, w, p1, px, py, pz); break;
     case 7: accumulate_f32_simd_n<7>(kr, n, w, p1, px, py, pz); break;
-    default: accumulate_f32_simd_n<8>(kr, n, w, p1, px, py, pz); break;
+    case 8: accumulate_f32_simd_n<8>(kr, n, w, p1, px, py, pz); break;
+    case 9: accumulate_f32_simd_n<9>(kr, n, w, p1, px, py, pz); break;
+    case 10: accumulate_f32_simd_n<10>(kr, n, w, p1, px, py, pz); break;
+    case 11: accumulate_f32_simd_n<11>(kr, n, w, p1, px, py, pz); break;
+    case 12: accumulate_f32_simd_n<12>(kr, n, w, p1, px, py, pz); break;
+    case 13: accumulate_f32_simd_n<13>(kr, n, w, p1, px, py, pz); break;
+    case 14: accumulate_f32_simd_n<14>(kr, n, w, p1, px, py, pz); break;
+    case 15: accumulate_f32_simd_n<15>(kr, n, w, p1, px, py, pz); break;
+    default: accumulate_f32_simd_n<16>(kr, n, w, p1, px, py, pz); break;
   }
 }
 

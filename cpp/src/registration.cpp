@@ -94,7 +94,7 @@ class EStepEngine {
         M_(M),
         mode_(o.estep),
         single_(o.precision == Precision::Single),
-        group_(single_ ? 8 : 4),
+        group_(single_ ? 16 : 4),
         tau_(-std::log(o.truncation)) {
     threads_ = o.num_threads > 0 ? o.num_threads : omp_get_max_threads();
     ty_[0] = target.col(0);
@@ -261,7 +261,7 @@ class EStepEngine {
                     EStepOutput& out) {
     const Index M = M_;
     const double eps = std::numeric_limits<double>::epsilon();
-    if (buf.kf.size() < static_cast<std::size_t>(8 * M)) buf.kf.resize(static_cast<std::size_t>(8 * M));
+    if (buf.kf.size() < static_cast<std::size_t>(group_ * M)) buf.kf.resize(static_cast<std::size_t>(group_ * M));
     if (truncate && buf.g.size() < static_cast<std::size_t>(3 * M)) buf.g.resize(static_cast<std::size_t>(3 * M));
     double* a = chunk_accumulators(ch, truncate);
     double* p1 = a;
@@ -302,8 +302,8 @@ class EStepEngine {
         gy = sf_[1].data();
         gz = sf_[2].data();
       }
-      float wts[32] = {};
-      const float* krow[8];
+      float wts[64] = {};
+      const float* krow[16];
       for (Index t = t0; t < t1; ++t) {
         const Index q = t - t0;
         const Index n = torder_[static_cast<std::size_t>(t)];
@@ -316,9 +316,9 @@ class EStepEngine {
         const double den = (s == 0.0 ? eps : s) + c;
         const double inv = 1.0 / den;
         wts[q] = static_cast<float>(inv);
-        wts[8 + q] = static_cast<float>(y0 * inv);
-        wts[16 + q] = static_cast<float>(y1 * inv);
-        wts[24 + q] = static_cast<float>(y2 * inv);
+        wts[16 + q] = static_cast<float>(y0 * inv);
+        wts[32 + q] = static_cast<float>(y1 * inv);
+        wts[48 + q] = static_cast<float>(y2 * inv);
         out.Pt1[n] = s * inv;
         sumlog += std::log(den);
         krow[q] = kq;
@@ -327,7 +327,7 @@ class EStepEngine {
       Index off = 0;
       for (int j = 0; j < nr; ++j) {
         const Index b = ranges[j][0], len = ranges[j][1] - ranges[j][0];
-        const float* kr[8];
+        const float* kr[16];
         for (int q = 0; q < nt; ++q) kr[q] = krow[q] + off;
         kern.accumulate_f32(nt, kr, len, wts, p1 + b, px + b, py + b, pz + b);
         off += len;
