@@ -112,6 +112,17 @@ def test_deterministic_across_runs_and_threads():
     assert np.abs(a.warped - c.warped).max() <= 1e-9
 
 
+def test_single_and_double_precision_agree():
+    X, Y = mug(600, 14), bend(mug(650, 15))
+    single = cpd.nonrigid(X, Y, w=0.1, precision="single")
+    double = cpd.nonrigid(X, Y, w=0.1, precision="double")
+    default = cpd.nonrigid(X, Y, w=0.1)
+    assert np.array_equal(default.warped, single.warped)  # single is the default
+    assert single.iterations == double.iterations
+    assert np.abs(single.warped - double.warped).max() <= 1e-8  # metres, on a 10 cm object
+    assert cpd.kernel_isa() in ("avx512", "avx2", "generic")
+
+
 def test_warp_composition():
     X = mug(300, 11)
     R = rot(0.1, 0.2, 0.3)
@@ -132,6 +143,7 @@ def test_warp_composition():
         (dict(w=-0.5), "w"),
         (dict(estep="fast"), "estep"),
         (dict(stop="never"), "stop"),
+        (dict(precision="half"), "precision"),
         (dict(max_iterations=0), "max_iterations"),
     ],
 )
