@@ -117,16 +117,17 @@ def _version(dist: str) -> str:
 
 def all_methods() -> list[Method]:
     return [
-        Method("graspxfer", "defaults: tol 1e-5 on the relative objective change, max 150 iterations, "
-               "low-rank kernel (pivoted Cholesky, trace tol 1e-9, rank <= 400), auto E-step "
-               "(truncated at 1e-12 when sigma is small), num_threads=1",
+        Method("graspxfer", "defaults: tol 1e-4 on the relative objective change, max 150 iterations, "
+               "low-rank kernel (pivoted Cholesky, trace tol 1e-6, rank <= 400), auto E-step "
+               "(truncated at 1e-10 when sigma is small), precision='single' (float32 kernel values, "
+               "float64 sums), num_threads=1",
                _graspxfer(), graspxfer.__version__),
         Method("graspxfer-s2rule", "graspxfer with the peers' stopping rule: stop='sigma2', tol=1e-3 "
                "(not a peer; shows the engine's speed at the peers' iteration count)",
                _graspxfer(stop="sigma2", tol=1e-3), graspxfer.__version__),
-        Method("graspxfer-tuned", "graspxfer with two options changed: tol=1e-4, low_rank_tol=1e-6 "
-               "(not a peer; a candidate for new defaults)",
-               _graspxfer(tol=1e-4, low_rank_tol=1e-6), graspxfer.__version__),
+        Method("graspxfer-double", "graspxfer with precision='double' (float64 E-step; not a peer; shows "
+               "what the float32 kernel buys)",
+               _graspxfer(precision="double"), graspxfer.__version__),
         Method("pycpd", "DeformableRegistration defaults: tol 1e-3 on |d sigma^2|, max 100 iterations, "
                "dense M x M kernel and solve, dense M x N E-step", _pycpd, _version("pycpd")),
         Method("probreg", "registration_cpd('nonrigid') defaults: tol 1e-3 on |d sigma^2|, maxiter 50, "
@@ -272,6 +273,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"# {platform.node()}: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
           f"Python {platform.python_version()}, numpy {np.__version__}")
     print(f"# beta={BETA} lambda={LAMBDA} w={W}, one thread each, inputs normalised to zero mean / unit RMS radius")
+    print(f"# graspxfer CPD kernels: {graspxfer.cpd.kernel_isa()}")
     for m in methods:
         print(f"# {m.name} {m.version}: {m.setting}")
 

@@ -69,10 +69,10 @@ constexpr const char* kCommonDoc = R"doc(
     truncation : float
         Kernel cut-off of the truncated E-step.
     precision : str
-        "single": E-step kernel values in float32 (coordinates rounded to float32 relative to a
-        local origin, sums in double); each kernel value is within 3e-7 + 7e-8 * d^2 / (2 sigma^2)
-        relative error of the exact kernel of the rounded coordinates (see registration.hpp).
-        "double": everything in float64 (with estep="exact", the reference arithmetic).
+        "single" (default): E-step kernel values in float32 from coordinates rounded relative to a
+        local origin, sums in float64; each kernel value within 2e-7 + 3.6e-7 * d^2 / (2 sigma^2)
+        relative error (see registration.hpp for the full bound).
+        "double": float64 throughout (with estep="exact", the reference arithmetic).
 )doc";
 
 }  // namespace

@@ -11,6 +11,21 @@
 ///    denominator) is off by less than M * truncation in absolute terms, and each posterior P_mn by
 ///    less than M * truncation / (sum_m k_mn + c).
 ///  - Auto: truncated once r is below a third of the cloud's extent, exact before.
+///
+/// Precision of the kernel values (any E-step mode; u = 2^-24, x = d^2 / (2 sigma^2)):
+///  - Double: float64 throughout (with Exact, the reference arithmetic; pycpd is matched to 1e-6).
+///  - Single (default): coordinates are taken relative to a local origin (the moved source's
+///    centroid, or in truncated mode the centre of the target's grid cell), scaled by
+///    sqrt(log2(e) / (2 sigma^2)) in float64 and rounded to float32, so the kernel is evaluated at
+///    points moved by at most u |p - origin| per coordinate. At those points each kernel value has
+///    relative error below 2e-7 + 6 u x (float32 differences, squares and sums: 5 u x; the
+///    base-2 polynomial: 1.9e-7); since x e^-x <= 1/e its absolute error is below 2e-7 k + 1.3e-7.
+///    Values below 2.4e-38 (x > 86.6) are returned as 0. Row sums are accumulated in float64 (one
+///    float32 addition of two values first: + u). Each source's contribution from a group of up to
+///    16 targets (k * weight, weights rounded to float32) is summed in float32, adding at most 18 u
+///    (relative to the sum of the terms' magnitudes), then accumulated in float64.
+///    Measured effect on a 10 cm object: registrations within 2e-9 m of float64
+///    (tests/cpp/test_registration.cpp); 2 to 3 times faster E-step (benchmarks/README.md).
 /// Results are deterministic: the work is split into chunks that do not depend on the number of
 /// threads and reduced in a fixed order, so they are bit-identical run to run and across threads.
 
@@ -41,7 +56,7 @@ struct Options {
   int num_threads = 0;         ///< E-step threads; 0 = OpenMP's default
   EStep estep = EStep::Auto;   ///< E-step mode
   double truncation = 1e-10;   ///< truncated E-step: kernel values below this are skipped
-  Precision precision = Precision::Single;  ///< E-step kernel values in float32 (sums in double) or float64
+  Precision precision = Precision::Single;  ///< E-step kernel values in float32 (sums in float64; bound above) or float64
 };
 
 struct RigidOptions : Options {
