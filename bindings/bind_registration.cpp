@@ -248,7 +248,7 @@ Parameters
     lam : float
         Smoothness weight lambda. Paper default 50.
     low_rank : bool
-        Low-rank kernel (pivoted Cholesky, eigenpairs, Woodbury solve); False forms the dense
+        Low-rank kernel (pivoted Cholesky factor, Woodbury solve); False forms the dense
         M x M kernel (exact, O(M^2) memory).
     low_rank_tol : float
         The discarded trace of G is below low_rank_tol * M.

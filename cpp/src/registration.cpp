@@ -560,9 +560,9 @@ struct AffineModel {
   }
 };
 
-// Rank-k factor G ~ Q diag(lambda) Q^T by pivoted Cholesky (only k columns of G are ever formed),
-// then the eigenpairs of the factor from a thin QR and a k x k eigenproblem.
-void lowrank_kernel(const Cloud& X, double beta, double tol, int max_rank, MatrixXd& Q, VectorXd& lambda) {
+// Rank-k factor G ~ Q diag(lambda) Q^T by pivoted Cholesky (only k columns of G are ever formed).
+void lowrank_kernel(const Cloud& X, double beta, double tol, int max_rank, MatrixXd& Q, VectorXd& lambda,
+                    VectorXd& spectrum) {
   const Index M = X.rows();
   const Index cap = std::min<Index>(M, max_rank);
   const double k = -0.5 / (beta * beta);
@@ -583,21 +583,13 @@ void lowrank_kernel(const Cloud& X, double beta, double tol, int max_rank, Matri
     d[p] = 0.0;
     ++r;
   }
-  Eigen::HouseholderQR<MatrixXd> qr(L.leftCols(r));
-  const MatrixXd Ql = qr.householderQ() * MatrixXd::Identity(M, r);
-  const MatrixXd R = qr.matrixQR().topRows(r).triangularView<Eigen::Upper>();
-  Eigen::SelfAdjointEigenSolver<MatrixXd> es(R * R.transpose());
-  // Largest first; drop numerically zero eigenvalues.
-  const double top = es.eigenvalues().size() ? es.eigenvalues().maxCoeff() : 0.0;
-  std::vector<Index> keep;
-  for (Index i = es.eigenvalues().size() - 1; i >= 0; --i)
-    if (es.eigenvalues()[i] > 1e-14 * top) keep.push_back(i);
-  Q.resize(M, static_cast<Index>(keep.size()));
-  lambda.resize(static_cast<Index>(keep.size()));
-  for (std::size_t j = 0; j < keep.size(); ++j) {
-    Q.col(static_cast<Index>(j)) = Ql * es.eigenvectors().col(keep[j]);
-    lambda[static_cast<Index>(j)] = es.eigenvalues()[keep[j]];
-  }
+  // G ~ L L^T is all the Woodbury solve needs (it holds for any factor, orthonormal or not), so
+  // Q = L with unit weights; the eigenvalues of the approximation (those of L^T L, r x r) are
+  // only reported.
+  Q = L.leftCols(r);
+  lambda = VectorXd::Ones(r);
+  Eigen::SelfAdjointEigenSolver<MatrixXd> es(Q.transpose() * Q, Eigen::EigenvaluesOnly);
+  spectrum = es.eigenvalues().reverse();  // largest first
 }
 
 struct NonrigidModel {
@@ -606,7 +598,8 @@ struct NonrigidModel {
   bool dense;
   MatrixXd G;        // dense mode
   MatrixXd Q;        // low-rank mode
-  VectorXd lambda;
+  VectorXd lambda;    // weights of the factor's columns (ones: Q is the Cholesky factor)
+  VectorXd spectrum;  // eigenvalues of Q diag(lambda) Q^T, largest first (reported)
   Cloud W, GW;
   // low-rank M-step work space, column-major for the kernels
   MatrixXd K;
@@ -621,7 +614,7 @@ struct NonrigidModel {
       for (Index j = 0; j < M; ++j)
         for (Index i = 0; i < M; ++i) G(i, j) = std::exp(k * (X.row(i) - X.row(j)).squaredNorm());
     } else {
-      lowrank_kernel(X, o.beta, o.low_rank_tol, o.max_rank, Q, lambda);
+      lowrank_kernel(X, o.beta, o.low_rank_tol, o.max_rank, Q, lambda, spectrum);
     }
   }
   double penalty() const { return 0.5 * o.lambda * (W.array() * GW.array()).sum(); }
@@ -757,7 +750,7 @@ NonrigidResult nonrigid(const CloudRef& source, const CloudRef& target, const No
   run_em(X, Y, options, model, TX, res, sigma2);
   res.coefficients = model.W;
   res.rank = model.dense ? static_cast<int>(X.rows()) : static_cast<int>(model.lambda.size());
-  if (!model.dense) res.eigenvalues.assign(model.lambda.data(), model.lambda.data() + model.lambda.size());
+  if (!model.dense) res.eigenvalues.assign(model.spectrum.data(), model.spectrum.data() + model.spectrum.size());
   res.warp = std::make_shared<NonrigidWarp>(X, model.W, options.beta, ns.mean, ns.scale, nt.mean, nt.scale);
   report_in_caller_units(res, TX, sigma2, nt, t0);
   return res;

@@ -68,7 +68,7 @@ struct AffineOptions : Options {};
 struct NonrigidOptions : Options {
   double beta = 2.0;           ///< Gaussian kernel width (EM units)
   double lambda = 50.0;        ///< smoothness weight
-  bool low_rank = true;        ///< low-rank kernel (pivoted Cholesky + eigenpairs) with a Woodbury solve; false = dense G (M x M memory)
+  bool low_rank = true;        ///< low-rank kernel (pivoted Cholesky factor) with a Woodbury solve; false = dense G (M x M memory)
   double low_rank_tol = 1e-6;  ///< the discarded trace of G is below low_rank_tol * M
   int max_rank = 400;          ///< cap on the rank of the kernel factor
 };
@@ -105,7 +105,7 @@ struct AffineResult : Result {
 struct NonrigidResult : Result {
   Cloud coefficients;                  ///< W (M x 3, EM units)
   int rank = 0;                        ///< rank of the kernel factor (M when dense)
-  std::vector<double> eigenvalues;     ///< kernel eigenvalues kept, largest first (low-rank mode)
+  std::vector<double> eigenvalues;     ///< eigenvalues of the low-rank kernel approximation, largest first (low-rank mode)
 };
 
 /// The instruction set of the E-step and M-step kernels picked for this CPU: "avx512", "avx2" or "generic".
