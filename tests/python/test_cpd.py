@@ -6,18 +6,7 @@ import pytest
 
 import graspxfer
 from graspxfer import cpd
-
-
-def mug(n: int, seed: int) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    a = rng.uniform(0, 2 * np.pi, n)
-    pick = rng.uniform(size=n)
-    wall = np.c_[0.04 * np.cos(a), 0.04 * np.sin(a), rng.uniform(0, 0.1, n)]
-    r = 0.04 * np.sqrt(rng.uniform(size=n))
-    bottom = np.c_[r * np.cos(a), r * np.sin(a), np.zeros(n)]
-    b = np.pi * (rng.uniform(size=n) - 0.5)
-    handle = np.c_[0.04 + 0.025 * np.cos(b) + 0.005 * np.cos(a), 0.005 * np.sin(a), 0.05 + 0.03 * np.sin(b)]
-    return np.where((pick < 0.65)[:, None], wall, np.where((pick < 0.85)[:, None], bottom, handle))
+from shapes import mug, rot
 
 
 def bend(p: np.ndarray) -> np.ndarray:
@@ -25,14 +14,6 @@ def bend(p: np.ndarray) -> np.ndarray:
     q[:, 0] += 2.0 * p[:, 2] ** 2
     q[:, 1] += 0.01 * np.sin(20 * p[:, 2])
     return q
-
-
-def rot(rx: float, ry: float, rz: float) -> np.ndarray:
-    cx, sx, cy, sy, cz, sz = np.cos(rx), np.sin(rx), np.cos(ry), np.sin(ry), np.cos(rz), np.sin(rz)
-    Rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
-    Ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
-    Rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
-    return Rz @ Ry @ Rx
 
 
 def normalise(p: np.ndarray) -> np.ndarray:

@@ -7,18 +7,11 @@ import numpy as np
 import pytest
 
 import graspxfer
+import shapes
 
 
 def mug(n: int, seed: int) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    a = rng.uniform(0, 2 * np.pi, n)
-    pick = rng.uniform(size=n)
-    wall = np.c_[0.04 * np.cos(a), 0.04 * np.sin(a), rng.uniform(0, 0.1, n)]
-    r = 0.04 * np.sqrt(rng.uniform(size=n))
-    bottom = np.c_[r * np.cos(a), r * np.sin(a), np.zeros(n)]
-    b = np.pi * (rng.uniform(size=n) - 0.5)
-    handle = np.c_[0.04 + 0.025 * np.cos(b) + 0.006 * np.cos(a), 0.006 * np.sin(a), 0.05 + 0.025 * np.sin(b)]
-    return np.where((pick < 0.75)[:, None], wall, np.where((pick < 0.9)[:, None], bottom, handle))
+    return shapes.mug(n, seed, tube=0.006, handle_radius=0.025, wall=0.75, bottom=0.9)
 
 
 def box(n: int, seed: int, size=(0.1, 0.06, 0.04)) -> np.ndarray:
