@@ -75,6 +75,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--points", type=int, default=1000, help="points sampled per template and per object")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=0)
+    ap.add_argument("--shape-weight", type=float, default=None,
+                    help="RecognitionOptions.shape_weight (default: the library default)")
     args = ap.parse_args(argv)
     if not REAL.is_dir():
         print(f"skipped: {REAL} is absent")
@@ -107,6 +109,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     times: List[float] = []
     transfer_lines: List[str] = []
     options = graspxfer.RecognitionOptions(num_threads=args.threads)
+    if args.shape_weight is not None:
+        options.shape_weight = args.shape_weight
     for path in tests:
         cat = path.parent.name
         mesh = read_mesh(path)

@@ -67,6 +67,10 @@ void bind_recognition(py::module_& m) {
       .def_readwrite("criterion", &RecognitionOptions::criterion, "Which score ranks the templates (Criterion).")
       .def_readwrite("unknown_threshold", &RecognitionOptions::unknown_threshold,
                      "'unknown' when the best template's normalized_score exceeds this.")
+      .def_readwrite("shape_weight", &RecognitionOptions::shape_weight,
+                     "Weight of the shape-signature distance in the ranking (0 = registration alone).")
+      .def_readwrite("shape_radius", &RecognitionOptions::shape_radius,
+                     "Neighbourhood radius of the shape signatures, metres.")
       .def_readwrite("num_threads", &RecognitionOptions::num_threads, "Templates aligned in parallel; 0 = all cores.");
 
   py::class_<AlignResult>(m, "AlignResult", "The alignment of one template onto an object.")
@@ -105,6 +109,11 @@ void bind_recognition(py::module_& m) {
       .def_readonly("score", &TemplateScore::score, "The D the criterion ranks by, metres.")
       .def_readonly("normalized_score", &TemplateScore::normalized_score,
                     "max(0, score - sampling_dissimilarity) / rms_radius(object).")
+      .def_readonly("shape_distance", &TemplateScore::shape_distance,
+                    "Distance of the template's and the object's shape signatures, [0, 1].")
+      .def_readonly("ranking", &TemplateScore::ranking,
+                    "What templates are ranked by (lower is better): (score - sampling_dissimilarity) / "
+                    "rms_radius(object) + shape_weight * shape_distance.")
       .def_readonly("rigid_sigma2", &TemplateScore::rigid_sigma2)
       .def_readonly("nonrigid_sigma2", &TemplateScore::nonrigid_sigma2)
       .def_readonly("strain", &TemplateScore::strain, "RMS Hencky strain of the non-rigid stage (0 = isometric).")
@@ -115,7 +124,7 @@ void bind_recognition(py::module_& m) {
       });
 
   py::class_<RecognitionResult>(m, "RecognitionResult", "What recognize() returns.")
-      .def_readonly("known", &RecognitionResult::known, "The best D is within the threshold.")
+      .def_readonly("known", &RecognitionResult::known, "Some template's normalized score is within the threshold.")
       .def_readonly("category", &RecognitionResult::category, "Best template's category, or 'unknown'.")
       .def_readonly("nearest_category", &RecognitionResult::nearest_category)
       .def_readonly("template_index", &RecognitionResult::template_index, "Index of the best template.")
@@ -123,7 +132,7 @@ void bind_recognition(py::module_& m) {
                              "Alias of template_index.")
       .def_readonly("score", &RecognitionResult::score, "Best template's score (the criterion's D), metres.")
       .def_readonly("normalized_score", &RecognitionResult::normalized_score,
-                    "Best template's normalized score (compared with unknown_threshold).")
+                    "Lowest normalized score of all templates (compared with unknown_threshold).")
       .def_readonly("dissimilarity", &RecognitionResult::dissimilarity, "Best template's D of the composed warp, metres.")
       .def_property_readonly("warp", [](const RecognitionResult& r) { return mutable_warp(r.warp); },
                              "Best template -> object.")
@@ -175,6 +184,28 @@ RecognitionResult
         return dissimilarity(view(a), view(b));
       },
       py::arg("A"), py::arg("B"), "D = d(A, B) + d(B, A), d the mean nearest-neighbour distance (metres).");
+
+  py::class_<ShapeSignature>(m, "ShapeSignature",
+                             "Quantile functions of local linearity, planarity and scattering of a cloud.")
+      .def_property_readonly("quantiles", [](const ShapeSignature& s) -> Eigen::MatrixXd { return s.quantiles; },
+                             "(64, 3): quantiles at levels (i + 0.5) / 64 of linearity, planarity, scattering.")
+      .def_readonly("radius", &ShapeSignature::radius, "Neighbourhood radius used, metres.")
+      .def_readonly("points", &ShapeSignature::points, "Points with enough neighbours (0: empty).")
+      .def("__repr__", [](const ShapeSignature& s) {
+        return "ShapeSignature(points=" + std::to_string(s.points) + ", radius=" + std::to_string(s.radius) + ")";
+      });
+  m.def(
+      "shape_signature",
+      [](const py::object& cloud, double radius) {
+        const CloudArray a = cloud_array(cloud, "cloud");
+        py::gil_scoped_release nogil;
+        return shape_signature(view(a), radius);
+      },
+      py::arg("cloud"), py::arg("radius") = 0.02,
+      "Local-shape distributions of a cloud (N >= 10, metres), free of pose, bending and articulation; "
+      "radius (metres) is raised to 3 point spacings on sparse clouds.");
+  m.def("shape_distance", &shape_distance, py::arg("a"), py::arg("b"),
+        "Mean 1-D Wasserstein distance of the three local-shape distributions, in [0, 1] (0 if either is empty).");
 }
 
 }  // namespace graspxfer::bindings

@@ -148,11 +148,8 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
       if (s.template_index != plan.recognition.template_index &&
           s.normalized_score <= config_.recognition.unknown_threshold)
         rest.push_back(s.template_index);
-    auto excess = [&](int k) {
-      const TemplateScore& s = plan.recognition.scores[static_cast<std::size_t>(k)];
-      return s.score - s.sampling_dissimilarity;
-    };
-    std::stable_sort(rest.begin(), rest.end(), [&](int a, int b) { return excess(a) < excess(b); });
+    auto ranking = [&](int k) { return plan.recognition.scores[static_cast<std::size_t>(k)].ranking; };
+    std::stable_sort(rest.begin(), rest.end(), [&](int a, int b) { return ranking(a) < ranking(b); });
     for (int k : rest)
       if (static_cast<int>(order.size()) <= config_.template_fallbacks) order.push_back(k);
   }
@@ -325,7 +322,8 @@ json plan_json(const GraspPlan& p) {
   for (const auto& s : p.recognition.scores)
     scores.push_back({{"template", s.name}, {"category", s.category}, {"dissimilarity", s.dissimilarity},
                       {"rigid_dissimilarity", s.rigid_dissimilarity}, {"score", s.score},
-                      {"normalized_score", s.normalized_score}, {"seconds", s.seconds}});
+                      {"normalized_score", s.normalized_score}, {"shape_distance", s.shape_distance},
+                      {"ranking", s.ranking}, {"seconds", s.seconds}});
   j["recognition"] = {{"known", p.recognition.known},
                       {"nearest_category", p.recognition.nearest_category},
                       {"normalized_score", p.recognition.normalized_score},

@@ -228,6 +228,8 @@ void visit(F& f, RecognitionOptions& o) {
   f("align", o.align);
   f("criterion", o.criterion);
   f("unknown_threshold", o.unknown_threshold);
+  f("shape_weight", o.shape_weight);
+  f("shape_radius", o.shape_radius);
 }
 template <class F>
 void visit(F& f, QualityOptions& o) {

@@ -40,6 +40,12 @@ class KdTree {
     return s / static_cast<double>(pts_.rows());
   }
 
+  // Calls f(row) for every point of the tree within distance sqrt(r2) of q (q itself included).
+  template <class F>
+  void for_each_within(const Eigen::RowVector3d& q, double r2, F&& f) const {
+    if (!nodes_.empty()) within(0, q, r2, f);
+  }
+
   // Mean distance from every row of `queries` to its nearest point in the tree.
   double mean_distance(const Cloud& queries) const {
     double s = 0.0;
@@ -92,6 +98,19 @@ class KdTree {
     const std::int32_t near = d < 0.0 ? n.left : n.right, far = d < 0.0 ? n.right : n.left;
     search(near, q, best, skip);
     if (d * d < best) search(far, q, best, skip);
+  }
+
+  template <class F>
+  void within(std::int32_t id, const Eigen::RowVector3d& q, double r2, F& f) const {
+    const Node& n = nodes_[static_cast<std::size_t>(id)];
+    if (n.left < 0) {
+      for (std::uint32_t i = n.begin; i < n.end; ++i)
+        if ((pts_.row(idx_[i]) - q).squaredNorm() <= r2) f(static_cast<Eigen::Index>(idx_[i]));
+      return;
+    }
+    const double d = q[n.dim] - n.split;
+    within(d < 0.0 ? n.left : n.right, q, r2, f);
+    if (d * d <= r2) within(d < 0.0 ? n.right : n.left, q, r2, f);
   }
 
   const Cloud& pts_;

@@ -21,6 +21,7 @@
 #include "graspxfer/recognition.hpp"
 
 #include "graspxfer/registration.hpp"
+#include "graspxfer/shape_signature.hpp"
 #include "point_search.hpp"
 
 #include <Eigen/SVD>
@@ -349,9 +350,21 @@ RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& datab
     m << "options.unknown_threshold: must be positive (got " << options.unknown_threshold << ")";
     throw std::invalid_argument(m.str());
   }
+  if (!(options.shape_weight >= 0.0) || !std::isfinite(options.shape_weight)) {
+    std::ostringstream m;
+    m << "options.shape_weight: must be a finite number >= 0 (got " << options.shape_weight << ")";
+    throw std::invalid_argument(m.str());
+  }
+  if (!(options.shape_radius > 0.0) || !std::isfinite(options.shape_radius)) {
+    std::ostringstream m;
+    m << "options.shape_radius: must be a positive number of metres (got " << options.shape_radius << ")";
+    throw std::invalid_argument(m.str());
+  }
   if (options.num_threads < 0) throw std::invalid_argument("options.num_threads: must be >= 0");
   const auto obj = prepare_object(cloud, options.align);
   if (!(obj->rms > 1e-9)) throw std::invalid_argument("cloud: all points coincide");
+  const bool use_shape = options.shape_weight > 0.0;
+  const ShapeSignature object_shape = use_shape ? shape_signature(cloud, options.shape_radius) : ShapeSignature{};
 
   RecognitionResult res;
   const int n = static_cast<int>(database.size());
@@ -380,6 +393,10 @@ RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& datab
           break;
       }
       s.normalized_score = std::max(0.0, s.score - s.sampling_dissimilarity) / obj->rms;
+      // At the metric radius on both sides, not at the scale the rigid stage found: the scale of a
+      // wrong template is not a size to trust, and the kind of surface at a jaw's scale is metric.
+      if (use_shape) s.shape_distance = shape_distance(shape_signature(t.cloud, options.shape_radius), object_shape);
+      s.ranking = (s.score - s.sampling_dissimilarity) / obj->rms + options.shape_weight * s.shape_distance;
       s.rigid_sigma2 = s.alignment.rigid_sigma2;
       s.nonrigid_sigma2 = s.alignment.nonrigid_sigma2;
       s.seconds = s.alignment.seconds;
@@ -390,23 +407,20 @@ RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& datab
   for (const auto& e : errors)
     if (e) std::rethrow_exception(e);
 
-  // Ranked by the part of the score sampling does not explain: a template scanned denser than
-  // another would otherwise win on its finer spacing alone.
-  auto excess = [&](int k) {
-    const TemplateScore& s = res.scores[static_cast<std::size_t>(k)];
-    return s.score - s.sampling_dissimilarity;
-  };
+  // Ranked by the part of the score sampling does not explain (a template scanned denser than
+  // another would otherwise win on its finer spacing alone) plus the shape term.
   int best = 0;
   for (int k = 1; k < n; ++k)
-    if (excess(k) < excess(best)) best = k;
+    if (res.scores[static_cast<std::size_t>(k)].ranking < res.scores[static_cast<std::size_t>(best)].ranking) best = k;
   const TemplateScore& b = res.scores[static_cast<std::size_t>(best)];
   res.template_index = best;
   res.nearest_category = b.category;
   res.score = b.score;
   res.normalized_score = b.normalized_score;
+  for (const auto& s : res.scores) res.normalized_score = std::min(res.normalized_score, s.normalized_score);
   res.dissimilarity = b.dissimilarity;
   res.warp = b.alignment.warp;
-  res.known = b.normalized_score <= options.unknown_threshold;
+  res.known = res.normalized_score <= options.unknown_threshold;
   res.category = res.known ? b.category : std::string("unknown");
   res.seconds = since(t0);
   return res;

@@ -31,10 +31,13 @@ from .recognition import (
     Criterion,
     RecognitionOptions,
     RecognitionResult,
+    ShapeSignature,
     TemplateScore,
     align,
     dissimilarity,
     recognize,
+    shape_distance,
+    shape_signature,
 )
 from .refinement import RefinementOptions, RefinementResult, RefinementStatus, refine_orientation
 from .templates import TEMPLATE_SCHEMA_VERSION, Template, TemplateDatabase, teach_template
@@ -47,9 +50,10 @@ __all__ = [
     "ComposedWarp", "ConfigError", "Criterion", "Error", "Grasp", "GraspEvaluator", "GraspPlan", "GraspQuality",
     "GripperModel", "GripperPart", "IOError", "NonrigidWarp", "Obstacle", "Planner", "PlannerConfig",
     "QualityOptions", "QualityStatus", "RecognitionOptions", "RecognitionResult", "RefinementOptions",
-    "RefinementResult", "RefinementStatus", "RigidWarp", "Robot", "ScenePlan", "TEMPLATE_SCHEMA_VERSION",
+    "RefinementResult", "RefinementStatus", "RigidWarp", "Robot", "ScenePlan", "ShapeSignature", "TEMPLATE_SCHEMA_VERSION",
     "Template", "TemplateDatabase", "TemplateScore", "TransferredGrasp", "Warp", "align", "collision", "compose",
     "cpd", "demo_data", "dissimilarity", "evaluate_grasp", "evaluate_grasps", "io", "kinematics", "perception",
-    "planner", "quality", "recognition", "recognize", "refine_orientation", "refinement", "teach_template",
+    "planner", "quality", "recognition", "recognize", "refine_orientation", "refinement", "shape_distance",
+    "shape_signature", "teach_template",
     "templates", "transfer", "transfer_grasps", "__version__",
 ]

@@ -26,6 +26,16 @@ def _progress(done: int, total: int, label: str) -> None:
     sys.stderr.flush()
 
 
+def _non_negative(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (v >= 0.0 and np.isfinite(v)):
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return v
+
+
 def _print_table(headers, rows) -> None:
     cells = [[str(h) for h in headers]] + [[str(c) for c in r] for r in rows]
     widths = [max(len(r[i]) for r in cells) for i in range(len(headers))]
@@ -68,7 +78,7 @@ def cmd_demo(args) -> int:
     print(f"graspxfer demo: {args.objects_per_category} objects per category, seed {args.seed}, view {args.view}",
           file=sys.stderr)
     res = demo.run_demo(n_per_category=args.objects_per_category, seed=args.seed, view=args.view,
-                        report_dir=out, progress=None if args.quiet else _progress)
+                        report_dir=out, progress=None if args.quiet else _progress, shape_weight=args.shape_weight)
     print("\nClassification (rows: true, columns: predicted)")
     _print_table(["true \\ predicted", *res.categories, "unknown"],
                  [[c, *res.confusion[i].tolist()] for i, c in enumerate(res.categories)])
@@ -242,6 +252,9 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--view", choices=["full", "stereo", "partial"], default="full", help="simulated sensor view")
     d.add_argument("--out", default="reports/demo", help="report folder (default reports/demo)")
     d.add_argument("--quiet", action="store_true", help="no progress bar")
+    d.add_argument("--shape-weight", type=_non_negative, default=None, metavar="W",
+                   help="weight of the local-shape term in recognition (RecognitionOptions.shape_weight; "
+                        "default: the library's, 0 = registration alone)")
     d.set_defaults(func=cmd_demo)
 
     t = sub.add_parser("teach", help="build or extend a template database from a cloud and taught grasps")

@@ -2,6 +2,7 @@
 
 >>> res = graspxfer.recognize(cloud, db)                      # doctest: +SKIP
 >>> res.category, res.dissimilarity, [s.dissimilarity for s in res.scores]   # doctest: +SKIP
+>>> graspxfer.shape_distance(graspxfer.shape_signature(a), graspxfer.shape_signature(b))  # doctest: +SKIP
 >>> opts = graspxfer.RecognitionOptions(unknown_threshold=0.25, align=graspxfer.AlignOptions(yaw_steps=12))  # doctest: +SKIP
 """
 from __future__ import annotations
@@ -12,10 +13,13 @@ from ._core import (
     Criterion,
     RecognitionOptions,
     RecognitionResult,
+    ShapeSignature,
     TemplateScore,
     align,
     dissimilarity,
     recognize,
+    shape_distance,
+    shape_signature,
 )
 
 __all__ = [
@@ -24,8 +28,11 @@ __all__ = [
     "Criterion",
     "RecognitionOptions",
     "RecognitionResult",
+    "ShapeSignature",
     "TemplateScore",
     "align",
     "dissimilarity",
     "recognize",
+    "shape_distance",
+    "shape_signature",
 ]

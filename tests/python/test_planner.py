@@ -60,6 +60,7 @@ def test_config_round_trip_and_errors(tmp_path):
     c.template_fallbacks = 0
     c.recognition.align.nonrigid_starts = 2
     c.recognition.align.strain_weight = 0.2
+    c.recognition.shape_weight, c.recognition.shape_radius = 1.5, 0.03
     for name in ("c.json", "c.yaml"):
         c.save(str(tmp_path / name))
         d = PlannerConfig.load(str(tmp_path / name))
@@ -68,6 +69,7 @@ def test_config_round_trip_and_errors(tmp_path):
         assert (d.refinement.backoff_step, d.refinement.min_tip_reach) == (0.002, 0.001)
         assert d.template_fallbacks == 0
         assert (d.recognition.align.nonrigid_starts, d.recognition.align.strain_weight) == (2, 0.2)
+        assert (d.recognition.shape_weight, d.recognition.shape_radius) == (1.5, 0.03)
         assert d.recognition.criterion == graspxfer.Criterion.deformation
     (tmp_path / "bad.yaml").write_text("quality:\n  frictoin: 0.3\n")
     with pytest.raises(graspxfer.ConfigError, match="unknown field 'frictoin'"):

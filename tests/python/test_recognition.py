@@ -106,6 +106,28 @@ def test_options_and_align(db):
         graspxfer.recognize(Y, graspxfer.TemplateDatabase())
 
 
+def test_shape_signature_and_the_shape_term(db):
+    Y = (box(800, 9) - BOX_CENTRE) @ rot_z(1.0).T
+    a, b = graspxfer.shape_signature(Y), graspxfer.shape_signature(Y @ rot_z(2.0).T + 0.3)
+    assert a.quantiles.shape == (64, 3) and a.points == 800 and a.radius == pytest.approx(0.02)
+    assert graspxfer.shape_distance(a, b) < 1e-9  # free of pose
+    assert graspxfer.shape_distance(a, graspxfer.shape_signature(rod(600, 3))) > 0.2
+    o = graspxfer.RecognitionOptions(shape_weight=1.5, shape_radius=0.025)
+    res, plain = graspxfer.recognize(Y, db, o), graspxfer.recognize(Y, db)
+    assert res.category == plain.category == "box"
+    for s, p in zip(res.scores, plain.scores):
+        assert p.shape_distance == 0.0 and s.shape_distance > 0.0
+        assert s.ranking == pytest.approx(
+            (s.score - s.sampling_dissimilarity) / res.object_rms_radius + 1.5 * s.shape_distance, abs=1e-12)
+    assert res.known == plain.known and res.normalized_score == plain.normalized_score
+    with pytest.raises(ValueError, match="radius"):
+        graspxfer.shape_signature(Y, radius=0.0)
+    with pytest.raises(ValueError, match="shape_weight"):
+        graspxfer.recognize(Y, db, graspxfer.RecognitionOptions(shape_weight=-1.0))
+    with pytest.raises(ValueError, match="cloud"):
+        graspxfer.shape_signature(np.full((20, 3), np.nan))
+
+
 REAL = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "real" / "objects"
 REAL_TEMPLATES = {
     "cups": "cups/ycb_065-e_cups.obj",

@@ -4,13 +4,18 @@
 ///
 /// Dissimilarity (paper eq. 17-18): D = d(T(X), Y) + d(Y, T(X)), with d(A, B) the mean distance
 /// from each point of A to its nearest neighbour in B, X the template cloud and Y the object.
-/// Category = argmin_k of a score (RecognitionOptions::criterion): by default the D of the full warp
+/// Each template gets a score (RecognitionOptions::criterion): by default the D of the full warp
 /// plus a penalty for how far the non-rigid stage strays from an isometry (a bent cable or a turned
 /// joint keeps lengths; squashing one category into another does not), or D after the rigid stage,
-/// or D after the full warp alone (eq. 19 literally). "unknown" when the part of the best score that
-/// sampling does not explain, relative to the object's size, (score - D_sampling) / rms_radius(Y),
-/// exceeds unknown_threshold.
+/// or D after the full warp alone (eq. 19 literally). Category = argmin_k of the ranking: the part
+/// of the score that sampling does not explain, relative to the object's size,
+/// (score - D_sampling) / rms_radius(Y), plus (optionally, shape_weight > 0) a multiple of the
+/// distance between the local shape distributions of template and object (shape_signature.hpp),
+/// which no bend or joint angle changes. "unknown" when no template explains the object: every template's
+/// (score - D_sampling) / rms_radius(Y) exceeds unknown_threshold (the shape term only re-ranks
+/// templates that could; it never turns an unknown object into a known one or back).
 
+#include <graspxfer/shape_signature.hpp>
 #include <graspxfer/templates.hpp>
 #include <graspxfer/types.hpp>
 #include <graspxfer/warp.hpp>
@@ -107,12 +112,24 @@ enum class Criterion {
 struct RecognitionOptions {
   AlignOptions align;                    ///< per-template alignment
   Criterion criterion = Criterion::Deformation;///< which score ranks the templates and decides "unknown"
-  /// "unknown" when the best template's normalized_score exceeds this: the part of the score that
+  /// "unknown" when every template's normalized_score exceeds this: the part of the score that
   /// sampling does not explain, as a fraction of the object's RMS radius. With the default
   /// criterion, on the built-in demo data the best template of a known object scores <= 0.14 (a
   /// re-scan of the template's own shape < 0.02); an object no template explains, > 0.15
   /// (tests/cpp/test_recognition.cpp; derivation of the rigid variant in recognition.cpp).
   double unknown_threshold = 0.15;
+  /// Weight of shape_distance(template, object) (dimensionless, in [0, 1]) in the ranking, against
+  /// the normalised score. 0 (the default) ranks by the registration alone, as the paper does.
+  /// Worth turning on (~1.5) where categories differ in the kind of surface (tubes, plates, boxes)
+  /// and instances bend further than the warp follows: on the built-in demo data 1.5 lifts
+  /// classification from 95.4 % to 99.2 % (480 objects, seeds 0-3, flat from 1 to 5). Off by
+  /// default because within a category of real flat tools the local shape varies as much as
+  /// between categories: on ../shared/data/real a box wrench then ranks as pliers or a clamp
+  /// (benchmarks/eval_real_objects.py: 70/80 at 0, 60/80 at 0.3 to 1.5).
+  double shape_weight = 0.0;
+  /// Neighbourhood radius of the shape signatures, metres (raised to 3 point spacings on sparse
+  /// clouds): the scale of a gripper jaw's contact, where a cable is a line and a wrench a plate.
+  double shape_radius = 0.02;
   int num_threads = 0;                   ///< templates aligned in parallel; 0 = all cores
 };
 
@@ -126,6 +143,10 @@ struct TemplateScore {
   double sampling_dissimilarity = 0.0;   ///< the part of D sampling explains, metres
   double score = 0.0;                    ///< the D the criterion ranks by, metres
   double normalized_score = 0.0;         ///< max(0, score - sampling_dissimilarity) / rms_radius(object)
+  double shape_distance = 0.0;           ///< shape_distance() of template and object signatures, [0, 1]; 0 (not computed) when shape_weight is 0
+  /// What the templates are ranked by, lower is better: (score - sampling_dissimilarity) /
+  /// rms_radius(object) + shape_weight * shape_distance.
+  double ranking = 0.0;
   double rigid_sigma2 = 0.0;             ///< rigid CPD residual variance, m^2
   double nonrigid_sigma2 = 0.0;          ///< non-rigid CPD residual variance, m^2
   double strain = 0.0;                   ///< RMS Hencky strain of the non-rigid stage (AlignResult::strain)
@@ -135,12 +156,12 @@ struct TemplateScore {
 
 /// What recognize() returns. An unknown object is a normal outcome (known = false).
 struct RecognitionResult {
-  bool known = false;                    ///< the best normalized_score is within the threshold
+  bool known = false;                    ///< some template's normalized_score is within the threshold
   std::string category = "unknown";      ///< best template's category, or "unknown"
   std::string nearest_category;          ///< best template's category even when unknown
   int template_index = -1;               ///< index of the best template (also when unknown)
   double score = 0.0;                    ///< best template's score, metres
-  double normalized_score = 0.0;         ///< best template's normalized_score
+  double normalized_score = 0.0;         ///< lowest normalized_score of all templates (what `known` is decided on)
   double dissimilarity = 0.0;            ///< best template's D of the composed warp, metres
   WarpPtr warp;                          ///< best template -> object, composed (also when unknown)
   std::vector<TemplateScore> scores;     ///< one per template, database order
