@@ -125,7 +125,8 @@ struct RecognitionOptions {
   /// classification from 95.4 % to 99.2 % (480 objects, seeds 0-3, flat from 1 to 5). Off by
   /// default because within a category of real flat tools the local shape varies as much as
   /// between categories: on ../shared/data/real a box wrench then ranks as pliers or a clamp
-  /// (benchmarks/eval_real_objects.py: 70/80 at 0, 60/80 at 0.3 to 1.5).
+  /// (benchmarks/eval_real_objects.py: 70/80 at 0, 60/80 at 0.3 to 1.5), and on single partial
+  /// views of the demo data (seed 0) it lowers classification from 92.5 % to 88.3 %.
   double shape_weight = 0.0;
   /// Neighbourhood radius of the shape signatures, metres (raised to 3 point spacings on sparse
   /// clouds): the scale of a gripper jaw's contact, where a cable is a line and a wrench a plate.
