@@ -350,16 +350,14 @@ RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& datab
     m << "options.unknown_threshold: must be positive (got " << options.unknown_threshold << ")";
     throw std::invalid_argument(m.str());
   }
-  if (!(options.shape_weight >= 0.0) || !std::isfinite(options.shape_weight)) {
+  auto check_finite = [](double v, bool ok, const char* what) {
+    if (ok && std::isfinite(v)) return;
     std::ostringstream m;
-    m << "options.shape_weight: must be a finite number >= 0 (got " << options.shape_weight << ")";
+    m << "options." << what << " (got " << v << ")";
     throw std::invalid_argument(m.str());
-  }
-  if (!(options.shape_radius > 0.0) || !std::isfinite(options.shape_radius)) {
-    std::ostringstream m;
-    m << "options.shape_radius: must be a positive number of metres (got " << options.shape_radius << ")";
-    throw std::invalid_argument(m.str());
-  }
+  };
+  check_finite(options.shape_weight, options.shape_weight >= 0.0, "shape_weight: must be a finite number >= 0");
+  check_finite(options.shape_radius, options.shape_radius > 0.0, "shape_radius: must be a positive number of metres");
   if (options.num_threads < 0) throw std::invalid_argument("options.num_threads: must be >= 0");
   const auto obj = prepare_object(cloud, options.align);
   if (!(obj->rms > 1e-9)) throw std::invalid_argument("cloud: all points coincide");

@@ -47,7 +47,7 @@ def test_affine_recovers_known_affine():
 
 @pytest.mark.parametrize("w", [0.0, 0.1])
 def test_nonrigid_reproduces_pycpd(w):
-    pycpd = pytest.importorskip("pycpd")
+    pycpd = pytest.importorskip("pycpd", reason="pycpd (the reference CPD, in the [test] extra) not installed")
     X = normalise(mug(250, 3))
     Y = normalise(bend(mug(280, 4)))
     ref = pycpd.DeformableRegistration(X=Y, Y=X, alpha=50.0, beta=2.0, w=w, tolerance=1e-3, max_iterations=100)

@@ -15,7 +15,7 @@ import pytest
 from graspxfer import report as rp
 from shapes import rot
 
-pytest.importorskip("matplotlib")
+pytest.importorskip("matplotlib", reason="matplotlib (report pictures, a dependency of graspxfer) not installed")
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
