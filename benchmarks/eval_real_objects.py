@@ -77,6 +77,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--threads", type=int, default=0)
     ap.add_argument("--shape-weight", type=float, default=None,
                     help="RecognitionOptions.shape_weight (default: the library default)")
+    ap.add_argument("--intrinsic-weight", type=float, default=None,
+                    help="RecognitionOptions.intrinsic_weight (default: the library default)")
     args = ap.parse_args(argv)
     if not REAL.is_dir():
         print(f"skipped: {REAL} is absent")
@@ -111,6 +113,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     options = graspxfer.RecognitionOptions(num_threads=args.threads)
     if args.shape_weight is not None:
         options.shape_weight = args.shape_weight
+    if args.intrinsic_weight is not None:
+        options.intrinsic_weight = args.intrinsic_weight
     for path in tests:
         cat = path.parent.name
         mesh = read_mesh(path)

@@ -1,3 +1,4 @@
+#include <graspxfer/canonical_form.hpp>
 #include <graspxfer/recognition.hpp>
 
 #include "common.hpp"
@@ -71,6 +72,11 @@ void bind_recognition(py::module_& m) {
                      "Weight of the shape-signature distance in the ranking (0 = registration alone).")
       .def_readwrite("shape_radius", &RecognitionOptions::shape_radius,
                      "Neighbourhood radius of the shape signatures, metres.")
+      .def_readwrite("intrinsic_weight", &RecognitionOptions::intrinsic_weight,
+                     "Weight w of the intrinsic (canonical-form) score: templates rank by min(extrinsic, w * intrinsic); "
+                     "0 = the warp's residual alone.")
+      .def_readwrite("intrinsic_points", &RecognitionOptions::intrinsic_points,
+                     "Farthest-point subsample size of the canonical forms.")
       .def_readwrite("num_threads", &RecognitionOptions::num_threads, "Templates aligned in parallel; 0 = all cores.");
 
   py::class_<AlignResult>(m, "AlignResult", "The alignment of one template onto an object.")
@@ -111,9 +117,11 @@ void bind_recognition(py::module_& m) {
                     "max(0, score - sampling_dissimilarity) / rms_radius(object).")
       .def_readonly("shape_distance", &TemplateScore::shape_distance,
                     "Distance of the template's and the object's shape signatures, [0, 1].")
+      .def_readonly("intrinsic_score", &TemplateScore::intrinsic_score,
+                    "(D - D_sampling) / rms_radius of the canonical forms registered rigidly (0 when not computed).")
       .def_readonly("ranking", &TemplateScore::ranking,
-                    "What templates are ranked by (lower is better): (score - sampling_dissimilarity) / "
-                    "rms_radius(object) + shape_weight * shape_distance.")
+                    "What templates are ranked by (lower is better): min((score - sampling_dissimilarity) / "
+                    "rms_radius(object), intrinsic_weight * intrinsic_score) + shape_weight * shape_distance.")
       .def_readonly("rigid_sigma2", &TemplateScore::rigid_sigma2)
       .def_readonly("nonrigid_sigma2", &TemplateScore::nonrigid_sigma2)
       .def_readonly("strain", &TemplateScore::strain, "RMS Hencky strain of the non-rigid stage (0 = isometric).")
@@ -204,6 +212,24 @@ RecognitionResult
       py::arg("cloud"), py::arg("radius") = 0.02,
       "Local-shape distributions of a cloud (N >= 10, metres), free of pose, bending and articulation; "
       "radius (metres) is raised to 3 point spacings on sparse clouds.");
+  m.def(
+      "geodesic_distances",
+      [](const py::object& points, int neighbours) {
+        const CloudArray a = cloud_array(points, "points");
+        py::gil_scoped_release nogil;
+        return Eigen::MatrixXd(geodesic_distances(view(a), neighbours));
+      },
+      py::arg("points"), py::arg("neighbours") = 8,
+      "Geodesic distances (M x M, metres) along the k-nearest-neighbour graph joined by the minimum spanning tree.");
+  m.def(
+      "canonical_form",
+      [](const py::object& cloud, int points, int neighbours) {
+        const CloudArray a = cloud_array(cloud, "cloud");
+        py::gil_scoped_release nogil;
+        return Cloud(canonical_form(view(a), points, neighbours));
+      },
+      py::arg("cloud"), py::arg("points") = 300, py::arg("neighbours") = 8,
+      "Bending-invariant canonical form: classical MDS of the geodesic distances of a farthest-point subsample.");
   m.def("shape_distance", &shape_distance, py::arg("a"), py::arg("b"),
         "Mean 1-D Wasserstein distance of the three local-shape distributions, in [0, 1] (0 if either is empty).");
 }

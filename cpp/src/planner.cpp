@@ -323,7 +323,7 @@ json plan_json(const GraspPlan& p) {
     scores.push_back({{"template", s.name}, {"category", s.category}, {"dissimilarity", s.dissimilarity},
                       {"rigid_dissimilarity", s.rigid_dissimilarity}, {"score", s.score},
                       {"normalized_score", s.normalized_score}, {"shape_distance", s.shape_distance},
-                      {"ranking", s.ranking}, {"seconds", s.seconds}});
+                      {"intrinsic_score", s.intrinsic_score}, {"ranking", s.ranking}, {"seconds", s.seconds}});
   j["recognition"] = {{"known", p.recognition.known},
                       {"nearest_category", p.recognition.nearest_category},
                       {"normalized_score", p.recognition.normalized_score},

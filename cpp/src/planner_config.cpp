@@ -230,6 +230,8 @@ void visit(F& f, RecognitionOptions& o) {
   f("unknown_threshold", o.unknown_threshold);
   f("shape_weight", o.shape_weight);
   f("shape_radius", o.shape_radius);
+  f("intrinsic_weight", o.intrinsic_weight);
+  f("intrinsic_points", o.intrinsic_points);
 }
 template <class F>
 void visit(F& f, QualityOptions& o) {

@@ -20,6 +20,7 @@
 // 0.15 accepts category variants with a margin of 1.5 and rejects what no template explains.
 #include "graspxfer/recognition.hpp"
 
+#include "graspxfer/canonical_form.hpp"
 #include "graspxfer/registration.hpp"
 #include "graspxfer/shape_signature.hpp"
 #include "point_search.hpp"
@@ -31,6 +32,7 @@
 #include <chrono>
 #include <cmath>
 #include <exception>
+#include <limits>
 #include <numeric>
 #include <sstream>
 #include <stdexcept>
@@ -358,9 +360,24 @@ RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& datab
   };
   check_finite(options.shape_weight, options.shape_weight >= 0.0, "shape_weight: must be a finite number >= 0");
   check_finite(options.shape_radius, options.shape_radius > 0.0, "shape_radius: must be a positive number of metres");
+  check_finite(options.intrinsic_weight, options.intrinsic_weight >= 0.0, "intrinsic_weight: must be a finite number >= 0");
+  if (options.intrinsic_points < 10) {
+    std::ostringstream m;
+    m << "options.intrinsic_points: must be at least 10 (got " << options.intrinsic_points << ")";
+    throw std::invalid_argument(m.str());
+  }
   if (options.num_threads < 0) throw std::invalid_argument("options.num_threads: must be >= 0");
   const auto obj = prepare_object(cloud, options.align);
   if (!(obj->rms > 1e-9)) throw std::invalid_argument("cloud: all points coincide");
+  const bool use_intrinsic = options.intrinsic_weight > 0.0;
+  // The canonical forms are registered rigidly: bending is what they have already taken out.
+  AlignOptions intrinsic_align = options.align;
+  intrinsic_align.nonrigid = false;
+  std::unique_ptr<ObjectData> object_form;
+  if (use_intrinsic) {
+    object_form = prepare_object(canonical_form(cloud, options.intrinsic_points), intrinsic_align);
+    if (!(object_form->rms > 1e-9)) throw std::invalid_argument("cloud: its canonical form collapses to a point");
+  }
   const bool use_shape = options.shape_weight > 0.0;
   const ShapeSignature object_shape = use_shape ? shape_signature(cloud, options.shape_radius) : ShapeSignature{};
 
@@ -394,7 +411,21 @@ RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& datab
       // At the metric radius on both sides, not at the scale the rigid stage found: the scale of a
       // wrong template is not a size to trust, and the kind of surface at a jaw's scale is metric.
       if (use_shape) s.shape_distance = shape_distance(shape_signature(t.cloud, options.shape_radius), object_shape);
-      s.ranking = (s.score - s.sampling_dissimilarity) / obj->rms + options.shape_weight * s.shape_distance;
+      double ranking = (s.score - s.sampling_dissimilarity) / obj->rms;
+      if (use_intrinsic) {
+        // MDS fixes a form only up to a reflection: the mirror image is tried too.
+        Template form;
+        form.cloud = canonical_form(t.cloud, options.intrinsic_points);
+        double best_form = std::numeric_limits<double>::infinity();
+        for (int mirror = 0; mirror < 2; ++mirror) {
+          if (mirror) form.cloud.col(2) = -form.cloud.col(2);
+          const AlignResult a = align_prepared(form, *object_form, intrinsic_align);
+          best_form = std::min(best_form, (a.rigid_dissimilarity - a.sampling_dissimilarity) / object_form->rms);
+        }
+        s.intrinsic_score = best_form;
+        ranking = std::min(ranking, options.intrinsic_weight * s.intrinsic_score);
+      }
+      s.ranking = ranking + options.shape_weight * s.shape_distance;
       s.rigid_sigma2 = s.alignment.rigid_sigma2;
       s.nonrigid_sigma2 = s.alignment.nonrigid_sigma2;
       s.seconds = s.alignment.seconds;
@@ -415,7 +446,12 @@ RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& datab
   res.nearest_category = b.category;
   res.score = b.score;
   res.normalized_score = b.normalized_score;
-  for (const auto& s : res.scores) res.normalized_score = std::min(res.normalized_score, s.normalized_score);
+  // An object is known when some template explains it, extrinsically or (bending aside) intrinsically.
+  for (const auto& s : res.scores) {
+    res.normalized_score = std::min(res.normalized_score, s.normalized_score);
+    if (use_intrinsic)
+      res.normalized_score = std::min(res.normalized_score, options.intrinsic_weight * std::max(0.0, s.intrinsic_score));
+  }
   res.dissimilarity = b.dissimilarity;
   res.warp = b.alignment.warp;
   res.known = res.normalized_score <= options.unknown_threshold;

@@ -78,7 +78,8 @@ def cmd_demo(args) -> int:
     print(f"graspxfer demo: {args.objects_per_category} objects per category, seed {args.seed}, view {args.view}",
           file=sys.stderr)
     res = demo.run_demo(n_per_category=args.objects_per_category, seed=args.seed, view=args.view,
-                        report_dir=out, progress=None if args.quiet else _progress, shape_weight=args.shape_weight)
+                        report_dir=out, progress=None if args.quiet else _progress, shape_weight=args.shape_weight,
+                        intrinsic_weight=args.intrinsic_weight)
     print("\nClassification (rows: true, columns: predicted)")
     _print_table(["true \\ predicted", *res.categories, "unknown"],
                  [[c, *res.confusion[i].tolist()] for i, c in enumerate(res.categories)])
@@ -255,6 +256,9 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--shape-weight", type=_non_negative, default=None, metavar="W",
                    help="weight of the local-shape term in recognition (RecognitionOptions.shape_weight; "
                         "default: the library's, 0 = registration alone)")
+    d.add_argument("--intrinsic-weight", type=_non_negative, default=None, metavar="W",
+                   help="weight of the canonical-form (bending-invariant) score in recognition "
+                        "(RecognitionOptions.intrinsic_weight; default: the library's, 0 = the warp's residual alone)")
     d.set_defaults(func=cmd_demo)
 
     t = sub.add_parser("teach", help="build or extend a template database from a cloud and taught grasps")

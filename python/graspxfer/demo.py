@@ -70,15 +70,17 @@ class DemoResult:
 
 def run_demo(n_per_category: int = 20, seed: int = 0, view: str = "full", report_dir: Optional[Path] = None,
              progress: Optional[Callable[[int, int, str], None]] = None,
-             shape_weight: Optional[float] = None) -> DemoResult:
-    """Runs the experiment; writes the report to `report_dir` when given. `shape_weight` overrides
-    RecognitionOptions.shape_weight (None: the library default)."""
+             shape_weight: Optional[float] = None, intrinsic_weight: Optional[float] = None) -> DemoResult:
+    """Runs the experiment; writes the report to `report_dir` when given. `shape_weight` and
+    `intrinsic_weight` override those RecognitionOptions (None: the library defaults)."""
     t0 = time.perf_counter()
     demo = demo_data.make_demo(seed=seed, n_per_category=n_per_category, view=view)
     db = demo_database(demo.templates)
     config = demo_config(demo.T_camera_table)
     if shape_weight is not None:
         config.recognition.shape_weight = shape_weight
+    if intrinsic_weight is not None:
+        config.recognition.intrinsic_weight = intrinsic_weight
     planner = Planner(db, Robot.fanuc_lr_mate_200id_7l(), config)
     cats = tuple(demo_data.CATEGORIES)
     index = {c: i for i, c in enumerate(cats)}

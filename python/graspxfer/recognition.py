@@ -2,6 +2,7 @@
 
 >>> res = graspxfer.recognize(cloud, db)                      # doctest: +SKIP
 >>> res.category, res.dissimilarity, [s.dissimilarity for s in res.scores]   # doctest: +SKIP
+>>> form = graspxfer.canonical_form(cloud)   # bending-invariant: geodesic distances by MDS  # doctest: +SKIP
 >>> graspxfer.shape_distance(graspxfer.shape_signature(a), graspxfer.shape_signature(b))  # doctest: +SKIP
 >>> opts = graspxfer.RecognitionOptions(unknown_threshold=0.25, align=graspxfer.AlignOptions(yaw_steps=12))  # doctest: +SKIP
 """
@@ -16,7 +17,9 @@ from ._core import (
     ShapeSignature,
     TemplateScore,
     align,
+    canonical_form,
     dissimilarity,
+    geodesic_distances,
     recognize,
     shape_distance,
     shape_signature,
@@ -31,7 +34,9 @@ __all__ = [
     "ShapeSignature",
     "TemplateScore",
     "align",
+    "canonical_form",
     "dissimilarity",
+    "geodesic_distances",
     "recognize",
     "shape_distance",
     "shape_signature",

@@ -2,56 +2,16 @@
 #include <graspxfer/shape_signature.hpp>
 #include <gtest/gtest.h>
 
+#include "bent_shapes.hpp"
+
 #include <cmath>
 #include <functional>
 #include <limits>
 #include <random>
 
 using namespace graspxfer;
+using namespace graspxfer::test;
 
-namespace {
-
-// A tube of radius 3 mm around a planar centre line of length `length` (metres), uniform by area.
-// bend = 0: straight; bend = pi: a U (the middle third turned through 180 degrees).
-Cloud tube(double length, double bend, int n, std::uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  const double r = 0.003;
-  Cloud out(n, 3);
-  for (int i = 0; i < n; ++i) {
-    const double s = length * u(rng), a = 2 * M_PI * u(rng);
-    // Heading grows linearly through the middle third: arc of angle `bend`.
-    const double third = length / 3;
-    auto heading = [&](double x) { return bend * std::clamp((x - third) / third, 0.0, 1.0); };
-    // Integrate the centre line in small steps (exact enough at 0.5 mm).
-    Eigen::Vector2d p(0, 0);
-    const int steps = static_cast<int>(s / 0.0005);
-    for (int k = 0; k < steps; ++k) {
-      const double h = heading((k + 0.5) * 0.0005);
-      p += 0.0005 * Eigen::Vector2d(std::cos(h), std::sin(h));
-    }
-    const double h = heading(s);
-    const Eigen::Vector3d n1(-std::sin(h), std::cos(h), 0), n2(0, 0, 1);  // normals of the centre line
-    out.row(i) = (Eigen::Vector3d(p.x(), p.y(), 0) + r * (std::cos(a) * n1 + std::sin(a) * n2)).transpose();
-  }
-  return out;
-}
-
-// Both faces of a 2 mm thick plate, w x l metres.
-Cloud plate(double w, double l, int n, std::uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  Cloud out(n, 3);
-  for (int i = 0; i < n; ++i) out.row(i) << w * u(rng), l * u(rng), (i % 2 ? 0.002 : 0.0);
-  return out;
-}
-
-Cloud turned(const Cloud& c, double angle) {
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(angle, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
-  return ((c * R.transpose()).rowwise() + Eigen::RowVector3d(0.3, -0.2, 0.5)).eval();
-}
-
-}  // namespace
 
 TEST(ShapeSignature, FeaturesOfALineAPlaneAndTheirQuantiles) {
   const ShapeSignature rod = shape_signature(tube(0.15, 0.0, 800, 1));
@@ -122,6 +82,7 @@ TEST(Recognition, ShapeWeightAddsTheSignatureDistanceToTheRanking) {
   db.add(make_template("plate", "plate", plate(0.03, 0.15, 600, 12)));
   const Cloud bent = turned(tube(0.15, 2.0, 600, 13), 0.7);
   RecognitionOptions off, on;
+  off.intrinsic_weight = on.intrinsic_weight = 0.0;  // the shape term alone
   on.shape_weight = 1.5;
   const RecognitionResult a = recognize(bent, db, off), b = recognize(bent, db, on);
   for (std::size_t k = 0; k < 2; ++k) {

@@ -61,6 +61,8 @@ def test_config_round_trip_and_errors(tmp_path):
     c.recognition.align.nonrigid_starts = 2
     c.recognition.align.strain_weight = 0.2
     c.recognition.shape_weight, c.recognition.shape_radius = 1.5, 0.03
+    assert (c.recognition.intrinsic_weight, c.recognition.intrinsic_points) == (1.0, 200)
+    c.recognition.intrinsic_weight, c.recognition.intrinsic_points = 0.5, 150
     for name in ("c.json", "c.yaml"):
         c.save(str(tmp_path / name))
         d = PlannerConfig.load(str(tmp_path / name))
@@ -70,6 +72,7 @@ def test_config_round_trip_and_errors(tmp_path):
         assert d.template_fallbacks == 0
         assert (d.recognition.align.nonrigid_starts, d.recognition.align.strain_weight) == (2, 0.2)
         assert (d.recognition.shape_weight, d.recognition.shape_radius) == (1.5, 0.03)
+        assert (d.recognition.intrinsic_weight, d.recognition.intrinsic_points) == (0.5, 150)
         assert d.recognition.criterion == graspxfer.Criterion.deformation
     (tmp_path / "bad.yaml").write_text("quality:\n  frictoin: 0.3\n")
     with pytest.raises(graspxfer.ConfigError, match="unknown field 'frictoin'"):

@@ -112,8 +112,8 @@ def test_shape_signature_and_the_shape_term(db):
     assert a.quantiles.shape == (64, 3) and a.points == 800 and a.radius == pytest.approx(0.02)
     assert graspxfer.shape_distance(a, b) < 1e-9  # free of pose
     assert graspxfer.shape_distance(a, graspxfer.shape_signature(rod(600, 3))) > 0.2
-    o = graspxfer.RecognitionOptions(shape_weight=1.5, shape_radius=0.025)
-    res, plain = graspxfer.recognize(Y, db, o), graspxfer.recognize(Y, db)
+    o = graspxfer.RecognitionOptions(shape_weight=1.5, shape_radius=0.025, intrinsic_weight=0.0)
+    res, plain = graspxfer.recognize(Y, db, o), graspxfer.recognize(Y, db, graspxfer.RecognitionOptions(intrinsic_weight=0.0))
     assert res.category == plain.category == "box"
     for s, p in zip(res.scores, plain.scores):
         assert p.shape_distance == 0.0 and s.shape_distance > 0.0
@@ -161,3 +161,33 @@ def test_real_objects_are_never_put_in_a_wrong_category():
         assert res.category in (rel.split("/")[0], "unknown"), rel
         known += res.known
     assert known >= len(others) - 2
+
+
+def test_canonical_form_and_the_intrinsic_score(db):
+    # A half circle of radius 10 cm: geodesic end to end is the arc, not the chord.
+    t = np.linspace(0, np.pi, 181)
+    arc = np.c_[0.1 * np.cos(t), 0.1 * np.sin(t), np.zeros_like(t)]
+    g = graspxfer.geodesic_distances(arc, neighbours=3)
+    assert g.shape == (181, 181) and np.allclose(g, g.T) and np.all(np.diag(g) == 0)
+    assert g[0, -1] == pytest.approx(0.1 * np.pi, abs=1e-4)
+    assert np.linalg.norm(arc[0] - arc[-1]) == pytest.approx(0.2)
+    # The canonical form unrolls the arc: its pairwise distances are the geodesic ones.
+    f = graspxfer.canonical_form(arc, points=181, neighbours=3)
+    assert f.shape == (181, 3) and np.abs(f.mean(axis=0)).max() < 1e-12
+    assert np.ptp(f[:, 0]) == pytest.approx(0.1 * np.pi, rel=0.01)
+    Y = (box(800, 9) - BOX_CENTRE) @ rot_z(1.0).T
+    res = graspxfer.recognize(Y, db)
+    assert res.category == "box"
+    for s in res.scores:
+        extrinsic = (s.score - s.sampling_dissimilarity) / res.object_rms_radius
+        assert s.ranking == pytest.approx(min(extrinsic, s.intrinsic_score), abs=1e-12)
+    assert res.normalized_score == pytest.approx(
+        min(min(s.normalized_score, max(0.0, s.intrinsic_score)) for s in res.scores), abs=1e-12)
+    with pytest.raises(ValueError, match="intrinsic_weight"):
+        graspxfer.recognize(Y, db, graspxfer.RecognitionOptions(intrinsic_weight=-1.0))
+    with pytest.raises(ValueError, match="intrinsic_points"):
+        graspxfer.recognize(Y, db, graspxfer.RecognitionOptions(intrinsic_points=3))
+    with pytest.raises(ValueError, match="cloud"):
+        graspxfer.canonical_form(np.full((20, 3), np.nan))
+    with pytest.raises(ValueError, match="neighbours"):
+        graspxfer.geodesic_distances(arc, neighbours=0)

@@ -11,9 +11,11 @@
 /// of the score that sampling does not explain, relative to the object's size,
 /// (score - D_sampling) / rms_radius(Y), plus (optionally, shape_weight > 0) a multiple of the
 /// distance between the local shape distributions of template and object (shape_signature.hpp),
-/// which no bend or joint angle changes. "unknown" when no template explains the object: every template's
-/// (score - D_sampling) / rms_radius(Y) exceeds unknown_threshold (the shape term only re-ranks
-/// templates that could; it never turns an unknown object into a known one or back).
+/// which no bend or joint angle changes. By default a template's registration score is the better
+/// of the warp's and that of its canonical form (canonical_form.hpp; intrinsic_weight). "unknown"
+/// when no template explains the object: every template's (score - D_sampling) / rms_radius(Y),
+/// and its intrinsic score, exceed unknown_threshold (the shape term only re-ranks templates that
+/// could; it never turns an unknown object into a known one or back).
 
 #include <graspxfer/shape_signature.hpp>
 #include <graspxfer/templates.hpp>
@@ -128,6 +130,21 @@ struct RecognitionOptions {
   /// (benchmarks/eval_real_objects.py: 70/80 at 0, 60/80 at 0.3 to 1.5), and on single partial
   /// views of the demo data (seed 0) it lowers classification from 92.5 % to 88.3 %.
   double shape_weight = 0.0;
+  /// Weight w of the intrinsic score in the ranking: a template ranks by the better (lower) of its
+  /// extrinsic score, (score - D_sampling) / rms_radius(object), and w times its intrinsic score,
+  /// the same quantity for its canonical form registered rigidly (with scale) to the object's
+  /// (canonical_form.hpp). The warp cannot bend a cable from an S into a U, a joint far round or
+  /// pliers from shut to open; the canonical forms of both poses are the same. Both scores are
+  /// residuals relative to the object's size, so 1 (the default) weighs them alike; 0 ranks by the
+  /// extrinsic score alone, as the paper does. An object either score explains is known
+  /// (RecognitionResult::normalized_score). The grasps are still transferred by the warp, so a
+  /// template chosen for its intrinsic score alone may yield grasps that fail the quality check.
+  /// On the built-in demo data, 1 lifts classification from 95.4 % to 100 % (480 objects, seeds
+  /// 0-3; the same for w from 0.5 to 2) and on single partial views from 92.5 % to 97.1 % (seeds
+  /// 0-1); on ../shared/data/real it changes nothing (benchmarks/eval_real_objects.py: 70/80).
+  double intrinsic_weight = 1.0;
+  /// Farthest-point subsample size of the canonical forms (their cost is O(points^3)).
+  int intrinsic_points = 200;
   /// Neighbourhood radius of the shape signatures, metres (raised to 3 point spacings on sparse
   /// clouds): the scale of a gripper jaw's contact, where a cable is a line and a wrench a plate.
   double shape_radius = 0.02;
@@ -145,8 +162,12 @@ struct TemplateScore {
   double score = 0.0;                    ///< the D the criterion ranks by, metres
   double normalized_score = 0.0;         ///< max(0, score - sampling_dissimilarity) / rms_radius(object)
   double shape_distance = 0.0;           ///< shape_distance() of template and object signatures, [0, 1]; 0 (not computed) when shape_weight is 0
-  /// What the templates are ranked by, lower is better: (score - sampling_dissimilarity) /
-  /// rms_radius(object) + shape_weight * shape_distance.
+  /// (D - D_sampling) / rms_radius of the template's canonical form registered rigidly (with
+  /// scale) to the object's, the better of the form and its mirror image; 0 (not computed) when
+  /// intrinsic_weight is 0.
+  double intrinsic_score = 0.0;
+  /// What the templates are ranked by, lower is better: min((score - sampling_dissimilarity) /
+  /// rms_radius(object), intrinsic_weight * intrinsic_score) + shape_weight * shape_distance.
   double ranking = 0.0;
   double rigid_sigma2 = 0.0;             ///< rigid CPD residual variance, m^2
   double nonrigid_sigma2 = 0.0;          ///< non-rigid CPD residual variance, m^2
@@ -162,7 +183,9 @@ struct RecognitionResult {
   std::string nearest_category;          ///< best template's category even when unknown
   int template_index = -1;               ///< index of the best template (also when unknown)
   double score = 0.0;                    ///< best template's score, metres
-  double normalized_score = 0.0;         ///< lowest normalized_score of all templates (what `known` is decided on)
+  /// What `known` is decided on: the lowest over all templates of normalized_score and of
+  /// intrinsic_weight * max(0, intrinsic_score) (the latter only when intrinsic_weight > 0).
+  double normalized_score = 0.0;
   double dissimilarity = 0.0;            ///< best template's D of the composed warp, metres
   WarpPtr warp;                          ///< best template -> object, composed (also when unknown)
   std::vector<TemplateScore> scores;     ///< one per template, database order
