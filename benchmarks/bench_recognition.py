@@ -5,7 +5,8 @@ The six templates are the synthetic categories of benchmarks/synthetic.py (1000 
 grasps each); the object is an independent 1000-point scan of one of them at a random yaw, upside
 down every other run. Prints the median wall time, the CPU time (all threads), the load average
 (the machine may be shared: wall time on a busy machine overstates the cost) and the breakdown of
-each template's alignment by stage.
+each template's alignment by stage, and, side by side in the same runs, the wall time without the
+intrinsic (canonical-form) score (RecognitionOptions.intrinsic_weight = 0) and the ratio.
 
     PYTHONPATH=python python benchmarks/bench_recognition.py [--runs 21] [--threads 2]
 """
@@ -41,6 +42,8 @@ def main() -> int:
     names = list(S.SHAPES)
     rng = np.random.default_rng(0)
     options = graspxfer.RecognitionOptions(num_threads=args.threads)
+    plain = graspxfer.RecognitionOptions(num_threads=args.threads, intrinsic_weight=0.0)
+    plain_walls = []
 
     walls, cpus, correct = [], [], 0
     stages = np.zeros(5)  # coarse, fine, nonrigid, score, total: summed over templates, per run
@@ -51,15 +54,24 @@ def main() -> int:
         R = S.rot_z(rng.uniform(0, 2 * np.pi)) @ (S.rot_x(np.pi) if run % 2 else np.eye(3))
         Y0 = S.SHAPES[name](args.points, seed=100 + run)
         Y = (Y0 - Y0.mean(axis=0)) @ R.T + rng.uniform(-0.3, 0.3, 3)
+        if run % 2:  # the peer first every other run, so drift in the machine's load hits both alike
+            p0 = time.perf_counter()
+            graspxfer.recognize(Y, db, plain)
+            plain_wall = time.perf_counter() - p0
         w0, c0 = time.perf_counter(), time.process_time()
         res = graspxfer.recognize(Y, db, options)
         t1 = time.perf_counter()
         moved = graspxfer.transfer_grasps(db[res.template_index].grasps, res.warp)
         w1, c1 = time.perf_counter(), time.process_time()
+        if not run % 2:
+            p0 = time.perf_counter()
+            graspxfer.recognize(Y, db, plain)
+            plain_wall = time.perf_counter() - p0
         if run == 0:
             continue  # warm-up
         assert len(moved) == 3
         walls.append(w1 - w0)
+        plain_walls.append(plain_wall)
         cpus.append(c1 - c0)
         transfer_s.append(w1 - t1)
         correct += res.category == name
@@ -74,6 +86,8 @@ def main() -> int:
     print(f"  median wall   {np.median(walls) * 1000:7.1f} ms   (min {np.min(walls) * 1000:.1f}, target <= 400)")
     print(f"  median CPU    {np.median(cpus) * 1000:7.1f} ms   (all threads; / {args.threads} = "
           f"{np.median(cpus) / args.threads * 1000:.1f} ms if the cores were free)")
+    print(f"  without the intrinsic score {np.median(plain_walls) * 1000:7.1f} ms median recognition "
+          f"(with it: x {np.median(np.array(walls) / np.array(plain_walls)):.2f}, median of per-run ratios)")
     print(f"  load average  {load:7.2f}      (on {os.cpu_count()} cores)")
     print(f"  correct       {correct}/{n}")
     print("  per run, summed over the templates (single-threaded CPD each):")

@@ -415,7 +415,7 @@ RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& datab
       if (use_intrinsic) {
         // MDS fixes a form only up to a reflection: the mirror image is tried too.
         Template form;
-        form.cloud = canonical_form(t.cloud, options.intrinsic_points);
+        form.cloud = database.canonical_form(static_cast<std::size_t>(k), options.intrinsic_points);
         double best_form = std::numeric_limits<double>::infinity();
         for (int mirror = 0; mirror < 2; ++mirror) {
           if (mirror) form.cloud.col(2) = -form.cloud.col(2);

@@ -137,3 +137,20 @@ TEST(Recognition, IntrinsicScoreFollowsABendTheWarpCannot) {
   on.intrinsic_points = 9;
   EXPECT_THROW(recognize(bent, db, on), std::invalid_argument);
 }
+
+TEST(TemplateDatabase, KeepsCanonicalFormsUntilItChanges) {
+  TemplateDatabase db;
+  const Cloud rod = tube(0.15, 0.0, 300, 21), bent = tube(0.15, M_PI, 300, 22);
+  db.add(make_template("rod", "rod", rod));
+  db.add(make_template("rod", "bent", bent));
+  const Cloud a = db.canonical_form(0, 100);
+  EXPECT_EQ((a - canonical_form(rod, 100)).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ((db.canonical_form(0, 100) - a).cwiseAbs().maxCoeff(), 0.0);  // kept
+  EXPECT_EQ(db.canonical_form(0, 50).rows(), 50);                          // per subsample size
+  const TemplateDatabase copy = db;
+  ASSERT_TRUE(db.remove("rod"));
+  // The changed database forgets; its copy keeps its own templates' forms.
+  EXPECT_EQ((db.canonical_form(0, 100) - canonical_form(bent, 100)).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ((copy.canonical_form(0, 100) - a).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_THROW(db.canonical_form(1, 100), std::out_of_range);
+}

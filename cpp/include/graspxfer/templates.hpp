@@ -19,6 +19,7 @@
 #include <graspxfer/types.hpp>
 
 #include <cstddef>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -64,7 +65,7 @@ Template teach_template(const std::string& category, const std::string& name, co
 /// An ordered collection of templates with unique names.
 class TemplateDatabase {
  public:
-  TemplateDatabase() = default;
+  TemplateDatabase();
   /// Reads and validates `dir`/templates.json and every cloud it names. Throws IOError when a
   /// file cannot be read or parsed and ConfigError when a value is invalid, naming file and field.
   static TemplateDatabase load(const std::string& dir);
@@ -87,9 +88,15 @@ class TemplateDatabase {
   int find(const std::string& name) const;
   /// The distinct categories, in order of first appearance.
   std::vector<std::string> categories() const;
+  /// canonical_form(at(index).cloud, points) (canonical_form.hpp), computed on first use and kept
+  /// until the database changes; safe to call from several threads. Throws std::out_of_range.
+  Cloud canonical_form(std::size_t index, int points) const;
 
  private:
+  struct FormCache;
   std::vector<Template> templates_;
+  // Shared by copies until one of them changes (add, remove), which gives it a fresh cache.
+  std::shared_ptr<FormCache> forms_;
 };
 
 }  // namespace graspxfer
