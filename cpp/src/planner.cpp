@@ -139,8 +139,9 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
     return finish(PlanStatus::UnknownCategory, msg.str());
   }
 
-  // The recognised template first, then runner-ups that also fit (ambiguous recognition), best
-  // score first, until one gives an executable grasp.
+  // The recognised template first, then runner-ups that also fit by the warp (which is what
+  // transfers their grasps; ambiguous recognition), best ranking first, until one gives an
+  // executable grasp.
   std::vector<int> order{plan.recognition.template_index};
   {
     std::vector<int> rest;

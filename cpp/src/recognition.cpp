@@ -373,6 +373,10 @@ RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& datab
   // The canonical forms are registered rigidly: bending is what they have already taken out.
   AlignOptions intrinsic_align = options.align;
   intrinsic_align.nonrigid = false;
+  // MDS lays a form's axes out in order of spread, so its principal axes match by rank (the yaw
+  // steps and flips still cover two axes of equal spread): a third of the hypotheses, the same
+  // classification on the demo, partial-view and real-object evaluations.
+  intrinsic_align.match_all_axes = false;
   std::unique_ptr<ObjectData> object_form;
   if (use_intrinsic) {
     object_form = prepare_object(canonical_form(cloud, options.intrinsic_points), intrinsic_align);

@@ -141,7 +141,7 @@ struct RecognitionOptions {
   /// template chosen for its intrinsic score alone may yield grasps that fail the quality check.
   /// On the built-in demo data, 1 lifts classification from 95.4 % to 100 % (480 objects, seeds
   /// 0-3) and on single partial views (seed 0) from 92.5 % to 95.8 %; on ../shared/data/real it
-  /// changes nothing (benchmarks/eval_real_objects.py: 70/80). It costs about 0.7 x the rest of
+  /// changes nothing (benchmarks/eval_real_objects.py: 70/80). It costs about 0.4 x the rest of
   /// recognition (benchmarks/bench_recognition.py); template forms are kept by the database.
   double intrinsic_weight = 1.0;
   /// Farthest-point subsample size of the canonical forms (their cost is O(points^3)).
