@@ -67,7 +67,7 @@ void bind_recognition(py::module_& m) {
       .def_readwrite("align", &RecognitionOptions::align, "Per-template alignment options.")
       .def_readwrite("criterion", &RecognitionOptions::criterion, "Which score ranks the templates (Criterion).")
       .def_readwrite("unknown_threshold", &RecognitionOptions::unknown_threshold,
-                     "'unknown' when the best template's normalized_score exceeds this.")
+                     "'unknown' when every template's normalized_score and intrinsic_weight * intrinsic_score exceed this.")
       .def_readwrite("shape_weight", &RecognitionOptions::shape_weight,
                      "Weight of the shape-signature distance in the ranking (0 = registration alone).")
       .def_readwrite("shape_radius", &RecognitionOptions::shape_radius,
@@ -140,7 +140,8 @@ void bind_recognition(py::module_& m) {
                              "Alias of template_index.")
       .def_readonly("score", &RecognitionResult::score, "Best template's score (the criterion's D), metres.")
       .def_readonly("normalized_score", &RecognitionResult::normalized_score,
-                    "Lowest normalized score of all templates (compared with unknown_threshold).")
+                    "Lowest over the templates of normalized_score and intrinsic_weight * max(0, intrinsic_score) "
+                    "(compared with unknown_threshold).")
       .def_readonly("dissimilarity", &RecognitionResult::dissimilarity, "Best template's D of the composed warp, metres.")
       .def_property_readonly("warp", [](const RecognitionResult& r) { return mutable_warp(r.warp); },
                              "Best template -> object.")

@@ -82,10 +82,8 @@ Eigen::MatrixXd geodesic_distances(const CloudRef& points, int neighbours) {
   // Dijkstra from every point (binary heap, lazy deletion).
   Eigen::MatrixXd g = Eigen::MatrixXd::Constant(m, m, std::numeric_limits<double>::infinity());
   using Item = std::pair<double, Eigen::Index>;
-  std::vector<Item> heap_storage;
   for (Eigen::Index s = 0; s < m; ++s) {
-    heap_storage.clear();
-    std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap(std::greater<Item>{}, std::move(heap_storage));
+    std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap;
     auto dist = g.col(s);
     dist(s) = 0.0;
     heap.push({0.0, s});

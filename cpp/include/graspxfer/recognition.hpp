@@ -114,8 +114,9 @@ enum class Criterion {
 struct RecognitionOptions {
   AlignOptions align;                    ///< per-template alignment
   Criterion criterion = Criterion::Deformation;///< which score ranks the templates and decides "unknown"
-  /// "unknown" when every template's normalized_score exceeds this: the part of the score that
-  /// sampling does not explain, as a fraction of the object's RMS radius. With the default
+  /// "unknown" when every template's normalized_score (the part of the score that sampling does
+  /// not explain, as a fraction of the object's RMS radius), and its intrinsic_weight *
+  /// intrinsic_score, exceed this (RecognitionResult::normalized_score). With the default
   /// criterion, on the built-in demo data the best template of a known object scores <= 0.14 (a
   /// re-scan of the template's own shape < 0.02); an object no template explains, > 0.15
   /// (tests/cpp/test_recognition.cpp; derivation of the rigid variant in recognition.cpp).
