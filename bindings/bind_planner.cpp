@@ -37,6 +37,10 @@ every field optional and unknown keys rejected.)doc")
       .def_readwrite("quality", &PlannerConfig::quality)
       .def_readwrite("gripper", &PlannerConfig::gripper)
       .def_readwrite("collision", &PlannerConfig::collision)
+      .def_readwrite("completion", &PlannerConfig::completion,
+                     "Shape completion by the warped template (CompletionOptions; enabled by default).")
+      .def_readwrite("pose_refinement", &PlannerConfig::pose_refinement,
+                     "Local search about each transferred pose (PoseRefinementOptions; enabled by default).")
       .def_readwrite("refinement", &PlannerConfig::refinement)
       .def_property(
           "T_base_camera", [](const PlannerConfig& c) -> Eigen::Matrix4d { return c.T_base_camera.matrix(); },
@@ -56,6 +60,8 @@ every field optional and unknown keys rejected.)doc")
       .def_readwrite("plan_all_objects", &PlannerConfig::plan_all_objects)
       .def_readwrite("template_fallbacks", &PlannerConfig::template_fallbacks,
                      "Runner-up templates (within the unknown threshold) tried when the recognised one gives no executable grasp.")
+      .def_readwrite("min_object_points", &PlannerConfig::min_object_points,
+                     "Objects with fewer points are not planned (status 'too_few_points').")
       .def_readwrite("num_threads", &PlannerConfig::num_threads)
       .def_property(
           "ik_timeout", [](const PlannerConfig& c) { return c.ik.timeout; },
@@ -71,7 +77,10 @@ every field optional and unknown keys rejected.)doc")
       .def_readonly("quality", &CandidateGrasp::quality)
       .def_readonly("rank_score", &CandidateGrasp::rank_score)
       .def_readonly("rejection", &CandidateGrasp::rejection)
-      .def_property_readonly("grasp", [](const CandidateGrasp& c) { return c.transferred.grasp; });
+      .def_readonly("grasp", &CandidateGrasp::grasp,
+                    "The grasp the later stages use: the transferred one after the local pose refinement.")
+      .def_readonly("pose_refinement", &CandidateGrasp::pose_refinement,
+                    "The local pose search (offsets, robustness, the transferred pose's quality).");
 
   py::class_<GraspPlan>(m, "GraspPlan", "The outcome of planning one object.")
       .def_property_readonly("status", [](const GraspPlan& p) { return std::string(to_string(p.status)); })
@@ -81,6 +90,8 @@ every field optional and unknown keys rejected.)doc")
                     "Database index of the template whose grasps were planned (a runner-up when the best gave none).")
       .def_readonly("recognition", &GraspPlan::recognition)
       .def_readonly("candidates", &GraspPlan::candidates)
+      .def_readonly("completion", &GraspPlan::completion,
+                    "The object model the grasps were evaluated on (observed + predicted points).")
       .def_readonly("refinement", &GraspPlan::refinement)
       .def_readonly("chosen", &GraspPlan::chosen, "Index into candidates (-1 when none).")
       .def_readonly("grasp", &GraspPlan::grasp, "The chosen grasp after refinement, pose T_camera_grasp.")

@@ -8,17 +8,6 @@ namespace {
 
 std::shared_ptr<Warp> mutable_warp(const WarpPtr& w) { return std::const_pointer_cast<Warp>(w); }
 
-// Options classes take their fields as keyword arguments; unknown names raise ValueError.
-template <class T>
-void set_fields(py::object& self, const py::kwargs& kw, const char* type) {
-  for (const auto& item : kw) {
-    const std::string key = py::str(item.first);
-    if (key.empty() || key[0] == '_' || !py::hasattr(self, key.c_str()))
-      throw std::invalid_argument(std::string(type) + ": unknown option '" + key + "'");
-    self.attr(key.c_str()) = item.second;
-  }
-}
-
 }  // namespace
 
 void bind_recognition(py::module_& m) {
@@ -77,6 +66,13 @@ void bind_recognition(py::module_& m) {
                      "0 = the warp's residual alone.")
       .def_readwrite("intrinsic_points", &RecognitionOptions::intrinsic_points,
                      "Farthest-point subsample size of the canonical forms.")
+      .def_readwrite("visible_only", &RecognitionOptions::visible_only,
+                     "One camera view (is_single_view from viewpoint): D's template-to-object term counts only the "
+                     "warped template points that camera could see. False: the full D always.")
+      .def_readwrite("viewpoint", &RecognitionOptions::viewpoint, "The camera in the cloud's frame, (3,), metres.")
+      .def_readwrite("max_size_ratio", &RecognitionOptions::max_size_ratio,
+                     "A template whose diameter differs from the object's by more than this factor cannot explain "
+                     "it (fragments are unknown); 0 = no size check.")
       .def_readwrite("num_threads", &RecognitionOptions::num_threads, "Templates aligned in parallel; 0 = all cores.");
 
   py::class_<AlignResult>(m, "AlignResult", "The alignment of one template onto an object.")
@@ -125,6 +121,8 @@ void bind_recognition(py::module_& m) {
       .def_readonly("rigid_sigma2", &TemplateScore::rigid_sigma2)
       .def_readonly("nonrigid_sigma2", &TemplateScore::nonrigid_sigma2)
       .def_readonly("strain", &TemplateScore::strain, "RMS Hencky strain of the non-rigid stage (0 = isometric).")
+      .def_readonly("size_ratio", &TemplateScore::size_ratio,
+                    "max(d_t / d_o, d_o / d_t) of the template's and the object's diameters.")
       .def_readonly("seconds", &TemplateScore::seconds)
       .def_readonly("alignment", &TemplateScore::alignment)
       .def("__repr__", [](const TemplateScore& s) {
@@ -147,6 +145,9 @@ void bind_recognition(py::module_& m) {
                              "Best template -> object.")
       .def_readonly("scores", &RecognitionResult::scores, "One TemplateScore per template, database order.")
       .def_readonly("object_rms_radius", &RecognitionResult::object_rms_radius)
+      .def_readonly("object_diameter", &RecognitionResult::object_diameter, "cloud_diameter of the object, m.")
+      .def_readonly("single_view", &RecognitionResult::single_view, "The cloud was scored as one camera view.")
+      .def_readonly("reason", &RecognitionResult::reason, "Why the object is unknown (empty when known).")
       .def_readonly("threads", &RecognitionResult::threads)
       .def_readonly("seconds", &RecognitionResult::seconds)
       .def("__repr__", [](const RecognitionResult& r) {
@@ -185,6 +186,9 @@ Returns
 RecognitionResult
     .category ("unknown" above the threshold), .scores (every template's D, residuals, timings),
     .warp (best template -> object), .template_index.)doc");
+  m.def(
+      "cloud_diameter", [](const py::object& cloud) { return cloud_diameter(view(cloud_array(cloud, "cloud"))); },
+      py::arg("cloud"), "The largest distance between two points of the cloud (two farthest-point sweeps), m.");
   m.def(
       "dissimilarity",
       [](const py::object& A, const py::object& B) {

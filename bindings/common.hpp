@@ -54,6 +54,27 @@ inline CloudArray cloud_array(const py::handle& obj, const char* name) {
   return a;
 }
 
+/// Options classes take their fields as keyword arguments; unknown names raise ValueError.
+template <class T>
+void set_fields(py::object& self, const py::kwargs& kw, const char* type) {
+  for (const auto& item : kw) {
+    const std::string key = py::str(item.first);
+    if (key.empty() || key[0] == '_' || !py::hasattr(self, key.c_str()))
+      throw std::invalid_argument(std::string(type) + ": unknown option '" + key + "'");
+    self.attr(key.c_str()) = item.second;
+  }
+}
+
+/// A py::init for an options struct whose fields are set by keyword arguments.
+template <class T>
+auto keyword_init(const char* type) {
+  return py::init([type](const py::kwargs& kw) {
+    py::object self = py::cast(T{});
+    set_fields<T>(self, kw, type);
+    return self.cast<T>();
+  });
+}
+
 /// An Eigen view of an array made by cloud_array.
 inline Eigen::Map<const Cloud> view(const CloudArray& a) { return {a.data(), a.shape(0), 3}; }
 

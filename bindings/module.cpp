@@ -11,6 +11,7 @@ void bind_grasp(py::module_& m);
 void bind_quality(py::module_& m);
 void bind_collision(py::module_& m);
 void bind_refinement(py::module_& m);
+void bind_completion(py::module_& m);
 void bind_templates(py::module_& m);
 void bind_recognition(py::module_& m);
 void bind_transfer(py::module_& m);
@@ -29,6 +30,7 @@ PYBIND11_MODULE(_core, m) {
   graspxfer::bindings::bind_quality(m);
   graspxfer::bindings::bind_collision(m);
   graspxfer::bindings::bind_refinement(m);
+  graspxfer::bindings::bind_completion(m);
   graspxfer::bindings::bind_templates(m);
   graspxfer::bindings::bind_recognition(m);
   graspxfer::bindings::bind_transfer(m);

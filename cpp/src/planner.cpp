@@ -1,6 +1,9 @@
 #include "graspxfer/planner.hpp"
 
+#include "point_search.hpp"
+
 #include <nlohmann/json.hpp>
+#include <omp.h>
 
 #include <chrono>
 #include <cmath>
@@ -72,6 +75,11 @@ void PlannerConfig::validate() const {
   if (!std::isfinite(refinement.min_tip_reach)) throw std::invalid_argument("refinement.min_tip_reach: must be finite");
   if (refinement.infeasible_cost <= 1.0) throw std::invalid_argument("refinement.infeasible_cost: must exceed 1, the largest deviation");
   check_positive(ik.timeout, "ik.timeout");
+  check_completion_options(completion, "completion");
+  check_pose_refinement_options(pose_refinement, "pose_refinement");
+  if (min_object_points < static_cast<int>(kMinTemplatePoints))
+    throw std::invalid_argument("min_object_points: must be at least " + std::to_string(kMinTemplatePoints) + " (got " +
+                                std::to_string(min_object_points) + ")");
   if (table_plane && (!table_plane->allFinite() || table_plane->head<3>().norm() < 1e-9))
     throw std::invalid_argument("table_plane: (a, b, c, d) needs a finite, non-zero normal (a, b, c)");
 }
@@ -101,6 +109,22 @@ Planner::Planner(TemplateDatabase database, Robot robot, PlannerConfig config)
   config_.quality.num_threads = config_.num_threads;
   config_.recognition.num_threads = config_.num_threads;
   config_.refinement.T_grasp_tcp = config_.T_flange_grasp.inverse();
+  // The taught contacts, found once: the pose refinement keeps transferred contacts near them.
+  taught_contacts_.resize(database_.size());
+  if (config_.completion.enabled && config_.pose_refinement.enabled && config_.pose_refinement.part_radius > 0.0) {
+    QualityOptions q = config_.quality;
+    q.num_threads = 1;
+    for (std::size_t k = 0; k < database_.size(); ++k) {
+      const Template& t = database_.at(k);
+      if (t.grasps.empty()) continue;
+      const GraspEvaluator ev(t.cloud, t.normals, q);
+      for (const Grasp& g : t.grasps) {
+        const GraspQuality gq = ev.evaluate(g);
+        taught_contacts_[k].push_back(gq.status == QualityStatus::NoContact ? std::nullopt
+                                                                            : std::optional<ContactPair>(gq.contacts));
+      }
+    }
+  }
 }
 
 GraspPlan Planner::plan(const CloudRef& object_cloud, const Cloud* normals) const {
@@ -122,9 +146,10 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
     plan.timings.emplace_back("total", since(t_total));
     return plan;
   };
-  if (cloud.rows() < kMinTemplatePoints)
+  if (cloud.rows() < config_.min_object_points)
     return finish(PlanStatus::TooFewPoints, "the object has " + std::to_string(cloud.rows()) + " points, at least " +
-                                                std::to_string(kMinTemplatePoints) + " are needed");
+                                                std::to_string(config_.min_object_points) +
+                                                " are needed (min_object_points)");
   Cloud normals = normals_in ? *normals_in
                              : perception::estimate_normals(cloud, config_.segmentation.normal_radius, Eigen::Vector3d::Zero());
 
@@ -134,8 +159,11 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
   plan.category = plan.recognition.category;
   if (!plan.recognition.known) {
     std::ostringstream msg;
-    msg << "no template fits: nearest is '" << plan.recognition.nearest_category << "' with score "
-        << plan.recognition.normalized_score << " > threshold " << config_.recognition.unknown_threshold;
+    if (!plan.recognition.reason.empty())
+      msg << plan.recognition.reason;
+    else
+      msg << "no template fits: nearest is '" << plan.recognition.nearest_category << "' with score "
+          << plan.recognition.normalized_score << " > threshold " << config_.recognition.unknown_threshold;
     return finish(PlanStatus::UnknownCategory, msg.str());
   }
 
@@ -154,17 +182,22 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
     for (int k : rest)
       if (static_cast<int>(order.size()) <= config_.template_fallbacks) order.push_back(k);
   }
-  double s_transfer = 0.0, s_quality = 0.0, s_refine = 0.0;
+  double s_transfer = 0.0, s_complete = 0.0, s_quality = 0.0, s_refine = 0.0;
   auto add_timings = [&] {
     plan.timings.emplace_back("transfer", s_transfer);
+    plan.timings.emplace_back("completion", s_complete);
     plan.timings.emplace_back("quality", s_quality);
     plan.timings.emplace_back("refinement", s_refine);
   };
   CollisionSceneOptions copt = config_.collision;
   copt.table_plane = plane;
   copt.num_threads = 1;
-  std::optional<CollisionScene> scene;  // built once, on first use
-  const GraspEvaluator evaluator(cloud, normals, config_.quality);
+  // Without completion the model is the observed cloud for every template: built once.
+  const bool complete = config_.completion.enabled;
+  std::optional<GraspEvaluator> observed_evaluator;
+  std::optional<CollisionScene> observed_scene;
+  if (!complete) observed_evaluator.emplace(cloud, normals, config_.quality);
+  const int threads = config_.num_threads > 0 ? config_.num_threads : omp_get_max_threads();
   const std::optional<Eigen::VectorXd> seed =
       config_.ik_seed.size() ? std::optional<Eigen::VectorXd>(config_.ik_seed) : std::nullopt;
   const IkFunction ik = [&](const Eigen::Isometry3d& T_base_flange) {
@@ -185,20 +218,68 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
         transfer_grasps(tmpl.grasps, plan.recognition.scores[static_cast<std::size_t>(index)].alignment.warp);
     s_transfer += since(t);
 
+    // The object model: the observation completed by this template's warped shape.
+    std::optional<GraspEvaluator> completed_evaluator;
+    std::optional<detail::KdTree> model_tree;
+    if (complete) {
+      t = Clock::now();
+      plan.completion = complete_object(cloud, normals, tmpl,
+                                        *plan.recognition.scores[static_cast<std::size_t>(index)].alignment.warp,
+                                        config_.completion);
+      completed_evaluator.emplace(plan.completion.points, plan.completion.normals, config_.quality);
+      model_tree.emplace(plan.completion.points);
+      s_complete += since(t);
+    }
+    const GraspEvaluator& evaluator = complete ? *completed_evaluator : *observed_evaluator;
+
     t = Clock::now();
+    const std::size_t n_grasps = transferred.size();
+    std::vector<PoseRefinement> refined(n_grasps);
+    const PoseRefinementOptions& popt = config_.pose_refinement;
+    // A refined grasp keeps its contacts on the taught grasp's parts of the template.
+    auto contact_check = [&](std::size_t i) -> ContactCheck {
+      const auto& taught = taught_contacts_[static_cast<std::size_t>(index)];
+      const int src = transferred[i].source_index;
+      if (!complete || !(popt.part_radius > 0.0) || src < 0 || static_cast<std::size_t>(src) >= taught.size() ||
+          !taught[static_cast<std::size_t>(src)])
+        return nullptr;
+      const ContactPair taught_pair = *taught[static_cast<std::size_t>(src)];
+      return [&, taught_pair](const GraspQuality& q) {
+        for (int k = 0; k < 2; ++k) {
+          const Eigen::Index row = model_tree->nearest_index(q.contacts.row(k));
+          const int tp = row >= 0 ? plan.completion.template_point[row] : -1;
+          if (tp < 0) continue;  // an observed point no template point explains: no part to compare
+          if ((tmpl.cloud.row(tp) - taught_pair.row(k)).norm() > popt.part_radius) return false;
+        }
+        return true;
+      };
+    };
+    const auto n_signed = static_cast<std::ptrdiff_t>(n_grasps);
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads) if (threads > 1 && n_signed > 1)
+    for (std::ptrdiff_t i = 0; i < n_signed; ++i) {
+      const auto u = static_cast<std::size_t>(i);
+      if (popt.enabled) {
+        refined[u] = refine_grasp_pose(evaluator, transferred[u].grasp, popt, contact_check(u));
+      } else {
+        refined[u].grasp = transferred[u].grasp;
+        refined[u].quality = refined[u].transferred_quality = evaluator.evaluate(transferred[u].grasp);
+        refined[u].evaluations = 1;
+      }
+    }
     std::vector<Grasp> grasps;
-    grasps.reserve(transferred.size());
-    for (const auto& g : transferred) grasps.push_back(g.grasp);
-    const std::vector<GraspQuality> qualities = evaluator.evaluate(grasps);
+    grasps.reserve(n_grasps);
     std::vector<double> scores;
     int valid = 0;
-    for (std::size_t i = 0; i < transferred.size(); ++i) {
+    for (std::size_t i = 0; i < n_grasps; ++i) {
       CandidateGrasp c;
       c.transferred = transferred[i];
-      c.quality = qualities[i];
-      c.rank_score = metric(qualities[i], config_.rank_by);
-      if (!qualities[i].ok()) {
-        c.rejection = std::string(to_string(qualities[i].status)) + ": " + qualities[i].reason;
+      c.grasp = refined[i].grasp;
+      c.quality = refined[i].quality;
+      c.pose_refinement = std::move(refined[i]);
+      grasps.push_back(c.grasp);
+      c.rank_score = metric(c.quality, config_.rank_by);
+      if (!c.quality.ok()) {
+        c.rejection = std::string(to_string(c.quality.status)) + ": " + c.quality.reason;
       } else if (!(transferred[i].distortion <= config_.max_distortion)) {
         std::ostringstream msg;
         msg << "distortion: the warp stretches this region by " << transferred[i].distortion << " > "
@@ -222,8 +303,14 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
             ")";
     } else {
       t = Clock::now();
-      if (!scene) scene.emplace(cloud, config_.gripper, copt);
-      plan.refinement = refine_orientation(grasps, scores, config_.T_base_camera, ik, &*scene, config_.refinement);
+      std::optional<CollisionScene> completed_scene;
+      if (complete) {
+        completed_scene.emplace(plan.completion.points, config_.gripper, copt);
+      } else if (!observed_scene) {
+        observed_scene.emplace(cloud, config_.gripper, copt);
+      }
+      const CollisionScene& scene = complete ? *completed_scene : *observed_scene;
+      plan.refinement = refine_orientation(grasps, scores, config_.T_base_camera, ik, &scene, config_.refinement);
       s_refine += since(t);
       if (!plan.refinement.ok()) {
         status = PlanStatus::NoFeasibleGrasp;
@@ -256,6 +343,12 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
       << plan.candidates[static_cast<std::size_t>(plan.chosen)].rank_score << "), rotated "
       << plan.refinement.angle * 180.0 / M_PI << " deg about its axis" << (plan.refinement.flipped ? ", flipped" : "");
   if (plan.refinement.backoff > 0.0) msg << ", backed off " << plan.refinement.backoff * 1000.0 << " mm";
+  {
+    const PoseRefinement& pr = plan.candidates[static_cast<std::size_t>(plan.chosen)].pose_refinement;
+    if (pr.moved)
+      msg << ", refined by (" << pr.closing_shift * 1000.0 << ", " << pr.approach_shift * 1000.0 << ") mm, "
+          << pr.rotation * 180.0 / M_PI << " deg about the approach, " << pr.tilt * 180.0 / M_PI << " deg tilt";
+  }
   if (plan.template_index != plan.recognition.template_index)
     msg << ", from runner-up template '" << database_.at(static_cast<std::size_t>(plan.template_index)).name
         << "' (the best template's grasps were not executable)";
@@ -332,7 +425,18 @@ json plan_json(const GraspPlan& p) {
   json cands = json::array();
   for (const auto& c : p.candidates)
     cands.push_back({{"name", c.transferred.grasp.name},
-                     {"T_camera_grasp", pose_json(c.transferred.grasp.pose)},
+                     {"T_camera_grasp", pose_json(c.grasp.pose)},
+                     {"T_camera_grasp_transferred", pose_json(c.transferred.grasp.pose)},
+                     {"pose_refinement",
+                      {{"moved", c.pose_refinement.moved},
+                       {"valid", c.pose_refinement.valid},
+                       {"closing_shift_m", c.pose_refinement.closing_shift},
+                       {"approach_shift_m", c.pose_refinement.approach_shift},
+                       {"rotation_rad", c.pose_refinement.rotation},
+                       {"tilt_rad", c.pose_refinement.tilt},
+                       {"robustness", c.pose_refinement.robustness},
+                       {"transferred_robustness", c.pose_refinement.transferred_robustness},
+                       {"transferred_quality_status", to_string(c.pose_refinement.transferred_quality.status)}}},
                      {"width", c.transferred.grasp.width},
                      {"distortion", std::isfinite(c.transferred.distortion) ? json(c.transferred.distortion) : json(nullptr)},
                      {"quality_status", to_string(c.quality.status)},
@@ -342,6 +446,12 @@ json plan_json(const GraspPlan& p) {
                      {"rank_score", c.rank_score},
                      {"rejection", c.rejection}});
   j["candidates"] = cands;
+  j["completion"] = {{"observed_points", p.completion.observed_count},
+                     {"predicted_points", p.completion.predicted_count},
+                     {"carved", p.completion.carved},
+                     {"duplicates", p.completion.duplicates},
+                     {"untrusted", p.completion.untrusted},
+                     {"template_normals", p.completion.template_normals}};
   if (p.ok()) {
     json joints = json::array();
     for (Eigen::Index i = 0; i < p.joints.size(); ++i) joints.push_back(p.joints[i]);

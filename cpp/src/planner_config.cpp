@@ -232,6 +232,34 @@ void visit(F& f, RecognitionOptions& o) {
   f("shape_radius", o.shape_radius);
   f("intrinsic_weight", o.intrinsic_weight);
   f("intrinsic_points", o.intrinsic_points);
+  f("visible_only", o.visible_only);
+  f("viewpoint", o.viewpoint);
+  f("max_size_ratio", o.max_size_ratio);
+}
+template <class F>
+void visit(F& f, CompletionOptions& o) {
+  f("enabled", o.enabled);
+  f("viewpoint", o.viewpoint);
+  f("sensor_noise", o.sensor_noise);
+  f("duplicate_radius", o.duplicate_radius);
+  f("normal_radius", o.normal_radius);
+  f("max_distortion", o.max_distortion);
+}
+template <class F>
+void visit(F& f, PoseRefinementOptions& o) {
+  f("enabled", o.enabled);
+  f("max_closing_shift", o.max_closing_shift);
+  f("max_approach_shift", o.max_approach_shift);
+  f("max_rotation", o.max_rotation);
+  f("max_tilt", o.max_tilt);
+  f("closing_steps", o.closing_steps);
+  f("approach_steps", o.approach_steps);
+  f("rotation_steps", o.rotation_steps);
+  f("tilt_steps", o.tilt_steps);
+  f("robust_steps", o.robust_steps);
+  f("antipodal_weight", o.antipodal_weight);
+  f("displacement_weight", o.displacement_weight);
+  f("part_radius", o.part_radius);
 }
 template <class F>
 void visit(F& f, QualityOptions& o) {
@@ -290,12 +318,15 @@ void visit(F& f, PlannerConfig& c) {
   f("table_plane", c.table_plane);
   f("plan_all_objects", c.plan_all_objects);
   f("template_fallbacks", c.template_fallbacks);
+  f("min_object_points", c.min_object_points);
   f("num_threads", c.num_threads);
   f("segmentation", c.segmentation);
   f("recognition", c.recognition);
   f("quality", c.quality);
   f("gripper", c.gripper);
   f("collision", c.collision);
+  f("completion", c.completion);
+  f("pose_refinement", c.pose_refinement);
   f("refinement", c.refinement);
   f("ik", c.ik);
 }

@@ -32,6 +32,15 @@ class KdTree {
     return best;
   }
 
+  // Row of the nearest point of the tree to q (-1 when the tree is empty); its squared distance in *d2.
+  Eigen::Index nearest_index(const Eigen::RowVector3d& q, double* d2 = nullptr) const {
+    double best = std::numeric_limits<double>::infinity();
+    Eigen::Index at = -1;
+    if (!nodes_.empty()) search_index(0, q, best, at);
+    if (d2) *d2 = best;
+    return at;
+  }
+
   // Mean distance from each point of the tree to its nearest other point: the sampling spacing.
   double mean_spacing() const {
     if (pts_.rows() < 2) return 0.0;
@@ -98,6 +107,24 @@ class KdTree {
     const std::int32_t near = d < 0.0 ? n.left : n.right, far = d < 0.0 ? n.right : n.left;
     search(near, q, best, skip);
     if (d * d < best) search(far, q, best, skip);
+  }
+
+  void search_index(std::int32_t id, const Eigen::RowVector3d& q, double& best, Eigen::Index& at) const {
+    const Node& n = nodes_[static_cast<std::size_t>(id)];
+    if (n.left < 0) {
+      for (std::uint32_t i = n.begin; i < n.end; ++i) {
+        const double d2 = (pts_.row(idx_[i]) - q).squaredNorm();
+        if (d2 < best || (d2 == best && static_cast<Eigen::Index>(idx_[i]) < at)) {
+          best = d2;
+          at = static_cast<Eigen::Index>(idx_[i]);
+        }
+      }
+      return;
+    }
+    const double d = q[n.dim] - n.split;
+    const std::int32_t near = d < 0.0 ? n.left : n.right, far = d < 0.0 ? n.right : n.left;
+    search_index(near, q, best, at);
+    if (d * d <= best) search_index(far, q, best, at);
   }
 
   template <class F>

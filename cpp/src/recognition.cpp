@@ -23,6 +23,7 @@
 #include "graspxfer/canonical_form.hpp"
 #include "graspxfer/registration.hpp"
 #include "graspxfer/shape_signature.hpp"
+#include "graspxfer/visibility.hpp"
 #include "point_search.hpp"
 
 #include <Eigen/SVD>
@@ -58,7 +59,44 @@ struct ObjectData {
   double spacing = 0.0;  // mean nearest-neighbour spacing of the full cloud
   double rms_coarse = 0.0, rms_fine = 0.0;
   std::unique_ptr<detail::KdTree> tree_full, tree_coarse, tree_fine, tree_nonrigid;
+  // One camera view (is_single_view): the template-to-object term of D counts only the warped
+  // template points visible from `viewpoint`.
+  bool single_view = false;
+  Eigen::Vector3d viewpoint = Eigen::Vector3d::Zero();
 };
+
+// d(visible part of W, Y) + d(Y, W): what the camera could have seen of the warped template must
+// be in the object, and all of the object in the warped template. `Wn` are W's normals.
+double view_distance(const Cloud& W, const Cloud& Wn, const detail::KdTree& treeW, const ObjectData& obj) {
+  VisibilityOptions vo;
+  vo.viewpoint = obj.viewpoint;
+  const Mask v = visible_points(W, &Wn, vo);
+  double sum = 0.0;
+  Eigen::Index count = 0;
+  for (Eigen::Index i = 0; i < W.rows(); ++i)
+    if (v[i]) {
+      sum += std::sqrt(obj.tree_full->nearest_squared(W.row(i)));
+      ++count;
+    }
+  if (count == 0) return detail::symmetric_distance(W, treeW, obj.full, *obj.tree_full);
+  return sum / static_cast<double>(count) + treeW.mean_distance(obj.full);
+}
+
+// Normals carried by a warp: n' = normalise(dT^-T n); a singular point keeps n.
+Cloud warp_normals(const Warp& warp, const Template& tmpl) {
+  const Matrix3dList J = warp.jacobian(tmpl.cloud);
+  Cloud out(tmpl.cloud.rows(), 3);
+  for (Eigen::Index i = 0; i < tmpl.cloud.rows(); ++i) {
+    const Eigen::Matrix3d& j = J[static_cast<std::size_t>(i)];
+    Eigen::Vector3d n = tmpl.normals.row(i).transpose();
+    if (std::abs(j.determinant()) > 1e-12) {
+      const Eigen::Vector3d m = j.inverse().transpose() * n;
+      if (m.allFinite() && m.norm() > 0.0) n = m.normalized();
+    }
+    out.row(i) = n.transpose();
+  }
+  return out;
+}
 
 std::unique_ptr<ObjectData> prepare_object(const CloudRef& cloud, const AlignOptions& o) {
   auto d = std::make_unique<ObjectData>();
@@ -302,14 +340,16 @@ AlignResult align_prepared(const Template& tmpl, const ObjectData& obj, const Al
   res.rigid = std::make_shared<RigidWarp>(won.pose.s, won.pose.R, won.pose.t);
   const Cloud Tr = res.rigid->transform(tmpl.cloud);
   const detail::KdTree tree_r(Tr);
-  res.rigid_dissimilarity = detail::symmetric_distance(Tr, tree_r, obj.full, *obj.tree_full);
+  res.rigid_dissimilarity = obj.single_view ? view_distance(Tr, warp_normals(*res.rigid, tmpl), tree_r, obj)
+                                            : detail::symmetric_distance(Tr, tree_r, obj.full, *obj.tree_full);
   res.sampling_dissimilarity = tree_r.mean_spacing() + obj.spacing;
   if (o.nonrigid) {
     res.nonrigid = best.nonrigid;
     res.warp = compose(res.rigid, best.nonrigid);
     const Cloud Tn = best.nonrigid->transform(Tr);
     const detail::KdTree tree_n(Tn);
-    res.dissimilarity = detail::symmetric_distance(Tn, tree_n, obj.full, *obj.tree_full);
+    res.dissimilarity = obj.single_view ? view_distance(Tn, warp_normals(*res.warp, tmpl), tree_n, obj)
+                                        : detail::symmetric_distance(Tn, tree_n, obj.full, *obj.tree_full);
     res.nonrigid_sigma2 = best.sigma2;
     res.nonrigid_iterations = best.iterations;
     res.strain = best.strain;
@@ -324,6 +364,32 @@ AlignResult align_prepared(const Template& tmpl, const ObjectData& obj, const Al
 }
 
 }  // namespace
+
+double cloud_diameter(const CloudRef& p) {
+  if (p.rows() < 2) return 0.0;
+  const Eigen::RowVector3d c = p.colwise().mean();
+  Eigen::Index a, b;
+  (p.rowwise() - c).rowwise().squaredNorm().maxCoeff(&a);
+  const double d1 = std::sqrt((p.rowwise() - p.row(a)).rowwise().squaredNorm().maxCoeff(&b));
+  const double d2 = std::sqrt((p.rowwise() - p.row(b)).rowwise().squaredNorm().maxCoeff());
+  return std::max(d1, d2);
+}
+
+void check_metres(const CloudRef& points, const char* name, double max_extent, double min_extent) {
+  const double d = cloud_diameter(points);
+  if (d > max_extent) {
+    std::ostringstream m;
+    m << name << ": spans " << d << " m, wider than " << max_extent
+      << " m; graspxfer works in metres (is the cloud in millimetres? scale it by 0.001)";
+    throw std::invalid_argument(m.str());
+  }
+  if (points.rows() >= 20 && d < min_extent) {
+    std::ostringstream m;
+    m << name << ": " << points.rows() << " points span only " << d << " m (< " << min_extent
+      << " m); graspxfer works in metres (is the cloud in kilometres? scale it by 1000)";
+    throw std::invalid_argument(m.str());
+  }
+}
 
 double dissimilarity(const CloudRef& A, const CloudRef& B) {
   check_cloud(A, "A");
@@ -367,8 +433,15 @@ RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& datab
     throw std::invalid_argument(m.str());
   }
   if (options.num_threads < 0) throw std::invalid_argument("options.num_threads: must be >= 0");
+  check_finite(options.max_size_ratio, options.max_size_ratio == 0.0 || options.max_size_ratio >= 1.0,
+               "max_size_ratio: must be 0 (no check) or a finite ratio >= 1");
+  if (!options.viewpoint.allFinite()) throw std::invalid_argument("options.viewpoint: must be finite");
+  check_metres(cloud, "cloud");
   const auto obj = prepare_object(cloud, options.align);
   if (!(obj->rms > 1e-9)) throw std::invalid_argument("cloud: all points coincide");
+  obj->viewpoint = options.viewpoint;
+  obj->single_view = options.visible_only && is_single_view(cloud, options.viewpoint);
+  const double object_diameter = cloud_diameter(cloud);
   const bool use_intrinsic = options.intrinsic_weight > 0.0;
   // The canonical forms are registered rigidly: bending is what they have already taken out.
   AlignOptions intrinsic_align = options.align;
@@ -389,6 +462,8 @@ RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& datab
   const int n = static_cast<int>(database.size());
   res.threads = std::max(1, std::min(n, options.num_threads > 0 ? options.num_threads : omp_get_max_threads()));
   res.object_rms_radius = obj->rms;
+  res.object_diameter = object_diameter;
+  res.single_view = obj->single_view;
   res.scores.resize(static_cast<std::size_t>(n));
   std::vector<std::exception_ptr> errors(static_cast<std::size_t>(n));
 #pragma omp parallel for schedule(dynamic, 1) num_threads(res.threads) if (res.threads > 1)
@@ -404,6 +479,11 @@ RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& datab
       s.rigid_dissimilarity = s.alignment.rigid_dissimilarity;
       s.sampling_dissimilarity = s.alignment.sampling_dissimilarity;
       s.strain = s.alignment.strain;
+      {
+        const double dt = cloud_diameter(t.cloud);
+        s.size_ratio = (dt > 0.0 && object_diameter > 0.0) ? std::max(dt / object_diameter, object_diameter / dt)
+                                                           : std::numeric_limits<double>::infinity();
+      }
       switch (options.criterion) {
         case Criterion::Rigid: s.score = s.rigid_dissimilarity; break;
         case Criterion::Nonrigid: s.score = s.dissimilarity; break;
@@ -442,9 +522,18 @@ RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& datab
 
   // Ranked by the part of the score sampling does not explain (a template scanned denser than
   // another would otherwise win on its finer spacing alone) plus the shape term.
-  int best = 0;
-  for (int k = 1; k < n; ++k)
-    if (res.scores[static_cast<std::size_t>(k)].ranking < res.scores[static_cast<std::size_t>(best)].ranking) best = k;
+  // Only templates of about the object's size compete (a fragment is no instance of anything).
+  auto fits_size = [&](const TemplateScore& s) {
+    return options.max_size_ratio == 0.0 || s.size_ratio <= options.max_size_ratio;
+  };
+  bool any_size = false;
+  for (const auto& s : res.scores) any_size = any_size || fits_size(s);
+  int best = -1;
+  for (int k = 0; k < n; ++k) {
+    const TemplateScore& s = res.scores[static_cast<std::size_t>(k)];
+    if (any_size && !fits_size(s)) continue;
+    if (best < 0 || s.ranking < res.scores[static_cast<std::size_t>(best)].ranking) best = k;
+  }
   const TemplateScore& b = res.scores[static_cast<std::size_t>(best)];
   res.template_index = best;
   res.nearest_category = b.category;
@@ -452,14 +541,29 @@ RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& datab
   res.normalized_score = b.normalized_score;
   // An object is known when some template explains it, extrinsically or (bending aside) intrinsically.
   for (const auto& s : res.scores) {
+    if (any_size && !fits_size(s)) continue;
     res.normalized_score = std::min(res.normalized_score, s.normalized_score);
     if (use_intrinsic)
       res.normalized_score = std::min(res.normalized_score, options.intrinsic_weight * std::max(0.0, s.intrinsic_score));
   }
   res.dissimilarity = b.dissimilarity;
   res.warp = b.alignment.warp;
-  res.known = res.normalized_score <= options.unknown_threshold;
+  res.known = any_size && res.normalized_score <= options.unknown_threshold;
   res.category = res.known ? b.category : std::string("unknown");
+  if (!any_size) {
+    double nearest = std::numeric_limits<double>::infinity();
+    for (const auto& s : res.scores) nearest = std::min(nearest, s.size_ratio);
+    std::ostringstream m;
+    m << "the object (" << cloud.rows() << " points, " << object_diameter * 1000.0
+      << " mm across) is far from every template's size: the nearest differs by " << nearest
+      << "x > max_size_ratio " << options.max_size_ratio << " (a fragment or a part no template covers)";
+    res.reason = m.str();
+  } else if (!res.known) {
+    std::ostringstream m;
+    m << "no template fits: nearest is '" << b.category << "' with score " << res.normalized_score
+      << " > threshold " << options.unknown_threshold;
+    res.reason = m.str();
+  }
   res.seconds = since(t0);
   return res;
 }

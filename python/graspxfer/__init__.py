@@ -1,7 +1,7 @@
 """graspxfer: category-level grasp transfer with non-rigid registration.
 
 The pipeline lives in the C++ core (graspxfer._core); this package is a thin, typed front end.
-Submodules: cpd, io, perception, templates, recognition, transfer, quality, collision,
+Submodules: cpd, completion, io, perception, templates, recognition, transfer, quality, collision,
 refinement, kinematics, planner, demo_data, demo, report, cli.
 """
 from __future__ import annotations
@@ -20,9 +20,20 @@ from ._core import (
     Warp,
     compose,
 )
-from . import collision, cpd, demo_data, io, kinematics, perception, planner, quality, recognition, refinement
+from . import collision, completion, cpd, demo_data, io, kinematics, perception, planner, quality, recognition, refinement
 from . import templates, transfer
 from .collision import CollisionScene, CollisionSceneOptions, GripperModel, GripperPart, Obstacle
+from .completion import (
+    CompletedObject,
+    CompletionOptions,
+    PoseRefinement,
+    PoseRefinementOptions,
+    VisibilityOptions,
+    complete_object,
+    is_single_view,
+    refine_grasp_pose,
+    visible_points,
+)
 from .planner import CandidateGrasp, GraspPlan, Planner, PlannerConfig, ScenePlan
 from .quality import GraspEvaluator, GraspQuality, QualityOptions, QualityStatus, evaluate_grasp, evaluate_grasps
 from .recognition import (
@@ -35,6 +46,7 @@ from .recognition import (
     TemplateScore,
     align,
     canonical_form,
+    cloud_diameter,
     dissimilarity,
     geodesic_distances,
     recognize,
@@ -49,6 +61,8 @@ __version__: str = _core.__version__
 
 __all__ = [
     "AffineWarp", "AlignOptions", "AlignResult", "CandidateGrasp", "CollisionScene", "CollisionSceneOptions",
+    "CompletedObject", "CompletionOptions", "PoseRefinement", "PoseRefinementOptions", "VisibilityOptions",
+    "cloud_diameter", "complete_object", "completion", "is_single_view", "refine_grasp_pose", "visible_points",
     "ComposedWarp", "ConfigError", "Criterion", "Error", "Grasp", "GraspEvaluator", "GraspPlan", "GraspQuality",
     "GripperModel", "GripperPart", "IOError", "NonrigidWarp", "Obstacle", "Planner", "PlannerConfig",
     "QualityOptions", "QualityStatus", "RecognitionOptions", "RecognitionResult", "RefinementOptions",

@@ -168,14 +168,29 @@ def _planner(args):
     T = _matrix(args.T_base_camera, "--T-base-camera")
     if T is not None:
         config.T_base_camera = T
+    elif not (args.config and _sets_key(args.config, "T_base_camera")):
+        # An identity camera pose would send the robot to grasps in the camera's frame.
+        raise CliError("no camera pose: give --T-base-camera (16 numbers, row-major, or a file holding them) "
+                       "or set T_base_camera in the --config file")
     return Planner(TemplateDatabase.load(args.templates), _robot(args), config)
+
+
+def _sets_key(path: str, key: str) -> bool:
+    """Whether a JSON or YAML config file sets a top-level `key`."""
+    import re
+
+    try:
+        text = Path(path).read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        return False
+    return re.search(rf'^\s*["\']?{re.escape(key)}["\']?\s*:', text, re.MULTILINE) is not None
 
 
 def cmd_plan(args) -> int:
     from . import io
 
-    planner = _planner(args)
     data = io.read_cloud_data(args.scene)
+    planner = _planner(args)
     cloud = np.ascontiguousarray(data.points)
     if args.object:
         normals = np.ascontiguousarray(data.normals) if len(data.normals) == len(cloud) else None

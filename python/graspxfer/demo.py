@@ -21,7 +21,7 @@ from ._core import Grasp, Planner, PlannerConfig, Robot, Template, TemplateDatab
 #: the robot, table surface level with the base.
 T_BASE_TABLE = np.array([[1.0, 0, 0, 0.45], [0, 1.0, 0, 0.0], [0, 0, 1.0, 0.0], [0, 0, 0, 1.0]])
 
-STAGES = ("recognition", "transfer", "quality", "refinement", "total")
+STAGES = ("recognition", "transfer", "completion", "quality", "refinement", "total")
 
 
 def demo_database(templates: list[demo_data.TemplateSpec]) -> TemplateDatabase:

@@ -254,7 +254,12 @@ TEST(Recognition, RecognisesEveryCategoryTurnedAndFlipped) {
 TEST(Recognition, AnObjectNoTemplateExplainsIsUnknown) {
   const TemplateDatabase db = make_db({0, 1, 2, 3});  // no bowl
   const Placed obj = place(kCategories[4], 0.4, false, 300, {0, 0, 0.5});
-  const RecognitionResult r = recognize(obj.cloud, db);
+  // Scored as a whole surface: a thin shell sampled all round looks much like one view from the
+  // origin (its inner and outer faces lie closer than the occlusion tolerance), and one-view
+  // scoring forgives the template's hidden parts (tested in test_one_view.py).
+  RecognitionOptions whole;
+  whole.visible_only = false;
+  const RecognitionResult r = recognize(obj.cloud, db, whole);
   EXPECT_FALSE(r.known);
   EXPECT_EQ(r.category, "unknown");
   EXPECT_FALSE(r.nearest_category.empty());
@@ -262,7 +267,7 @@ TEST(Recognition, AnObjectNoTemplateExplainsIsUnknown) {
   EXPECT_GT(r.normalized_score, RecognitionOptions{}.unknown_threshold);
   ASSERT_TRUE(r.warp);  // the nearest template's warp is still there for inspection
   // The threshold is configurable.
-  RecognitionOptions loose;
+  RecognitionOptions loose = whole;
   loose.unknown_threshold = 10.0;
   EXPECT_TRUE(recognize(obj.cloud, db, loose).known);
 }

@@ -34,7 +34,7 @@ def test_plan_cup_gives_an_executable_grasp(small_demo):
     # The chosen grasp lies on the object: its centre within 2 cm of some object point.
     assert np.linalg.norm(cup.cloud - plan.T_camera_grasp[:3, 3], axis=1).min() < 0.02
     stages = [s for s, _ in plan.timings]
-    assert stages == ["recognition", "transfer", "quality", "refinement", "total"]
+    assert stages == ["recognition", "transfer", "completion", "quality", "refinement", "total"]
     report = json.loads(plan.to_json())
     assert report["status"] == "ok" and report["chosen"]["name"] == plan.grasp.name
 

@@ -11,8 +11,10 @@
 /// from several threads on one Planner (the templates, robot and config are shared read-only).
 
 #include <graspxfer/collision.hpp>
+#include <graspxfer/completion.hpp>
 #include <graspxfer/kinematics.hpp>
 #include <graspxfer/perception.hpp>
+#include <graspxfer/pose_refinement.hpp>
 #include <graspxfer/quality.hpp>
 #include <graspxfer/recognition.hpp>
 #include <graspxfer/refinement.hpp>
@@ -42,6 +44,12 @@ struct PlannerConfig {
   QualityOptions quality;                       ///< contacts, isotropy, epsilon, antipodal score
   GripperModel gripper;                         ///< parallel-jaw gripper geometry (collision, max opening)
   CollisionSceneOptions collision;              ///< octree resolution (the table plane is set per scene)
+  /// The object model grasps are evaluated and collision-checked on: the observed cloud completed
+  /// by the warped template (completion.hpp; on by default), or the observed cloud alone.
+  CompletionOptions completion;
+  /// Local search about each transferred pose for the most robust grasp on the object model
+  /// (pose_refinement.hpp; on by default), contacts kept on the taught grasp's template parts.
+  PoseRefinementOptions pose_refinement;
   RefinementOptions refinement;                 ///< eq. 21 orientation search (T_grasp_tcp is derived)
   IkOptions ik;                                 ///< IK solver settings
   /// The camera in the robot base frame.
@@ -63,6 +71,10 @@ struct PlannerConfig {
   /// runner-up templates whose normalized score is within recognition.unknown_threshold (the
   /// object fits them too), best score first. 0 = only the recognised template.
   int template_fallbacks = 2;
+  /// Objects with fewer points are not planned (PlanStatus::TooFewPoints): registration of a few
+  /// dozen points says little, and such clusters are mostly fragments (a handle cut off its mug, a
+  /// strip of table edge). 40 points is about 10 cm^2 of surface at the default 5 mm voxel.
+  int min_object_points = 40;
   int num_threads = 0;  ///< threads for recognition and quality; 0 = all cores
 
   /// Reads a config from .json, .yaml or .yml; every field is optional (defaults above), unknown
@@ -92,8 +104,12 @@ const char* to_string(PlanStatus status);
 
 /// One transferred grasp with its evaluation (camera frame).
 struct CandidateGrasp {
-  TransferredGrasp transferred;  ///< pose T_camera_grasp, source grasp, distortion
-  GraspQuality quality;          ///< contacts, isotropy, epsilon, antipodal score, status
+  TransferredGrasp transferred;  ///< pose T_camera_grasp as transferred by the warp, source grasp, distortion
+  /// The refined grasp (T_camera_grasp) the later stages use: the transferred one moved by the
+  /// local pose search (pose_refinement.hpp), or the transferred one when that is off or found nothing.
+  Grasp grasp;
+  PoseRefinement pose_refinement;  ///< the local search: offsets, robustness, the transferred pose's quality
+  GraspQuality quality;          ///< of `grasp`: contacts, isotropy, epsilon, antipodal score, status
   double rank_score = -1.0;      ///< the metric of PlannerConfig::rank_by (-1 when rejected)
   std::string rejection;         ///< why it was rejected (quality or distortion); empty when valid
 };
@@ -108,6 +124,9 @@ struct GraspPlan {
   /// that gave the executable grasp (PlannerConfig::template_fallbacks); -1 when none was (unknown category).
   int template_index = -1;
   std::vector<CandidateGrasp> candidates; ///< every transferred grasp of template_index
+  /// The object model of template_index the grasps were evaluated on (observed + predicted points;
+  /// empty when PlannerConfig::completion is off or the plan stopped before transfer).
+  CompletedObject completion;
   RefinementResult refinement;            ///< orientation search, per-candidate reasons
   int chosen = -1;                        ///< index into candidates of the executed grasp (-1 when none)
   Grasp grasp;                            ///< the chosen grasp after refinement, pose T_camera_grasp
@@ -117,7 +136,7 @@ struct GraspPlan {
   Eigen::VectorXd joints;                 ///< joint solution, rad (empty when none)
   int object_points = 0;                  ///< points of the object cloud
   /// Wall time per stage, in order: "segmentation" (plan_scene only), "recognition", "transfer",
-  /// "quality", "refinement", "total".
+  /// "completion", "quality" (pose refinement included), "refinement", "total".
   std::vector<std::pair<std::string, double>> timings;
   bool ok() const { return status == PlanStatus::Ok; }
   /// Seconds of a stage (0 when absent).
@@ -155,6 +174,9 @@ class Planner {
   TemplateDatabase database_;
   Robot robot_;
   PlannerConfig config_;
+  /// Per template, per taught grasp: its contacts on the template itself (template frame), when
+  /// the quality stage finds them; the pose refinement keeps transferred contacts near them.
+  std::vector<std::vector<std::optional<ContactPair>>> taught_contacts_;
 };
 
 /// The plan as JSON (status, category, scores, candidates, chosen grasp in every frame, joints,

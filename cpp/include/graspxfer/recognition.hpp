@@ -150,8 +150,30 @@ struct RecognitionOptions {
   /// Neighbourhood radius of the shape signatures, metres (raised to 3 point spacings on sparse
   /// clouds): the scale of a gripper jaw's contact, where a cable is a line and a wrench a plate.
   double shape_radius = 0.02;
+  /// One-sided views: when the object cloud is one camera view taken from `viewpoint`
+  /// (is_single_view, visibility.hpp: the viewpoint outside the cloud and >= 85 % of the points
+  /// visible from it), the template-to-object term of D counts only the warped template points
+  /// that camera could see (facing it and not hidden by the rest of the warped template), so the
+  /// unseen back of a template does not count against the match. Fused views from all round are
+  /// scored as before. false: always the full D (eq. 17-18 literally).
+  bool visible_only = true;
+  Eigen::Vector3d viewpoint = Eigen::Vector3d::Zero();  ///< the camera in the cloud's frame (clouds are in the camera frame)
+  /// Fragments: a template whose diameter differs from the object's by more than this factor
+  /// (either way) cannot explain it; when no template is within it the object is unknown, with a
+  /// reason. Instances of one category differ in size by less (the YCB cups 065-a..j span 1.8x);
+  /// a handle cut off its mug or a strip of a box is far smaller. 0 = no size check.
+  double max_size_ratio = 2.5;
   int num_threads = 0;                   ///< templates aligned in parallel; 0 = all cores
 };
+
+/// An upper bound on the largest distance between two points of `points` that is at least
+/// half of it (two farthest-point sweeps: usually within a few per cent of the diameter), m.
+double cloud_diameter(const CloudRef& points);
+
+/// Throws std::invalid_argument when `points` cannot be metres: an object wider than
+/// `max_extent` (a cloud in millimetres) or narrower than `min_extent` with many points (a
+/// cloud in kilometres). graspxfer works in metres.
+void check_metres(const CloudRef& points, const char* name, double max_extent = 10.0, double min_extent = 1e-3);
 
 /// One template's score against the object.
 struct TemplateScore {
@@ -174,6 +196,7 @@ struct TemplateScore {
   double rigid_sigma2 = 0.0;             ///< rigid CPD residual variance, m^2
   double nonrigid_sigma2 = 0.0;          ///< non-rigid CPD residual variance, m^2
   double strain = 0.0;                   ///< RMS Hencky strain of the non-rigid stage (AlignResult::strain)
+  double size_ratio = 1.0;               ///< max(d_t / d_o, d_o / d_t) of the template's and the object's cloud_diameter
   double seconds = 0.0;                  ///< time of this template's alignment
   AlignResult alignment;                 ///< everything align() returned, warps included
 };
@@ -192,12 +215,16 @@ struct RecognitionResult {
   WarpPtr warp;                          ///< best template -> object, composed (also when unknown)
   std::vector<TemplateScore> scores;     ///< one per template, database order
   double object_rms_radius = 0.0;        ///< RMS distance of the object points to their centroid, m
+  double object_diameter = 0.0;          ///< cloud_diameter of the object, m
+  bool single_view = false;              ///< the cloud was scored as one camera view (RecognitionOptions::visible_only)
+  std::string reason;                    ///< why the object is unknown (empty when known)
   int threads = 1;                       ///< templates aligned concurrently
   double seconds = 0.0;                  ///< wall time
 };
 
 /// Recognises `cloud` (N x 3, metres) against every template of `database` in parallel.
-/// Throws std::invalid_argument for a bad cloud, an empty database or bad options.
+/// Throws std::invalid_argument for a bad cloud (check_metres among the checks), an empty
+/// database or bad options.
 RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& database,
                             const RecognitionOptions& options = {});
 

@@ -1,0 +1,269 @@
+"""Real objects seen by one camera: recognition and executable grasps, before and after the
+one-view work (shape completion, visible-only scoring, local pose refinement).
+
+The real meshes of ../shared/data/real/objects (skipped when absent) rest on the table in a
+stable pose (the convex-hull face nearest the centre of mass), at a random yaw, and the demo's
+sensor model (graspxfer.demo_data.sense_mesh, one camera, 5 mm voxels, 1 mm noise) sees them
+from straight above or at 45 degrees. One template per category is the full-view scan of one of
+the meshes; its grasps are the workshop tools' human grasps (GRASP_WRT_MESH) where there is one,
+plus grasps taught automatically on the template mesh: antipodal pairs across the part, approached
+from above in the template's resting pose, checked by ray casting (demo_data.check_antipodal).
+
+Each object is planned with several configurations side by side, in one process:
+  before      completion, pose refinement, visible-only scoring and the size check off (the
+              previous behaviour)
+  completion  completion on, refinement off
+  refinement  refinement on, completion off
+  after       the library defaults (all on)
+
+    PYTHONPATH=python python benchmarks/eval_one_view.py [--poses 4] [--seed 0] [--only-templates]
+        [--physics]
+
+--physics replays every executable plan of the "after" configuration in graspxfer.sim (when it is
+installed) and prints the lift success per object.
+"""
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+import time
+from pathlib import Path
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+
+import graspxfer as gx
+from graspxfer import demo_data
+from graspxfer.demo import demo_config
+
+ROOT = Path(__file__).resolve().parents[1]
+REAL = ROOT / ".." / "shared" / "data" / "real" / "objects"
+
+#: category -> the template mesh (the issue's template objects).
+TEMPLATES = {
+    "cups": "cups/ycb_065-a_cups.obj",
+    "wrenches": "wrenches/workshop_adjustable_wrench_mesh_mm.ply",
+    "pliers": "pliers/workshop_pliers_mesh_mm.ply",
+    "clamps": "clamps/ycb_050_medium_clamp.obj",
+}
+
+
+def read_mesh(path: Path) -> demo_data.Mesh:
+    m = gx.io.read_mesh(str(path), scale=1e-3 if path.name.endswith("_mm.ply") else 1.0)
+    return demo_data.Mesh(np.asarray(m.vertices, float), np.asarray(m.faces, np.int64))
+
+
+def human_grasp(path: Path) -> Optional[np.ndarray]:
+    yaml = path.with_name(path.name.replace("_mesh_mm.ply", "_inertia.yaml"))
+    if not yaml.exists():
+        return None
+    m = re.search(r"GRASP_WRT_MESH:\s*(\[\[.*?\]\])", yaml.read_text(), re.S)
+    return np.array(eval(m.group(1), {"__builtins__": {}}), float) if m else None
+
+
+def stable_pose(mesh: demo_data.Mesh) -> np.ndarray:
+    """T_table_mesh resting on the convex-hull face nearest the centre of mass, centred on the
+    table origin (x, y) with its lowest point on the table (z = 0)."""
+    from scipy.spatial import ConvexHull
+
+    v = mesh.vertices
+    tri = v[mesh.faces]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    com = (tri.mean(axis=1) * area[:, None]).sum(0) / area.sum()  # surface centroid (meshes are not watertight)
+    hull = ConvexHull(v)
+    best, down = np.inf, np.array([0, 0, -1.0])
+    for eq in hull.equations:  # n . x + d = 0, n outward
+        n, d = eq[:3], eq[3]
+        dist = -(n @ com + d)
+        if dist < best:
+            best, down = dist, n
+    # Rotate so that `down` points along -z.
+    z = -down / np.linalg.norm(down)
+    x = np.cross([0, 1.0, 0], z) if abs(z[1]) < 0.9 else np.cross([1.0, 0, 0], z)
+    x /= np.linalg.norm(x)
+    R = np.column_stack([x, np.cross(z, x), z]).T  # rows: new axes in mesh coordinates
+    p = v @ R.T
+    t = np.array([-(p[:, 0].min() + p[:, 0].max()) / 2, -(p[:, 1].min() + p[:, 1].max()) / 2, -p[:, 2].min()])
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, t
+    return T
+
+
+def rot_z(a: float) -> np.ndarray:
+    T = np.eye(4)
+    T[:2, :2] = [[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]
+    return T
+
+
+def camera(elevation_deg: float, azimuth: float, target: np.ndarray, distance: float = 0.6) -> np.ndarray:
+    """T_camera_table of a camera looking at target from the given elevation."""
+    e = np.deg2rad(elevation_deg)
+    d = np.array([np.cos(e) * np.cos(azimuth), np.cos(e) * np.sin(azimuth), np.sin(e)])
+    eye = target + distance * d
+    z = (target - eye) / np.linalg.norm(target - eye)
+    x = np.cross(z, [0.0, 0.0, 1.0])
+    x = x / np.linalg.norm(x) if np.linalg.norm(x) > 1e-9 else np.array([1.0, 0, 0])
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    T[:3, 3] = eye
+    return np.linalg.inv(T)
+
+
+def auto_grasps(mesh: demo_data.Mesh, rng: np.random.Generator, count: int = 6,
+                max_width: float = 0.08) -> List[np.ndarray]:
+    """Antipodal top-down grasps across the part (mesh resting frame: z up), spread over it."""
+    tri = mesh.vertices[mesh.faces]
+    area = mesh.face_areas
+    fn = mesh.face_normals
+    k = rng.choice(len(area), size=600, p=area / area.sum())
+    u, w = rng.random(600), rng.random(600)
+    flip = u + w > 1
+    u[flip], w[flip] = 1 - u[flip], 1 - w[flip]
+    pts = tri[k, 0] + u[:, None] * (tri[k, 1] - tri[k, 0]) + w[:, None] * (tri[k, 2] - tri[k, 0])
+    nrm = fn[k]
+    side = np.abs(nrm[:, 2]) < 0.5  # side walls: the jaws close horizontally
+    pts, nrm = pts[side], nrm[side]
+    t, _ = demo_data.ray_cast(mesh, pts - 1e-4 * nrm, -nrm)
+    ok = np.isfinite(t) & (t > 0.003) & (t < max_width - 0.02)
+    cands = []
+    for p, n, d in zip(pts[ok], nrm[ok], t[ok]):
+        y = -n.copy()
+        y[2] = 0.0
+        y /= np.linalg.norm(y)
+        centre = p + 0.5 * d * (-n)
+        z = np.array([0, 0, -1.0])
+        x = np.cross(y, z)
+        T = np.eye(4)
+        T[:3, :3] = np.column_stack([x, y, z])
+        T[:3, 3] = centre
+        width = min(d + 0.02, max_width)
+        chk = demo_data.check_antipodal(mesh, T, width)
+        if chk.ok:
+            cands.append((T, width, float(np.max(chk.normal_angles))))
+    cands.sort(key=lambda c: c[2])
+    chosen: List[Tuple[np.ndarray, float]] = []
+    for T, width, _ in cands:  # best antipodal first, at least 1.5 cm apart
+        if all(np.linalg.norm(T[:3, 3] - c[0][:3, 3]) > 0.015 for c in chosen):
+            chosen.append((T, width))
+        if len(chosen) >= count:
+            break
+    return chosen
+
+
+def build_database(rng: np.random.Generator) -> Tuple[gx.TemplateDatabase, Dict[str, demo_data.Mesh]]:
+    db = gx.TemplateDatabase()
+    meshes = {}
+    for cat, rel in TEMPLATES.items():
+        path = REAL / rel
+        mesh = read_mesh(path)
+        T_rest = stable_pose(mesh)
+        rest = mesh.transformed(T_rest)
+        cloud, normals = demo_data.sense_mesh(rest, np.eye(4), view="full", seed=int(rng.integers(1 << 31)))
+        # sense_mesh returns the camera frame of its default camera: back to the table frame.
+        T_table_cam = np.linalg.inv(demo_data.default_T_camera_table())
+        cloud = cloud @ T_table_cam[:3, :3].T + T_table_cam[:3, 3]
+        normals = normals @ T_table_cam[:3, :3].T
+        centre = cloud.mean(axis=0)
+        grasps = []
+        G = human_grasp(path)
+        if G is not None:
+            Gt = T_rest @ G
+            Gt[:3, 3] -= centre
+            grasps.append(gx.Grasp("human", Gt, 0.05, ["source: GRASP_WRT_MESH"]))
+        for i, (T, width) in enumerate(auto_grasps(rest, rng)):
+            T = T.copy()
+            T[:3, 3] -= centre
+            grasps.append(gx.Grasp(f"auto{i}", T, width, ["source: auto-taught antipodal"]))
+        db.add(gx.Template(cat, path.stem, np.ascontiguousarray(cloud - centre), np.ascontiguousarray(normals), grasps))
+        meshes[rel] = mesh
+        print(f"template {cat:9s} {path.name:45s} {len(cloud)} points, {len(grasps)} grasps", flush=True)
+    return db, meshes
+
+
+def configs(T_camera_table: np.ndarray) -> Dict[str, gx.PlannerConfig]:
+    out = {}
+    for name in ("before", "completion", "refinement", "after"):
+        c = demo_config(T_camera_table)
+        if name in ("before", "refinement"):
+            c.completion.enabled = False
+        if name in ("before", "completion"):
+            c.pose_refinement.enabled = False
+        if name == "before":
+            c.recognition.visible_only = False
+            c.recognition.max_size_ratio = 0.0
+            c.min_object_points = 20
+        out[name] = c
+    return out
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--poses", type=int, default=4, help="poses per object (alternating above / 45 degrees)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--only-templates", action="store_true", help="only the template objects themselves")
+    ap.add_argument("--physics", action="store_true", help="replay the 'after' plans in graspxfer.sim")
+    args = ap.parse_args(argv)
+    if not REAL.is_dir():
+        print(f"skipped: {REAL} is absent")
+        return 0
+    rng = np.random.default_rng(args.seed)
+    db, _ = build_database(rng)
+    robot = gx.Robot.fanuc_lr_mate_200id_7l()
+    files = sorted(p for p in REAL.glob("*/*") if p.suffix in (".obj", ".ply") and not p.name.endswith("_points_m.ply"))
+    if args.only_templates:
+        files = [REAL / rel for rel in TEMPLATES.values()]
+    names = ("before", "completion", "refinement", "after")
+    totals = {n: [0, 0, 0] for n in names}  # right category, executable (and right), trials
+    sim = None
+    if args.physics:
+        try:
+            from graspxfer import sim  # noqa: F401
+        except Exception as e:  # the extra is optional
+            print(f"physics skipped: {e}")
+            args.physics = False
+    lifts = []
+    rows = []
+    for path in files:
+        cat = path.parent.name
+        mesh = read_mesh(path)
+        T_rest = stable_pose(mesh)
+        row = {n: [0, 0] for n in names}
+        t0 = time.perf_counter()
+        for k in range(args.poses):
+            elevation = 90.0 if k % 2 == 0 else 45.0
+            T_table_mesh = rot_z(rng.uniform(0, 2 * np.pi)) @ T_rest
+            T_ct = camera(elevation, rng.uniform(0, 2 * np.pi), np.array([0, 0, 0.02]))
+            cloud, normals = demo_data.sense_mesh(mesh, T_table_mesh, view="partial", T_camera_table=T_ct,
+                                                  seed=int(rng.integers(1 << 31)))
+            for n, config in configs(T_ct).items():
+                planner = gx.Planner(db, robot, config)
+                plan = planner.plan(np.ascontiguousarray(cloud), np.ascontiguousarray(normals))
+                right = plan.category == cat
+                row[n][0] += right
+                row[n][1] += right and plan.ok()
+                if n == "after" and args.physics and right and plan.ok():
+                    from graspxfer import sim as gsim
+
+                    T_world_object = T_table_mesh
+                    T_world_grasp = np.linalg.inv(T_ct) @ plan.T_camera_grasp
+                    r = gsim.simulate_grasp(mesh, T_world_object, T_world_grasp, plan.grasp.width, config.gripper)
+                    lifts.append(bool(r.success))
+        for n in names:
+            totals[n][0] += row[n][0]
+            totals[n][1] += row[n][1]
+            totals[n][2] += args.poses
+        rows.append((str(path.relative_to(REAL)), row))
+        print(f"{str(path.relative_to(REAL)):50s} " + "  ".join(f"{n} {row[n][1]}/{args.poses}" for n in names)
+              + f"  ({time.perf_counter() - t0:.1f} s)", flush=True)
+    print("\nexecutable with the category right (one camera, above and 45 degrees):")
+    for n in names:
+        r, e, t = totals[n]
+        print(f"  {n:11s} category {r}/{t} = {100.0 * r / t:5.1f} %   executable {e}/{t} = {100.0 * e / t:5.1f} %")
+    if lifts:
+        print(f"physics (after): {sum(lifts)}/{len(lifts)} lifted = {100.0 * np.mean(lifts):.1f} %")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

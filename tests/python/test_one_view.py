@@ -1,0 +1,190 @@
+"""One camera view of an object: completion by the template, visible-only recognition, local pose
+refinement, fragments and units."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import graspxfer as gx
+from graspxfer import demo, demo_data
+
+
+@pytest.fixture(scope="module")
+def cup_template():
+    return demo_data.make_template("cup", seed=0)
+
+
+@pytest.fixture(scope="module")
+def database():
+    return demo.demo_database([demo_data.make_template(c, seed=0) for c in demo_data.CATEGORIES])
+
+
+def view_of(template, T_camera_table, rng, T_table_object=None):
+    """One camera's cloud of the template's own mesh, at rest at the table origin."""
+    obj = demo_data.make_object("cup", variant="template")
+    T = obj.T_table_object if T_table_object is None else T_table_object
+    return demo_data.sense_mesh(template.mesh, T, view="partial", T_camera_table=T_camera_table,
+                                seed=int(rng.integers(1 << 31)))
+
+
+def camera_above(height: float = 0.6) -> np.ndarray:
+    T = np.eye(4)  # T_table_camera: at (0, 0, h) looking straight down (camera z = -table z)
+    T[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    T[:3, 3] = [0.0, 0.0, height]
+    return np.linalg.inv(T)
+
+
+def test_cup_seen_from_straight_above_is_a_cup(database, cup_template):
+    rng = np.random.default_rng(1)
+    cloud, _ = view_of(cup_template, camera_above(), rng)
+    assert gx.is_single_view(cloud)
+    res = gx.recognize(cloud, database)
+    assert res.single_view
+    assert res.category == "cup", (res.category, res.normalized_score, res.reason)
+    # Scored on the whole template, the unseen walls and bottom count against the match.
+    full = gx.recognize(cloud, database, gx.RecognitionOptions(visible_only=False))
+    cup = [s for s in res.scores if s.category == "cup"][0]
+    cup_full = [s for s in full.scores if s.category == "cup"][0]
+    assert cup.score < cup_full.score
+
+
+def test_full_views_are_scored_as_before(database):
+    d = demo_data.make_demo(seed=0, n_per_category=1)
+    obj = d.test_objects[0]
+    a = gx.recognize(obj.cloud, database)
+    b = gx.recognize(obj.cloud, database, gx.RecognitionOptions(visible_only=False))
+    assert not a.single_view
+    assert [s.score for s in a.scores] == [s.score for s in b.scores]
+
+
+def test_a_30_point_fragment_of_a_mug_is_unknown(database):
+    d = demo_data.make_demo(seed=0, n_per_category=1, view="partial")
+    cup = next(o for o in d.test_objects if o.category == "cup")
+    # The 30 points nearest one point of the mug: a patch of its wall or handle.
+    seed = cup.cloud[np.argmax(cup.cloud[:, 0])]
+    fragment = cup.cloud[np.argsort(np.linalg.norm(cup.cloud - seed, axis=1))[:30]]
+    res = gx.recognize(np.ascontiguousarray(fragment), database)
+    assert not res.known and res.category == "unknown"
+    assert "size" in res.reason and "fragment" in res.reason
+    assert min(s.size_ratio for s in res.scores) > 2.5
+    # The planner does not plan it either: too few points (min_object_points = 40).
+    planner = gx.Planner(database, gx.Robot.fanuc_lr_mate_200id_7l(), demo.demo_config(d.T_camera_table))
+    plan = planner.plan(np.ascontiguousarray(fragment))
+    assert plan.status == "too_few_points" and "min_object_points" in plan.message
+    config = demo.demo_config(d.T_camera_table)
+    config.min_object_points = 20
+    plan = gx.Planner(database, gx.Robot.fanuc_lr_mate_200id_7l(), config).plan(np.ascontiguousarray(fragment))
+    assert plan.status == "unknown_category" and "size" in plan.message
+
+
+def test_clouds_in_millimetres_or_kilometres_raise(database, cup_template):
+    cloud = np.ascontiguousarray(cup_template.cloud + [0.0, 0.0, 0.6])
+    with pytest.raises(ValueError, match="millimetres"):
+        gx.recognize(cloud * 1000.0, database)
+    with pytest.raises(ValueError, match="kilometres"):
+        gx.recognize(cloud * 1e-3, database)
+    planner = gx.Planner(database, gx.Robot.fanuc_lr_mate_200id_7l(), gx.PlannerConfig())
+    with pytest.raises(ValueError, match="metres"):
+        planner.plan(cloud * 1000.0)
+    assert gx.cloud_diameter(cloud) == pytest.approx(np.max(np.linalg.norm(cloud[:, None] - cloud[None], axis=2)), rel=0.05)
+
+
+def test_completion_predicts_the_unseen_side(database, cup_template):
+    rng = np.random.default_rng(2)
+    T_ct = demo_data.default_T_camera_table()
+    cloud, normals = view_of(cup_template, T_ct, rng)
+    res = gx.recognize(cloud, database)
+    assert res.category == "cup"
+    tmpl = database.templates[res.template_index]
+    model = gx.complete_object(cloud, tmpl, res.warp, normals)
+    assert model.observed_count == len(cloud) and model.observed[: len(cloud)].all()
+    assert not model.observed[len(cloud):].any()
+    assert model.predicted_count > 0.3 * len(cloud)
+    # The predicted points lie on the real mug (its mesh in the camera frame) within a few mm.
+    obj = demo_data.make_object("cup", variant="template")
+    mesh = cup_template.mesh.transformed(T_ct @ obj.T_table_object)
+    truth = demo_data._surface_samples(mesh, np.random.default_rng(0), spacing=0.002)[0]
+    pred = model.points[~model.observed]
+    d = np.array([np.min(np.linalg.norm(truth - p, axis=1)) for p in pred[::5]])
+    assert np.median(d) < 0.004, np.median(d)
+    # The unseen side is now there: much more of the real mug lies within 5 mm of the model.
+    from scipy.spatial import cKDTree
+
+    covered_obs = np.mean(cKDTree(cloud).query(truth)[0] < 0.005)
+    covered_model = np.mean(cKDTree(model.points).query(truth)[0] < 0.005)
+    assert covered_model > max(covered_obs + 0.1, 0.85), (covered_obs, covered_model)
+    with pytest.raises(ValueError):
+        gx.complete_object(cloud, tmpl, None)
+
+
+def test_planner_reports_completion_and_refinement(database, cup_template):
+    rng = np.random.default_rng(3)
+    T_ct = demo_data.default_T_camera_table()
+    cloud, normals = view_of(cup_template, T_ct, rng)
+    config = demo.demo_config(T_ct)
+    planner = gx.Planner(database, gx.Robot.fanuc_lr_mate_200id_7l(), config)
+    plan = planner.plan(cloud, normals)
+    assert plan.category == "cup"
+    assert plan.completion.observed_count == len(cloud) and plan.completion.predicted_count > 0
+    assert [s for s, _ in plan.timings][:4] == ["recognition", "transfer", "completion", "quality"]
+    for c in plan.candidates:
+        pr = c.pose_refinement
+        assert pr.evaluations >= 1
+        assert abs(pr.approach_shift) <= config.pose_refinement.max_approach_shift + 1e-12
+        if not pr.moved:
+            np.testing.assert_allclose(c.grasp.pose, c.transferred.grasp.pose)
+    report = json.loads(plan.to_json())
+    assert report["completion"]["predicted_points"] == plan.completion.predicted_count
+    assert "T_camera_grasp_transferred" in report["candidates"][0]
+    # Off reproduces the observed-cloud behaviour: no predicted points, transferred poses kept.
+    config.completion.enabled = False
+    config.pose_refinement.enabled = False
+    off = gx.Planner(database, gx.Robot.fanuc_lr_mate_200id_7l(), config).plan(cloud, normals)
+    assert off.completion.predicted_count == 0 and len(off.completion.points) == 0
+    for c in off.candidates:
+        np.testing.assert_allclose(c.grasp.pose, c.transferred.grasp.pose)
+        assert not c.pose_refinement.moved
+
+
+def test_options_round_trip_and_validate(tmp_path):
+    c = gx.PlannerConfig()
+    assert c.completion.enabled and c.pose_refinement.enabled and c.recognition.visible_only
+    c.completion.sensor_noise = 0.006
+    c.pose_refinement.approach_steps = 9
+    c.recognition.max_size_ratio = 3.0
+    c.min_object_points = 60
+    path = tmp_path / "c.yaml"
+    c.save(str(path))
+    d = gx.PlannerConfig.load(str(path))
+    assert d.completion.sensor_noise == 0.006 and d.pose_refinement.approach_steps == 9
+    assert d.recognition.max_size_ratio == 3.0 and d.min_object_points == 60
+    c.pose_refinement.approach_steps = 8
+    with pytest.raises(ValueError, match="approach_steps"):
+        c.validate()
+    c.pose_refinement.approach_steps = 7
+    c.completion.sensor_noise = float("nan")
+    with pytest.raises(ValueError, match="sensor_noise"):
+        c.validate()
+    with pytest.raises(ValueError, match="unknown option"):
+        gx.CompletionOptions(noise=1.0)
+    assert gx.PoseRefinementOptions(max_tilt=0.1).max_tilt == 0.1
+
+
+def test_plan_cli_needs_a_camera_pose(tmp_path, database):
+    from graspxfer.cli import main as cli_main
+
+    db_dir = tmp_path / "db"
+    database.save(str(db_dir))
+    cloud = demo_data.make_demo(seed=0, n_per_category=1).test_objects[0].cloud
+    gx.io.write_cloud(str(tmp_path / "o.pcd"), cloud)
+    rc = cli_main(["plan", "--scene", str(tmp_path / "o.pcd"), "--templates", str(db_dir), "--object"])
+    assert rc != 0
+    cfg = tmp_path / "cell.json"
+    c = gx.PlannerConfig()
+    c.T_base_camera = demo.demo_config(demo_data.default_T_camera_table()).T_base_camera
+    c.save(str(cfg))
+    rc = cli_main(["plan", "--scene", str(tmp_path / "o.pcd"), "--templates", str(db_dir), "--object",
+                   "--config", str(cfg), "--out", str(tmp_path / "plan.json")])
+    assert (tmp_path / "plan.json").exists()
