@@ -1,0 +1,294 @@
+"""Convex decomposition of an object mesh for the physics engine, cached on disk.
+
+MuJoCo collides convex shapes only (a mesh geom is replaced by its convex hull), so a concave part
+such as a mug has to be cut into convex pieces first. ``decompose`` does that once per mesh and
+keeps the result in a cache folder keyed by a hash of the mesh's vertices and faces and of the
+method's settings, so a second call with the same mesh reads the pieces back instead of
+recomputing them.
+
+Methods (``method=``):
+
+- ``"auto"`` (default): the mesh is split into its connected components; a component whose volume is
+  within ``convex_tolerance`` of its convex hull's is used as its own hull; every other component is
+  decomposed with CoACD (Wei et al. 2022, ``pip install coacd``) when it has at most
+  ``coacd_max_faces`` faces, otherwise with the grid method (CoACD takes minutes on a 16k-face scan).
+- ``"coacd"``: every concave component with CoACD, whatever its size.
+- ``"grid"``: every concave component cut by a grid of ``grid_cell`` cubes: each piece is the hull of the
+  surface samples inside a cube (grown by a small overlap) together with the same samples moved
+  ``grid_inset`` inwards along the surface normal, so no piece is flat. Fast, deterministic and with
+  no dependency; its error is the sagitta of a concave surface over one cell.
+- ``"hull"``: the convex hull of each component (fast; fills cavities and handles).
+
+Cache folder: ``cache_dir`` when given, else the ``GRASPXFER_CACHE_DIR`` environment variable, else
+``$XDG_CACHE_HOME/graspxfer`` (``~/.cache/graspxfer``); pieces live under ``<folder>/convex/``.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Optional, Union
+
+import numpy as np
+
+__all__ = ["Decomposition", "DecompositionOptions", "cache_dir", "decompose", "mesh_hash"]
+
+#: Bumped when the pieces a method produces change, so stale cache entries are not read back.
+_CACHE_VERSION = 1
+
+
+@dataclass
+class DecompositionOptions:
+    """How a concave mesh is cut into convex pieces (see the module docstring)."""
+
+    method: str = "auto"            #: "auto", "coacd", "grid" or "hull"
+    convex_tolerance: float = 0.02  #: a component within this fraction of its hull's volume counts as convex
+    coacd_threshold: float = 0.08   #: CoACD concavity threshold (smaller: more, tighter pieces)
+    coacd_max_hulls: int = 16       #: most pieces per component from CoACD
+    coacd_max_faces: int = 4000     #: "auto" uses the grid method above this many faces per component
+    grid_cell: float = 0.015        #: m, cube edge of the grid method
+    grid_inset: float = 0.0015      #: m, inward offset of the grid method's second layer of samples
+    seed: int = 0                   #: CoACD's and the grid sampler's seed
+
+    def validate(self) -> None:
+        if self.method not in ("auto", "coacd", "grid", "hull"):
+            raise ValueError(f"decomposition.method: expected 'auto', 'coacd', 'grid' or 'hull', got {self.method!r}")
+        for name in ("convex_tolerance", "coacd_threshold", "grid_cell", "grid_inset"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"decomposition.{name}: expected a finite number > 0, got {v!r}")
+        if self.coacd_max_hulls < 1 or self.coacd_max_faces < 1:
+            raise ValueError("decomposition.coacd_max_hulls, coacd_max_faces: expected counts >= 1")
+
+
+@dataclass
+class Decomposition:
+    """Convex pieces of a mesh (in the mesh's frame) and where they came from."""
+
+    parts: list[np.ndarray]   #: (Ni, 3) float64 vertices of each convex piece (their hull is the piece)
+    methods: list[str]        #: per piece: "convex", "coacd", "grid" or "hull"
+    key: str                  #: the cache key (mesh content and settings)
+    cached: bool              #: True when read back from the cache
+    seconds: float            #: time spent computing (0 when cached)
+    path: Optional[Path]      #: the cache file (None when caching is off)
+
+
+def cache_dir(override: Union[str, Path, None] = None) -> Path:
+    """The folder the decompositions are cached in (see the module docstring)."""
+    if override is not None:
+        return Path(override)
+    env = os.environ.get("GRASPXFER_CACHE_DIR")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "graspxfer"
+
+
+def mesh_hash(vertices: np.ndarray, faces: np.ndarray) -> str:
+    """SHA-256 of the mesh's content (float64 vertices, int64 faces)."""
+    h = hashlib.sha256()
+    v = np.ascontiguousarray(vertices, dtype=np.float64)
+    f = np.ascontiguousarray(faces, dtype=np.int64)
+    h.update(np.asarray(v.shape, np.int64).tobytes())
+    h.update(v.tobytes())
+    h.update(np.asarray(f.shape, np.int64).tobytes())
+    h.update(f.tobytes())
+    return h.hexdigest()
+
+
+def _components(faces: np.ndarray, n_vertices: int) -> list[np.ndarray]:
+    """Face index arrays of the connected components (faces sharing a vertex), largest first."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    rows = np.concatenate([faces[:, 0], faces[:, 1], faces[:, 2]])
+    cols = np.concatenate([faces[:, 1], faces[:, 2], faces[:, 0]])
+    graph = coo_matrix((np.ones(len(rows), np.int8), (rows, cols)), shape=(n_vertices, n_vertices))
+    _, label = connected_components(graph, directed=False)
+    face_label = label[faces[:, 0]]
+    comps = [np.flatnonzero(face_label == k) for k in np.unique(face_label)]
+    comps.sort(key=lambda c: (-len(c), int(c[0])))
+    return comps
+
+
+def _volume(v: np.ndarray, f: np.ndarray) -> float:
+    t = v[f]
+    return float(np.einsum("ij,ij->i", t[:, 0], np.cross(t[:, 1], t[:, 2])).sum() / 6.0)
+
+
+def _hull_volume(points: np.ndarray) -> float:
+    from scipy.spatial import ConvexHull
+
+    try:
+        return float(ConvexHull(points).volume)
+    except Exception:  # degenerate (flat) point sets
+        return 0.0
+
+
+def _surface_samples(v: np.ndarray, f: np.ndarray, spacing: float, rng: np.random.Generator):
+    t = v[f]
+    cr = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+    area = 0.5 * np.linalg.norm(cr, axis=1)
+    keep = area > 1e-14
+    t, cr, area = t[keep], cr[keep], area[keep]
+    n = max(200, int(np.ceil(area.sum() / spacing**2)))
+    tri = rng.choice(len(area), size=n, p=area / area.sum())
+    u, w = rng.uniform(size=(2, n))
+    flip = u + w > 1
+    u[flip], w[flip] = 1 - u[flip], 1 - w[flip]
+    p = t[tri, 0] + u[:, None] * (t[tri, 1] - t[tri, 0]) + w[:, None] * (t[tri, 2] - t[tri, 0])
+    normal = cr[tri] / np.linalg.norm(cr[tri], axis=1, keepdims=True)
+    # Every vertex too, so sharp edges and corners are kept exactly.
+    return np.vstack([p, t.reshape(-1, 3)]), np.vstack([normal, np.repeat(cr / np.linalg.norm(cr, axis=1, keepdims=True), 3, axis=0)])
+
+
+def _grid_pieces(v: np.ndarray, f: np.ndarray, opts: DecompositionOptions) -> list[np.ndarray]:
+    rng = np.random.default_rng(opts.seed)
+    cell = opts.grid_cell
+    pts, nrm = _surface_samples(v, f, min(0.002, cell / 6), rng)
+    if _volume(v, f) < 0:  # inward winding: normals point in
+        nrm = -nrm
+    inner = pts - opts.grid_inset * nrm
+    allp = np.vstack([pts, inner])
+    lo = allp.min(axis=0)
+    overlap = 0.1 * cell
+    pieces = []
+    # Each sample joins the cells whose grown cube holds it (so neighbouring pieces overlap).
+    base = np.floor((allp - lo) / cell).astype(np.int64)
+    frac = (allp - lo) / cell - base
+    cells: dict[tuple[int, int, int], list[int]] = {}
+    shifts = [np.zeros(3, np.int64)]
+    for ax in range(3):
+        e = np.zeros(3, np.int64)
+        e[ax] = 1
+        shifts = shifts + [s - e for s in shifts] + [s + e for s in shifts]
+    for s in shifts:
+        ok = np.ones(len(allp), bool)
+        for ax in range(3):
+            if s[ax] < 0:
+                ok &= frac[:, ax] < overlap / cell
+            elif s[ax] > 0:
+                ok &= frac[:, ax] > 1 - overlap / cell
+        for i in np.flatnonzero(ok):
+            cells.setdefault(tuple(base[i] + s), []).append(i)
+    for key in sorted(cells):
+        idx = np.asarray(cells[key])
+        p = allp[idx]
+        if len(p) < 4 or _hull_volume(p) <= 1e-12:
+            continue
+        pieces.append(_hull_vertices(p))
+    return pieces
+
+
+def _hull_vertices(points: np.ndarray) -> np.ndarray:
+    from scipy.spatial import ConvexHull
+
+    try:
+        h = ConvexHull(points)
+        return np.ascontiguousarray(points[np.sort(h.vertices)])
+    except Exception:
+        return np.ascontiguousarray(points)
+
+
+def _coacd_pieces(v: np.ndarray, f: np.ndarray, opts: DecompositionOptions) -> list[np.ndarray]:
+    try:
+        import coacd
+    except ImportError as e:
+        from . import MissingDependencyError
+
+        raise MissingDependencyError(
+            "graspxfer.sim: convex decomposition with CoACD needs the 'coacd' package "
+            "(pip install 'graspxfer[sim]'), or use DecompositionOptions(method='grid')") from e
+    coacd.set_log_level("error")
+    parts = coacd.run_coacd(coacd.Mesh(np.asarray(v, float), np.asarray(f, np.int64)), threshold=opts.coacd_threshold,
+                            max_convex_hull=opts.coacd_max_hulls, preprocess_mode="auto", preprocess_resolution=30,
+                            resolution=1000, mcts_iterations=40, mcts_nodes=10, mcts_max_depth=2, seed=opts.seed)
+    return [_hull_vertices(np.asarray(p[0], float)) for p in parts if len(p[0]) >= 4]
+
+
+def _compute(v: np.ndarray, f: np.ndarray, opts: DecompositionOptions) -> tuple[list[np.ndarray], list[str]]:
+    parts, methods = [], []
+    for comp in _components(f, len(v)):
+        cf = f[comp]
+        used = np.unique(cf)
+        remap = np.full(len(v), -1, np.int64)
+        remap[used] = np.arange(len(used))
+        cv, cf = v[used], remap[cf]
+        if len(cv) < 4:
+            continue
+        hull_vol = _hull_volume(cv)
+        if hull_vol <= 0:
+            continue
+        vol = abs(_volume(cv, cf))
+        convex = abs(hull_vol - vol) <= opts.convex_tolerance * hull_vol
+        if convex or opts.method == "hull":
+            parts.append(_hull_vertices(cv))
+            methods.append("convex" if convex else "hull")
+            continue
+        use_coacd = opts.method == "coacd" or (opts.method == "auto" and len(cf) <= opts.coacd_max_faces)
+        pieces = _coacd_pieces(cv, cf, opts) if use_coacd else _grid_pieces(cv, cf, opts)
+        parts.extend(pieces)
+        methods.extend(["coacd" if use_coacd else "grid"] * len(pieces))
+    if not parts:
+        raise ValueError("mesh: no piece with a volume (is the mesh flat or empty?)")
+    return parts, methods
+
+
+def decompose(vertices: np.ndarray, faces: np.ndarray, options: Optional[DecompositionOptions] = None, *,
+              cache: Union[str, Path, None, bool] = None) -> Decomposition:
+    """Convex pieces of a mesh, computed once and cached on disk.
+
+    ``cache``: a folder, None for the default folder (see ``cache_dir``), or False for no caching.
+    """
+    import time
+
+    opts = options or DecompositionOptions()
+    opts.validate()
+    v = np.ascontiguousarray(vertices, dtype=np.float64)
+    f = np.ascontiguousarray(faces, dtype=np.int64)
+    if v.ndim != 2 or v.shape[1] != 3 or len(v) < 4:
+        raise ValueError(f"mesh.vertices: expected an (N >= 4, 3) array, got shape {v.shape}")
+    if f.ndim != 2 or f.shape[1] != 3 or len(f) < 4:
+        raise ValueError(f"mesh.faces: expected an (F >= 4, 3) array, got shape {f.shape}")
+    if not np.isfinite(v).all():
+        raise ValueError("mesh.vertices: not all finite")
+    if f.min() < 0 or f.max() >= len(v):
+        raise ValueError(f"mesh.faces: indices must lie in [0, {len(v)}), got [{f.min()}, {f.max()}]")
+    settings = asdict(opts)
+    settings["version"] = _CACHE_VERSION
+    if opts.method in ("auto", "coacd"):
+        try:
+            import coacd  # noqa: F401
+            from importlib.metadata import version
+
+            settings["coacd"] = version("coacd")
+        except Exception:
+            settings["coacd"] = None
+    key = hashlib.sha256((mesh_hash(v, f) + json.dumps(settings, sort_keys=True)).encode()).hexdigest()[:32]
+    path = None
+    if cache is not False:
+        folder = cache_dir(cache if cache not in (None, True) else None) / "convex"
+        path = folder / f"{key}.npz"
+        if path.exists():
+            try:
+                with np.load(path, allow_pickle=False) as z:
+                    n = int(z["n"])
+                    parts = [z[f"p{i}"] for i in range(n)]
+                    methods = [str(m) for m in z["methods"]]
+                return Decomposition(parts, methods, key, True, 0.0, path)
+            except Exception:
+                pass  # unreadable entry: recompute and overwrite
+    t0 = time.perf_counter()
+    parts, methods = _compute(v, f, opts)
+    seconds = time.perf_counter() - t0
+    if path is not None:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
+            np.savez(tmp, n=len(parts), methods=np.array(methods), **{f"p{i}": p for i, p in enumerate(parts)})
+            os.replace(tmp, path)
+        except OSError:
+            pass  # a read-only cache folder only costs the recomputation next time
+    return Decomposition(parts, methods, key, False, seconds, path)

@@ -1,0 +1,489 @@
+"""``simulate_grasp``: one grasp executed in physics (MuJoCo), from pre-grasp to shake.
+
+Script (times at the default options):
+
+1. settle (0.1 s): the gripper waits at the pre-grasp, opened for the grasp, ``backoff`` behind the
+   grasp along its approach axis; the object settles on the table.
+2. approach (0.4 s): straight along the approach axis to the grasp pose. If the gripper's boxes reach
+   below the table, or the object is pushed more than ``push_tolerance`` (or turned more than 10
+   degrees) before the fingers close, the outcome is ``"collision"``.
+3. close (0.5 s): both fingers servo shut, their force limited to ``grip_force``; then 0.1 s of
+   squeeze. Unless both pads touch the object the outcome is ``"missed"``.
+4. lift (0.8 s) ``lift_height`` straight up, then hold (0.3 s). Unless the object rose with the
+   gripper (by at least half of ``lift_height``) and both pads still touch it: ``"slipped"``.
+5. shake (2 x 1/shake_frequency s): the gripper turns by +-``shake_angle`` about the world x axis, then
+   about the world y axis (through the grasp centre), then holds 0.2 s. Unless both pads still touch
+   the object and it moved less than ``drop_distance`` between the fingers: ``"dropped"``.
+
+Otherwise ``"success"``. Minimum-jerk profiles everywhere. Same inputs, same outcome (MuJoCo is
+deterministic on one thread; the model is built the same way every time).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Optional, Sequence, Union
+
+import numpy as np
+
+from .decompose import DecompositionOptions, decompose
+
+__all__ = ["OUTCOMES", "SimOptions", "SimResult", "Simulator", "simulate_grasp", "simulate_grasps"]
+
+#: Every outcome a SimResult can report.
+OUTCOMES = ("success", "collision", "missed", "slipped", "dropped")
+
+#: Finger servo target while closed: 10 mm past the centre, so the force saturates at grip_force.
+_SHUT = -0.01
+
+#: Seconds per phase of the script (the shake lasts 1 / shake_frequency per axis).
+DEFAULT_DURATIONS = {"settle": 0.05, "approach": 0.3, "close": 0.4, "squeeze": 0.1, "lift": 0.6, "hold": 0.2,
+                     "rest": 0.1}
+
+
+@dataclass
+class SimOptions:
+    """Physics and script settings of ``simulate_grasp`` (SI units)."""
+
+    grip_force: float = 100.0        #: N, force limit of each finger's servo (= squeeze); a Robotiq 2F-85 gives 20-235 N
+    friction: float = 0.8            #: sliding friction of every geom (rubber pad on plastic/metal: 0.5-1.0)
+    torsional_friction: float = 0.005  #: m, torsional friction (condim 4) about the contact normal
+    density: float = 1000.0          #: kg/m^3, mass = density x volume of the mesh (water, most plastics ~ 900-1400)
+    mass: Optional[float] = None     #: kg, overrides density x volume when set
+    table: bool = True               #: a table at z = 0; without it gravity acts on the object only once it is grasped
+    backoff: float = 0.10            #: m, pre-grasp distance behind the grasp along its approach axis
+    lift_height: float = 0.20        #: m
+    shake_angle: float = 0.35        #: rad, amplitude of the shake (about 20 degrees)
+    shake_frequency: float = 2.5     #: Hz, one period per shake axis
+    push_tolerance: float = 0.01     #: m, object displacement during the approach counted as a collision
+    table_tolerance: float = 0.002   #: m, how far a gripper box may reach below the table surface
+    drop_distance: float = 0.03      #: m, object displacement between the fingers counted as dropped
+    timestep: float = 0.002          #: s, physics step
+    gravity: float = 9.81            #: m/s^2
+    solref: tuple[float, float] = (0.004, 1.0)  #: contact time constant (s) and damping ratio
+    solimp: tuple[float, float, float] = (0.95, 0.99, 0.001)  #: contact impedance (dmin, dmax, width m)
+    durations: dict = field(default_factory=lambda: dict(DEFAULT_DURATIONS))  #: s per phase (see DEFAULT_DURATIONS)
+    decomposition: DecompositionOptions = field(default_factory=DecompositionOptions)
+    cache_dir: Optional[str] = None  #: convex-decomposition cache folder (None: see graspxfer.sim.decompose)
+
+    def validate(self) -> None:
+        positive = ("grip_force", "friction", "density", "backoff", "lift_height", "shake_frequency", "push_tolerance",
+                    "drop_distance", "timestep", "torsional_friction")
+        for name in positive:
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+                raise ValueError(f"options.{name}: expected a finite number > 0, got {v!r}")
+        for name in ("shake_angle", "table_tolerance", "gravity"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and np.isfinite(v) and v >= 0):
+                raise ValueError(f"options.{name}: expected a finite number >= 0, got {v!r}")
+        if self.mass is not None and not (np.isfinite(self.mass) and self.mass > 0):
+            raise ValueError(f"options.mass: expected None or a finite number > 0, got {self.mass!r}")
+        if self.timestep > 0.01:
+            raise ValueError(f"options.timestep: expected at most 0.01 s, got {self.timestep!r}")
+        for k in DEFAULT_DURATIONS:
+            v = self.durations.get(k)
+            if v is None or not (np.isfinite(v) and v > 0):
+                raise ValueError(f"options.durations[{k!r}]: expected a finite number of seconds > 0, got {v!r}")
+        self.decomposition.validate()
+
+
+@dataclass
+class SimResult:
+    """The outcome of one simulated grasp."""
+
+    success: bool
+    outcome: str              #: one of OUTCOMES
+    message: str              #: why, in words
+    lift_height: float        #: m, how far the object rose from before the lift to the end
+    slip: float               #: m, how far the object moved between the fingers from the squeeze to the end
+    slip_lift: float          #: m, the same, from the squeeze to the end of the lift and hold
+    opening: float            #: m, finger opening after the squeeze (nan when not reached)
+    push: float               #: m, object displacement during the approach
+    mass: float               #: kg
+    sim_time: float           #: s of simulated time
+    wall_time: float          #: s of wall time (building the model excluded)
+    phases: dict = field(default_factory=dict)  #: per phase: object height and slip at its end
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+# ----------------------------------------------------------------------------------------------
+# Input checks
+
+
+def _pose(T, name: str) -> np.ndarray:
+    try:
+        T = np.asarray(T, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a 4x4 pose, got {type(T).__name__}") from None
+    if T.shape != (4, 4):
+        raise ValueError(f"{name}: expected a (4, 4) pose, got shape {T.shape}")
+    if not np.isfinite(T).all():
+        raise ValueError(f"{name}: not all finite (NaN or inf)")
+    R = T[:3, :3]
+    if not np.allclose(T[3], [0, 0, 0, 1], atol=1e-9):
+        raise ValueError(f"{name}: the last row must be [0, 0, 0, 1], got {T[3].tolist()}")
+    err = float(np.abs(R.T @ R - np.eye(3)).max())
+    if err > 1e-5 or np.linalg.det(R) < 0:
+        raise ValueError(f"{name}: the rotation part is not a rotation (|R^T R - I| = {err:.2e}, det = {np.linalg.det(R):.3f})")
+    # Re-orthonormalise the tiny residue so the physics gets an exact rotation.
+    U, _, Vt = np.linalg.svd(R)
+    out = T.copy()
+    out[:3, :3] = U @ Vt
+    return out
+
+
+def _mesh_arrays(mesh) -> tuple[np.ndarray, np.ndarray]:
+    if isinstance(mesh, (tuple, list)) and len(mesh) == 2:
+        v, f = mesh
+    elif hasattr(mesh, "vertices") and hasattr(mesh, "faces"):
+        v, f = mesh.vertices, mesh.faces
+    else:
+        raise ValueError("mesh: expected an object with .vertices and .faces (graspxfer.demo_data.Mesh, "
+                         "graspxfer.io.read_mesh) or a (vertices, faces) pair")
+    v = np.ascontiguousarray(v, dtype=float)
+    f = np.ascontiguousarray(f, dtype=np.int64)
+    if v.ndim != 2 or v.shape[1] != 3 or len(v) < 4:
+        raise ValueError(f"mesh.vertices: expected an (N >= 4, 3) array, got shape {v.shape}")
+    if not np.isfinite(v).all():
+        raise ValueError("mesh.vertices: not all finite (NaN or inf)")
+    if f.ndim != 2 or f.shape[1] != 3 or len(f) < 4:
+        raise ValueError(f"mesh.faces: expected an (F >= 4, 3) array, got shape {f.shape}")
+    if f.min() < 0 or f.max() >= len(v):
+        raise ValueError(f"mesh.faces: indices must lie in [0, {len(v)})")
+    ext = v.max(axis=0) - v.min(axis=0)
+    if ext.max() > 2.0:
+        raise ValueError(f"mesh: {ext.max():.3g} m across; graspxfer works in metres (a mesh in mm? scale it by 0.001)")
+    return v, f
+
+
+def _mesh_volume(v: np.ndarray, f: np.ndarray, parts: list[np.ndarray]) -> float:
+    """The closed mesh's volume; for a mesh that is not closed (scans) the pieces' total."""
+    from .cell import _hull_mass_properties
+
+    t = v[f]
+    signed = float(np.einsum("ij,ij->i", t[:, 0], np.cross(t[:, 1], t[:, 2])).sum() / 6.0)
+    pieces = 0.0
+    for p in parts:
+        try:
+            pieces += _hull_mass_properties(p)[0]
+        except Exception:
+            pass
+    vol = abs(signed)
+    # Open or inconsistent meshes give a meaningless signed volume: fall back to the pieces.
+    if vol <= 1e-12 or vol > 1.05 * pieces:
+        return pieces
+    return vol
+
+
+def _require_mujoco():
+    try:
+        import mujoco
+    except ImportError as e:
+        from . import MissingDependencyError
+
+        raise MissingDependencyError("graspxfer.sim needs MuJoCo: pip install 'graspxfer[sim]' (or pip install mujoco)") from e
+    return mujoco
+
+
+# ----------------------------------------------------------------------------------------------
+# Small rigid-motion helpers
+
+
+def _quat(R: np.ndarray) -> np.ndarray:
+    import mujoco
+
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, float).ravel())
+    return q
+
+
+def _pose_from(pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
+    import mujoco
+
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, quat)
+    T = np.eye(4)
+    T[:3, :3] = R.reshape(3, 3)
+    T[:3, 3] = pos
+    return T
+
+
+def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product of (..., 4) quaternions (w, x, y, z)."""
+    aw, ax, ay, az = np.moveaxis(a, -1, 0)
+    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], axis=-1)
+
+
+def _profile(n: int) -> np.ndarray:
+    """Minimum-jerk fraction at the end of each of n steps."""
+    s = np.arange(1, n + 1) / n
+    return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+def _steps(seconds: float, dt: float) -> int:
+    return max(1, int(round(seconds / dt)))
+
+
+def _hold(T: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    return np.repeat(T[None, :3, 3], n, axis=0), np.repeat(_quat(T[:3, :3])[None], n, axis=0)
+
+
+def _translate(T: np.ndarray, direction: np.ndarray, dist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    pos = T[:3, 3][None] + dist[:, None] * np.asarray(direction, float)[None]
+    return pos, np.repeat(_quat(T[:3, :3])[None], len(dist), axis=0)
+
+
+def _rotate(T: np.ndarray, axis: np.ndarray, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """T turned by each angle about the world-frame `axis` through T's origin."""
+    a = np.asarray(axis, float) / np.linalg.norm(axis)
+    qa = np.c_[np.cos(0.5 * angles), np.sin(0.5 * angles)[:, None] * a[None]]
+    return np.repeat(T[None, :3, 3], len(angles), axis=0), _qmul(qa, _quat(T[:3, :3])[None])
+
+
+def _gripper_corners(gripper, opening: float) -> np.ndarray:
+    """(24, 3) corners of palm and fingers in the gripper frame, opened to `opening`."""
+    fw, ft, fl, tip = gripper.finger_width, gripper.finger_thickness, gripper.finger_length, gripper.finger_tip
+    palm = np.asarray(gripper.palm_size, float)
+    boxes = [
+        (np.array([0.0, 0.0, tip - fl - 0.5 * palm[2]]), 0.5 * palm),
+        (np.array([0.0, 0.5 * opening + 0.5 * ft, tip - 0.5 * fl]), 0.5 * np.array([fw, ft, fl])),
+        (np.array([0.0, -0.5 * opening - 0.5 * ft, tip - 0.5 * fl]), 0.5 * np.array([fw, ft, fl])),
+    ]
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+    return np.vstack([c + signs * h for c, h in boxes])
+
+
+# ----------------------------------------------------------------------------------------------
+# The simulator
+
+
+class Simulator:
+    """One object and one gripper in the cell; ``run`` simulates any number of grasps on it.
+
+    Building the cell (decomposition from the cache, model compilation) happens once here, so a
+    batch of grasps on one object pays it once.
+    """
+
+    def __init__(self, mesh, gripper=None, options: Optional[SimOptions] = None):
+        self.mujoco = _require_mujoco()
+        from .. import GripperModel
+        from .cell import build_cell
+
+        self.options = options or SimOptions()
+        self.options.validate()
+        self.gripper = gripper if gripper is not None else GripperModel()
+        for name in ("max_opening", "finger_width", "finger_thickness", "finger_length"):
+            v = float(getattr(self.gripper, name))
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"gripper.{name}: expected a finite number > 0, got {v!r}")
+        v, f = _mesh_arrays(mesh)
+        self.decomposition = decompose(v, f, self.options.decomposition,
+                                       cache=self.options.cache_dir if self.options.cache_dir is not None else None)
+        parts = self.decomposition.parts
+        volume = _mesh_volume(v, f, parts)
+        self.cell = build_cell(parts, volume, self.gripper, self.options)
+        self.model = self.cell.model
+        self.data = self.mujoco.MjData(self.model)
+        self.build_seconds = 0.0
+
+    # -- helpers over the current state --------------------------------------------------------
+
+    def _object_pose(self) -> np.ndarray:
+        a = self.cell.object_qpos
+        return _pose_from(self.data.qpos[a:a + 3], self.data.qpos[a + 3:a + 7])
+
+    def _hand_pose(self) -> np.ndarray:
+        a = self.cell.hand_qpos
+        return _pose_from(self.data.qpos[a:a + 3], self.data.qpos[a + 3:a + 7])
+
+    def _com_in_hand(self) -> np.ndarray:
+        T = np.linalg.inv(self._hand_pose()) @ self._object_pose()
+        return T[:3, :3] @ self.cell.com + T[:3, 3]
+
+    def _pads_touching(self) -> tuple[bool, bool]:
+        d = self.data
+        n = d.ncon
+        if n == 0:
+            return False, False
+        g = np.asarray(d.contact.geom[:n])
+        obj = np.isin(g, self.cell.object_geoms)
+        touching = []
+        for pad in self.cell.pad_geoms:
+            hit = ((g[:, 0] == pad) & obj[:, 1]) | ((g[:, 1] == pad) & obj[:, 0])
+            touching.append(bool(hit.any()))
+        return touching[0], touching[1]
+
+    def _set_target(self, T: np.ndarray) -> None:
+        d, i = self.data, self.cell.mocap_id
+        d.mocap_pos[i] = T[:3, 3]
+        d.mocap_quat[i] = _quat(T[:3, :3])
+
+    def _run(self, traj: tuple[np.ndarray, np.ndarray], ctrl) -> None:
+        """Steps along a hand-target trajectory (positions (n, 3), quaternions (n, 4)); ctrl: the
+        finger servo targets, one value or (n,) per step."""
+        m, d, i, step = self.model, self.data, self.cell.mocap_id, self.mujoco.mj_step
+        pos, quat = traj
+        c = np.broadcast_to(np.asarray(ctrl, float), (len(pos),))
+        for k in range(len(pos)):
+            d.mocap_pos[i] = pos[k]
+            d.mocap_quat[i] = quat[k]
+            d.ctrl[0] = d.ctrl[1] = c[k]
+            step(m, d)
+
+    # -- one grasp -----------------------------------------------------------------------------
+
+    def run(self, T_world_object, T_world_grasp, width: float, *, recorder=None) -> SimResult:
+        """Simulates one grasp: the object at T_world_object, the gripper's grasp frame at
+        T_world_grasp, the fingers opened for `width` (m; the opening is GripperModel.opening(width)).
+        `recorder`, when given, is called as recorder(phase_name, data) at the end of each phase."""
+        T_wo = _pose(T_world_object, "T_world_object")
+        T_wg = _pose(T_world_grasp, "T_world_grasp")
+        try:
+            width = float(width)
+        except (TypeError, ValueError):
+            raise ValueError(f"width: expected a number, got {width!r}") from None
+        if not (np.isfinite(width) and width > 0):
+            raise ValueError(f"width: expected a finite number > 0, got {width!r}")
+        if width > self.gripper.max_opening + 1e-9:
+            raise ValueError(f"width: {width:.4f} m is wider than the gripper's max_opening {self.gripper.max_opening:.4f} m")
+        o, m, d, c = self.options, self.model, self.data, self.cell
+        mj = self.mujoco
+        t0 = time.perf_counter()
+        mj.mj_resetData(m, d)
+        opening = float(self.gripper.opening(width))
+        half = 0.5 * opening
+        a = c.object_qpos
+        d.qpos[a:a + 3] = T_wo[:3, 3]
+        d.qpos[a + 3:a + 7] = _quat(T_wo[:3, :3])
+        back = np.eye(4)
+        back[2, 3] = -o.backoff
+        T_pre = T_wg @ back
+        h = c.hand_qpos
+        d.qpos[h:h + 3] = T_pre[:3, 3]
+        d.qpos[h + 3:h + 7] = _quat(T_pre[:3, :3])
+        for j in c.finger_joints:
+            d.qpos[j] = half
+        d.ctrl[:] = half
+        self._set_target(T_pre)
+        gravity = np.array([0.0, 0.0, -o.gravity])
+        if not o.table:
+            m.opt.gravity[:] = 0.0
+        else:
+            m.opt.gravity[:] = gravity
+        mj.mj_forward(m, d)
+        phases: dict[str, dict] = {}
+
+        def result(outcome: str, message: str, **kw) -> SimResult:
+            m.opt.gravity[:] = gravity
+            vals = dict(lift_height=0.0, slip=float("nan"), slip_lift=float("nan"), opening=float("nan"), push=0.0)
+            vals.update(kw)
+            return SimResult(outcome == "success", outcome, message, mass=c.mass, sim_time=float(d.time),
+                             wall_time=time.perf_counter() - t0, phases=phases, **{k: float(v) for k, v in vals.items()})
+
+        def mark(name: str) -> None:
+            phases[name] = {"time": float(d.time), "object_z": float(self._object_pose()[2, 3])}
+            if recorder is not None:
+                recorder(name, d)
+
+        # 1. settle, 2. approach
+        corners_pre = _gripper_corners(self.gripper, opening)
+        if o.table:
+            for s in (0.0, 0.25, 0.5, 0.75, 1.0):
+                T = T_wg @ np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, -o.backoff * (1 - s)], [0, 0, 0, 1.0]])
+                z = corners_pre @ T[:3, :3].T[:, 2] + T[2, 3]
+                if z.min() < -o.table_tolerance:
+                    mark("approach")
+                    return result("collision", f"the gripper reaches {1e3 * -z.min():.1f} mm into the table "
+                                               f"{'at the grasp' if s == 1.0 else 'on the approach'}")
+        dt = m.opt.timestep
+        n = lambda seconds: _steps(seconds, dt)  # noqa: E731
+        approach_dir = T_wg[:3, 2]
+        self._run(_hold(T_pre, n(o.durations["settle"])), half)
+        T_settled = self._object_pose()
+        mark("settle")
+        k = n(o.durations["approach"])
+        self._run(_translate(T_pre, approach_dir, o.backoff * _profile(k)), half)
+        mark("approach")
+        T_now = self._object_pose()
+        push = float(np.linalg.norm(T_now[:3, :3] @ c.com + T_now[:3, 3] - T_settled[:3, :3] @ c.com - T_settled[:3, 3]))
+        turn = float(np.degrees(np.arccos(np.clip((np.trace(T_settled[:3, :3].T @ T_now[:3, :3]) - 1) / 2, -1, 1))))
+        if push > o.push_tolerance or turn > 10.0:
+            return result("collision", f"the gripper pushed the object {1e3 * push:.1f} mm (turned {turn:.1f} deg) "
+                                       f"on the approach", push=push)
+        # 3. close and squeeze
+        k = n(o.durations["close"])
+        self._run(_hold(T_wg, k), half + (_SHUT - half) * _profile(k))
+        self._run(_hold(T_wg, n(o.durations["squeeze"])), _SHUT)
+        mark("close")
+        opening_now = max(0.0, float(d.qpos[c.finger_joints[0]] + d.qpos[c.finger_joints[1]]))
+        pos_touch, neg_touch = self._pads_touching()
+        if not (pos_touch and neg_touch):
+            which = "neither pad" if not (pos_touch or neg_touch) else "only one pad"
+            return result("missed", f"the fingers closed to {1e3 * opening_now:.1f} mm with {which} on the object",
+                          opening=opening_now, push=push)
+        if not o.table:
+            m.opt.gravity[:] = gravity
+        p_squeeze = self._com_in_hand()
+        z0 = float(self._object_pose()[:3, :3].dot(c.com)[2] + self._object_pose()[2, 3])
+
+        def com_z() -> float:
+            T = self._object_pose()
+            return float((T[:3, :3] @ c.com + T[:3, 3])[2])
+
+        # 4. lift and hold
+        k = n(o.durations["lift"])
+        self._run(_translate(T_wg, np.array([0.0, 0.0, 1.0]), o.lift_height * _profile(k)), _SHUT)
+        T_top = T_wg.copy()
+        T_top[2, 3] += o.lift_height
+        self._run(_hold(T_top, n(o.durations["hold"])), _SHUT)
+        mark("lift")
+        rise = com_z() - z0
+        slip_lift = float(np.linalg.norm(self._com_in_hand() - p_squeeze))
+        pos_touch, neg_touch = self._pads_touching()
+        if rise < 0.5 * o.lift_height or not (pos_touch and neg_touch):
+            return result("slipped", f"the object rose {1e3 * rise:.0f} mm of the gripper's {1e3 * o.lift_height:.0f} mm "
+                                     f"(moved {1e3 * slip_lift:.0f} mm between the fingers)",
+                          lift_height=rise, slip=slip_lift, slip_lift=slip_lift, opening=opening_now, push=push)
+        # 5. shake about world x, then world y, through the grasp centre
+        k = n(1.0 / o.shake_frequency)
+        angles = o.shake_angle * np.sin(2 * np.pi * np.arange(1, k + 1) / k)
+        for axis in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)):
+            self._run(_rotate(T_top, np.asarray(axis), angles), _SHUT)
+        self._run(_hold(T_top, n(o.durations["rest"])), _SHUT)
+        mark("shake")
+        slip = float(np.linalg.norm(self._com_in_hand() - p_squeeze))
+        rise = com_z() - z0
+        pos_touch, neg_touch = self._pads_touching()
+        if not (pos_touch and neg_touch) or slip > o.drop_distance or rise < 0.5 * o.lift_height:
+            return result("dropped", f"the object {'left the fingers' if not (pos_touch and neg_touch) else 'moved'} "
+                                     f"during the shake ({1e3 * slip:.0f} mm between the fingers)",
+                          lift_height=rise, slip=slip, slip_lift=slip_lift, opening=opening_now, push=push)
+        return result("success", f"held: lifted {1e3 * rise:.0f} mm, {1e3 * slip:.1f} mm slip",
+                      lift_height=rise, slip=slip, slip_lift=slip_lift, opening=opening_now, push=push)
+
+
+def simulate_grasp(mesh, T_world_object, T_world_grasp, width: float, gripper=None,
+                   options: Optional[SimOptions] = None) -> SimResult:
+    """Executes one parallel-jaw grasp in physics and says whether the part was held.
+
+    mesh : the object (``.vertices`` (N, 3) m and ``.faces`` (F, 3), e.g. graspxfer.demo_data.Mesh or
+        graspxfer.io.read_mesh, or a (vertices, faces) pair), in its own frame.
+    T_world_object : (4, 4) the object's pose in the world (table frame, z up, table at z = 0).
+    T_world_grasp : (4, 4) the grasp frame (DESIGN.md: origin between the pads, y closing, z approach).
+    width : m, the grasp width; the fingers open to gripper.opening(width).
+    gripper : graspxfer.GripperModel (default: the planner's default, a 2F-85 class gripper).
+    options : SimOptions.
+    """
+    return Simulator(mesh, gripper, options).run(T_world_object, T_world_grasp, width)
+
+
+def simulate_grasps(mesh, T_world_object, grasps: Sequence[tuple[np.ndarray, float]], gripper=None,
+                    options: Optional[SimOptions] = None) -> list[SimResult]:
+    """Several grasps (T_world_grasp, width) on one object; the cell is built once."""
+    sim = Simulator(mesh, gripper, options)
+    return [sim.run(T_world_object, T, w) for T, w in grasps]
