@@ -17,7 +17,9 @@ collision is reported rather than resolved.
 Contact model (MuJoCo soft contacts): elliptic friction cones with impratio 10 (stiff friction, little
 creep under a static load), condim 4 (sliding + torsional friction) on the object, the pads and the
 table, the same ``friction`` on every geom (MuJoCo takes the max of the pair), torsional coefficient
-``torsional_friction`` (m), solref (timeconst 4 ms, damping ratio 1) and solimp (0.95, 0.99, 1 mm).
+``torsional_friction`` (m), solref (timeconst 6 ms = 3 steps, damping ratio 1) and solimp (0.95, 0.995, 1 mm): about 0.5 mm
+of pad penetration under the default 100 N squeeze on a 0.1 kg part. (Time constants at 2 steps were
+unstable on thin walls: parts were flung out of the grasp.)
 """
 from __future__ import annotations
 
@@ -143,7 +145,7 @@ def build_cell(parts: list[np.ndarray], volume: float, gripper, options: "SimOpt
         fingers.append(f"""
       <body name="finger_{name}">
         <inertial pos="0 {sign * 0.5 * ft!r} {finger_z!r}" mass="{finger_mass}" diaginertia="2e-5 2e-5 2e-5"/>
-        <joint name="finger_{name}" type="slide" axis="0 {sign} 0" range="0 {half_stroke!r}" solreflimit="0.004 1" damping="{damping!r}"
+        <joint name="finger_{name}" type="slide" axis="0 {sign} 0" range="0 {half_stroke!r}" solreflimit="0.006 1" damping="{damping!r}"
                armature="0.01"/>
         <geom name="pad_{name}" type="box" size="{0.5 * fw!r} {0.5 * ft!r} {0.5 * fl!r}"
               pos="0 {sign * 0.5 * ft!r} {finger_z!r}" contype="{_GRIPPER_BITS[0]}" conaffinity="{_GRIPPER_BITS[1]}"
@@ -179,7 +181,7 @@ def build_cell(parts: list[np.ndarray], volume: float, gripper, options: "SimOpt
     </body>
   </worldbody>
   <equality>
-    <weld body1="target" body2="hand" solref="0.004 1" solimp="0.99 0.999 0.001"/>
+    <weld body1="target" body2="hand" solref="0.006 1" solimp="0.99 0.999 0.001"/>
   </equality>
   <contact>
     <exclude body1="finger_pos" body2="finger_neg"/>

@@ -10,9 +10,11 @@ Methods (``method=``):
 
 - ``"auto"`` (default): the mesh is split into its connected components; a component whose volume is
   within ``convex_tolerance`` of its convex hull's is used as its own hull; every other component is
-  decomposed with CoACD (Wei et al. 2022, ``pip install coacd``) when it has at most
-  ``coacd_max_faces`` faces, otherwise with the grid method (CoACD takes minutes on a 16k-face scan).
-- ``"coacd"``: every concave component with CoACD, whatever its size.
+  cut with the grid method below. (CoACD gives fewer, tighter pieces but took 10-40 s per demo tool
+  part and 6 minutes for one demo cup on this project's 2-core machine, against well under a second
+  for the grid; so it is opt-in.)
+- ``"coacd"``: every concave component with CoACD (Wei et al. 2022, ``pip install coacd``, part of the
+  ``[sim]`` extra), at most ``coacd_max_hulls`` pieces per component.
 - ``"grid"``: every concave component cut by a grid of ``grid_cell`` cubes: each piece is the hull of the
   surface samples inside a cube (grown by a small overlap) together with the same samples moved
   ``grid_inset`` inwards along the surface normal, so no piece is flat. Fast, deterministic and with
@@ -47,7 +49,6 @@ class DecompositionOptions:
     convex_tolerance: float = 0.02  #: a component within this fraction of its hull's volume counts as convex
     coacd_threshold: float = 0.08   #: CoACD concavity threshold (smaller: more, tighter pieces)
     coacd_max_hulls: int = 16       #: most pieces per component from CoACD
-    coacd_max_faces: int = 4000     #: "auto" uses the grid method above this many faces per component
     grid_cell: float = 0.015        #: m, cube edge of the grid method
     grid_inset: float = 0.0015      #: m, inward offset of the grid method's second layer of samples
     seed: int = 0                   #: CoACD's and the grid sampler's seed
@@ -59,8 +60,8 @@ class DecompositionOptions:
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"decomposition.{name}: expected a finite number > 0, got {v!r}")
-        if self.coacd_max_hulls < 1 or self.coacd_max_faces < 1:
-            raise ValueError("decomposition.coacd_max_hulls, coacd_max_faces: expected counts >= 1")
+        if self.coacd_max_hulls < 1:
+            raise ValueError(f"decomposition.coacd_max_hulls: expected a count >= 1, got {self.coacd_max_hulls!r}")
 
 
 @dataclass
@@ -145,40 +146,50 @@ def _surface_samples(v: np.ndarray, f: np.ndarray, spacing: float, rng: np.rando
 
 
 def _grid_pieces(v: np.ndarray, f: np.ndarray, opts: DecompositionOptions) -> list[np.ndarray]:
+    from scipy.spatial import ConvexHull
+
     rng = np.random.default_rng(opts.seed)
     cell = opts.grid_cell
     pts, nrm = _surface_samples(v, f, min(0.002, cell / 6), rng)
     if _volume(v, f) < 0:  # inward winding: normals point in
         nrm = -nrm
-    inner = pts - opts.grid_inset * nrm
-    allp = np.vstack([pts, inner])
+    allp = np.vstack([pts, pts - opts.grid_inset * nrm])
     lo = allp.min(axis=0)
-    overlap = 0.1 * cell
+    grown = 0.1  # fraction of a cell each cube is grown by on every side, so neighbours overlap
+    u = (allp - lo) / cell
+    base = np.floor(u).astype(np.int64)
+    frac = u - base
+    keys, members = [], []
+    # Each sample joins its own cell and, near a face, the neighbour's grown cube.
+    for sx in (-1, 0, 1):
+        for sy in (-1, 0, 1):
+            for sz in (-1, 0, 1):
+                ok = np.ones(len(allp), bool)
+                for ax, sh in enumerate((sx, sy, sz)):
+                    if sh < 0:
+                        ok &= frac[:, ax] < grown
+                    elif sh > 0:
+                        ok &= frac[:, ax] > 1 - grown
+                idx = np.flatnonzero(ok)
+                keys.append(base[idx] + np.array([sx, sy, sz]))
+                members.append(idx)
+    keys = np.vstack(keys)
+    members = np.concatenate(members)
+    uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
+    inverse = np.ravel(inverse)
+    order = np.argsort(inverse, kind="stable")
+    bounds = np.searchsorted(inverse[order], np.arange(len(uniq) + 1))
     pieces = []
-    # Each sample joins the cells whose grown cube holds it (so neighbouring pieces overlap).
-    base = np.floor((allp - lo) / cell).astype(np.int64)
-    frac = (allp - lo) / cell - base
-    cells: dict[tuple[int, int, int], list[int]] = {}
-    shifts = [np.zeros(3, np.int64)]
-    for ax in range(3):
-        e = np.zeros(3, np.int64)
-        e[ax] = 1
-        shifts = shifts + [s - e for s in shifts] + [s + e for s in shifts]
-    for s in shifts:
-        ok = np.ones(len(allp), bool)
-        for ax in range(3):
-            if s[ax] < 0:
-                ok &= frac[:, ax] < overlap / cell
-            elif s[ax] > 0:
-                ok &= frac[:, ax] > 1 - overlap / cell
-        for i in np.flatnonzero(ok):
-            cells.setdefault(tuple(base[i] + s), []).append(i)
-    for key in sorted(cells):
-        idx = np.asarray(cells[key])
-        p = allp[idx]
-        if len(p) < 4 or _hull_volume(p) <= 1e-12:
+    for k in range(len(uniq)):
+        p = allp[members[order[bounds[k]:bounds[k + 1]]]]
+        if len(p) < 4:
             continue
-        pieces.append(_hull_vertices(p))
+        try:
+            h = ConvexHull(p)
+        except Exception:  # flat
+            continue
+        if h.volume > 1e-10:  # slivers under 0.1 mm^3 add nothing
+            pieces.append(np.ascontiguousarray(p[np.sort(h.vertices)]))
     return pieces
 
 
@@ -227,7 +238,7 @@ def _compute(v: np.ndarray, f: np.ndarray, opts: DecompositionOptions) -> tuple[
             parts.append(_hull_vertices(cv))
             methods.append("convex" if convex else "hull")
             continue
-        use_coacd = opts.method == "coacd" or (opts.method == "auto" and len(cf) <= opts.coacd_max_faces)
+        use_coacd = opts.method == "coacd"
         pieces = _coacd_pieces(cv, cf, opts) if use_coacd else _grid_pieces(cv, cf, opts)
         parts.extend(pieces)
         methods.extend(["coacd" if use_coacd else "grid"] * len(pieces))
@@ -258,7 +269,7 @@ def decompose(vertices: np.ndarray, faces: np.ndarray, options: Optional[Decompo
         raise ValueError(f"mesh.faces: indices must lie in [0, {len(v)}), got [{f.min()}, {f.max()}]")
     settings = asdict(opts)
     settings["version"] = _CACHE_VERSION
-    if opts.method in ("auto", "coacd"):
+    if opts.method == "coacd":
         try:
             import coacd  # noqa: F401
             from importlib.metadata import version

@@ -60,8 +60,8 @@ class SimOptions:
     drop_distance: float = 0.03      #: m, object displacement between the fingers counted as dropped
     timestep: float = 0.002          #: s, physics step
     gravity: float = 9.81            #: m/s^2
-    solref: tuple[float, float] = (0.004, 1.0)  #: contact time constant (s) and damping ratio
-    solimp: tuple[float, float, float] = (0.95, 0.99, 0.001)  #: contact impedance (dmin, dmax, width m)
+    solref: tuple[float, float] = (0.006, 1.0)  #: contact time constant (s, >= 3 timesteps) and damping ratio
+    solimp: tuple[float, float, float] = (0.95, 0.995, 0.001)  #: contact impedance (dmin, dmax, width m)
     durations: dict = field(default_factory=lambda: dict(DEFAULT_DURATIONS))  #: s per phase (see DEFAULT_DURATIONS)
     decomposition: DecompositionOptions = field(default_factory=DecompositionOptions)
     cache_dir: Optional[str] = None  #: convex-decomposition cache folder (None: see graspxfer.sim.decompose)

@@ -1,0 +1,152 @@
+"""Grasp execution in physics (graspxfer.sim): the issue's self-checks with numbers, the result's
+fields, the decomposition cache, determinism and bad input. Needs mujoco (the [sim] extra)."""
+from __future__ import annotations
+
+import builtins
+import sys
+
+import numpy as np
+import pytest
+
+import graspxfer
+from graspxfer import demo_data
+
+sim = pytest.importorskip("graspxfer.sim")
+pytest.importorskip("mujoco", reason="graspxfer.sim needs mujoco: pip install 'graspxfer[sim]'")
+
+
+def top_down(centre) -> np.ndarray:
+    """Grasp frame above `centre`: approach straight down (z = -world z), closing along world y."""
+    T = np.eye(4)
+    T[:3, 1] = [0, 1, 0]
+    T[:3, 2] = [0, 0, -1]
+    T[:3, 0] = np.cross(T[:3, 1], T[:3, 2])
+    T[:3, 3] = centre
+    return T
+
+
+BOX = demo_data._box([0.05, 0.05, 0.05], demo_data._pose(t=[0, 0, 0.025]))  # 5 cm cube on the table
+CYLINDER = demo_data._cylinder(0.03, 0.0, 0.12, np.eye(4), k=32)           # 6 cm wide, 12 cm tall
+
+
+@pytest.fixture()
+def options(tmp_path) -> "sim.SimOptions":
+    return sim.SimOptions(cache_dir=str(tmp_path / "cache"))
+
+
+def test_centred_grasp_lifts_the_box(options):
+    r = sim.simulate_grasp(BOX, np.eye(4), top_down([0, 0, 0.025]), 0.05, graspxfer.GripperModel(), options)
+    assert r.success and r.outcome == "success", r.message
+    assert r.lift_height == pytest.approx(0.2, abs=0.01)      # rose with the gripper
+    assert r.slip < 0.005                                      # stayed put between the pads
+    assert 0.047 < r.opening < 0.0505                          # closed on the 5 cm box
+    assert r.mass == pytest.approx(1000 * 0.05**3, rel=1e-6)   # density x volume
+    assert r.push < 1e-3
+    assert r.sim_time > 2.0 and r.wall_time > 0
+    assert set(r.phases) == {"settle", "approach", "close", "lift", "shake"}
+    assert set(r.to_dict()) >= {"success", "outcome", "message", "lift_height", "slip", "sim_time", "wall_time"}
+
+
+def test_grasp_beside_the_box_misses(options):
+    # The same grasp 3 cm clear of the box's side face (centre 2.5 + 3 = 5.5 cm from the box's centre).
+    r = sim.simulate_grasp(BOX, np.eye(4), top_down([0.055, 0, 0.025]), 0.05, None, options)
+    assert not r.success and r.outcome == "missed", r.message
+    assert r.lift_height == 0.0
+    assert r.opening < 0.005  # the fingers closed on nothing
+
+
+def test_heavy_smooth_cylinder_slips(options):
+    options.density, options.friction = 8000.0, 0.1  # 2.7 kg steel-like, slippery: 2 x 0.1 x 100 N < 26 N
+    r = sim.simulate_grasp(CYLINDER, np.eye(4), top_down([0, 0, 0.09]), 0.06, None, options)
+    assert r.mass == pytest.approx(2.7, abs=0.1)
+    assert not r.success and r.outcome == "slipped", r.message
+    assert r.lift_height < 0.1
+    # The same cylinder at the default friction (0.8) is held.
+    options.friction = 0.8
+    held = sim.simulate_grasp(CYLINDER, np.eye(4), top_down([0, 0, 0.09]), 0.06, None, options)
+    assert held.success, held.message
+
+
+def test_same_inputs_same_outcome(options):
+    T_o = demo_data._pose(demo_data._rot([0, 0, 1], 0.3), [0.1, -0.05, 0.0])
+    T_g = T_o @ top_down([0.0, 0.005, 0.03])
+    a = sim.simulate_grasp(BOX, T_o, T_g, 0.05, None, options)
+    s = sim.Simulator(BOX, None, options)
+    b, c = s.run(T_o, T_g, 0.05), s.run(T_o, T_g, 0.05)
+    for r in (b, c):
+        assert (r.outcome, r.lift_height, r.slip, r.opening, r.push) == (a.outcome, a.lift_height, a.slip, a.opening, a.push)
+    assert a.success
+
+
+def test_table_collision(options):
+    # Fingertips 1 cm beyond the centre: a grasp centre 5 mm above the table puts them 5 mm into it.
+    r = sim.simulate_grasp(BOX, np.eye(4), top_down([0, 0, 0.005]), 0.05, None, options)
+    assert r.outcome == "collision" and "table" in r.message
+
+
+def test_decomposition_is_cached(tmp_path, monkeypatch):
+    cup = demo_data.make_object("cup", 1).mesh
+    opts = sim.DecompositionOptions()
+    first = sim.decompose(cup.vertices, cup.faces, opts, cache=tmp_path)
+    assert not first.cached and first.path.exists() and len(first.parts) > 10
+    assert "grid" in first.methods  # the cup's body is concave
+    # A second call reads the pieces back: computing again would fail.
+    dmod = sys.modules["graspxfer.sim.decompose"]  # the module (the package's `decompose` is the function)
+    monkeypatch.setattr(dmod, "_compute", lambda *a, **k: pytest.fail("decomposition recomputed"))
+    second = sim.decompose(cup.vertices, cup.faces, opts, cache=tmp_path)
+    assert second.cached and second.key == first.key and second.seconds == 0.0
+    assert all(np.array_equal(p, q) for p, q in zip(first.parts, second.parts))
+    # The environment variable picks the folder; another mesh has another key.
+    monkeypatch.setenv("GRASPXFER_CACHE_DIR", str(tmp_path / "env"))
+    assert sim.cache_dir() == tmp_path / "env"
+    assert sim.mesh_hash(BOX.vertices, BOX.faces) != sim.mesh_hash(cup.vertices, cup.faces)
+
+
+def test_convex_mesh_is_its_own_hull(tmp_path):
+    d = sim.decompose(BOX.vertices, BOX.faces, cache=False)
+    assert d.methods == ["convex"] and len(d.parts) == 1 and d.path is None
+
+
+def test_missing_mujoco_raises_library_error(monkeypatch):
+    real_import = builtins.__import__
+
+    def no_mujoco(name, *args, **kwargs):
+        if name == "mujoco" or name.startswith("mujoco."):
+            raise ImportError("No module named 'mujoco'")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.delitem(sys.modules, "mujoco", raising=False)
+    monkeypatch.setattr(builtins, "__import__", no_mujoco)
+    with pytest.raises(sim.MissingDependencyError, match=r"pip install 'graspxfer\[sim\]'") as e:
+        sim.simulate_grasp(BOX, np.eye(4), top_down([0, 0, 0.025]), 0.05)
+    assert isinstance(e.value, graspxfer.Error) and isinstance(e.value, ImportError)
+    assert not sim.available()
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(width=0.0), "width: expected a finite number > 0"),
+    (dict(width=-0.01), "width: expected a finite number > 0"),
+    (dict(width=float("nan")), "width: expected a finite number > 0"),
+    (dict(width=0.2), "wider than the gripper's max_opening"),
+    (dict(T_world_grasp=np.diag([1.0, 1.0, 2.0, 1.0])), "T_world_grasp: the rotation part is not a rotation"),
+    (dict(T_world_grasp=np.diag([1.0, 1.0, -1.0, 1.0])), "T_world_grasp: the rotation part is not a rotation"),
+    (dict(T_world_object=np.full((4, 4), np.nan)), "T_world_object: not all finite"),
+    (dict(T_world_object=np.eye(3)), r"T_world_object: expected a \(4, 4\) pose"),
+    (dict(mesh=(BOX.vertices * 1000, BOX.faces)), "in mm"),
+    (dict(mesh=(np.full((8, 3), np.nan), BOX.faces)), "mesh.vertices: not all finite"),
+    (dict(mesh="box.obj"), "mesh: expected an object with .vertices and .faces"),
+])
+def test_bad_input_raises_value_error(kwargs, match, options):
+    args = dict(mesh=BOX, T_world_object=np.eye(4), T_world_grasp=top_down([0, 0, 0.025]), width=0.05)
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=match):
+        sim.simulate_grasp(args["mesh"], args["T_world_object"], args["T_world_grasp"], args["width"], None, options)
+
+
+@pytest.mark.parametrize("field, value", [("grip_force", 0.0), ("friction", -1.0), ("timestep", float("nan")),
+                                          ("density", float("inf")), ("mass", -1.0)])
+def test_bad_options_raise_value_error(field, value):
+    opts = sim.SimOptions()
+    setattr(opts, field, value)
+    with pytest.raises(ValueError, match=f"options.{field}"):
+        opts.validate()
