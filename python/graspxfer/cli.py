@@ -1,4 +1,4 @@
-"""The ``graspxfer`` command: demo, teach, plan, eval.
+"""The ``graspxfer`` command: demo, teach, plan, eval, simulate.
 
 Bad arguments and files exit with status 2 and one line on stderr, never a traceback.
 """
@@ -79,7 +79,8 @@ def cmd_demo(args) -> int:
           file=sys.stderr)
     res = demo.run_demo(n_per_category=args.objects_per_category, seed=args.seed, view=args.view,
                         report_dir=out, progress=None if args.quiet else _progress, shape_weight=args.shape_weight,
-                        intrinsic_weight=args.intrinsic_weight)
+                        intrinsic_weight=args.intrinsic_weight, physics=args.physics,
+                        sim_options=_sim_options(args) if args.physics else None)
     print("\nClassification (rows: true, columns: predicted)")
     _print_table(["true \\ predicted", *res.categories, "unknown"],
                  [[c, *res.confusion[i].tolist()] for i, c in enumerate(res.categories)])
@@ -94,6 +95,8 @@ def cmd_demo(args) -> int:
     ])
     print("\nPer category (Table II)")
     _print_table(*demo.category_table(res))
+    if res.physics_rate is not None:
+        _print_physics_summary(demo, res)
     if res.example is not None:
         print(f"\nTransferred grasps of {res.example['object'].name} (Table I)")
         _print_table(*demo.quality_table(res.example["plan"]))
@@ -212,7 +215,7 @@ def cmd_eval(args) -> int:
     if not files:
         raise CliError(f"{args.objects}: no .obj, .ply or .pcd files")
     rng = np.random.default_rng(args.seed)
-    rows, correct, total = [], 0, 0
+    rows, correct, total, held_total = [], 0, 0, 0
     for f in files:
         truth = f.parent.name
         if f.suffix.lower() == ".pcd" or f.name.endswith("_points_m.ply"):
@@ -220,7 +223,8 @@ def cmd_eval(args) -> int:
         else:
             scale = 0.001 if "_mm" in f.stem else 1.0
             base = io.sample_surface(io.read_mesh(str(f), scale), args.points, int(rng.integers(1 << 31)))
-        hits, executable = 0, 0
+        hits, executable, held = 0, 0, 0
+        simulator = _eval_simulator(args, f, planner) if args.physics else None
         for _ in range(args.yaws):
             a = rng.uniform(0, 2 * np.pi)
             R = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
@@ -228,11 +232,137 @@ def cmd_eval(args) -> int:
             plan = planner.plan(cloud)
             hits += plan.category == truth
             executable += plan.ok()
+            if simulator is not None and plan.ok():
+                held += _eval_physics(simulator, base.mean(0), R, plan).success
         correct, total = correct + hits, total + args.yaws
         rows.append([f.name, truth, f"{hits}/{args.yaws}", f"{executable}/{args.yaws}"])
-    _print_table(["object", "category", "recognised", "executable"], rows)
+        if args.physics:
+            rows[-1].append(f"{held}/{args.yaws}" if simulator is not None else "no mesh")
+            held_total = held_total + held
+    headers = ["object", "category", "recognised", "executable"] + (["held (physics)"] if args.physics else [])
+    _print_table(headers, rows)
     print(f"\naccuracy {100.0 * correct / max(1, total):.1f}% over {total} trials")
+    if args.physics:
+        print(f"grasp success in physics {100.0 * held_total / max(1, total):.1f}% over {total} trials "
+              f"(paper, real robot: 18.8/20 = 94%)")
     return 0
+
+
+# ----------------------------------------------------------------------------------------------
+# Physics (graspxfer.sim): demo --physics, eval --physics, simulate
+
+
+def _sim_options(args):
+    from . import sim
+
+    opts = sim.SimOptions()
+    for name in ("grip_force", "friction", "density"):
+        v = getattr(args, name, None)
+        if v is not None:
+            setattr(opts, name, v)
+    if getattr(args, "decomposition", None):
+        opts.decomposition.method = args.decomposition
+    opts.validate()
+    return opts
+
+
+def _sim_args(s) -> None:
+    s.add_argument("--grip-force", type=float, default=None, metavar="N",
+                   help="finger force limit in N (default 100, a 2F-85 class gripper)")
+    s.add_argument("--friction", type=float, default=None, help="friction coefficient of every contact (default 0.8)")
+    s.add_argument("--density", type=float, default=None, metavar="KG_M3", help="object density (default 1000 kg/m^3)")
+    s.add_argument("--decomposition", choices=["auto", "coacd", "grid", "hull"], default=None,
+                   help="convex decomposition of concave meshes (default auto: convex parts as they are, the rest by grid)")
+
+
+def _print_physics_summary(demo, res) -> None:
+    print("\nGrasp execution in physics (graspxfer.sim; paper, real robot: 18.8/20)")
+    _print_table(*demo.physics_table(res))
+    secs = [r.physics_seconds for r in res.objects if r.physics_seconds > 0]
+    print(f"\ngrasp success {100 * res.physics_rate:.1f}% = {20 * res.physics_rate:.1f}/20 (paper 18.8/20); "
+          f"wall time per simulated grasp: median {float(np.median(secs)) if secs else 0.0:.2f} s")
+
+
+def _eval_simulator(args, path: Path, planner):
+    """A Simulator for a mesh file of eval (None for clouds: nothing to simulate)."""
+    from . import io, sim
+
+    if path.suffix.lower() == ".pcd" or path.name.endswith("_points_m.ply"):
+        return None
+    scale = 0.001 if "_mm" in path.stem else 1.0
+    m = io.read_mesh(str(path), scale)
+    return sim.Simulator((np.asarray(m.vertices), np.asarray(m.triangles)), planner.config.gripper, _sim_options(args))
+
+
+def _eval_physics(simulator, centre: np.ndarray, R: np.ndarray, plan):
+    """eval's trial in physics. eval places the mesh (z up) at yaw R, its centre at (0, 0, 0.6) in the
+    camera frame; the cell's world is that frame shifted so the table touches the object's lowest point."""
+    T_camera_object = np.eye(4)
+    T_camera_object[:3, :3] = R
+    T_camera_object[:3, 3] = np.array([0.0, 0.0, 0.6]) - R @ centre
+    lowest = float((simulator.vertices @ R.T + T_camera_object[:3, 3])[:, 2].min())
+    T_world_camera = np.eye(4)
+    T_world_camera[2, 3] = -lowest
+    return simulator.run(T_world_camera @ T_camera_object, T_world_camera @ plan.T_camera_grasp, float(plan.grasp.width))
+
+
+def _load_plan_grasp(path: Path):
+    """(T_camera_grasp, T_base_grasp, width) of a plan JSON (GraspPlan.to_json, or a ScenePlan's chosen object)."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise CliError(f"{path}: cannot read the plan: {e}")
+    if isinstance(data, dict) and "objects" in data and "chosen" not in data:
+        k = data.get("chosen_object", -1)
+        if not isinstance(k, int) or k < 0 or k >= len(data["objects"]):
+            raise CliError(f"{path}: the scene plan has no chosen object (status {data.get('status')!r})")
+        data = data["objects"][k]
+    chosen = data.get("chosen") if isinstance(data, dict) else None
+    if not isinstance(chosen, dict) or "T_camera_grasp" not in chosen:
+        raise CliError(f"{path}: the plan has no chosen grasp (status {data.get('status') if isinstance(data, dict) else None!r})")
+    T_cg = np.asarray(chosen["T_camera_grasp"], float)
+    T_bg = np.asarray(chosen.get("T_base_grasp", chosen["T_camera_grasp"]), float)
+    return T_cg, T_bg, float(chosen["width"])
+
+
+def cmd_simulate(args) -> int:
+    from . import GripperModel, io, sim
+
+    T_cg, T_bg, width = _load_plan_grasp(Path(args.plan))
+    scale = args.scale if args.scale is not None else (0.001 if "_mm" in Path(args.mesh).stem else 1.0)
+    m = io.read_mesh(args.mesh, scale)
+    mesh = (np.asarray(m.vertices), np.asarray(m.triangles))
+    T_co = _matrix(args.T_camera_object, "--T-camera-object")
+    T_co = np.eye(4) if T_co is None else T_co
+    # World = the robot base frame (z up), shifted so the table (z = 0) touches the object's lowest point.
+    T_base_camera = T_bg @ np.linalg.inv(T_cg)
+    T_bo = T_base_camera @ T_co
+    lowest = float((mesh[0] @ T_bo[:3, :3].T + T_bo[:3, 3])[:, 2].min())
+    shift = np.eye(4)
+    shift[2, 3] = -lowest
+    opts = _sim_options(args)
+    opts.table = not args.no_table
+    gripper = GripperModel()
+    if args.config:
+        from . import PlannerConfig
+
+        gripper = PlannerConfig.load(args.config).gripper
+    simulator = sim.Simulator(mesh, gripper, opts)
+    T_wo, T_wg = shift @ T_bo, shift @ T_bg
+    if args.picture:
+        from .sim import render
+
+        path, r, note = render.render_phases(simulator, T_wo, T_wg, width, args.picture)
+        print(f"graspxfer simulate: {note}" + (f": {path}" if path else ""), file=sys.stderr)
+    else:
+        r = simulator.run(T_wo, T_wg, width)
+    if args.json:
+        print(json.dumps(r.to_dict(), indent=1, default=float))
+    else:
+        print(f"{r.outcome}: {r.message}")
+        print(f"lift height {1e3 * r.lift_height:.1f} mm, slip {1e3 * r.slip:.1f} mm, opening {1e3 * r.opening:.1f} mm, "
+              f"mass {r.mass:.3f} kg, {r.sim_time:.2f} s simulated in {r.wall_time:.2f} s")
+    return 0 if r.success else 1
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -259,6 +389,9 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--intrinsic-weight", type=_non_negative, default=None, metavar="W",
                    help="weight of the canonical-form (bending-invariant) score in recognition "
                         "(RecognitionOptions.intrinsic_weight; default: the library's, 0 = the warp's residual alone)")
+    d.add_argument("--physics", action="store_true",
+                   help="execute each chosen grasp in physics (graspxfer.sim, needs pip install 'graspxfer[sim]')")
+    _sim_args(d)
     d.set_defaults(func=cmd_demo)
 
     t = sub.add_parser("teach", help="build or extend a template database from a cloud and taught grasps")
@@ -293,8 +426,24 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--yaws", type=int, default=5, help="random yaws per object (default 5)")
     e.add_argument("--points", type=int, default=1000, help="points sampled from meshes (default 1000)")
     e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--physics", action="store_true",
+                   help="execute each planned grasp in physics on the mesh (z up, on a table; needs graspxfer[sim])")
+    _sim_args(e)
     robot_args(e)
     e.set_defaults(func=cmd_eval)
+
+    si = sub.add_parser("simulate", help="replay a plan's chosen grasp in physics (graspxfer.sim)")
+    si.add_argument("--mesh", required=True, help="the object's mesh (.ply/.obj; *_mm files are scaled by 0.001)")
+    si.add_argument("--plan", required=True, help="plan JSON written by graspxfer plan")
+    si.add_argument("--T-camera-object", help="the mesh's pose in the camera frame (default identity: the mesh is "
+                                              "in the camera frame, as the cloud was)")
+    si.add_argument("--scale", type=float, default=None, help="mesh unit in metres (default: 0.001 for *_mm files, else 1)")
+    si.add_argument("--config", help="planner config whose gripper to use (default: the default GripperModel)")
+    si.add_argument("--no-table", action="store_true", help="no table: the object floats until grasped")
+    si.add_argument("--picture", help="write a PNG strip of the phases (needs MuJoCo's offscreen renderer; skipped if absent)")
+    si.add_argument("--json", action="store_true", help="print the SimResult as JSON")
+    _sim_args(si)
+    si.set_defaults(func=cmd_simulate)
     return p
 
 

@@ -54,6 +54,8 @@ class ObjectResult:
     executable: bool
     cpd_seconds: float   # recognition (all templates' CPD) time
     timings: dict[str, float] = field(default_factory=dict)
+    physics: Optional[str] = None  # with physics=True: the simulated outcome of the chosen grasp ("no grasp" when none)
+    physics_seconds: float = 0.0   # wall time of that simulation (model building excluded)
 
 
 @dataclass
@@ -66,13 +68,19 @@ class DemoResult:
     example: Optional[dict] = None  # Table I: one object's transferred grasps and qualities
     report: Optional[Path] = None
     seconds: float = 0.0
+    physics_rate: Optional[float] = None  # with physics=True: objects whose chosen grasp held in simulation
 
 
 def run_demo(n_per_category: int = 20, seed: int = 0, view: str = "full", report_dir: Optional[Path] = None,
              progress: Optional[Callable[[int, int, str], None]] = None,
-             shape_weight: Optional[float] = None, intrinsic_weight: Optional[float] = None) -> DemoResult:
+             shape_weight: Optional[float] = None, intrinsic_weight: Optional[float] = None,
+             physics: bool = False, sim_options=None) -> DemoResult:
     """Runs the experiment; writes the report to `report_dir` when given. `shape_weight` and
-    `intrinsic_weight` override those RecognitionOptions (None: the library defaults)."""
+    `intrinsic_weight` override those RecognitionOptions (None: the library defaults).
+
+    With `physics`, each object's chosen grasp is executed in simulation (graspxfer.sim, needs the
+    [sim] extra; `sim_options` a graspxfer.sim.SimOptions) on the object's true mesh at its true
+    pose, with the planner's GripperModel: grasp success per category and overall (paper: 18.8/20)."""
     t0 = time.perf_counter()
     demo = demo_data.make_demo(seed=seed, n_per_category=n_per_category, view=view)
     db = demo_database(demo.templates)
@@ -94,6 +102,10 @@ def run_demo(n_per_category: int = 20, seed: int = 0, view: str = "full", report
         valid = sum(1 for c in plan.candidates if c.rank_score >= 0)
         results.append(ObjectResult(obj.category, obj.name, plan.category, plan.status, len(obj.cloud), valid,
                                     plan.ok(), timings.get("recognition", 0.0), timings))
+        if physics:
+            outcome = _simulate(obj, demo.T_camera_table, plan, config.gripper, sim_options)
+            results[-1].physics = "no grasp" if outcome is None else outcome.outcome
+            results[-1].physics_seconds = 0.0 if outcome is None else outcome.wall_time
         confusion[index[obj.category], index.get(plan.category, len(cats))] += 1
         if example is None and plan.ok() and obj.category == "cup":
             example = {"object": obj, "plan": plan}
@@ -103,6 +115,8 @@ def run_demo(n_per_category: int = 20, seed: int = 0, view: str = "full", report
     n = max(1, len(results))
     res = DemoResult(cats, results, confusion, float(np.trace(confusion[:, : len(cats)])) / n,
                      sum(r.executable for r in results) / n, None, None, 0.0)
+    if physics:
+        res.physics_rate = sum(r.physics == "success" for r in results) / n
     if example is None and plans:
         example = {"object": plans[0][0], "plan": plans[0][1]}
     res.example = example
@@ -112,9 +126,20 @@ def run_demo(n_per_category: int = 20, seed: int = 0, view: str = "full", report
     return res
 
 
+def _simulate(obj, T_camera_table, plan, gripper, sim_options):
+    """The chosen grasp of `plan` in physics on the object's true mesh and pose (None: no grasp)."""
+    from .sim import plans as sim_plans
+
+    return sim_plans.simulate_plan(obj.mesh, obj.T_camera_object, T_camera_table, plan, gripper, sim_options)
+
+
 def category_table(res: DemoResult) -> tuple[list[str], list[list]]:
-    """Table II: per category objects, mean points, mean CPD (recognition) time, grasps found, executable."""
+    """Table II: per category objects, mean points, mean CPD (recognition) time, grasps found, executable;
+    with physics also the grasp success in simulation (held / objects), and an "all" row."""
+    physics = res.physics_rate is not None
     headers = ["category", "objects", "mean points", "mean CPD time (s)", "grasps found", "executable", "accuracy"]
+    if physics:
+        headers.append("grasp success (physics)")
     rows = []
     for c in res.categories:
         rs = [r for r in res.objects if r.category == c]
@@ -123,6 +148,31 @@ def category_table(res: DemoResult) -> tuple[list[str], list[list]]:
         rows.append([c, len(rs), round(float(np.mean([r.points for r in rs])), 1),
                      round(float(np.mean([r.cpd_seconds for r in rs])), 3), sum(r.grasps for r in rs),
                      sum(r.executable for r in rs), f"{100.0 * sum(r.predicted == c for r in rs) / len(rs):.1f}%"])
+        if physics:
+            held = sum(r.physics == "success" for r in rs)
+            rows[-1].append(f"{held}/{len(rs)} ({100.0 * held / len(rs):.1f}%)")
+    if physics and res.objects:
+        rs = res.objects
+        held = sum(r.physics == "success" for r in rs)
+        rows.append(["all", len(rs), round(float(np.mean([r.points for r in rs])), 1),
+                     round(float(np.mean([r.cpd_seconds for r in rs])), 3), sum(r.grasps for r in rs),
+                     sum(r.executable for r in rs), f"{100.0 * res.accuracy:.1f}%",
+                     f"{held}/{len(rs)} ({100.0 * held / len(rs):.1f}%)"])
+    return headers, rows
+
+
+def physics_table(res: DemoResult) -> tuple[list[str], list[list]]:
+    """Simulated outcomes per category (success and each failure), with the paper's real-robot figure."""
+    headers = ["category", "objects", "success", "collision", "missed", "slipped", "dropped", "no grasp",
+               "per 20 trials"]
+    rows = []
+    for c in list(res.categories) + ["all"]:
+        rs = [r for r in res.objects if c == "all" or r.category == c]
+        if not rs:
+            continue
+        counts = [sum(r.physics == k for r in rs) for k in ("success", "collision", "missed", "slipped", "dropped",
+                                                             "no grasp")]
+        rows.append([c, len(rs), *counts, f"{20.0 * counts[0] / len(rs):.1f}/20"])
     return headers, rows
 
 
@@ -180,11 +230,19 @@ def write_demo_report(folder: Path, res: DemoResult, demo, plans) -> Path:
             f"{len(res.objects)} objects in {len(res.categories)} categories, one template each.\n\n"
             f"- classification accuracy: **{100 * res.accuracy:.2f}%** (paper: 94.17%)\n"
             f"- objects with an executable grasp: **{100 * res.executable_rate:.1f}%**\n"
-            f"- robot: FANUC LR Mate 200iD/7L; median time per object: "
+            + (f"- grasp success in physics (graspxfer.sim, chosen grasp on the true mesh): "
+               f"**{100 * res.physics_rate:.1f}%** = {20 * res.physics_rate:.1f}/20 (paper, real robot: 18.8/20)\n"
+               if res.physics_rate is not None else "")
+            + f"- robot: FANUC LR Mate 200iD/7L; median time per object: "
             f"{1e3 * float(np.median([r.timings.get('total', 0) for r in res.objects])):.0f} ms"),
             images=[images["confusion"]]),
         report.Section("Per category (Table II)", table=(h2, r2)),
     ]
+    if res.physics_rate is not None:
+        sections.append(report.Section("Grasp execution in physics (graspxfer.sim)", text=(
+            "Each object's chosen grasp executed in MuJoCo on its true mesh at its true pose: approach, close "
+            "(force-limited), lift 0.2 m, shake about two axes. Paper (real robot): 18.8 of 20 trials."),
+            table=physics_table(res)))
     if res.example is not None:
         h1, r1 = quality_table(res.example["plan"])
         sections.append(report.Section(f"Transferred grasps of {res.example['object'].name} (Table I)", table=(h1, r1)))

@@ -127,7 +127,6 @@ def test_missing_mujoco_raises_library_error(monkeypatch):
     (dict(width=0.0), "width: expected a finite number > 0"),
     (dict(width=-0.01), "width: expected a finite number > 0"),
     (dict(width=float("nan")), "width: expected a finite number > 0"),
-    (dict(width=0.2), "wider than the gripper's max_opening"),
     (dict(T_world_grasp=np.diag([1.0, 1.0, 2.0, 1.0])), "T_world_grasp: the rotation part is not a rotation"),
     (dict(T_world_grasp=np.diag([1.0, 1.0, -1.0, 1.0])), "T_world_grasp: the rotation part is not a rotation"),
     (dict(T_world_object=np.full((4, 4), np.nan)), "T_world_object: not all finite"),

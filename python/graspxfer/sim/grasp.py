@@ -282,6 +282,7 @@ class Simulator:
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"gripper.{name}: expected a finite number > 0, got {v!r}")
         v, f = _mesh_arrays(mesh)
+        self.vertices, self.faces = v, f
         self.decomposition = decompose(v, f, self.options.decomposition,
                                        cache=self.options.cache_dir if self.options.cache_dir is not None else None)
         parts = self.decomposition.parts
@@ -339,7 +340,8 @@ class Simulator:
 
     def run(self, T_world_object, T_world_grasp, width: float, *, recorder=None) -> SimResult:
         """Simulates one grasp: the object at T_world_object, the gripper's grasp frame at
-        T_world_grasp, the fingers opened for `width` (m; the opening is GripperModel.opening(width)).
+        T_world_grasp, the fingers opened for `width` (m; the opening is GripperModel.opening(width),
+        so a width beyond max_opening is tried at max_opening).
         `recorder`, when given, is called as recorder(phase_name, data) at the end of each phase."""
         T_wo = _pose(T_world_object, "T_world_object")
         T_wg = _pose(T_world_grasp, "T_world_grasp")
@@ -349,8 +351,6 @@ class Simulator:
             raise ValueError(f"width: expected a number, got {width!r}") from None
         if not (np.isfinite(width) and width > 0):
             raise ValueError(f"width: expected a finite number > 0, got {width!r}")
-        if width > self.gripper.max_opening + 1e-9:
-            raise ValueError(f"width: {width:.4f} m is wider than the gripper's max_opening {self.gripper.max_opening:.4f} m")
         o, m, d, c = self.options, self.model, self.data, self.cell
         mj = self.mujoco
         t0 = time.perf_counter()
