@@ -149,3 +149,56 @@ def test_bad_options_raise_value_error(field, value):
     setattr(opts, field, value)
     with pytest.raises(ValueError, match=f"options.{field}"):
         opts.validate()
+
+
+# ----------------------------------------------------------------------------------------------
+# Planner output in the cell: frames, demo table and the simulate command
+
+
+@pytest.fixture(scope="module")
+def planned(tmp_path_factory):
+    """A toy manipulator (convex parts: a quick decomposition) planned by the demo's planner."""
+    from graspxfer import demo
+
+    d = demo_data.make_demo(seed=0, n_per_category=1)
+    obj = next(o for o in d.test_objects if o.category == "toy_manipulator")
+    config = demo.demo_config(d.T_camera_table)
+    planner = graspxfer.Planner(demo.demo_database(d.templates), graspxfer.Robot.fanuc_lr_mate_200id_7l(), config)
+    plan = planner.plan(np.ascontiguousarray(obj.cloud), np.ascontiguousarray(obj.normals))
+    assert plan.ok(), plan.message
+    return d, obj, plan, config
+
+
+def test_planned_grasp_holds_in_the_demo_frames(planned, tmp_path):
+    from graspxfer.sim import plans
+
+    d, obj, plan, config = planned
+    T_wo = plans.world_from_camera(d.T_camera_table, obj.T_camera_object)
+    # The object rests on the table: its lowest vertex at z = 0 in the cell's world.
+    assert (obj.mesh.vertices @ T_wo[:3, :3].T + T_wo[:3, 3])[:, 2].min() == pytest.approx(0.0, abs=1e-9)
+    opts = sim.SimOptions(cache_dir=str(tmp_path))
+    r = plans.simulate_plan(obj.mesh, obj.T_camera_object, d.T_camera_table, plan, config.gripper, opts)
+    assert r.success, r.message
+    # The same grasp with the frames mixed up (camera pose used as the world) misses or collides.
+    bad = sim.Simulator(obj.mesh, config.gripper, opts).run(T_wo, plan.T_camera_grasp, plan.grasp.width)
+    assert not bad.success
+
+
+def test_simulate_command_replays_a_plan(planned, tmp_path, capsys):
+    from graspxfer import cli
+
+    d, obj, plan, config = planned
+    (tmp_path / "plan.json").write_text(plan.to_json())
+    # The mesh as the camera sees it (the plan's frame), written as OBJ.
+    v = obj.mesh.vertices @ obj.T_camera_object[:3, :3].T + obj.T_camera_object[:3, 3]
+    lines = [f"v {x:.9f} {y:.9f} {z:.9f}" for x, y, z in v] + [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in obj.mesh.faces]
+    (tmp_path / "object.obj").write_text("\n".join(lines) + "\n")
+    # The plan's base frame has z up (the demo's table is level with the robot base).
+    rc = cli.main(["simulate", "--mesh", str(tmp_path / "object.obj"), "--plan", str(tmp_path / "plan.json"), "--json"])
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert '"outcome": "success"' in out
+    # A plan with nothing chosen is a one-line error, exit status 2.
+    (tmp_path / "empty.json").write_text('{"status": "no_feasible_grasp", "chosen": null}')
+    assert cli.main(["simulate", "--mesh", str(tmp_path / "object.obj"), "--plan", str(tmp_path / "empty.json")]) == 2
+    assert "no chosen grasp" in capsys.readouterr().err

@@ -51,7 +51,7 @@ class SimOptions:
     density: float = 1000.0          #: kg/m^3, mass = density x volume of the mesh (water, most plastics ~ 900-1400)
     mass: Optional[float] = None     #: kg, overrides density x volume when set
     table: bool = True               #: a table at z = 0; without it gravity acts on the object only once it is grasped
-    backoff: float = 0.10            #: m, pre-grasp distance behind the grasp along its approach axis
+    backoff: float = 0.10            #: m, pre-grasp distance behind the grasp along its approach axis (0: start at the grasp)
     lift_height: float = 0.20        #: m
     shake_angle: float = 0.35        #: rad, amplitude of the shake (about 20 degrees)
     shake_frequency: float = 2.5     #: Hz, one period per shake axis
@@ -67,13 +67,13 @@ class SimOptions:
     cache_dir: Optional[str] = None  #: convex-decomposition cache folder (None: see graspxfer.sim.decompose)
 
     def validate(self) -> None:
-        positive = ("grip_force", "friction", "density", "backoff", "lift_height", "shake_frequency", "push_tolerance",
+        positive = ("grip_force", "friction", "density", "lift_height", "shake_frequency", "push_tolerance",
                     "drop_distance", "timestep", "torsional_friction")
         for name in positive:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise ValueError(f"options.{name}: expected a finite number > 0, got {v!r}")
-        for name in ("shake_angle", "table_tolerance", "gravity"):
+        for name in ("backoff", "shake_angle", "table_tolerance", "gravity"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v >= 0):
                 raise ValueError(f"options.{name}: expected a finite number >= 0, got {v!r}")

@@ -1,0 +1,183 @@
+"""Which grasp-quality metric predicts whether a grasp holds? ROC AUC against simulated outcomes.
+
+1. Demo grasps: every transferred candidate the planner produced (not only the chosen one) on the
+   demo objects, full and partial views (seed 0), executed in graspxfer.sim on the object's true
+   mesh at its true pose with the planner's GripperModel. AUC of isotropy (eq. 20), Ferrari-Canny
+   epsilon, the antipodal score and of proposed combinations against "held" (outcome success); the
+   candidates the quality stage rejects score -1 for every metric (the planner never picks them).
+   Also the AUC among the grasps that reached the closing phase (outcome not "collision"), which
+   isolates "does it hold" from "can it be approached".
+2. ACRONYM mug (../shared/data/real/grasps/acronym_mug): its 2000 labelled Panda grasps executed in
+   graspxfer.sim without a table (the object floats until grasped, as in ACRONYM's own simulation),
+   the Panda placed at the grasp (no approach), its mass and friction from the file: agreement with
+   ACRONYM's labels (accuracy, Cohen's kappa) and the metrics' AUC against both.
+
+Prints wall time per simulated grasp. Run from the repository root:
+
+    PYTHONPATH=python python benchmarks/sim_metric_study.py [--per-category 20] [--acronym 2000]
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from eval_acronym_quality import DATA, PANDA_OPENING, T_ACRONYM_OURS, load_obj, roc_auc, sample_surface  # noqa: E402
+
+import graspxfer  # noqa: E402
+from graspxfer import Planner, Robot, demo, demo_data, quality, sim  # noqa: E402
+from graspxfer.sim import plans  # noqa: E402
+
+
+def metrics_of(q, ok: bool) -> dict[str, float]:
+    iso, eps, anti = (float(q.isotropy), float(q.epsilon), float(q.antipodal_score)) if ok else (-1.0, -1.0, -1.0)
+    return {"isotropy": iso, "epsilon": eps, "antipodal": anti}
+
+
+def combos(m: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The proposed combinations (rejected grasps stay at -1)."""
+    rej = m["antipodal"] < 0
+    out = dict(m)
+    # Antipodal score, ties broken by epsilon (both in [0, 1]; epsilon scaled to stay a tie-breaker).
+    out["antipodal+0.1*epsilon"] = np.where(rej, -1.0, m["antipodal"] + 0.1 * m["epsilon"])
+    # Geometric mean of antipodal and isotropy: penalises grasps that are good by one measure only.
+    out["sqrt(antipodal*isotropy)"] = np.where(rej, -1.0, np.sqrt(np.clip(m["antipodal"], 0, None) * np.clip(m["isotropy"], 0, None)))
+    out["accepted (status ok)"] = np.where(rej, 0.0, 1.0)
+    return out
+
+
+def auc_table(title: str, scores: dict[str, np.ndarray], label: np.ndarray, subsets: dict[str, np.ndarray]) -> None:
+    print(f"\n{title}: {len(label)} grasps, {label.mean():.1%} held")
+    names = list(subsets)
+    print(f"  {'metric':<26}" + "".join(f"{n:>22}" for n in names))
+    for k, v in scores.items():
+        print(f"  {k:<26}" + "".join(f"{roc_auc(v[s], label[s]):>22.3f}" for s in subsets.values()))
+    print(f"  {'(grasps, held)':<26}" + "".join(f"{f'{s.sum()}, {label[s].mean():.0%}':>22}" for s in subsets.values()))
+
+
+def demo_study(per_category: int, views: list[str]) -> None:
+    rows, walls = [], []
+    t0 = time.perf_counter()
+    for view in views:
+        d = demo_data.make_demo(seed=0, n_per_category=per_category, view=view)
+        db = demo.demo_database(d.templates)
+        config = demo.demo_config(d.T_camera_table)
+        planner = Planner(db, Robot.fanuc_lr_mate_200id_7l(), config)
+        for obj in d.test_objects:
+            plan = planner.plan(np.ascontiguousarray(obj.cloud), np.ascontiguousarray(obj.normals))
+            if not plan.candidates:
+                continue
+            simulator = sim.Simulator(obj.mesh, config.gripper, sim.SimOptions())
+            for i, r in plans.simulate_candidates(obj.mesh, obj.T_camera_object, d.T_camera_table, plan,
+                                                  simulator=simulator):
+                c = plan.candidates[i]
+                ok = c.rank_score >= 0
+                rows.append(dict(view=view, category=obj.category, chosen=i == plan.chosen, outcome=r.outcome,
+                                 held=r.success, **metrics_of(c.quality, ok)))
+                walls.append(r.wall_time)
+        print(f"  {view}: {sum(r['view'] == view for r in rows)} candidates simulated "
+              f"({time.perf_counter() - t0:.0f} s so far)", flush=True)
+    label = np.array([r["held"] for r in rows], bool)
+    m = combos({k: np.array([r[k] for r in rows], float) for k in ("isotropy", "epsilon", "antipodal")})
+    view = np.array([r["view"] for r in rows])
+    reached = np.array([r["outcome"] != "collision" for r in rows])
+    subsets = {"all": np.ones(len(rows), bool), "reached closing": reached}
+    for v in views:
+        subsets[f"{v} view"] = view == v
+    auc_table("Demo objects, every transferred candidate", m, label, subsets)
+    print("  outcomes: " + ", ".join(f"{k} {v}" for k, v in sorted(Counter(r["outcome"] for r in rows).items())))
+    chosen = np.array([r["chosen"] for r in rows], bool)
+    for v in views:
+        s = chosen & (view == v)
+        print(f"  chosen grasps ({v} view): {label[s].sum()}/{s.sum()} held")
+    for cat in demo_data.CATEGORIES:
+        s = np.array([r["category"] == cat for r in rows])
+        print(f"  {cat:<16} {s.sum():>4} candidates, {label[s].mean():.0%} held; AUC isotropy "
+              f"{roc_auc(m['isotropy'][s], label[s]):.3f}, antipodal {roc_auc(m['antipodal'][s], label[s]):.3f}")
+    # What ranking by each metric would have picked per object: the success of the top candidate.
+    print(f"  wall time per simulated grasp: median {np.median(walls):.3f} s, p90 {np.percentile(walls, 90):.3f} s, "
+          f"max {np.max(walls):.3f} s (one core)")
+
+
+def kappa(a: np.ndarray, b: np.ndarray) -> float:
+    po = float((a == b).mean())
+    pe = float(a.mean() * b.mean() + (1 - a.mean()) * (1 - b.mean()))
+    return (po - pe) / (1 - pe) if pe < 1 else float("nan")
+
+
+def acronym_study(n: int) -> None:
+    try:
+        import h5py
+    except ImportError:
+        print("\nACRONYM: skipped (pip install h5py)")
+        return
+    h5s = sorted(DATA.glob("*.h5")) if DATA.is_dir() else []
+    objs = sorted(DATA.glob("*.obj")) if DATA.is_dir() else []
+    if not h5s or not objs:
+        print(f"\nACRONYM: skipped, data not found at {DATA}")
+        return
+    with h5py.File(h5s[0], "r") as f:
+        T = f["grasps/transforms"][()]
+        held = f["grasps/qualities/flex/object_in_gripper"][()].astype(bool)
+        scale = float(f["object/scale"][()])
+        mass = float(f["object/mass"][()])
+        friction = float(f["object/friction"][()])
+    verts, faces = load_obj(objs[0])
+    verts = verts * scale
+    # Franka Panda hand: opens to 0.08 m, 70 N continuous force, pads ~2 cm wide.
+    panda = graspxfer.GripperModel()
+    panda.max_opening, panda.clearance = PANDA_OPENING, 0.0
+    panda.finger_width, panda.finger_thickness, panda.finger_length, panda.finger_tip = 0.02, 0.008, 0.045, 0.008
+    panda.palm_size = np.array([0.06, 0.2, 0.058])
+    opts = sim.SimOptions(table=False, backoff=0.0, mass=mass, friction=friction, grip_force=70.0)
+    t0 = time.perf_counter()
+    simulator = sim.Simulator((verts, faces), panda, opts)
+    print(f"\nACRONYM mug: {len(T)} grasps, {held.mean():.1%} held in ACRONYM; mass {mass * 1e3:.1f} g, friction "
+          f"{friction}; {len(simulator.decomposition.parts)} convex pieces ({time.perf_counter() - t0:.1f} s to build)")
+    idx = np.arange(len(T)) if n >= len(T) else np.random.default_rng(0).choice(len(T), n, replace=False)
+    res, walls = [], []
+    for k in idx:
+        r = simulator.run(np.eye(4), T[k] @ T_ACRONYM_OURS, PANDA_OPENING)
+        res.append(r)
+        walls.append(r.wall_time)
+    ours = np.array([r.success for r in res])
+    lab = held[idx]
+    print(f"  graspxfer.sim held {ours.mean():.1%}; agreement with ACRONYM: accuracy {(ours == lab).mean():.3f}, "
+          f"Cohen's kappa {kappa(ours, lab):.3f}")
+    print(f"  confusion (rows ACRONYM held/dropped, columns sim held/dropped): "
+          f"[[{(lab & ours).sum()}, {(lab & ~ours).sum()}], [{(~lab & ours).sum()}, {(~lab & ~ours).sum()}]]")
+    print("  sim outcomes | ACRONYM held: " + ", ".join(f"{k} {v}" for k, v in sorted(Counter(r.outcome for r, h in zip(res, lab) if h).items())))
+    print("  sim outcomes | ACRONYM dropped: " + ", ".join(f"{k} {v}" for k, v in sorted(Counter(r.outcome for r, h in zip(res, lab) if not h).items())))
+    cloud, normals = sample_surface(verts, faces, 10000, 0)
+    ev = quality.GraspEvaluator(cloud, normals, quality.QualityOptions(max_opening=PANDA_OPENING))
+    q = ev.evaluate([graspxfer.Grasp(T[k] @ T_ACRONYM_OURS, PANDA_OPENING, name=str(k)) for k in idx])
+    m = combos({k: np.array([metrics_of(x, x.ok)[k] for x in q]) for k in ("isotropy", "epsilon", "antipodal")})
+    all_ = np.ones(len(idx), bool)
+    auc_table("ACRONYM mug, metrics against graspxfer.sim's outcome", m, ours, {"all": all_})
+    auc_table("ACRONYM mug, metrics against ACRONYM's labels", m, lab, {"all": all_})
+    print(f"  wall time per simulated grasp: median {np.median(walls):.3f} s, p90 {np.percentile(walls, 90):.3f} s")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--per-category", type=int, default=20, help="demo objects per category and view")
+    ap.add_argument("--views", default="full,partial")
+    ap.add_argument("--acronym", type=int, default=2000, help="ACRONYM grasps to simulate (0: skip)")
+    args = ap.parse_args()
+    if not sim.available():
+        print("skipped: graspxfer.sim needs mujoco (pip install 'graspxfer[sim]')")
+        return 0
+    if args.per_category > 0:
+        demo_study(args.per_category, [v for v in args.views.split(",") if v])
+    if args.acronym > 0:
+        acronym_study(args.acronym)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
