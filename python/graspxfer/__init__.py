@@ -2,7 +2,8 @@
 
 The pipeline lives in the C++ core (graspxfer._core); this package is a thin, typed front end.
 Submodules: cpd, io, perception, templates, recognition, transfer, quality, collision,
-refinement, kinematics, planner, demo_data, demo, report, cli.
+refinement, kinematics, planner, demo_data, demo, report, cli; sim (grasp execution in physics, the
+optional [sim] extra, imported on its own: ``from graspxfer import sim``).
 """
 from __future__ import annotations
 
