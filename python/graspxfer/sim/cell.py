@@ -47,18 +47,15 @@ def _hull_mass_properties(points: np.ndarray) -> tuple[float, np.ndarray, np.nda
 
     h = ConvexHull(points)
     c0 = points[h.vertices].mean(axis=0)
-    vol, first, second = 0.0, np.zeros(3), np.zeros((3, 3))
-    for tri in h.simplices:
-        a, b, c = points[tri] - c0
-        v = abs(np.dot(a, np.cross(b, c))) / 6.0
-        if v <= 0:
-            continue
-        vol += v
-        first += v * (a + b + c) / 4.0
-        # Second moment of a tetrahedron (0, a, b, c): v/20 * (sum x x^T + (sum x)(sum x)^T).
-        s = a + b + c
-        second += v / 20.0 * (np.outer(a, a) + np.outer(b, b) + np.outer(c, c) + np.outer(s, s))
-    com = first / vol
+    t = points[h.simplices] - c0                      # (F, 3, 3): tetrahedra (c0, a, b, c)
+    a, b, c = t[:, 0], t[:, 1], t[:, 2]
+    v = np.abs(np.einsum("ij,ij->i", a, np.cross(b, c))) / 6.0
+    vol = float(v.sum())
+    com = (v[:, None] * (a + b + c)).sum(axis=0) / 4.0 / vol
+    ssum = a + b + c
+    # Second moment of a tetrahedron (0, a, b, c): v/20 * (sum x x^T + (sum x)(sum x)^T).
+    second = np.einsum("i,ijk->jk", v / 20.0, np.einsum("ij,ik->ijk", a, a) + np.einsum("ij,ik->ijk", b, b)
+                       + np.einsum("ij,ik->ijk", c, c) + np.einsum("ij,ik->ijk", ssum, ssum))
     second_c = second - vol * np.outer(com, com)
     inertia = np.trace(second_c) * np.eye(3) - second_c
     return vol, com + c0, inertia
