@@ -61,7 +61,7 @@ def auc_table(title: str, scores: dict[str, np.ndarray], label: np.ndarray, subs
 
 
 def demo_study(per_category: int, views: list[str]) -> None:
-    rows, walls = [], []
+    rows, walls, chosen_rows = [], [], []
     t0 = time.perf_counter()
     for view in views:
         d = demo_data.make_demo(seed=0, n_per_category=per_category, view=view)
@@ -71,15 +71,20 @@ def demo_study(per_category: int, views: list[str]) -> None:
         for obj in d.test_objects:
             plan = planner.plan(np.ascontiguousarray(obj.cloud), np.ascontiguousarray(obj.normals))
             if not plan.candidates:
+                chosen_rows.append((view, obj.category, None))
                 continue
             simulator = sim.Simulator(obj.mesh, config.gripper, sim.SimOptions())
+            # The demo's measure (graspxfer demo --physics): the refined, chosen grasp.
+            chosen_rows.append((view, obj.category, plans.simulate_plan(obj.mesh, obj.T_camera_object, d.T_camera_table,
+                                                                        plan, simulator=simulator)))
             for i, r in plans.simulate_candidates(obj.mesh, obj.T_camera_object, d.T_camera_table, plan,
                                                   simulator=simulator):
                 c = plan.candidates[i]
                 ok = c.rank_score >= 0
-                rows.append(dict(view=view, category=obj.category, chosen=i == plan.chosen, outcome=r.outcome,
+                rows.append(dict(view=view, category=obj.category, obj=obj.name, chosen=i == plan.chosen, outcome=r.outcome,
                                  held=r.success, **metrics_of(c.quality, ok)))
-                walls.append(r.wall_time)
+                if r.sim_time > 1.0:  # ran the script (a table collision is found before any physics)
+                    walls.append(r.wall_time)
         print(f"  {view}: {sum(r['view'] == view for r in rows)} candidates simulated "
               f"({time.perf_counter() - t0:.0f} s so far)", flush=True)
     label = np.array([r["held"] for r in rows], bool)
@@ -99,9 +104,20 @@ def demo_study(per_category: int, views: list[str]) -> None:
         s = np.array([r["category"] == cat for r in rows])
         print(f"  {cat:<16} {s.sum():>4} candidates, {label[s].mean():.0%} held; AUC isotropy "
               f"{roc_auc(m['isotropy'][s], label[s]):.3f}, antipodal {roc_auc(m['antipodal'][s], label[s]):.3f}")
-    # What ranking by each metric would have picked per object: the success of the top candidate.
-    print(f"  wall time per simulated grasp: median {np.median(walls):.3f} s, p90 {np.percentile(walls, 90):.3f} s, "
-          f"max {np.max(walls):.3f} s (one core)")
+    for v in views:
+        print(f"\n  graspxfer demo --physics --view {v} (seed 0, {per_category} per category): the chosen, refined grasp")
+        h, t = plans.success_table(demo_data.CATEGORIES, [(c, r) for vv, c, r in chosen_rows if vv == v])
+        print("  " + " | ".join(h))
+        for row in t:
+            print("  " + " | ".join(str(x) for x in row))
+    # Top-1: the success of the candidate each metric ranks first, per object.
+    obj_id = np.cumsum([0] + [1 if (a["view"], a["category"], a["obj"]) != (b["view"], b["category"], b["obj"]) else 0
+                              for a, b in zip(rows[:-1], rows[1:])])
+    for k, v in m.items():
+        top = [int(np.flatnonzero(obj_id == o)[np.argmax(v[obj_id == o])]) for o in np.unique(obj_id)]
+        print(f"  top-1 by {k:<26}: {label[top].mean():.1%} held over {len(top)} objects")
+    print(f"  wall time per simulated grasp (those that ran past the approach check, {len(walls)}): median "
+          f"{np.median(walls):.3f} s, p90 {np.percentile(walls, 90):.3f} s, max {np.max(walls):.3f} s (one core)")
 
 
 def kappa(a: np.ndarray, b: np.ndarray) -> float:

@@ -19,7 +19,7 @@ creep under a static load), condim 4 (sliding + torsional friction) on the objec
 table, the same ``friction`` on every geom (MuJoCo takes the max of the pair), torsional coefficient
 ``torsional_friction`` (m), solref (timeconst 6 ms = 3 steps, damping ratio 1) and solimp (0.95, 0.995, 1 mm): about 0.5 mm
 of pad penetration under the default 100 N squeeze on a 0.1 kg part. (Time constants at 2 steps were
-unstable on thin walls: parts were flung out of the grasp.)
+unstable on thin walls: parts were flung out of the grasp.) Time step 1 ms by default (SimOptions.timestep).
 """
 from __future__ import annotations
 

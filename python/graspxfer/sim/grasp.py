@@ -58,7 +58,7 @@ class SimOptions:
     push_tolerance: float = 0.01     #: m, object displacement during the approach counted as a collision
     table_tolerance: float = 0.002   #: m, how far a gripper box may reach below the table surface
     drop_distance: float = 0.03      #: m, object displacement between the fingers counted as dropped
-    timestep: float = 0.002          #: s, physics step
+    timestep: float = 0.001          #: s, physics step (2 ms let thin parts slip out numerically)
     gravity: float = 9.81            #: m/s^2
     solref: tuple[float, float] = (0.006, 1.0)  #: contact time constant (s, >= 3 timesteps) and damping ratio
     solimp: tuple[float, float, float] = (0.95, 0.995, 0.001)  #: contact impedance (dmin, dmax, width m)
