@@ -56,6 +56,7 @@ class ObjectResult:
     timings: dict[str, float] = field(default_factory=dict)
     physics: Optional[str] = None  # with physics=True: the simulated outcome of the chosen grasp ("no grasp" when none)
     physics_seconds: float = 0.0   # wall time of that simulation (model building excluded)
+    physics_message: str = ""      # why, in words
 
 
 @dataclass
@@ -106,6 +107,7 @@ def run_demo(n_per_category: int = 20, seed: int = 0, view: str = "full", report
             outcome = _simulate(obj, demo.T_camera_table, plan, config.gripper, sim_options)
             results[-1].physics = "no grasp" if outcome is None else outcome.outcome
             results[-1].physics_seconds = 0.0 if outcome is None else outcome.wall_time
+            results[-1].physics_message = plan.message if outcome is None else outcome.message
         confusion[index[obj.category], index.get(plan.category, len(cats))] += 1
         if example is None and plan.ok() and obj.category == "cup":
             example = {"object": obj, "plan": plan}
@@ -243,6 +245,9 @@ def write_demo_report(folder: Path, res: DemoResult, demo, plans) -> Path:
             "Each object's chosen grasp executed in MuJoCo on its true mesh at its true pose: approach, close "
             "(force-limited), lift 0.2 m, shake about two axes. Paper (real robot): 18.8 of 20 trials."),
             table=physics_table(res)))
+        failed = [[r.name, r.physics, r.physics_message] for r in res.objects if r.physics != "success"]
+        if failed:
+            sections.append(report.Section("Grasps that failed in physics", table=(["object", "outcome", "why"], failed)))
     if res.example is not None:
         h1, r1 = quality_table(res.example["plan"])
         sections.append(report.Section(f"Transferred grasps of {res.example['object'].name} (Table I)", table=(h1, r1)))
