@@ -198,6 +198,12 @@ def test_simulate_command_replays_a_plan(planned, tmp_path, capsys):
     out = capsys.readouterr().out
     assert rc == 0, out
     assert '"outcome": "success"' in out
+    # A picture strip when MuJoCo can render offscreen; otherwise a note and the same outcome.
+    rc = cli.main(["simulate", "--mesh", str(tmp_path / "object.obj"), "--plan", str(tmp_path / "plan.json"),
+                   "--picture", str(tmp_path / "phases.png")])
+    captured = capsys.readouterr()
+    assert rc == 0 and captured.out.startswith("success")
+    assert ("phases pictured" in captured.err and (tmp_path / "phases.png").exists()) or "no picture" in captured.err
     # A plan with nothing chosen is a one-line error, exit status 2.
     (tmp_path / "empty.json").write_text('{"status": "no_feasible_grasp", "chosen": null}')
     assert cli.main(["simulate", "--mesh", str(tmp_path / "object.obj"), "--plan", str(tmp_path / "empty.json")]) == 2

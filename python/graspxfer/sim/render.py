@@ -20,9 +20,13 @@ def render_phases(simulator: Simulator, T_world_object, T_world_grasp, width: fl
     """Runs the grasp and writes a PNG strip with one picture at the end of each phase.
 
     Returns (path or None when no picture could be made, the SimResult, a note)."""
+    import warnings
+
     mj = simulator.mujoco
     try:
-        renderer = mj.Renderer(simulator.model, height=size[1], width=size[0])
+        with warnings.catch_warnings():  # GLFW warns before it fails without a display
+            warnings.simplefilter("ignore")
+            renderer = mj.Renderer(simulator.model, height=size[1], width=size[0])
     except Exception as e:  # no OpenGL context here
         result = simulator.run(T_world_object, T_world_grasp, width)
         return None, result, f"no picture: MuJoCo's offscreen renderer is not available ({type(e).__name__}: {e})"
