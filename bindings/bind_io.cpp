@@ -8,11 +8,7 @@ namespace graspxfer::bindings {
 namespace {
 
 // str or os.PathLike -> std::string.
-std::string fspath(const py::object& path) {
-  py::object p = py::module_::import("os").attr("fspath")(path);
-  if (!py::isinstance<py::str>(p)) throw std::invalid_argument("path: expected str or os.PathLike");
-  return p.cast<std::string>();
-}
+std::string fspath(const py::object& path) { return path_arg(path, "path"); }
 
 template <typename T>
 py::array_t<T> to_numpy(const std::vector<T>& v) {

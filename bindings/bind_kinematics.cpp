@@ -141,7 +141,7 @@ called from several threads at once; do not set T_tip_tcp while other threads us
       .def_static(
           "from_urdf",
           [](const py::object& path, const std::string& base, const std::string& tip) {
-            const std::string p = py::module_::import("os").attr("fspath")(path).cast<std::string>();
+            const std::string p = path_arg(path, "path");
             return Robot::from_urdf(p, base, tip);
           },
           py::arg("path"), py::arg("base"), py::arg("tip"),

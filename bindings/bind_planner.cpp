@@ -60,8 +60,10 @@ every field optional and unknown keys rejected.)doc")
       .def_property(
           "ik_timeout", [](const PlannerConfig& c) { return c.ik.timeout; },
           [](PlannerConfig& c, double t) { c.ik.timeout = t; }, "Numeric IK time budget, s.")
-      .def_static("load", &PlannerConfig::load, py::arg("path"), "Reads .json, .yaml or .yml.")
-      .def("save", &PlannerConfig::save, py::arg("path"), "Writes .json, .yaml or .yml (atomically).")
+      .def_static("load", [](const py::object& path) { return PlannerConfig::load(path_arg(path)); }, py::arg("path"),
+                  "Reads .json, .yaml or .yml.")
+      .def("save", [](const PlannerConfig& c, const py::object& path) { c.save(path_arg(path)); }, py::arg("path"),
+           "Writes .json, .yaml or .yml (atomically).")
       .def("to_json", &PlannerConfig::to_json)
       .def_static("from_json", &PlannerConfig::from_json, py::arg("text"), py::arg("source") = "<json>")
       .def("validate", &PlannerConfig::validate);

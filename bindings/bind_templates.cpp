@@ -67,7 +67,8 @@ grasps : list of Grasp
            py::arg("templates") = std::vector<Template>{})
       .def_static(
           "load",
-          [](const std::string& dir) {
+          [](const py::object& dir_arg) {
+            const std::string dir = path_arg(dir_arg, "dir");
             py::gil_scoped_release nogil;
             return TemplateDatabase::load(dir);
           },
@@ -76,7 +77,8 @@ grasps : list of Grasp
           "graspxfer.ConfigError (invalid value), naming the file and field.")
       .def(
           "save",
-          [](const TemplateDatabase& db, const std::string& dir) {
+          [](const TemplateDatabase& db, const py::object& dir_arg) {
+            const std::string dir = path_arg(dir_arg, "dir");
             py::gil_scoped_release nogil;
             db.save(dir);
           },

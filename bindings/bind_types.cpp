@@ -1,9 +1,27 @@
 #include "common.hpp"
 
+#include <new>
+
 namespace graspxfer::bindings {
+namespace {
+
+// Sets a Python exception from a C++ message. Messages quote file contents and names, which need
+// not be UTF-8: undecodable bytes become \xNN escapes instead of a UnicodeDecodeError.
+void set_error(PyObject* type, const char* what) {
+  PyObject* msg = PyUnicode_DecodeUTF8(what, static_cast<Py_ssize_t>(std::strlen(what)), "backslashreplace");
+  if (!msg) {
+    PyErr_Clear();
+    PyErr_SetString(type, "(message could not be decoded)");
+    return;
+  }
+  PyErr_SetObject(type, msg);
+  Py_DECREF(msg);
+}
+
+}  // namespace
 
 void bind_types(py::module_& m) {
-  // graspxfer.Error family; std::invalid_argument already maps to ValueError.
+  // graspxfer.Error family; std::invalid_argument maps to ValueError.
   static py::exception<Error> error(m, "Error", PyExc_RuntimeError);
   static py::exception<IOError> io_error(m, "IOError", error.ptr());
   static py::exception<ConfigError> config_error(m, "ConfigError", error.ptr());
@@ -11,11 +29,19 @@ void bind_types(py::module_& m) {
     try {
       if (p) std::rethrow_exception(p);
     } catch (const IOError& e) {
-      PyErr_SetString(io_error.ptr(), e.what());
+      set_error(io_error.ptr(), e.what());
     } catch (const ConfigError& e) {
-      PyErr_SetString(config_error.ptr(), e.what());
+      set_error(config_error.ptr(), e.what());
     } catch (const Error& e) {
-      PyErr_SetString(error.ptr(), e.what());
+      set_error(error.ptr(), e.what());
+    } catch (const std::invalid_argument& e) {
+      set_error(PyExc_ValueError, e.what());
+    } catch (const std::domain_error& e) {
+      set_error(PyExc_ValueError, e.what());
+    } catch (const std::length_error& e) {
+      set_error(PyExc_ValueError, e.what());
+    } catch (const std::bad_alloc&) {
+      PyErr_SetString(PyExc_MemoryError, "out of memory");
     }
   });
 }

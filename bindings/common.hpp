@@ -6,6 +6,9 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <cstring>
+#include <string>
+
 namespace graspxfer::bindings {
 namespace py = pybind11;
 
@@ -47,11 +50,37 @@ inline CloudArray cloud_array(const py::handle& obj, const char* name) {
   } catch (const py::error_already_set&) {
   }
   if (!arr) throw std::invalid_argument(std::string(name) + ": expected an (N, 3) array of numbers");
+  const char kind = arr.dtype().kind();
+  if (kind == 'c')
+    throw std::invalid_argument(std::string(name) + ": complex values are not coordinates (pass the real part)");
+  if (kind != 'f' && kind != 'i' && kind != 'u' && kind != 'b')
+    throw std::invalid_argument(std::string(name) + ": expected an (N, 3) array of numbers, got dtype kind '" + kind + "'");
   if (arr.ndim() != 2 || arr.shape(1) != 3)
     throw std::invalid_argument(std::string(name) + ": expected shape (N, 3), got " + shape_of(arr));
   CloudArray a = CloudArray::ensure(arr);
   if (!a) throw std::invalid_argument(std::string(name) + ": could not convert to float64");
   return a;
+}
+
+/// A file or folder argument (str, bytes or os.PathLike) as the bytes the OS sees: a str that is
+/// not valid UTF-8 (surrogate escapes of a non-UTF-8 name) still names its file.
+inline std::string path_arg(const py::object& path, const char* name = "path") {
+  py::object b;
+  try {
+    b = py::module_::import("os").attr("fsencode")(path);
+  } catch (py::error_already_set&) {
+    throw py::type_error(std::string(name) + ": expected str, bytes or os.PathLike");
+  }
+  char* data = nullptr;
+  Py_ssize_t size = 0;
+  if (PyBytes_AsStringAndSize(b.ptr(), &data, &size) != 0) {
+    PyErr_Clear();
+    throw py::type_error(std::string(name) + ": expected str, bytes or os.PathLike");
+  }
+  std::string s(data, static_cast<std::size_t>(size));
+  if (s.empty()) throw std::invalid_argument(std::string(name) + ": must not be empty");
+  if (s.find('\0') != std::string::npos) throw std::invalid_argument(std::string(name) + ": contains a NUL byte");
+  return s;
 }
 
 /// An Eigen view of an array made by cloud_array.
