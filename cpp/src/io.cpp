@@ -17,6 +17,7 @@
 #include <limits>
 #include <mutex>
 #include <random>
+#include <set>
 #include <sstream>
 
 namespace graspxfer {
@@ -47,6 +48,9 @@ std::string read_all(const std::string& path) {
   struct stat st{};
   if (::stat(path.c_str(), &st) != 0) fail(path, "no such file");
   if (S_ISDIR(st.st_mode)) fail(path, "is a directory, not a file");
+  // A FIFO or device would block or never end.
+  if (!S_ISREG(st.st_mode)) fail(path, "is not a regular file");
+  if (static_cast<std::uint64_t>(st.st_size) > (std::uint64_t{4} << 30)) fail(path, "larger than 4 GiB");
   std::ifstream f(path, std::ios::binary);
   if (!f) fail(path, "cannot open for reading");
   std::string s;
@@ -239,7 +243,9 @@ PcdHeader check_pcd(const std::string& path, const std::string& s) {
   for (const char* axis : {"x", "y", "z"})
     if (std::find(h.names.begin(), h.names.end(), axis) == h.names.end())
       fail(path, std::string("PCD file has no '") + axis + "' field");
-  if (h.width > (1ull << 31) || h.height > (1ull << 31)) fail(path, "PCD header: WIDTH/HEIGHT too large");
+  if (h.width > static_cast<std::uint64_t>(std::numeric_limits<int>::max()) ||
+      h.height > static_cast<std::uint64_t>(std::numeric_limits<int>::max()))
+    fail(path, "PCD header: WIDTH/HEIGHT too large (at most 2^31 - 1)");
   if (!h.has_points) h.points = h.width * h.height;
   if (h.points > (1ull << 40) || h.point_size > (1ull << 22))
     fail(path, "PCD header: POINTS or the point size is absurdly large");
@@ -253,12 +259,27 @@ PcdHeader check_pcd(const std::string& path, const std::string& s) {
     if (available < needed)
       fail(path, "truncated binary body: the header promises " + std::to_string(h.points) + " points (" +
                      std::to_string(needed) + " bytes) but only " + std::to_string(available) + " bytes follow");
-    // PCL pads binary files with zeros to a page; non-zero data past POINTS means the header lies.
-    if (h.point_size > 0 && available - needed >= h.point_size) {
+    // A binary_compressed body relabelled binary: its two size words announce the rest of the file.
+    if (available >= 8 && needed > 0) {
+      std::uint32_t compressed = 0, uncompressed = 0;
+      std::memcpy(&compressed, s.data() + h.data_offset, 4);
+      std::memcpy(&uncompressed, s.data() + h.data_offset + 4, 4);
+      if (uncompressed == needed && compressed + 8ull <= available && compressed + 8ull + 4096 > available &&
+          compressed < needed)
+        fail(path, "DATA binary, but the body is a binary_compressed (LZF) stream");
+    }
+    // The body must be exactly POINTS x the point size. PCL's writer adds one page of zeros less
+    // the header (its file is 4096 bytes + the data); that padding and nothing else is tolerated:
+    // any other size means SIZE, COUNT or POINTS lie.
+    if (available != needed) {
       const char* tail = s.data() + h.data_offset + needed;
-      if (std::any_of(tail, s.data() + s.size(), [](char c) { return c != 0; }))
-        fail(path, "binary body holds " + std::to_string(available / h.point_size) +
-                       " points of data but the header says POINTS " + std::to_string(h.points));
+      const bool zero_tail = std::all_of(tail, s.data() + s.size(), [](char c) { return c == 0; });
+      const bool page_padding = zero_tail && s.size() == needed + 4096;
+      if (!page_padding)
+        fail(path, "binary body holds " + std::to_string(h.point_size ? available / h.point_size : 0) +
+                       " points of data but the header says POINTS " + std::to_string(h.points) + " (" +
+                       std::to_string(available) + " bytes present, " + std::to_string(needed) +
+                       " = POINTS x SIZE x COUNT expected)");
     }
   } else if (h.data == "binary_compressed") {
     if (h.points == 0) return h;
@@ -320,6 +341,7 @@ struct PlyElement {
 };
 struct PlyHeader {
   std::string format;
+  std::int64_t num_cols = -1, num_rows = -1;  // obj_info, -1 when absent
   std::vector<PlyElement> elements;
   const PlyElement* find(const std::string& n) const {
     for (const auto& e : elements)
@@ -352,7 +374,17 @@ PlyHeader check_ply(const std::string& path, const std::string& s) {
     const auto t = tokens(line);
     if (t.empty()) continue;
     const std::string where = "PLY header line " + std::to_string(lines.number()) + ": ";
-    if (t[0] == "comment" || t[0] == "obj_info") continue;
+    if (t[0] == "comment") continue;
+    if (t[0] == "obj_info") {
+      // PCL reads num_cols / num_rows as the organisation of the vertices.
+      if (t.size() >= 2 && (t[1] == "num_cols" || t[1] == "num_rows")) {
+        std::uint64_t v = 0;
+        if (t.size() != 3 || !parse_size(t[2], v) || v > static_cast<std::uint64_t>(std::numeric_limits<int>::max()))
+          fail(path, where + "obj_info " + std::string(t[1]) + " needs a non-negative integer below 2^31");
+        (t[1] == "num_cols" ? h.num_cols : h.num_rows) = static_cast<std::int64_t>(v);
+      }
+      continue;
+    }
     if (t[0] == "end_header") {
       ended = true;
       break;
@@ -391,6 +423,46 @@ PlyHeader check_ply(const std::string& path, const std::string& s) {
   if (!ended) fail(path, "PLY header has no end_header");
   if (h.format.empty()) fail(path, "PLY header has no format line");
   const std::size_t body = lines.pos();
+  const std::uint64_t body_bytes = s.size() - std::min<std::uint64_t>(s.size(), body);
+  std::set<std::string> element_names;
+  for (const auto& e : h.elements) {
+    if (!element_names.insert(e.name).second) fail(path, "PLY header declares element '" + e.name + "' twice");
+    std::set<std::string> prop_names;
+    for (const auto& p : e.props)
+      if (!prop_names.insert(p.name).second)
+        fail(path, "PLY element '" + e.name + "' declares property '" + p.name + "' twice");
+    // Every item takes at least a byte (binary) or a line (ascii): a larger count is a lie.
+    if (e.count > 0 && e.props.empty())
+      fail(path, "PLY element '" + e.name + "' has " + std::to_string(e.count) + " items but no properties");
+    if (e.count > body_bytes)
+      fail(path, "PLY element '" + e.name + "' promises " + std::to_string(e.count) + " items, more than the " +
+                     std::to_string(body_bytes) + " bytes of the body");
+  }
+  if (const PlyElement* v = h.find("vertex")) {
+    // PCL packs red/green/blue(/alpha) into one field and asserts that they share a type.
+    const PlyProperty* colour[4] = {v->find("red"), v->find("green"), v->find("blue"), v->find("alpha")};
+    const PlyProperty* first = nullptr;
+    for (const PlyProperty* p : colour) {
+      if (!p) continue;
+      if (p->list) fail(path, "PLY colour property '" + p->name + "' must be a scalar");
+      if (!first) first = p;
+      if (p->size != first->size || p->is_float != first->is_float)
+        fail(path, "PLY colour properties must share one type ('" + first->name + "' and '" + p->name + "' differ)");
+    }
+    if (first && (!colour[0] || !colour[1] || !colour[2]))
+      fail(path, "PLY vertex colour needs all of red, green and blue");
+    if (h.num_cols >= 0 || h.num_rows >= 0) {
+      // The grid has one cell per vertex, or per range_grid item when there is one (PCL writes
+      // organised clouds with invalid points that way).
+      const PlyElement* grid = h.find("range_grid");
+      const std::uint64_t cells = grid ? grid->count : v->count;
+      const std::uint64_t cols = h.num_cols >= 0 ? static_cast<std::uint64_t>(h.num_cols) : cells;
+      const std::uint64_t rows = h.num_rows >= 0 ? static_cast<std::uint64_t>(h.num_rows) : 1;
+      if (cols * rows != cells)
+        fail(path, "PLY obj_info num_cols x num_rows = " + std::to_string(cols) + " x " + std::to_string(rows) +
+                       " does not match the " + std::to_string(cells) + (grid ? " range_grid cells" : " vertices"));
+    }
+  }
 
   if (h.format == "ascii") {
     Lines b(s, body);
@@ -424,6 +496,9 @@ PlyHeader check_ply(const std::string& path, const std::string& s) {
                          std::to_string(b.number()) + ", expected " + std::to_string(k));
       }
     }
+    while (b.next(line))
+      if (!tokens(line).empty())
+        fail(path, "data after the last declared element (line " + std::to_string(b.number()) + ")");
   } else {
     const bool swap = (h.format == "binary_big_endian");
     std::uint64_t pos = body;
@@ -460,6 +535,9 @@ PlyHeader check_ply(const std::string& path, const std::string& s) {
         }
       }
     }
+    // Binary bodies end where the last element ends (a trailing newline is tolerated).
+    if (end > pos && !(end - pos == 1 && s[pos] == '\n') && !(end - pos == 2 && s[pos] == '\r' && s[pos + 1] == '\n'))
+      fail(path, "binary body has " + std::to_string(end - pos) + " bytes after the last declared element");
   }
   return h;
 }

@@ -8,6 +8,8 @@
 #include <kdl/chainjnttojacsolver.hpp>
 #include <urdf_parser/urdf_parser.h>
 
+#include <sys/stat.h>
+
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -15,6 +17,8 @@
 #include <fstream>
 #include <limits>
 #include <mutex>
+#include <set>
+#include <map>
 #include <sstream>
 
 namespace graspxfer {
@@ -53,7 +57,60 @@ class CapturingHandler : public console_bridge::OutputHandler {
   std::string messages;
 };
 
+// urdfdom's XML parsing and tree building are slow (quadratic) on long or deeply nested files, and
+// recursive: a robot description is a few hundred elements, so size and nesting are bounded first.
+constexpr std::size_t kMaxUrdfBytes = 8u << 20;
+constexpr int kMaxUrdfDepth = 32;
+constexpr std::size_t kMaxUrdfElements = 20000;
+
+void check_urdf_shape(const std::string& xml, const std::string& source) {
+  const std::string where = "robot URDF " + source + ": ";
+  if (xml.size() > kMaxUrdfBytes) throw ConfigError(where + "larger than 8 MiB");
+  int depth = 0;
+  std::size_t elements = 0;
+  for (std::size_t i = 0; i < xml.size(); ++i) {
+    if (xml[i] != '<') continue;
+    if (xml.compare(i, 4, "<!--") == 0) {
+      const auto e = xml.find("-->", i + 4);
+      if (e == std::string::npos) break;
+      i = e + 2;
+      continue;
+    }
+    if (xml.compare(i, 9, "<![CDATA[") == 0) {
+      const auto e = xml.find("]]>", i + 9);
+      if (e == std::string::npos) break;
+      i = e + 2;
+      continue;
+    }
+    const char next = i + 1 < xml.size() ? xml[i + 1] : '\0';
+    if (next == '?' || next == '!') continue;
+    // find the end of the tag, skipping quoted attribute values
+    std::size_t j = i + 1;
+    char quote = 0;
+    for (; j < xml.size(); ++j) {
+      if (quote) {
+        if (xml[j] == quote) quote = 0;
+      } else if (xml[j] == '"' || xml[j] == '\'') {
+        quote = xml[j];
+      } else if (xml[j] == '>') {
+        break;
+      }
+    }
+    if (j >= xml.size()) break;  // unterminated: the parser reports it
+    if (next == '/') {
+      if (depth > 0) --depth;
+    } else if (xml[j - 1] != '/') {
+      if (++depth > kMaxUrdfDepth)
+        throw ConfigError(where + "XML nested deeper than " + std::to_string(kMaxUrdfDepth) + " elements");
+    }
+    if (next != '/' && ++elements > kMaxUrdfElements)
+      throw ConfigError(where + "more than " + std::to_string(kMaxUrdfElements) + " XML elements");
+    i = j;
+  }
+}
+
 urdf::ModelInterfaceSharedPtr parse_urdf(const std::string& xml, const std::string& source) {
+  check_urdf_shape(xml, source);
   static std::mutex mutex;
   std::lock_guard<std::mutex> lock(mutex);
   CapturingHandler handler;
@@ -274,10 +331,26 @@ std::shared_ptr<Robot::Impl> build_chain(const std::string& xml, const std::stri
     throw ConfigError(where + ": unknown tip link '" + tip + "' (links: " + link_list(*model) + ")");
   if (base == tip) throw ConfigError(where + ": base and tip are the same link '" + base + "'");
 
+  // urdfdom keeps the last of several parent joints of a link and accepts a joint from a link to
+  // itself; both make the kinematic tree a graph (the walk below would never end on a cycle).
+  std::map<std::string, std::string> parent_joint_of;
+  for (const auto& kv : model->joints_) {
+    const urdf::JointSharedPtr& j = kv.second;
+    if (!j) continue;
+    if (j->parent_link_name == j->child_link_name)
+      throw ConfigError(where + ": joint '" + j->name + "' has link '" + j->child_link_name + "' as parent and child");
+    const auto [it, fresh] = parent_joint_of.emplace(j->child_link_name, j->name);
+    if (!fresh)
+      throw ConfigError(where + ": link '" + j->child_link_name + "' has two parent joints ('" + it->second + "' and '" +
+                        j->name + "')");
+  }
   std::vector<urdf::JointConstSharedPtr> joints;
+  std::set<std::string> seen;
   for (urdf::LinkConstSharedPtr link = model->getLink(tip); link->name != base;) {
     if (!link->parent_joint || !link->getParent())
       throw ConfigError(where + ": tip link '" + tip + "' is not below base link '" + base + "'");
+    if (!seen.insert(link->name).second)
+      throw ConfigError(where + ": the joints above link '" + link->name + "' form a cycle");
     joints.push_back(link->parent_joint);
     link = link->getParent();
   }
@@ -612,6 +685,10 @@ const char* to_string(IkMethod method) {
 Robot::Robot(std::shared_ptr<const Impl> impl) : impl_(std::move(impl)) {}
 
 Robot Robot::from_urdf(const std::string& path, const std::string& base, const std::string& tip) {
+  struct stat st{};
+  if (::stat(path.c_str(), &st) != 0) throw ConfigError("robot URDF '" + path + "': no such file");
+  if (!S_ISREG(st.st_mode)) throw ConfigError("robot URDF '" + path + "': not a regular file");
+  if (static_cast<std::uint64_t>(st.st_size) > kMaxUrdfBytes) throw ConfigError("robot URDF '" + path + "': larger than 8 MiB");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ConfigError("robot URDF '" + path + "': cannot open the file");
   std::ostringstream text;

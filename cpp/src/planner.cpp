@@ -51,7 +51,15 @@ const char* to_string(PlanStatus status) {
   return "?";
 }
 
+namespace detail {
+void check_config_values(const PlannerConfig& c);  // planner_config.cpp
+}  // namespace detail
+
+// plan() on an object cloud: beyond this it takes tens of seconds (a segmented object has 10^3-10^4).
+constexpr Eigen::Index kMaxObjectPoints = 200000;
+
 void PlannerConfig::validate() const {
+  detail::check_config_values(*this);
   perception::check_config(segmentation);
   check_gripper(gripper, "gripper");
   check_pose(T_base_camera.matrix(), "T_base_camera");
@@ -108,6 +116,10 @@ GraspPlan Planner::plan(const CloudRef& object_cloud, const Cloud* normals) cons
   if (normals && normals->rows() != object_cloud.rows())
     throw std::invalid_argument("normals: " + std::to_string(normals->rows()) + " rows for " +
                                 std::to_string(object_cloud.rows()) + " points");
+  if (normals) check_normals(*normals, "normals");
+  if (object_cloud.rows() > kMaxObjectPoints)
+    throw std::invalid_argument("object_cloud: " + std::to_string(object_cloud.rows()) + " points; plan() takes at most " +
+                                std::to_string(kMaxObjectPoints) + " (downsample first, e.g. a 2-5 mm voxel grid)");
   return plan_object(object_cloud, normals, config_.table_plane);
 }
 

@@ -4,7 +4,13 @@
 #include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
 
+#include <sys/stat.h>
+
 #include <algorithm>
+#include <cerrno>
+#include <climits>
+#include <cstdint>
+#include <cstdlib>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -18,6 +24,32 @@ using nlohmann::json;
 
 [[noreturn]] void config_error(const std::string& where, const std::string& what) {
   throw ConfigError(where + ": " + what);
+}
+
+// Limits on what a config file may hold: nobody writes a config this deep or this large, and the
+// limits keep parsing, converting and quoting a hostile file bounded in time, memory and stack.
+constexpr int kMaxDepth = 64;
+constexpr std::size_t kMaxNodes = 1000000;
+constexpr std::size_t kMaxConfigBytes = 16u << 20;
+
+// A value for an error message: at most 80 characters, invalid UTF-8 replaced.
+std::string brief(const json& j) {
+  std::string s = j.dump(-1, ' ', false, json::error_handler_t::replace);
+  if (s.size() > 80) s = s.substr(0, 77) + "...";
+  return s;
+}
+
+bool valid_utf8(const std::string& s) {
+  std::size_t i = 0;
+  while (i < s.size()) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    const std::size_t n = c < 0x80 ? 0 : (c >= 0xc2 && c <= 0xdf) ? 1 : (c >> 4) == 0xe ? 2 : (c >= 0xf0 && c <= 0xf4) ? 3 : 9;
+    if (n == 9 || s.size() - i <= n) return false;
+    for (std::size_t k = 1; k <= n; ++k)
+      if ((static_cast<unsigned char>(s[i + k]) >> 6) != 2) return false;
+    i += n + 1;
+  }
+  return true;
 }
 
 // ------------------------------------------------------------------ enums as strings
@@ -80,36 +112,39 @@ json to_j(E e) {
 }
 
 double number(const json& j, const std::string& where) {
-  if (!j.is_number()) config_error(where, "expected a number, got " + j.dump());
+  if (!j.is_number()) config_error(where, "expected a number, got " + brief(j));
   const double v = j.get<double>();
   if (!std::isfinite(v)) config_error(where, "must be finite");
   return v;
 }
 
 void from_j(const json& j, bool& v, const std::string& where) {
-  if (!j.is_boolean()) config_error(where, "expected true or false, got " + j.dump());
+  if (!j.is_boolean()) config_error(where, "expected true or false, got " + brief(j));
   v = j.get<bool>();
 }
 void from_j(const json& j, int& v, const std::string& where) {
-  if (!j.is_number_integer()) config_error(where, "expected an integer, got " + j.dump());
+  if (!j.is_number_integer()) config_error(where, "expected an integer, got " + brief(j));
+  const bool fits = j.is_number_unsigned() ? j.get<std::uint64_t>() <= static_cast<std::uint64_t>(INT_MAX)
+                                           : j.get<std::int64_t>() >= INT_MIN && j.get<std::int64_t>() <= INT_MAX;
+  if (!fits) config_error(where, "integer " + brief(j) + " is out of range (at most " + std::to_string(INT_MAX) + ")");
   v = j.get<int>();
 }
 void from_j(const json& j, std::uint64_t& v, const std::string& where) {
-  if (!j.is_number_unsigned() && !(j.is_number_integer() && j.get<long long>() >= 0))
-    config_error(where, "expected a non-negative integer, got " + j.dump());
+  if (!j.is_number_unsigned() && !(j.is_number_integer() && j.get<std::int64_t>() >= 0))
+    config_error(where, "expected a non-negative integer, got " + brief(j));
   v = j.get<std::uint64_t>();
 }
 void from_j(const json& j, double& v, const std::string& where) { v = number(j, where); }
 template <int N>
 void fixed_vector(const json& j, Eigen::Matrix<double, N, 1>& v, const std::string& where) {
   if (!j.is_array() || static_cast<int>(j.size()) != N)
-    config_error(where, "expected a list of " + std::to_string(N) + " numbers, got " + j.dump());
+    config_error(where, "expected a list of " + std::to_string(N) + " numbers, got " + brief(j));
   for (int i = 0; i < N; ++i) v[i] = number(j[static_cast<std::size_t>(i)], where + "[" + std::to_string(i) + "]");
 }
 void from_j(const json& j, Eigen::Vector3d& v, const std::string& where) { fixed_vector<3>(j, v, where); }
 void from_j(const json& j, Eigen::Vector4d& v, const std::string& where) { fixed_vector<4>(j, v, where); }
 void from_j(const json& j, Eigen::VectorXd& v, const std::string& where) {
-  if (!j.is_array()) config_error(where, "expected a list of numbers, got " + j.dump());
+  if (!j.is_array()) config_error(where, "expected a list of numbers, got " + brief(j));
   v.resize(static_cast<Eigen::Index>(j.size()));
   for (std::size_t i = 0; i < j.size(); ++i) v[static_cast<Eigen::Index>(i)] = number(j[i], where + "[" + std::to_string(i) + "]");
 }
@@ -164,7 +199,7 @@ void from_j(const json& j, E& e, const std::string& where) {
         return;
       }
   for (const auto& [v, n] : EnumNames<E>::values) allowed += std::string(allowed.empty() ? "" : ", ") + n;
-  config_error(where, "expected one of " + allowed + ", got " + j.dump());
+  config_error(where, "expected one of " + allowed + ", got " + brief(j));
 }
 
 // ------------------------------------------------------------------ struct field lists
@@ -349,37 +384,89 @@ struct Reader {
 };
 
 // ------------------------------------------------------------------ YAML <-> JSON
-json yaml_to_json(const YAML::Node& n, const std::string& where) {
-  switch (n.Type()) {
-    case YAML::NodeType::Null:
-    case YAML::NodeType::Undefined:
-      return nullptr;
-    case YAML::NodeType::Sequence: {
-      json a = json::array();
-      for (std::size_t i = 0; i < n.size(); ++i) a.push_back(yaml_to_json(n[i], where));
-      return a;
+// Depth and node count are bounded: an alias cycle (a: &a {b: *a}) would otherwise recurse
+// forever and a "billion laughs" of nested aliases expand without limit.
+struct YamlConverter {
+  const std::string& source;
+  std::size_t nodes = 0;
+  json operator()(const YAML::Node& n, int depth) {
+    if (depth > kMaxDepth)
+      config_error(source, "YAML nested deeper than " + std::to_string(kMaxDepth) + " levels (or an alias cycle)");
+    if (++nodes > kMaxNodes)
+      config_error(source, "YAML expands to more than " + std::to_string(kMaxNodes) + " values (aliases?)");
+    switch (n.Type()) {
+      case YAML::NodeType::Null:
+      case YAML::NodeType::Undefined:
+        return nullptr;
+      case YAML::NodeType::Sequence: {
+        json a = json::array();
+        for (std::size_t i = 0; i < n.size(); ++i) a.push_back((*this)(n[i], depth + 1));
+        return a;
+      }
+      case YAML::NodeType::Map: {
+        json o = json::object();
+        for (const auto& kv : n) {
+          if (!kv.first.IsScalar()) config_error(source, "YAML keys must be plain strings (complex key found)");
+          const std::string key = kv.first.Scalar();
+          if (!valid_utf8(key)) config_error(source, "YAML key is not valid UTF-8");
+          if (o.contains(key)) config_error(source, "duplicate key '" + key + "'");
+          o[key] = (*this)(kv.second, depth + 1);
+        }
+        return o;
+      }
+      case YAML::NodeType::Scalar: {
+        const std::string s = n.Scalar();
+        if (!valid_utf8(s)) config_error(source, "YAML string is not valid UTF-8");
+        if (n.Tag() == "!") return s;  // quoted
+        if (s == "true" || s == "True") return true;
+        if (s == "false" || s == "False") return false;
+        if (s == "null" || s == "~") return nullptr;
+        // integers stay integers (out of range: an error, not a wrapped value), other numbers are
+        // doubles, everything else a string
+        if (s.empty()) return s;
+        char* end = nullptr;
+        errno = 0;
+        const long long i = std::strtoll(s.c_str(), &end, 10);
+        if (end && *end == '\0') {
+          if (errno != ERANGE) return i;
+          errno = 0;
+          const unsigned long long u = std::strtoull(s.c_str(), &end, 10);
+          if (s[0] != '-' && errno != ERANGE) return static_cast<std::uint64_t>(u);
+          config_error(source, "integer " + s.substr(0, 40) + " is out of range");
+        }
+        const double d = std::strtod(s.c_str(), &end);
+        if (end && *end == '\0') return d;
+        return s;
+      }
     }
-    case YAML::NodeType::Map: {
-      json o = json::object();
-      for (const auto& kv : n) o[kv.first.as<std::string>()] = yaml_to_json(kv.second, where);
-      return o;
-    }
-    case YAML::NodeType::Scalar: {
-      const std::string s = n.Scalar();
-      if (n.Tag() == "!") return s;  // quoted
-      if (s == "true" || s == "True") return true;
-      if (s == "false" || s == "False") return false;
-      if (s == "null" || s == "~") return nullptr;
-      // integers stay integers, other numbers are doubles, everything else a string
-      char* end = nullptr;
-      const long long i = std::strtoll(s.c_str(), &end, 10);
-      if (!s.empty() && end && *end == '\0') return i;
-      const double d = std::strtod(s.c_str(), &end);
-      if (!s.empty() && end && *end == '\0') return d;
-      return s;
-    }
+    return nullptr;
   }
-  return nullptr;
+};
+
+json yaml_to_json(const YAML::Node& n, const std::string& source) {
+  YamlConverter convert{source};
+  return convert(n, 0);
+}
+
+// Parses JSON text; depth is bounded and duplicate keys are errors (the last one silently winning
+// hides a mistake).
+json parse_json_text(const std::string& text, const std::string& source) {
+  if (text.size() > kMaxConfigBytes) config_error(source, "config file is larger than 16 MiB");
+  std::vector<std::set<std::string>> keys;
+  const json::parser_callback_t check = [&](int depth, json::parse_event_t event, json& parsed) {
+    if (depth > kMaxDepth) config_error(source, "JSON nested deeper than " + std::to_string(kMaxDepth) + " levels");
+    if (event == json::parse_event_t::object_start) keys.emplace_back();
+    if (event == json::parse_event_t::object_end && !keys.empty()) keys.pop_back();
+    if (event == json::parse_event_t::key && !keys.empty() && parsed.is_string() &&
+        !keys.back().insert(parsed.get<std::string>()).second)
+      config_error(source, "duplicate key '" + parsed.get<std::string>() + "'");
+    return true;
+  };
+  try {
+    return json::parse(text, check);
+  } catch (const json::exception& e) {
+    config_error(source, std::string("not valid JSON (") + e.what() + ")");
+  }
 }
 
 void emit(YAML::Emitter& e, const json& j) {
@@ -405,6 +492,31 @@ void emit(YAML::Emitter& e, const json& j) {
     e << YAML::Precision(17) << j.get<double>();
   } else {
     e << j.get<std::string>();
+  }
+}
+
+// yaml-cpp parses flow collections recursively: bound their nesting before it sees the text.
+void check_yaml_nesting(const std::string& text, const std::string& source) {
+  int depth = 0;
+  char quote = 0;
+  bool comment = false;
+  for (char ch : text) {
+    if (comment) {
+      comment = ch != '\n';
+      continue;
+    }
+    if (quote) {
+      if (ch == quote || ch == '\n') quote = 0;
+      continue;
+    }
+    if (ch == '#') comment = true;
+    else if (ch == '"' || ch == '\'') quote = ch;
+    else if (ch == '[' || ch == '{') {
+      if (++depth > kMaxDepth)
+        config_error(source, "YAML nested deeper than " + std::to_string(kMaxDepth) + " levels");
+    } else if ((ch == ']' || ch == '}') && depth > 0) {
+      --depth;
+    }
   }
 }
 
@@ -438,33 +550,120 @@ json to_tree(const PlannerConfig& c) {
 
 }  // namespace
 
+namespace detail {
+
+// Every option whose nonsense value would only fail in the middle of the first plan() (or wrap
+// silently into a different value) is checked here, named by its key in the config file.
+void check_config_values(const PlannerConfig& c) {
+  auto fail = [](const std::string& key, const std::string& want, double v) {
+    std::ostringstream m;
+    m << key << ": must be " << want << " (got " << v << ")";
+    throw std::invalid_argument(m.str());
+  };
+  auto positive = [&](double v, const std::string& key) {
+    if (!(v > 0.0) || !std::isfinite(v)) fail(key, "positive and finite", v);
+  };
+  auto non_negative = [&](double v, const std::string& key) {
+    if (!(v >= 0.0) || !std::isfinite(v)) fail(key, ">= 0 and finite", v);
+  };
+  auto at_least = [&](int v, int lo, const std::string& key) {
+    if (v < lo) fail(key, "at least " + std::to_string(lo), v);
+  };
+  auto in_range = [&](int v, int lo, int hi, const std::string& key) {
+    if (v < lo || v > hi) fail(key, "in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]", v);
+  };
+  if (c.ik_seed.size() > 64) fail("ik_seed", "at most 64 joint values long", static_cast<double>(c.ik_seed.size()));
+  in_range(c.num_threads, 0, 4096, "num_threads");
+  in_range(c.template_fallbacks, 0, 1000000, "template_fallbacks");
+
+  const AlignOptions& a = c.recognition.align;
+  const std::string al = "recognition.align.";
+  in_range(a.yaw_steps, 1, 3600, al + "yaw_steps");
+  in_range(a.coarse_points, 10, 1000000, al + "coarse_points");
+  in_range(a.fine_points, 10, 1000000, al + "fine_points");
+  in_range(a.nonrigid_points, 10, 1000000, al + "nonrigid_points");
+  in_range(a.nonrigid_target_points, 10, 1000000, al + "nonrigid_target_points");
+  in_range(a.coarse_iterations, 1, 1000000, al + "coarse_iterations");
+  in_range(a.fine_iterations, 0, 1000000, al + "fine_iterations");
+  in_range(a.nonrigid_iterations, 1, 1000000, al + "nonrigid_iterations");
+  in_range(a.keep, 1, 10000, al + "keep");
+  in_range(a.nonrigid_starts, 1, 10000, al + "nonrigid_starts");
+  non_negative(a.strain_weight, al + "strain_weight");
+  positive(a.coarse_sigma2, al + "coarse_sigma2");
+  positive(a.beta, al + "beta");
+  positive(a.lambda, al + "lambda");
+  if (!(a.w >= 0.0 && a.w < 1.0)) fail(al + "w", "in [0, 1)", a.w);
+  positive(a.tol, al + "tol");
+
+  const RecognitionOptions& r = c.recognition;
+  positive(r.unknown_threshold, "recognition.unknown_threshold");
+  non_negative(r.shape_weight, "recognition.shape_weight");
+  positive(r.shape_radius, "recognition.shape_radius");
+  non_negative(r.intrinsic_weight, "recognition.intrinsic_weight");
+  in_range(r.intrinsic_points, 10, 1000000, "recognition.intrinsic_points");
+
+  const QualityOptions& q = c.quality;
+  positive(q.search_radius, "quality.search_radius");
+  non_negative(q.contact_depth, "quality.contact_depth");
+  non_negative(q.axis_tolerance, "quality.axis_tolerance");
+  positive(q.friction, "quality.friction");
+  non_negative(q.torsional_friction, "quality.torsional_friction");
+  in_range(q.friction_cone_edges, 3, 64, "quality.friction_cone_edges");
+  non_negative(q.characteristic_length, "quality.characteristic_length");
+  if (q.centre_of_mass && !q.centre_of_mass->allFinite())
+    throw std::invalid_argument("quality.centre_of_mass: must be finite");
+
+  const RefinementOptions& f = c.refinement;
+  in_range(f.num_rotations, 1, 3600, "refinement.num_rotations");
+  if (!(f.infeasible_cost > 1.0) || !std::isfinite(f.infeasible_cost))
+    fail("refinement.infeasible_cost", "finite and above 1, the largest deviation", f.infeasible_cost);
+  at_least(f.max_candidates, 0, "refinement.max_candidates");
+  non_negative(f.backoff_step, "refinement.backoff_step");
+  if (!std::isfinite(f.min_tip_reach)) fail("refinement.min_tip_reach", "finite", f.min_tip_reach);
+
+  positive(c.collision.resolution, "collision.resolution");
+
+  const IkOptions& k = c.ik;
+  positive(k.position_tolerance, "ik.position_tolerance");
+  positive(k.orientation_tolerance, "ik.orientation_tolerance");
+  non_negative(k.timeout, "ik.timeout");
+  in_range(k.max_iterations, 1, 100000000, "ik.max_iterations");
+}
+
+}  // namespace detail
+
 std::string PlannerConfig::to_json() const { return to_tree(*this).dump(2); }
 
 PlannerConfig PlannerConfig::from_json(const std::string& text, const std::string& source) {
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw ConfigError(source + ": not valid JSON (" + e.what() + ")");
-  }
-  return from_tree(j, source);
+  return from_tree(parse_json_text(text, source), source);
 }
 
 PlannerConfig PlannerConfig::load(const std::string& path) {
   const bool yaml = is_yaml(path);
+  struct stat st{};
+  if (::stat(path.c_str(), &st) != 0) throw ConfigError(path + ": no such config file");
+  if (!S_ISREG(st.st_mode)) throw ConfigError(path + ": not a regular file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ConfigError(path + ": cannot open the config file");
-  std::stringstream buf;
-  buf << in.rdbuf();
-  if (!yaml) return from_json(buf.str(), path);
+  std::string text;
+  char chunk[65536];
+  while (in.read(chunk, sizeof chunk) || in.gcount() > 0) {
+    text.append(chunk, static_cast<std::size_t>(in.gcount()));
+    if (text.size() > kMaxConfigBytes) throw ConfigError(path + ": config file is larger than 16 MiB");
+  }
+  if (in.bad()) throw ConfigError(path + ": cannot read the config file");
+  if (!yaml) return from_json(text, path);
+  check_yaml_nesting(text, path);
   YAML::Node root;
+  json tree;
   try {
-    root = YAML::Load(buf.str());
+    root = YAML::Load(text);
+    if (root.IsNull()) return from_tree(json::object(), path);
+    tree = yaml_to_json(root, path);
   } catch (const YAML::Exception& e) {
     throw ConfigError(path + ": not valid YAML (" + e.what() + ")");
   }
-  if (root.IsNull()) return from_tree(json::object(), path);
-  return from_tree(yaml_to_json(root, path), path);
+  return from_tree(tree, path);
 }
 
 void PlannerConfig::save(const std::string& path) const {

@@ -259,7 +259,7 @@ GraspEvaluator::GraspEvaluator(const CloudRef& cloud, const CloudRef& normals, c
     msg << "normals: expected one per point (" << cloud.rows() << "), got " << normals.rows();
     throw std::invalid_argument(msg.str());
   }
-  check_cloud(normals, "normals");
+  check_normals(normals, "normals");
   auto impl = std::make_shared<Impl>();
   impl->cloud = cloud;
   impl->normals = normals;

@@ -11,6 +11,7 @@
 #include <pcl/point_types.h>
 
 #include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -44,6 +45,16 @@ constexpr double kRotationTol = 1e-4;
 constexpr double kNormalTol = 1e-3;
 
 Cloud estimate_normals(const CloudRef& cloud, const Eigen::Vector3d* viewpoint = nullptr, int k = 15);
+
+// True when the points, as stored (float32), do not all coincide: RMS radius above 1 micrometre.
+// The same test at construction and at load, so a database that saves also loads.
+bool spread_enough(const CloudRef& cloud) {
+  if (cloud.rows() == 0) return false;
+  const Cloud stored = cloud.cast<float>().cast<double>();
+  const Eigen::RowVector3d mean = stored.colwise().mean();
+  const double rms = std::sqrt((stored.rowwise() - mean).rowwise().squaredNorm().mean());
+  return rms > 1e-6;
+}
 
 [[noreturn]] void config_error(const std::string& file, const std::string& field, const std::string& what) {
   throw ConfigError(file + ": " + field + ": " + what);
@@ -96,6 +107,36 @@ std::string file_stem_for(const std::string& name) {
 
 // ------------------------------------------------------------------ manifest parsing
 
+constexpr int kMaxJsonDepth = 64;
+constexpr std::uintmax_t kMaxManifestBytes = 64u << 20;
+
+// A value for an error message: at most 80 characters (a deep or huge value is never dumped whole).
+std::string brief(const json& j) {
+  std::string s = j.dump(-1, ' ', false, json::error_handler_t::replace);
+  if (s.size() > 80) s = s.substr(0, 77) + "...";
+  return s;
+}
+
+// Parses the manifest text with bounded nesting and duplicate keys rejected.
+json parse_manifest(const std::string& text, const std::string& file) {
+  std::vector<std::set<std::string>> keys;
+  const json::parser_callback_t check = [&](int depth, json::parse_event_t event, json& parsed) {
+    if (depth > kMaxJsonDepth)
+      throw ConfigError(file + ": JSON nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+    if (event == json::parse_event_t::object_start) keys.emplace_back();
+    if (event == json::parse_event_t::object_end && !keys.empty()) keys.pop_back();
+    if (event == json::parse_event_t::key && !keys.empty() && parsed.is_string() &&
+        !keys.back().insert(parsed.get<std::string>()).second)
+      throw ConfigError(file + ": duplicate key '" + parsed.get<std::string>() + "'");
+    return true;
+  };
+  try {
+    return json::parse(text, check);
+  } catch (const json::exception& e) {
+    throw IOError(file + ": not valid JSON (" + e.what() + ")");
+  }
+}
+
 // Carries the file name and the JSON path of the value being read, for error messages.
 struct Ctx {
   std::string file;
@@ -120,32 +161,32 @@ void only_keys(const json& obj, std::initializer_list<const char*> allowed, cons
 }
 
 std::string get_string(const json& j, const Ctx& c, bool nonempty = true) {
-  if (!j.is_string()) c.fail("expected a string, got " + j.dump());
+  if (!j.is_string()) c.fail("expected a string, got " + brief(j));
   std::string s = j.get<std::string>();
   if (nonempty && s.empty()) c.fail("must not be empty");
   return s;
 }
 
 double get_number(const json& j, const Ctx& c) {
-  if (!j.is_number()) c.fail("expected a number, got " + j.dump());
+  if (!j.is_number()) c.fail("expected a number, got " + brief(j));
   const double v = j.get<double>();
   if (!std::isfinite(v)) c.fail("must be finite");
   return v;
 }
 
 Eigen::Vector3d get_vector3(const json& j, const Ctx& c) {
-  if (!j.is_array() || j.size() != 3) c.fail("expected [x, y, z], got " + j.dump());
+  if (!j.is_array() || j.size() != 3) c.fail("expected [x, y, z], got " + brief(j));
   Eigen::Vector3d v;
   for (std::size_t i = 0; i < 3; ++i) v[static_cast<Eigen::Index>(i)] = get_number(j[i], c.at(i));
   return v;
 }
 
 Eigen::Matrix3d get_rotation(const json& j, const Ctx& c) {
-  if (!j.is_array() || j.size() != 3) c.fail("expected 3 rows of 3 numbers, got " + j.dump());
+  if (!j.is_array() || j.size() != 3) c.fail("expected 3 rows of 3 numbers, got " + brief(j));
   Eigen::Matrix3d R;
   for (std::size_t r = 0; r < 3; ++r) {
     const json& row = j[r];
-    if (!row.is_array() || row.size() != 3) c.at(r).fail("expected 3 numbers, got " + row.dump());
+    if (!row.is_array() || row.size() != 3) c.at(r).fail("expected 3 numbers, got " + brief(row));
     for (std::size_t k = 0; k < 3; ++k)
       R(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(k)) = get_number(row[k], c.at(r).at(k));
   }
@@ -157,6 +198,8 @@ Eigen::Matrix3d get_rotation(const json& j, const Ctx& c) {
       << "; rows must be orthonormal with determinant +1)";
     c.fail(m.str());
   }
+  // Already rigid to rounding: kept bit for bit, so a load-save-load round trip changes nothing.
+  if (ortho <= 1e-12 && std::abs(det - 1.0) <= 1e-12) return R;
   Eigen::JacobiSVD<Eigen::Matrix3d> svd(R, Eigen::ComputeFullU | Eigen::ComputeFullV);
   return svd.matrixU() * svd.matrixV().transpose();
 }
@@ -189,6 +232,17 @@ fs::path cloud_path(const fs::path& dir, const std::string& rel, const Ctx& c) {
   if (p.is_absolute()) c.fail("must be a path relative to the database folder, got '" + rel + "'");
   for (const auto& part : p)
     if (part == "..") c.fail("must stay inside the database folder, got '" + rel + "'");
+  // A symbolic link may not lead out of the folder either.
+  std::error_code ec1, ec2;
+  const fs::path real_dir = fs::weakly_canonical(dir, ec1);
+  const fs::path real = fs::weakly_canonical(dir / p, ec2);
+  if (!ec1 && !ec2) {
+    auto d = real_dir.begin();
+    auto f = real.begin();
+    while (d != real_dir.end() && f != real.end() && *d == *f) ++d, ++f;
+    const bool inside = d == real_dir.end() || (std::next(d) == real_dir.end() && d->empty());
+    if (!inside) c.fail("must stay inside the database folder, got '" + rel + "' (a link to " + real.string() + ")");
+  }
   return dir / p;
 }
 
@@ -211,9 +265,12 @@ Template parse_template(const json& j, const fs::path& dir, const Ctx& c) {
   for (Eigen::Index i = 0; i < t.cloud.rows(); ++i)
     if (!t.cloud.row(i).allFinite())
       config_error(fname, "x y z", "point " + std::to_string(i) + " is not finite");
-  const Eigen::RowVector3d mean = t.cloud.colwise().mean();
-  const double rms = std::sqrt((t.cloud.rowwise() - mean).rowwise().squaredNorm().mean());
-  if (!(rms > 1e-6)) config_error(fname, "x y z", "all points coincide (RMS radius below 1 micrometre)");
+  try {
+    check_cloud(t.cloud, "cloud", kMinTemplatePoints);
+  } catch (const std::invalid_argument& e) {
+    config_error(fname, "x y z", e.what());
+  }
+  if (!spread_enough(t.cloud)) config_error(fname, "x y z", "all points coincide (RMS radius below 1 micrometre)");
   if (has_normals) {
     for (Eigen::Index i = 0; i < t.normals.rows(); ++i) {
       const double len = t.normals.row(i).norm();
@@ -271,6 +328,75 @@ std::set<std::string> clouds_named_by(const fs::path& manifest) {
   return out;
 }
 
+constexpr const char* kJournal = ".templates.json.pending";
+
+// "<stem>-<8 hex digits>[-<k>].pcd": the names save() gives the clouds it writes.
+bool is_generated_cloud_name(const std::string& f) {
+  const std::string ext = ".pcd";
+  if (f.size() < ext.size() + 10 || f.compare(f.size() - ext.size(), ext.size(), ext) != 0) return false;
+  std::string base = f.substr(0, f.size() - ext.size());
+  auto all = [](const std::string& x, auto pred) {
+    return !x.empty() && std::all_of(x.begin(), x.end(), [&](char c) { return pred(static_cast<unsigned char>(c)); });
+  };
+  auto is_hex = [](unsigned char c) { return std::isdigit(c) || (c >= 'a' && c <= 'f'); };
+  auto is_stem = [](unsigned char c) { return std::isalnum(c) || c == '-' || c == '_'; };
+  // optional "-<k>" suffix (k >= 2)
+  const auto dash = base.rfind('-');
+  if (dash != std::string::npos && base.size() - dash - 1 != 8 &&
+      all(base.substr(dash + 1), [](unsigned char c) { return std::isdigit(c) != 0; }))
+    base = base.substr(0, dash);
+  if (base.size() < 10 || base[base.size() - 9] != '-') return false;
+  return all(base.substr(base.size() - 8), is_hex) && base.size() - 9 <= 64 && all(base.substr(0, base.size() - 9), is_stem);
+}
+
+// An advisory lock (flock) on the folder itself, held for the life of the object (no lock file:
+// the folder holds only the manifest and the clouds).
+class SaveLock {
+ public:
+  explicit SaveLock(const fs::path& path) {
+    fd_ = ::open(path.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (fd_ < 0) throw IOError(path.string() + ": cannot open the folder to lock it (" + std::strerror(errno) + ")");
+    while (::flock(fd_, LOCK_EX) != 0) {
+      if (errno == EINTR) continue;
+      const int err = errno;
+      ::close(fd_);
+      throw IOError(path.string() + ": cannot lock (" + std::strerror(err) + ")");
+    }
+  }
+  ~SaveLock() {
+    ::flock(fd_, LOCK_UN);
+    ::close(fd_);
+  }
+  SaveLock(const SaveLock&) = delete;
+  SaveLock& operator=(const SaveLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
+
+// Removes what a killed save left behind (called with the lock held): its temporaries
+// (".<name>.tmp*") and the clouds its journal lists that the manifest does not name.
+void clean_up_killed_save(const fs::path& root) {
+  std::error_code ec;
+  const std::set<std::string> in_use = clouds_named_by(root / kManifest);
+  const fs::path journal = root / kJournal;
+  if (fs::is_regular_file(journal, ec)) {
+    std::ifstream in(journal);
+    std::string line;
+    while (std::getline(in, line))
+      if (is_generated_cloud_name(line) && !in_use.count(line)) fs::remove(root / line, ec);
+    in.close();
+    fs::remove(journal, ec);
+  }
+  for (fs::directory_iterator it(root, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string f = it->path().filename().string();
+    const bool manifest_tmp = f.rfind(std::string(".") + kManifest + ".tmp", 0) == 0;
+    const auto t = f.find(".pcd.tmp");
+    const bool cloud_tmp = f.size() > 1 && f[0] == '.' && t != std::string::npos && is_generated_cloud_name(f.substr(1, t + 3));
+    if ((manifest_tmp || cloud_tmp) && it->is_regular_file(ec)) fs::remove(it->path(), ec);
+  }
+}
+
 // Unit normals from the k nearest neighbours, towards `viewpoint` when given, else away from the
 // centroid (right for closed, roughly convex objects).
 Cloud estimate_normals(const CloudRef& cloud, const Eigen::Vector3d* viewpoint, int k) {
@@ -307,6 +433,8 @@ void check_template(const Template& tmpl, const char* name) {
   if (tmpl.name.empty()) throw std::invalid_argument(std::string(name) + ": name must not be empty");
   if (tmpl.category.empty()) throw std::invalid_argument(where + ": category must not be empty");
   check_cloud(tmpl.cloud, (where + " cloud").c_str(), kMinTemplatePoints);
+  if (!spread_enough(tmpl.cloud))
+    throw std::invalid_argument(where + " cloud: all points coincide (RMS radius below 1 micrometre as float32)");
   if (tmpl.normals.rows() != tmpl.cloud.rows()) {
     throw std::invalid_argument(where + " normals: expected " + std::to_string(tmpl.cloud.rows()) +
                                 " rows (one per point), got " + std::to_string(tmpl.normals.rows()));
@@ -449,29 +577,31 @@ TemplateDatabase TemplateDatabase::load(const std::string& dir) {
   const std::string file = manifest.string();
   std::error_code ec;
   if (!fs::is_regular_file(manifest, ec)) throw IOError(file + ": no template manifest here");
-  std::ifstream in(manifest);
+  if (fs::file_size(manifest, ec) > kMaxManifestBytes) throw IOError(file + ": manifest is larger than 64 MiB");
+  std::ifstream in(manifest, std::ios::binary);
   if (!in) throw IOError(file + ": cannot open (" + std::strerror(errno) + ")");
-  json j;
-  try {
-    j = json::parse(in);
-  } catch (const json::parse_error& e) {
-    throw IOError(file + ": not valid JSON (" + e.what() + ")");
-  }
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw IOError(file + ": read error");
+  const json j = parse_manifest(text.str(), file);
   const Ctx c{file, ""};
   if (!j.is_object()) c.fail("the manifest must be a JSON object");
   only_keys(j, {"format", "schema_version", "units", "templates"}, c);
   if (auto f = j.find("format"); f != j.end() && (!f->is_string() || f->get<std::string>() != kFormat))
-    c.at("format").fail(std::string("expected \"") + kFormat + "\", got " + f->dump());
+    c.at("format").fail(std::string("expected \"") + kFormat + "\", got " + brief(*f));
   const json& version = member(j, "schema_version", c);
   if (!version.is_number_integer())
-    c.at("schema_version").fail("expected an integer, got " + version.dump());
-  const int v = version.get<int>();
+    c.at("schema_version").fail("expected an integer, got " + brief(version));
+  const bool in_range = version.is_number_unsigned() ? version.get<std::uint64_t>() <= 1000000u
+                                                     : version.get<std::int64_t>() >= -1000000 &&
+                                                           version.get<std::int64_t>() <= 1000000;
+  const int v = in_range ? static_cast<int>(version.get<std::int64_t>()) : -1;
   if (v < 1 || v > kTemplateSchemaVersion) {
-    c.at("schema_version").fail("version " + std::to_string(v) + " is not supported (this graspxfer reads 1.." +
+    c.at("schema_version").fail("version " + brief(version) + " is not supported (this graspxfer reads 1.." +
                                 std::to_string(kTemplateSchemaVersion) + ")");
   }
   if (auto u = j.find("units"); u != j.end() && (!u->is_string() || u->get<std::string>() != "m"))
-    c.at("units").fail("clouds and poses are in metres: expected \"m\", got " + u->dump());
+    c.at("units").fail("clouds and poses are in metres: expected \"m\", got " + brief(*u));
   const json& ts = member(j, "templates", c);
   const Ctx ct = c.at("templates");
   if (!ts.is_array()) ct.fail("expected a list");
@@ -490,28 +620,54 @@ void TemplateDatabase::save(const std::string& dir) const {
   fs::create_directories(root, ec);
   if (!fs::is_directory(root)) throw IOError(root.string() + ": cannot create the database folder (" + ec.message() + ")");
   const fs::path manifest = root / kManifest;
+  // One save at a time per folder (other threads and processes wait on a flock of the folder);
+  // whatever temporary or journal is found while the lock is held was left by a killed save.
+  const SaveLock lock(root);
+  clean_up_killed_save(root);
   const std::set<std::string> old_clouds = clouds_named_by(manifest);
 
+  // The names of the clouds about to be written go into a journal first, so that the next save
+  // can remove them if this one is killed before its manifest is in place.
+  std::vector<std::string> names;
+  std::vector<Cloud> stored_points, stored_normals;
+  {
+    std::set<std::string> taken;
+    for (const Template& t : templates_) {
+      // The content decides the name: a changed cloud never overwrites a file the old manifest
+      // uses, and an unchanged one keeps its name. The hash is over the float32 values the file
+      // stores, so the name survives a load-save round trip.
+      const Cloud p = t.cloud.cast<float>().cast<double>();
+      const Cloud n = t.normals.cast<float>().cast<double>();
+      const std::string bytes(reinterpret_cast<const char*>(p.data()), sizeof(double) * static_cast<std::size_t>(p.size()));
+      const std::string nbytes(reinterpret_cast<const char*>(n.data()), sizeof(double) * static_cast<std::size_t>(n.size()));
+      std::ostringstream name;
+      name << file_stem_for(t.name) << '-' << std::hex << std::setw(8) << std::setfill('0')
+           << (fnv1a(nbytes, fnv1a(bytes, fnv1a(t.name))) & 0xffffffffull);
+      std::string fname = name.str() + ".pcd";
+      for (int k = 2; taken.count(fname); ++k) fname = name.str() + "-" + std::to_string(k) + ".pcd";
+      taken.insert(fname);
+      names.push_back(fname);
+    }
+  }
+  const fs::path journal = root / kJournal;
   std::vector<fs::path> temporaries, written;
   auto cleanup = [&]() {
     for (const auto& p : temporaries) fs::remove(p, ec);
     for (const auto& p : written)
       if (!old_clouds.count(p.filename().string())) fs::remove(p, ec);
+    fs::remove(journal, ec);
   };
   try {
+    {
+      std::string text;
+      for (const auto& n : names)
+        if (!old_clouds.count(n)) text += n + "\n";
+      write_file(journal, text);
+    }
     json list = json::array();
-    std::set<std::string> new_clouds;
-    for (const Template& t : templates_) {
-      // The content decides the name: a changed cloud never overwrites a file the old manifest
-      // uses, and an unchanged one is rewritten with identical bytes.
-      const std::string bytes(reinterpret_cast<const char*>(t.cloud.data()), sizeof(double) * static_cast<std::size_t>(t.cloud.size()));
-      const std::string nbytes(reinterpret_cast<const char*>(t.normals.data()), sizeof(double) * static_cast<std::size_t>(t.normals.size()));
-      std::ostringstream name;
-      name << file_stem_for(t.name) << '-' << std::hex << std::setw(8) << std::setfill('0')
-           << (fnv1a(nbytes, fnv1a(bytes, fnv1a(t.name))) & 0xffffffffull);
-      std::string fname = name.str() + ".pcd";
-      for (int k = 2; new_clouds.count(fname); ++k) fname = name.str() + "-" + std::to_string(k) + ".pcd";
-      new_clouds.insert(fname);
+    for (std::size_t i = 0; i < templates_.size(); ++i) {
+      const Template& t = templates_[i];
+      const std::string& fname = names[i];
       const fs::path tmp = root / ("." + fname + ".tmp.pcd");
       temporaries.push_back(tmp);
       io::write_cloud(tmp.string(), t.cloud, &t.normals, /*binary=*/true);
@@ -538,8 +694,12 @@ void TemplateDatabase::save(const std::string& dir) const {
     fs::rename(tmp, manifest);  // the commit point
     temporaries.pop_back();
     sync_path(root, true);
+    fs::remove(journal, ec);
+    // Only clouds this library generated (its own naming pattern) are removed, never the manifest
+    // or a file a user wrote by hand and named in it.
+    const std::set<std::string> new_clouds(names.begin(), names.end());
     for (const std::string& f : old_clouds)
-      if (!new_clouds.count(f)) fs::remove(root / f, ec);
+      if (!new_clouds.count(f) && is_generated_cloud_name(f)) fs::remove(root / f, ec);
   } catch (const fs::filesystem_error& e) {
     cleanup();
     throw IOError(root.string() + ": saving the template database failed (" + e.what() + ")");

@@ -12,10 +12,24 @@ void check_cloud(const CloudRef& points, const char* name, Eigen::Index min_poin
     throw std::invalid_argument(msg.str());
   }
   for (Eigen::Index i = 0; i < points.rows(); ++i) {
-    if (!points.row(i).allFinite()) {
+    const bool finite = points.row(i).allFinite();
+    if (!finite || points.row(i).cwiseAbs().maxCoeff() > kMaxCoordinate) {
       std::ostringstream msg;
-      msg << name << ": point " << i << " is not finite (" << points(i, 0) << ", " << points(i, 1) << ", "
-          << points(i, 2) << ")";
+      msg << name << ": point " << i << (finite ? " is out of range" : " is not finite") << " (" << points(i, 0) << ", "
+          << points(i, 1) << ", " << points(i, 2) << "); coordinates must be finite and within +-1e9 m (the "
+          << "neighbour searches work in float32 and square the coordinates)";
+      throw std::invalid_argument(msg.str());
+    }
+  }
+}
+
+void check_normals(const CloudRef& normals, const char* name, double tol) {
+  for (Eigen::Index i = 0; i < normals.rows(); ++i) {
+    const double len = normals.row(i).norm();
+    if (!normals.row(i).allFinite() || !(std::abs(len - 1.0) <= tol)) {
+      std::ostringstream msg;
+      msg << name << ": row " << i << " is not a finite unit vector (" << normals(i, 0) << ", " << normals(i, 1) << ", "
+          << normals(i, 2) << "; length " << len << ", allowed 1 +- " << tol << ")";
       throw std::invalid_argument(msg.str());
     }
   }

@@ -36,9 +36,17 @@ class ConfigError : public Error {
   using Error::Error;
 };
 
+/// Largest |coordinate| a cloud may hold, metres. Far beyond any workspace, and small enough that
+/// float32 neighbour searches and squared distances stay finite.
+constexpr double kMaxCoordinate = 1e9;
+
 /// Throws std::invalid_argument("<name>: ...") unless every coordinate of `points` is finite and
-/// there are at least `min_points` rows.
+/// within +-kMaxCoordinate, and there are at least `min_points` rows.
 void check_cloud(const CloudRef& points, const char* name, Eigen::Index min_points = 1);
+
+/// Throws std::invalid_argument("<name>: row i ...") unless every row is a finite unit vector
+/// (length within 1 +- tol).
+void check_normals(const CloudRef& normals, const char* name, double tol = 1e-3);
 
 /// Throws std::invalid_argument unless `R` is a rotation (orthonormal to `tol`, determinant +1).
 void check_rotation(const Eigen::Matrix3d& R, const char* name, double tol = 1e-6);

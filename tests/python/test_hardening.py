@@ -1,0 +1,502 @@
+"""Regression tests for issue 14 (hardening): inputs a careless or hostile user gives the library.
+
+Each test names the finding it covers. Cases that crashed or hung the process before the fix run
+in a child process with a timeout, so a regression fails the test instead of killing pytest.
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import graspxfer
+from graspxfer import io
+
+
+def in_child(code: str, timeout: float = 20.0) -> str:
+    """Runs `code` in a fresh interpreter; returns its stdout. Fails on a crash or a hang."""
+    try:
+        r = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True,
+                           timeout=timeout)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"hung for more than {timeout} s")
+    assert r.returncode == 0, f"child died with {r.returncode}: {r.stderr[-2000:]}"
+    return r.stdout
+
+
+def expect_child_raises(setup: str, call: str, exc: str = "graspxfer.ConfigError", timeout: float = 20.0) -> str:
+    out = in_child(f"""
+import graspxfer, numpy as np, sys
+from graspxfer import io
+{setup}
+try:
+    {call}
+except {exc} as e:
+    print("RAISED", type(e).__name__, str(e)[:300])
+else:
+    print("NO ERROR")
+""", timeout)
+    assert "RAISED" in out, out
+    return out
+
+
+def box(n=60, seed=0):
+    rng = np.random.default_rng(seed)
+    p = rng.uniform(-1, 1, (n, 3))
+    k = rng.integers(0, 3, n)
+    p[np.arange(n), k] = np.sign(p[np.arange(n), k])
+    return p * [0.04, 0.03, 0.05]
+
+
+# ---------------------------------------------------------------------------- 1: YAML
+
+
+def test_f1_yaml_alias_cycle(tmp_path):
+    p = tmp_path / "c.yaml"
+    p.write_text("a: &a {b: *a}\n")
+    out = expect_child_raises("", f"graspxfer.PlannerConfig.load({str(p)!r})")
+    assert "c.yaml" in out
+
+
+def test_f1_yaml_billion_laughs(tmp_path):
+    p = tmp_path / "c.yaml"
+    lines = ["l0: &l0 [x, x, x, x, x, x, x, x, x]"]
+    for k in range(1, 10):
+        lines.append(f"l{k}: &l{k} [" + ", ".join([f"*l{k - 1}"] * 9) + "]")
+    p.write_text("\n".join(lines) + "\n")
+    expect_child_raises("import resource; resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))",
+                        f"graspxfer.PlannerConfig.load({str(p)!r})", timeout=15)
+
+
+def test_f1_yaml_deep_flow_nesting(tmp_path):
+    p = tmp_path / "c.yaml"
+    p.write_text("ik_seed: " + "[" * 100000 + "]" * 100000 + "\n")
+    expect_child_raises("", f"graspxfer.PlannerConfig.load({str(p)!r})")
+
+
+# ---------------------------------------------------------------------------- 2: deep JSON
+
+
+def test_f2_deep_json_config(tmp_path):
+    p = tmp_path / "c.json"
+    p.write_text('{"ik_seed": ' + "[" * 100000 + "]" * 100000 + "}")
+    out = expect_child_raises("", f"graspxfer.PlannerConfig.load({str(p)!r})")
+    assert "deeper" in out
+
+
+def test_f2_deep_json_manifest_tags(tmp_path):
+    db = tmp_path / "db"
+    graspxfer.TemplateDatabase([graspxfer.Template("c", "n", box(), None, [graspxfer.Grasp(np.eye(4), 0.05, "g")])]).save(db)
+    m = (db / "templates.json").read_text()
+    m = m.replace('"tags": []', '"tags": ' + "[" * 100000 + "]" * 100000)
+    (db / "templates.json").write_text(m)
+    expect_child_raises("", f"graspxfer.TemplateDatabase.load({str(db)!r})", "graspxfer.Error")
+
+
+# ---------------------------------------------------------------------------- 3: huge coordinates
+
+
+@pytest.mark.parametrize("call", [
+    "graspxfer.canonical_form(X, 50)",
+    "graspxfer.Template('c', 'n', X)",
+    "graspxfer.evaluate_grasps(X, N, [graspxfer.Grasp(np.eye(4), 0.05, 'g')])",
+    "graspxfer.recognize(X, db)",
+    "planner.plan(X)",
+])
+def test_f3_coordinates_beyond_float_range(call):
+    setup = """
+rng = np.random.default_rng(0)
+Y = rng.uniform(-0.05, 0.05, (200, 3))
+X = Y * 1e300
+N = Y / np.linalg.norm(Y, axis=1, keepdims=True)
+db = graspxfer.TemplateDatabase([graspxfer.Template('c', 'n', Y, None, [graspxfer.Grasp(np.eye(4), 0.05, 'g')])])
+planner = graspxfer.Planner(db, graspxfer.Robot.fanuc_lr_mate_200id_7l())
+"""
+    out = expect_child_raises(setup, call, "ValueError")
+    assert "1e9 m" in out or "within" in out
+
+
+def test_f3_limit_is_generous():
+    graspxfer.Template("c", "n", box() + 1e5)  # 100 km away: still accepted
+
+
+# ---------------------------------------------------------------------------- 4, 12: URDF
+
+
+def test_f4_urdf_cycle_away_from_root():
+    xml = ('<robot name="r"><link name="base"/><link name="a"/>'
+           '<joint name="j" type="fixed"><parent link="a"/><child link="a"/></joint></robot>')
+    out = expect_child_raises("", f"graspxfer.Robot.from_urdf_string({xml!r}, 'base', 'a')", timeout=10)
+    assert "'a'" in out
+
+
+def test_f4_urdf_two_parent_joints():
+    xml = ('<robot name="r"><link name="base"/><link name="a"/><link name="b"/>'
+           '<joint name="j0" type="fixed"><parent link="base"/><child link="a"/></joint>'
+           '<joint name="j1" type="fixed"><parent link="base"/><child link="b"/></joint>'
+           '<joint name="j2" type="fixed"><parent link="a"/><child link="b"/></joint></robot>')
+    with pytest.raises(graspxfer.ConfigError, match="two parent joints"):
+        graspxfer.Robot.from_urdf_string(xml, "base", "b")
+
+
+def test_f12_urdf_deeply_nested_is_rejected_fast():
+    setup = "xml = '<robot name=\"r\"><link name=\"base\"/>' + '<a>' * 30000 + '</a>' * 30000 + '</robot>'"
+    out = expect_child_raises(setup, "graspxfer.Robot.from_urdf_string(xml, 'base', 'base')", timeout=8)
+    assert "nested" in out
+
+
+def test_f12_urdf_many_elements_is_rejected_fast(tmp_path):
+    p = tmp_path / "r.urdf"
+    p.write_text('<robot name="r"><link name="base"/>' + "".join(f"<link name='x{k}'/>" for k in range(30000)) + "</robot>")
+    expect_child_raises("", f"graspxfer.Robot.from_urdf({str(p)!r}, 'base', 'base')", timeout=8)
+
+
+def test_f4_shipped_robot_still_loads():
+    assert graspxfer.Robot.fanuc_lr_mate_200id_7l().dof == 6
+
+
+# ---------------------------------------------------------------------------- 5, 6, 9: PLY
+
+
+PLY_HEAD = "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
+
+
+def test_f5_ply_mixed_colour_types(tmp_path):
+    p = tmp_path / "c.ply"
+    p.write_text("ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
+                 "property float red\nproperty float green\nproperty uchar blue\nend_header\n"
+                 "0 0 0 0.5 0.5 7\n1 1 1 0.1 0.2 9\n")
+    expect_child_raises("", f"io.read_cloud_data({str(p)!r})", "graspxfer.IOError")
+
+
+def test_f6_ply_huge_element_without_properties(tmp_path):
+    p = tmp_path / "c.ply"
+    p.write_text(PLY_HEAD + "element face 9223372036854775807\nend_header\n0 0 0\n1 1 1\n")
+    expect_child_raises("", f"io.read_mesh({str(p)!r})", "graspxfer.IOError", timeout=10)
+    expect_child_raises("", f"io.read_cloud({str(p)!r})", "graspxfer.IOError", timeout=10)
+
+
+def test_f9_ply_obj_info_does_not_invent_points(tmp_path):
+    p = tmp_path / "c.ply"
+    p.write_text("ply\nformat ascii 1.0\nobj_info num_cols 60\nelement vertex 2\nproperty float x\n"
+                 "property float y\nproperty float z\nend_header\n0 0 0\n1 1 1\n")
+    with pytest.raises(graspxfer.IOError, match="num_cols"):
+        io.read_cloud(p)
+
+
+def test_f9_organised_ply_written_by_pcl_reads_back(tmp_path):
+    pts = box(6)
+    io.write_cloud_data(tmp_path / "o.ply", io.CloudData(pts, width=3, height=2), binary=True)
+    d = io.read_cloud_data(tmp_path / "o.ply")
+    assert d.points.shape == (6, 3)
+
+
+def test_f9_ply_data_after_last_element(tmp_path):
+    p = tmp_path / "c.ply"
+    p.write_text(PLY_HEAD + "end_header\n0 0 0\n1 1 1\n2 2 2\n")
+    with pytest.raises(graspxfer.IOError, match="after the last"):
+        io.read_cloud(p)
+    io.write_cloud(tmp_path / "b.ply", box(5), binary=True)
+    (tmp_path / "b.ply").write_bytes((tmp_path / "b.ply").read_bytes() + b"\x01\x02\x03\x04")
+    with pytest.raises(graspxfer.IOError, match="after the last"):
+        io.read_cloud(tmp_path / "b.ply")
+
+
+def test_f9_ply_shrunk_property_type(tmp_path):
+    io.write_cloud(tmp_path / "b.ply", box(5), binary=True)
+    data = (tmp_path / "b.ply").read_bytes().replace(b"property float z", b"property uchar z", 1)
+    (tmp_path / "b.ply").write_bytes(data)
+    with pytest.raises(graspxfer.IOError):
+        io.read_cloud(tmp_path / "b.ply")
+
+
+def test_f9_ply_ascii_relabelled_binary(tmp_path):
+    io.write_cloud(tmp_path / "a.ply", box(5), binary=False)
+    data = (tmp_path / "a.ply").read_bytes().replace(b"format ascii", b"format binary_little_endian", 1)
+    (tmp_path / "a.ply").write_bytes(data)
+    with pytest.raises(graspxfer.IOError):
+        io.read_cloud(tmp_path / "a.ply")
+
+
+# ---------------------------------------------------------------------------- 7: exception types
+
+
+def test_f7_non_utf8_in_message_is_ioerror(tmp_path):
+    p = tmp_path / "c.pcd"
+    p.write_bytes(b"VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\n"
+                  b"POINTS 1\nDATA ascii\n1 2 \xde\n")
+    with pytest.raises(graspxfer.IOError, match=r"\\xde"):
+        io.read_cloud(p)
+
+
+@pytest.mark.parametrize("ext,text", [
+    ("json", b'{"num_threads": 1e99999}'),
+    ("yaml", b"? [a, b]\n: 1\n"),
+    ("yaml", b"segmentation: {roi_frame: \"\xde\xad\"}\n"),
+    ("yaml", b"num_threads: \xde\n"),
+])
+def test_f7_config_rejections_are_config_errors(tmp_path, ext, text):
+    p = tmp_path / f"c.{ext}"
+    p.write_bytes(text)
+    with pytest.raises(graspxfer.ConfigError):
+        graspxfer.PlannerConfig.load(p)
+
+
+def test_f7_non_utf8_file_name(tmp_path):
+    name = os.fsdecode(bytes(tmp_path) + b"/\xde\xad.pcd")
+    Path(name).write_bytes(b"junk")
+    with pytest.raises(graspxfer.IOError):
+        io.read_cloud(name)
+    with pytest.raises(graspxfer.IOError):
+        io.read_cloud(os.fsencode(name))
+    cfg = os.fsdecode(bytes(tmp_path) + b"/\xde\xad.yaml")
+    Path(cfg).write_bytes(b"num_threads: 2\n")
+    assert graspxfer.PlannerConfig.load(cfg).num_threads == 2
+    with pytest.raises(graspxfer.ConfigError):
+        graspxfer.PlannerConfig.load(os.fsdecode(bytes(tmp_path) + b"/\xff.json"))
+
+
+# ---------------------------------------------------------------------------- 8, 14: saving
+
+
+def test_f8_save_keeps_user_files_and_manifest(tmp_path):
+    db = tmp_path / "db"
+    t = graspxfer.Template("c", "n", box(), None, [graspxfer.Grasp(np.eye(4), 0.05, "g")])
+    graspxfer.TemplateDatabase([t]).save(db)
+    io.write_cloud(db / "mug_scan.pcd", box(40, 1))
+    m = json.loads((db / "templates.json").read_text())
+    m["templates"].append({"name": "scan", "category": "c", "cloud": "mug_scan.pcd", "grasps": []})
+    m["templates"].append({"name": "self", "category": "c", "cloud": "templates.json", "grasps": []})
+    (db / "templates.json").write_text(json.dumps(m))
+    graspxfer.TemplateDatabase([t]).save(db)
+    assert (db / "mug_scan.pcd").exists()
+    assert (db / "templates.json").exists()
+    assert len(graspxfer.TemplateDatabase.load(db)) == 1
+
+
+def test_f8_save_still_removes_its_own_stale_clouds(tmp_path):
+    db = tmp_path / "db"
+    a = graspxfer.Template("c", "a", box(), None, [])
+    b = graspxfer.Template("c", "b", box(60, 3), None, [])
+    graspxfer.TemplateDatabase([a, b]).save(db)
+    graspxfer.TemplateDatabase([a]).save(db)
+    assert sorted(p.name for p in db.glob("*.pcd")) == [json.loads((db / "templates.json").read_text())["templates"][0]["cloud"]]
+
+
+def test_f14_killed_save_leftovers_are_removed(tmp_path):
+    db = tmp_path / "db"
+    t = graspxfer.Template("c", "n", box(), None, [])
+    graspxfer.TemplateDatabase([t]).save(db)
+    (db / ".n-0badc0de.pcd.tmp.pcd").write_bytes(b"x")
+    (db / ".n-0badc0de.pcd.tmp4242.pcd").write_bytes(b"x")
+    (db / ".templates.json.tmp").write_bytes(b"{")
+    # a save killed after writing its cloud: the journal names it, the manifest does not
+    io.write_cloud(db / "n-0badc0de.pcd", box())
+    (db / ".templates.json.pending").write_text("n-0badc0de.pcd\n")
+    graspxfer.TemplateDatabase([t]).save(db)
+    names = sorted(p.name for p in db.iterdir())
+    assert not [n for n in names if ".tmp" in n or n.endswith(".pending")], names
+    assert "n-0badc0de.pcd" not in names
+
+
+def test_f14_killed_save_in_a_child_process(tmp_path):
+    db = tmp_path / "db"
+    t = graspxfer.Template("c", "n", box(), None, [])
+    graspxfer.TemplateDatabase([t]).save(db)
+    # kill a child while it saves a large database, several times
+    code = f"""
+import graspxfer, numpy as np, os, signal, threading
+ts = [graspxfer.Template('c', 'n%d' % k, np.random.default_rng(k).uniform(-0.05, 0.05, (20000, 3)), None, [])
+      for k in range(6)]
+db = graspxfer.TemplateDatabase(ts)
+threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGKILL)).start()
+while True:
+    db.save({str(db)!r})
+"""
+    subprocess.run([sys.executable, "-c", code], timeout=120)
+    graspxfer.TemplateDatabase.load(db)  # the previous or the new database, never a broken one
+    graspxfer.TemplateDatabase([t]).save(db)
+    names = sorted(p.name for p in db.iterdir())
+    assert len(names) == 2, names  # templates.json + one cloud
+
+
+def test_f14_round_trip_is_stable(tmp_path):
+    db = tmp_path / "db"
+    R = graspxfer.Grasp(np.eye(4), 0.05).pose
+    c, s = np.cos(0.3), np.sin(0.3)
+    T = np.eye(4)
+    T[:3, :3] = [[c, -s, 0], [s, c, 0], [0, 0, 1]]
+    T[:3, 3] = [0.01, 0.02, 0.03]
+    t = graspxfer.Template("c", "n", box() * 1.2345678, None, [graspxfer.Grasp(T, 0.05, "g")])
+    graspxfer.TemplateDatabase([t]).save(db)
+    names0 = sorted(p.name for p in db.glob("*.pcd"))
+    a = graspxfer.TemplateDatabase.load(db)
+    assert np.array_equal(a.templates[0].grasps[0].pose, T)
+    a.save(db)
+    assert sorted(p.name for p in db.glob("*.pcd")) == names0
+    b = graspxfer.TemplateDatabase.load(db)
+    assert np.array_equal(b.templates[0].grasps[0].pose, T)
+    assert np.array_equal(b.templates[0].cloud, a.templates[0].cloud)
+    del R
+
+
+# ---------------------------------------------------------------------------- 10: config values
+
+
+@pytest.mark.parametrize("key,value", [
+    ("num_threads", 4294967332), ("num_threads", 2**64 - 1), ("ik.max_iterations", 2**40),
+    ("recognition.align.fine_points", -1), ("recognition.align.beta", -1), ("recognition.align.lambda", -1),
+    ("recognition.align.keep", -1), ("recognition.align.w", 1), ("quality.friction_cone_edges", 2),
+    ("refinement.max_candidates", -1), ("ik.position_tolerance", 0), ("recognition.intrinsic_points", 3),
+])
+@pytest.mark.parametrize("ext", ["json", "yaml"])
+def test_f10_config_values_fail_at_load_naming_file_and_key(tmp_path, key, value, ext):
+    tree: dict = {}
+    node = tree
+    parts = key.split(".")
+    for k in parts[:-1]:
+        node = node.setdefault(k, {})
+    node[parts[-1]] = value
+    p = tmp_path / f"cell.{ext}"
+    if ext == "json":
+        p.write_text(json.dumps(tree))
+    else:
+        text, indent = "", ""
+        for k in parts[:-1]:
+            text += f"{indent}{k}:\n"
+            indent += "  "
+        p.write_text(text + f"{indent}{parts[-1]}: {value}\n")
+    with pytest.raises(graspxfer.ConfigError) as e:
+        graspxfer.PlannerConfig.load(p)
+    assert "cell." + ext in str(e.value) and parts[-1] in str(e.value)
+
+
+def test_f10_validate_rejects_nonsense_set_from_python():
+    cfg = graspxfer.PlannerConfig()
+    cfg.validate()
+    cfg.recognition.align.fine_points = -1
+    with pytest.raises(ValueError, match="fine_points"):
+        cfg.validate()
+
+
+def test_f10_manifest_schema_version_does_not_wrap(tmp_path):
+    db = tmp_path / "db"
+    graspxfer.TemplateDatabase([graspxfer.Template("c", "n", box())]).save(db)
+    for v in (2**64 - 1, 2**32 + 1):
+        m = json.loads((db / "templates.json").read_text())
+        m["schema_version"] = v
+        (db / "templates.json").write_text(json.dumps(m))
+        with pytest.raises(graspxfer.ConfigError, match="schema_version"):
+            graspxfer.TemplateDatabase.load(db)
+
+
+def test_f10_defaults_and_saved_configs_still_load(tmp_path):
+    cfg = graspxfer.PlannerConfig()
+    for ext in ("json", "yaml"):
+        cfg.save(tmp_path / f"c.{ext}")
+        graspxfer.PlannerConfig.load(tmp_path / f"c.{ext}").validate()
+
+
+# ---------------------------------------------------------------------------- 11: binary PCD
+
+
+def test_f11_binary_pcd_size_lie(tmp_path):
+    io.write_cloud(tmp_path / "b.pcd", box(10), binary=True)
+    data = (tmp_path / "b.pcd").read_bytes()
+    for old, new in ((b"SIZE 4 4 4", b"SIZE 4 4 2"), (b"COUNT 1 1 1", b"COUNT 1 1 2")):
+        lie = data.replace(old, new, 1) + b"\x00" * 64
+        (tmp_path / "l.pcd").write_bytes(lie)
+        with pytest.raises(graspxfer.IOError):
+            io.read_cloud(tmp_path / "l.pcd")
+
+
+def test_f11_compressed_relabelled_binary(tmp_path):
+    io.write_cloud(tmp_path / "c.pcd", box(200), binary=True, compressed=True)
+    data = (tmp_path / "c.pcd").read_bytes().replace(b"DATA binary_compressed", b"DATA binary", 1)
+    (tmp_path / "c.pcd").write_bytes(data + b"\x00" * 4096)
+    with pytest.raises(graspxfer.IOError):
+        io.read_cloud(tmp_path / "c.pcd")
+
+
+# ---------------------------------------------------------------------------- 13: templates
+
+
+def test_f13_template_rejects_what_load_rejects():
+    with pytest.raises(ValueError, match="coincide"):
+        graspxfer.Template("c", "n", np.tile([[0.1, 0.2, 0.3]], (30, 1)))
+    with pytest.raises(ValueError, match="coincide"):  # distinct in float64, equal in float32
+        graspxfer.Template("c", "n", np.tile([[0.1, 0.2, 0.3]], (30, 1)) + np.arange(30)[:, None] * 1e-12)
+
+
+# ---------------------------------------------------------------------------- 15: smaller ones
+
+
+def test_f15_normals_checked():
+    X = box(200)
+    N = X / np.linalg.norm(X, axis=1, keepdims=True)
+    g = [graspxfer.Grasp(np.eye(4), 0.05, "g")]
+    graspxfer.evaluate_grasps(X, N, g)
+    for bad in (N * 2.0, N * np.nan, N * 0):
+        with pytest.raises(ValueError, match="normals"):
+            graspxfer.evaluate_grasps(X, bad, g)
+    db = graspxfer.TemplateDatabase([graspxfer.Template("c", "n", X, None, g)])
+    planner = graspxfer.Planner(db, graspxfer.Robot.fanuc_lr_mate_200id_7l())
+    with pytest.raises(ValueError, match="normals"):
+        planner.plan(X, N * 3.0)
+
+
+def test_f15_complex_arrays_rejected():
+    with pytest.raises(ValueError, match="complex"):
+        graspxfer.Template("c", "n", box().astype(complex))
+
+
+def test_f15_duplicate_json_keys(tmp_path):
+    (tmp_path / "c.json").write_text('{"num_threads": 1, "num_threads": 2}')
+    with pytest.raises(graspxfer.ConfigError, match="duplicate"):
+        graspxfer.PlannerConfig.load(tmp_path / "c.json")
+    db = tmp_path / "db"
+    graspxfer.TemplateDatabase([graspxfer.Template("c", "n", box())]).save(db)
+    text = (db / "templates.json").read_text().replace('"units": "m"', '"units": "m", "units": "m"')
+    (db / "templates.json").write_text(text)
+    with pytest.raises(graspxfer.ConfigError, match="duplicate"):
+        graspxfer.TemplateDatabase.load(db)
+
+
+def test_f15_manifest_cloud_symlink_out_of_folder(tmp_path):
+    db = tmp_path / "db"
+    graspxfer.TemplateDatabase([graspxfer.Template("c", "n", box())]).save(db)
+    io.write_cloud(tmp_path / "outside.pcd", box())
+    (db / "link.pcd").symlink_to(tmp_path / "outside.pcd")
+    m = json.loads((db / "templates.json").read_text())
+    m["templates"][0]["cloud"] = "link.pcd"
+    (db / "templates.json").write_text(json.dumps(m))
+    with pytest.raises(graspxfer.ConfigError, match="inside the database folder"):
+        graspxfer.TemplateDatabase.load(db)
+
+
+def test_f15_fifo_does_not_block(tmp_path):
+    os.mkfifo(tmp_path / "x.pcd")
+    out = expect_child_raises("", f"io.read_cloud({str(tmp_path / 'x.pcd')!r})", "graspxfer.IOError", timeout=10)
+    assert "regular file" in out
+
+
+def test_f15_pcd_width_beyond_int(tmp_path):
+    p = tmp_path / "w.pcd"
+    p.write_text("VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2147483648\nHEIGHT 0\n"
+                 "POINTS 0\nDATA ascii\n")
+    with pytest.raises(graspxfer.IOError, match="WIDTH"):
+        io.read_cloud_data(p)
+
+
+def test_f15_plan_size_limit():
+    X = box(200)
+    db = graspxfer.TemplateDatabase([graspxfer.Template("c", "n", X, None, [graspxfer.Grasp(np.eye(4), 0.05, "g")])])
+    planner = graspxfer.Planner(db, graspxfer.Robot.fanuc_lr_mate_200id_7l())
+    with pytest.raises(ValueError, match="at most"):
+        planner.plan(np.zeros((200001, 3)))
