@@ -372,8 +372,10 @@ PlyHeader check_ply(const std::string& path, const std::string& s) {
     if (lines.number() > 10000 || has_binary_bytes(line))
       fail(path, "PLY header is malformed (binary bytes before end_header)");
     const auto t = tokens(line);
-    if (t.empty()) continue;
     const std::string where = "PLY header line " + std::to_string(lines.number()) + ": ";
+    // PCL's header parser splits on blanks and indexes the first word: it asserts (or reads past
+    // the end) on an empty or indented line.
+    if (t.empty() || line[0] == ' ' || line[0] == '\t') fail(path, where + "empty or indented header line");
     if (t[0] == "comment") continue;
     if (t[0] == "obj_info") {
       // PCL reads num_cols / num_rows as the organisation of the vertices.
@@ -464,9 +466,13 @@ PlyHeader check_ply(const std::string& path, const std::string& s) {
     }
   }
 
+  // PCL follows range_grid's vertex indices without checking them.
+  const PlyElement* vertex_element = h.find("vertex");
+  const std::uint64_t vertices = vertex_element ? vertex_element->count : 0;
   if (h.format == "ascii") {
     Lines b(s, body);
     for (const auto& e : h.elements) {
+      const bool grid = e.name == "range_grid";
       for (std::uint64_t i = 0; i < e.count; ++i) {
         std::vector<std::string_view> t;
         do {
@@ -483,12 +489,16 @@ PlyHeader check_ply(const std::string& path, const std::string& s) {
               fail(path, e.name + " " + std::to_string(i) + ": bad list length for '" + p.name + "'");
             ++k;
           }
-          if (k + n > t.size())
+          if (k > t.size() || n > t.size() - k)
             fail(path, e.name + " " + std::to_string(i) + ": too few values on line " + std::to_string(b.number()));
+          if (grid && p.list && n > 1) fail(path, "range_grid " + std::to_string(i) + ": more than one vertex per cell");
           for (std::uint64_t j = 0; j < n; ++j, ++k) {
             double x = 0;
             if (!parse_number(t[k], x))
               fail(path, e.name + " " + std::to_string(i) + ": '" + std::string(t[k]) + "' is not a number");
+            if (grid && p.list && !(x >= 0 && x < static_cast<double>(vertices)))
+              fail(path, "range_grid " + std::to_string(i) + ": vertex index " + std::string(t[k]) + " is not below " +
+                             std::to_string(vertices));
           }
         }
         if (k != t.size())
@@ -531,6 +541,19 @@ PlyHeader check_ply(const std::string& path, const std::string& s) {
           for (int k = p.count_size - 1; k >= 0; --k) n = (n << 8) | b[k];  // little-endian value
           pos += static_cast<std::uint64_t>(p.count_size);
           if (n > (end - pos) / static_cast<std::uint64_t>(p.size)) truncated(i);
+          if (e.name == "range_grid") {
+            if (n > 1 || p.is_float) fail(path, "range_grid " + std::to_string(i) + ": expected at most one integer vertex index");
+            if (n == 1) {
+              unsigned char v[8] = {0};
+              std::memcpy(v, s.data() + pos, static_cast<std::size_t>(p.size));
+              if (swap) std::reverse(v, v + p.size);
+              std::uint64_t idx = 0;
+              for (int k = p.size - 1; k >= 0; --k) idx = (idx << 8) | v[k];
+              const bool negative = (v[p.size - 1] & 0x80) != 0;  // signed types: any index is >= 0 here
+              if (negative || idx >= vertices)
+                fail(path, "range_grid " + std::to_string(i) + ": vertex index is not below " + std::to_string(vertices));
+            }
+          }
           pos += n * static_cast<std::uint64_t>(p.size);
         }
       }
