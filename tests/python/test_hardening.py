@@ -500,3 +500,25 @@ def test_f15_plan_size_limit():
     planner = graspxfer.Planner(db, graspxfer.Robot.fanuc_lr_mate_200id_7l())
     with pytest.raises(ValueError, match="at most"):
         planner.plan(np.zeros((200001, 3)))
+
+
+def test_fuzz_finds_ply_indented_header_line_and_range_grid_overflow(tmp_path):
+    # found by the fuzz suite: PCL asserts on an indented header line; a list length of 2^64 - 1
+    # wrapped the ascii check's bound
+    io.write_cloud(tmp_path / "b.ply", box(5), binary=True)
+    data = (tmp_path / "b.ply").read_bytes().replace(b"\nproperty float y", b"\n property float y", 1)
+    (tmp_path / "i.ply").write_bytes(data)
+    expect_child_raises("", f"io.read_cloud({str(tmp_path / 'i.ply')!r})", "graspxfer.IOError")
+    pts = box(6)
+    pts[2] = np.nan
+    io.write_cloud_data(tmp_path / "g.ply", io.CloudData(pts, width=3, height=2), binary=False)
+    text = (tmp_path / "g.ply").read_bytes()
+    head, body = text.split(b"end_header\n")
+    lines = body.split(b"\n")
+    lines[5] = b"18446744073709551615 0"  # first range_grid cell
+    (tmp_path / "g2.ply").write_bytes(head + b"end_header\n" + b"\n".join(lines))
+    expect_child_raises("", f"io.read_cloud_data({str(tmp_path / 'g2.ply')!r})", "graspxfer.IOError")
+    lines[5] = b"1 4000"  # vertex index out of range
+    (tmp_path / "g3.ply").write_bytes(head + b"end_header\n" + b"\n".join(lines))
+    expect_child_raises("", f"io.read_cloud_data({str(tmp_path / 'g3.ply')!r})", "graspxfer.IOError")
+    assert io.read_cloud_data(tmp_path / "g.ply").points.shape == (5, 3)
