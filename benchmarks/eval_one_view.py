@@ -51,7 +51,7 @@ TEMPLATES = {
 
 def read_mesh(path: Path) -> demo_data.Mesh:
     m = gx.io.read_mesh(str(path), scale=1e-3 if path.name.endswith("_mm.ply") else 1.0)
-    return demo_data.Mesh(np.asarray(m.vertices, float), np.asarray(m.faces, np.int64))
+    return demo_data.Mesh(np.asarray(m.vertices, float), np.asarray(m.triangles, np.int64))
 
 
 def human_grasp(path: Path) -> Optional[np.ndarray]:
@@ -111,7 +111,7 @@ def camera(elevation_deg: float, azimuth: float, target: np.ndarray, distance: f
 
 
 def auto_grasps(mesh: demo_data.Mesh, rng: np.random.Generator, count: int = 6,
-                max_width: float = 0.08) -> List[np.ndarray]:
+                max_width: float = 0.085) -> List[np.ndarray]:
     """Antipodal top-down grasps across the part (mesh resting frame: z up), spread over it."""
     tri = mesh.vertices[mesh.faces]
     area = mesh.face_areas
@@ -125,7 +125,7 @@ def auto_grasps(mesh: demo_data.Mesh, rng: np.random.Generator, count: int = 6,
     side = np.abs(nrm[:, 2]) < 0.5  # side walls: the jaws close horizontally
     pts, nrm = pts[side], nrm[side]
     t, _ = demo_data.ray_cast(mesh, pts - 1e-4 * nrm, -nrm)
-    ok = np.isfinite(t) & (t > 0.003) & (t < max_width - 0.02)
+    ok = np.isfinite(t) & (t > 0.001) & (t < max_width - 0.012)
     cands = []
     for p, n, d in zip(pts[ok], nrm[ok], t[ok]):
         y = -n.copy()
@@ -137,7 +137,7 @@ def auto_grasps(mesh: demo_data.Mesh, rng: np.random.Generator, count: int = 6,
         T = np.eye(4)
         T[:3, :3] = np.column_stack([x, y, z])
         T[:3, 3] = centre
-        width = min(d + 0.02, max_width)
+        width = min(d + 0.012, max_width)
         chk = demo_data.check_antipodal(mesh, T, width)
         if chk.ok:
             cands.append((T, width, float(np.max(chk.normal_angles))))

@@ -54,7 +54,7 @@ every field optional and unknown keys rejected.)doc")
       .def_property(
           "rank_by", [](const PlannerConfig& c) { return std::string(to_string(c.rank_by)); },
           [](PlannerConfig& c, const std::string& s) { c.rank_by = parse_rank(s); },
-          "'isotropy' (eq. 20), 'epsilon' or 'antipodal'.")
+          "'antipodal' (default: best predictor of holding in physics), 'isotropy' (eq. 20) or 'epsilon'.")
       .def_readwrite("max_distortion", &PlannerConfig::max_distortion)
       .def_readwrite("table_plane", &PlannerConfig::table_plane, "(a, b, c, d) in the camera frame, or None.")
       .def_readwrite("plan_all_objects", &PlannerConfig::plan_all_objects)
@@ -81,6 +81,8 @@ every field optional and unknown keys rejected.)doc")
       .def_readonly("rejection", &CandidateGrasp::rejection)
       .def_readonly("grasp", &CandidateGrasp::grasp,
                     "The grasp the later stages use: the transferred one after the local pose refinement.")
+      .def_readonly("used_transferred_pose", &CandidateGrasp::used_transferred_pose,
+                    "No refined pose was executable; this grasp was planned at its transferred pose.")
       .def_readonly("pose_refinement", &CandidateGrasp::pose_refinement,
                     "The local pose search (offsets, robustness, the transferred pose's quality).");
 

@@ -323,6 +323,32 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
       }
       const CollisionScene& scene = complete ? *completed_scene : *observed_scene;
       plan.refinement = refine_orientation(grasps, scores, config_.T_base_camera, ik, &scene, config_.refinement);
+      // The local pose refinement never costs an executable grasp: when no refined pose is
+      // reachable without collision (a tilt or shift can bring a finger into the table or a
+      // neighbouring part), the transferred poses are searched too.
+      bool any_moved = false;
+      for (const auto& c : plan.candidates) any_moved = any_moved || c.pose_refinement.moved;
+      if (!plan.refinement.ok() && any_moved) {
+        std::vector<Grasp> as_transferred;
+        std::vector<double> transferred_scores;
+        for (const auto& c : plan.candidates) {
+          as_transferred.push_back(c.transferred.grasp);
+          const GraspQuality& q0 = c.pose_refinement.transferred_quality;
+          transferred_scores.push_back(c.transferred.distortion <= config_.max_distortion ? metric(q0, config_.rank_by)
+                                                                                           : -1.0);
+        }
+        RefinementResult r0 = refine_orientation(as_transferred, transferred_scores, config_.T_base_camera, ik, &scene,
+                                                 config_.refinement);
+        if (r0.ok()) {
+          CandidateGrasp& c = plan.candidates[static_cast<std::size_t>(r0.candidate)];
+          c.grasp = c.transferred.grasp;
+          c.quality = c.pose_refinement.transferred_quality;
+          c.rank_score = transferred_scores[static_cast<std::size_t>(r0.candidate)];
+          c.rejection.clear();
+          c.used_transferred_pose = true;
+          plan.refinement = std::move(r0);
+        }
+      }
       s_refine += since(t);
       if (!plan.refinement.ok()) {
         status = PlanStatus::NoFeasibleGrasp;
@@ -356,8 +382,11 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
       << plan.refinement.angle * 180.0 / M_PI << " deg about its axis" << (plan.refinement.flipped ? ", flipped" : "");
   if (plan.refinement.backoff > 0.0) msg << ", backed off " << plan.refinement.backoff * 1000.0 << " mm";
   {
-    const PoseRefinement& pr = plan.candidates[static_cast<std::size_t>(plan.chosen)].pose_refinement;
-    if (pr.moved)
+    const CandidateGrasp& cg = plan.candidates[static_cast<std::size_t>(plan.chosen)];
+    const PoseRefinement& pr = cg.pose_refinement;
+    if (cg.used_transferred_pose)
+      msg << ", at its transferred pose (no refined pose was executable)";
+    else if (pr.moved)
       msg << ", refined by (" << pr.closing_shift * 1000.0 << ", " << pr.approach_shift * 1000.0 << ") mm, "
           << pr.rotation * 180.0 / M_PI << " deg about the approach, " << pr.tilt * 180.0 / M_PI << " deg tilt";
   }
@@ -448,7 +477,8 @@ json plan_json(const GraspPlan& p) {
                        {"tilt_rad", c.pose_refinement.tilt},
                        {"robustness", c.pose_refinement.robustness},
                        {"transferred_robustness", c.pose_refinement.transferred_robustness},
-                       {"transferred_quality_status", to_string(c.pose_refinement.transferred_quality.status)}}},
+                       {"transferred_quality_status", to_string(c.pose_refinement.transferred_quality.status)},
+                       {"used_transferred_pose", c.used_transferred_pose}}},
                      {"width", c.transferred.grasp.width},
                      {"distortion", std::isfinite(c.transferred.distortion) ? json(c.transferred.distortion) : json(nullptr)},
                      {"quality_status", to_string(c.quality.status)},

@@ -80,7 +80,7 @@ TEST(PlannerConfig, JsonAndYamlRoundTrip) {
   PlannerConfig c = cell_config();
   c.quality.friction = 0.37;
   c.recognition.align.yaw_steps = 6;
-  c.rank_by = RankBy::Antipodal;
+  c.rank_by = RankBy::Epsilon;
   c.ik_seed = Eigen::VectorXd::Constant(6, 0.1);
   c.quality.ignore_approach_tilt = false;
   c.refinement.backoff_step = 0.0025;
@@ -93,7 +93,7 @@ TEST(PlannerConfig, JsonAndYamlRoundTrip) {
     EXPECT_EQ(d.to_json(), c.to_json()) << ext;
     EXPECT_DOUBLE_EQ(d.quality.friction, 0.37);
     EXPECT_EQ(d.recognition.align.yaw_steps, 6);
-    EXPECT_EQ(d.rank_by, RankBy::Antipodal);
+    EXPECT_EQ(d.rank_by, RankBy::Epsilon);
     EXPECT_FALSE(d.quality.ignore_approach_tilt);
     EXPECT_DOUBLE_EQ(d.refinement.backoff_step, 0.0025);
     EXPECT_DOUBLE_EQ(d.refinement.min_tip_reach, 0.003);

@@ -59,7 +59,11 @@ struct PlannerConfig {
   Eigen::Isometry3d T_flange_grasp = Eigen::Isometry3d(Eigen::Translation3d(0.0, 0.0, 0.15));
   /// Joint configuration IK prefers (nearest solution); empty = zero clamped into the limits.
   Eigen::VectorXd ik_seed;
-  RankBy rank_by = RankBy::Isotropy;            ///< metric ordering the candidates
+  /// Metric ordering the candidates. The antipodal score by default: it predicts which grasps
+  /// hold in physics best of the three (graspxfer.sim, benchmarks/sim_metric_study.py: ROC AUC
+  /// 0.731 against epsilon 0.676 and the paper's isotropy 0.643 on the demo grasps that reach the
+  /// close; 0.683 / 0.427 / 0.350 against ACRONYM's own labels on its mug).
+  RankBy rank_by = RankBy::Antipodal;
   /// Grasps whose warp Jacobian has s_max / s_min above this are distrusted (quality set negative).
   double max_distortion = 3.0;
   /// plan(): the supporting plane (a, b, c, d) in the camera frame, (a, b, c) away from the table,
@@ -109,6 +113,9 @@ struct CandidateGrasp {
   /// local pose search (pose_refinement.hpp), or the transferred one when that is off or found nothing.
   Grasp grasp;
   PoseRefinement pose_refinement;  ///< the local search: offsets, robustness, the transferred pose's quality
+  /// The orientation search found no refined pose executable and this one at its transferred pose
+  /// (`grasp` is then the transferred grasp, `quality` its evaluation).
+  bool used_transferred_pose = false;
   GraspQuality quality;          ///< of `grasp`: contacts, isotropy, epsilon, antipodal score, status
   double rank_score = -1.0;      ///< the metric of PlannerConfig::rank_by (-1 when rejected)
   std::string rejection;         ///< why it was rejected (quality or distortion); empty when valid

@@ -50,7 +50,7 @@ struct PoseRefinementOptions {
   int tilt_steps = 3;                  ///< grid values of the tilt (odd)
   int robust_steps = 2;                ///< margin (grid steps) at which a pose counts as fully robust along an axis
   double antipodal_weight = 0.25;      ///< weight of the antipodal score in the pose score
-  double displacement_weight = 0.05;   ///< weight of the distance from the transferred pose
+  double displacement_weight = 0.1;    ///< weight of the distance from the transferred pose
   /// Planner: a refined grasp's contacts must stay on the taught grasp's parts: the template point
   /// each contact corresponds to (through the completed model) lies within this of the taught
   /// contact on the template (template frame, m). 0 = no such check.
