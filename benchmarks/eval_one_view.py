@@ -25,7 +25,6 @@ installed) and prints the lift success per object.
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 import time
 from pathlib import Path
@@ -36,6 +35,9 @@ import numpy as np
 import graspxfer as gx
 from graspxfer import demo_data
 from graspxfer.demo import demo_config
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from eval_real_objects import human_grasp  # noqa: E402  (the workshop tools' GRASP_WRT_MESH)
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT / ".." / "shared" / "data" / "real" / "objects"
@@ -52,14 +54,6 @@ TEMPLATES = {
 def read_mesh(path: Path) -> demo_data.Mesh:
     m = gx.io.read_mesh(str(path), scale=1e-3 if path.name.endswith("_mm.ply") else 1.0)
     return demo_data.Mesh(np.asarray(m.vertices, float), np.asarray(m.triangles, np.int64))
-
-
-def human_grasp(path: Path) -> Optional[np.ndarray]:
-    yaml = path.with_name(path.name.replace("_mesh_mm.ply", "_inertia.yaml"))
-    if not yaml.exists():
-        return None
-    m = re.search(r"GRASP_WRT_MESH:\s*(\[\[.*?\]\])", yaml.read_text(), re.S)
-    return np.array(eval(m.group(1), {"__builtins__": {}}), float) if m else None
 
 
 def stable_pose(mesh: demo_data.Mesh) -> np.ndarray:

@@ -83,6 +83,17 @@ void bar(int n, const Eigen::Vector3d& size, const Eigen::Vector3d& c, std::uint
   }
 }
 
+// A top-down grasp (approach -z) closing across a bar along x (closing axis y), 6 cm open.
+Grasp across_bar() {
+  Grasp g;
+  g.name = "across";
+  g.width = 0.06;
+  g.pose.linear().col(1) = Eigen::Vector3d::UnitY();
+  g.pose.linear().col(2) = -Eigen::Vector3d::UnitZ();
+  g.pose.linear().col(0) = Eigen::Vector3d::UnitY().cross(-Eigen::Vector3d::UnitZ());
+  return g;
+}
+
 }  // namespace
 
 TEST(Visibility, SphereShowsItsNearHemisphere) {
@@ -267,12 +278,7 @@ TEST(PoseRefinement, MovesAGrasp8mmOffABarsAxisBackOntoIt) {
   Cloud p, n;
   bar(6000, Eigen::Vector3d(0.12, 0.03, 0.03), Eigen::Vector3d(0, 0, 0.015), 10, p, n);
   const GraspEvaluator ev(p, n);
-  Grasp g;
-  g.name = "across";
-  g.width = 0.06;
-  g.pose.linear().col(1) = Eigen::Vector3d::UnitY();
-  g.pose.linear().col(2) = -Eigen::Vector3d::UnitZ();
-  g.pose.linear().col(0) = Eigen::Vector3d::UnitY().cross(-Eigen::Vector3d::UnitZ());
+  Grasp g = across_bar();
   g.pose.translation() = Eigen::Vector3d(0.01, 0.0, 0.015 + 0.008);
   const PoseRefinement r = refine_grasp_pose(ev, g, PoseRefinementOptions{});
   ASSERT_TRUE(r.valid);
@@ -298,12 +304,7 @@ TEST(PoseRefinement, RespectsTheContactCheckAndItsOptions) {
   Cloud p, n;
   bar(4000, Eigen::Vector3d(0.12, 0.03, 0.03), Eigen::Vector3d(0, 0, 0.015), 11, p, n);
   const GraspEvaluator ev(p, n);
-  Grasp g;
-  g.name = "across";
-  g.width = 0.06;
-  g.pose.linear().col(1) = Eigen::Vector3d::UnitY();
-  g.pose.linear().col(2) = -Eigen::Vector3d::UnitZ();
-  g.pose.linear().col(0) = Eigen::Vector3d::UnitY().cross(-Eigen::Vector3d::UnitZ());
+  Grasp g = across_bar();
   g.pose.translation() = Eigen::Vector3d(0.0, 0.0, 0.015);
   const PoseRefinement none = refine_grasp_pose(ev, g, PoseRefinementOptions{}, [](const GraspQuality&) { return false; });
   EXPECT_FALSE(none.valid);
