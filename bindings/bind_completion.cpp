@@ -102,7 +102,7 @@ options : CompletionOptions, optional)doc");
   py::class_<PoseRefinementOptions>(m, "PoseRefinementOptions",
                                     "Bounds of the local search about a transferred grasp; keyword arguments set fields.")
       .def(keyword_init<PoseRefinementOptions>("PoseRefinementOptions"))
-      .def_readwrite("enabled", &PoseRefinementOptions::enabled, "Planner: refine every transferred grasp.")
+      .def_readwrite("enabled", &PoseRefinementOptions::enabled, "Planner: refine every transferred grasp (default False: in physics it lowered grasp success).")
       .def_readwrite("max_closing_shift", &PoseRefinementOptions::max_closing_shift, "+- shift along the closing axis, m.")
       .def_readwrite("max_approach_shift", &PoseRefinementOptions::max_approach_shift, "+- shift along the approach axis, m.")
       .def_readwrite("max_rotation", &PoseRefinementOptions::max_rotation, "+- rotation about the approach axis, rad.")

@@ -40,7 +40,7 @@ every field optional and unknown keys rejected.)doc")
       .def_readwrite("completion", &PlannerConfig::completion,
                      "Shape completion by the warped template (CompletionOptions; enabled by default).")
       .def_readwrite("pose_refinement", &PlannerConfig::pose_refinement,
-                     "Local search about each transferred pose (PoseRefinementOptions; enabled by default).")
+                     "Local search about each transferred pose (PoseRefinementOptions; off by default).")
       .def_readwrite("refinement", &PlannerConfig::refinement)
       .def_property(
           "T_base_camera", [](const PlannerConfig& c) -> Eigen::Matrix4d { return c.T_base_camera.matrix(); },

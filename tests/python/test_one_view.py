@@ -124,9 +124,11 @@ def test_planner_reports_completion_and_refinement(database, cup_template):
     T_ct = demo_data.default_T_camera_table()
     cloud, normals = view_of(cup_template, T_ct, rng)
     config = demo.demo_config(T_ct)
+    config.pose_refinement.enabled = True
     planner = gx.Planner(database, gx.Robot.fanuc_lr_mate_200id_7l(), config)
     plan = planner.plan(cloud, normals)
     assert plan.category == "cup"
+    assert any(c.pose_refinement.evaluations > 1 for c in plan.candidates)
     assert plan.completion.observed_count == len(cloud) and plan.completion.predicted_count > 0
     assert [s for s, _ in plan.timings][:4] == ["recognition", "transfer", "completion", "quality"]
     for c in plan.candidates:
@@ -150,7 +152,7 @@ def test_planner_reports_completion_and_refinement(database, cup_template):
 
 def test_options_round_trip_and_validate(tmp_path):
     c = gx.PlannerConfig()
-    assert c.completion.enabled and c.pose_refinement.enabled and c.recognition.visible_only
+    assert c.completion.enabled and c.recognition.visible_only and not c.pose_refinement.enabled
     c.completion.sensor_noise = 0.006
     c.pose_refinement.approach_steps = 9
     c.recognition.max_size_ratio = 3.0

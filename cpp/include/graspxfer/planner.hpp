@@ -48,7 +48,7 @@ struct PlannerConfig {
   /// by the warped template (completion.hpp; on by default), or the observed cloud alone.
   CompletionOptions completion;
   /// Local search about each transferred pose for the most robust grasp on the object model
-  /// (pose_refinement.hpp; on by default), contacts kept on the taught grasp's template parts.
+  /// (pose_refinement.hpp; off by default, see there), contacts kept on the taught grasp's parts.
   PoseRefinementOptions pose_refinement;
   RefinementOptions refinement;                 ///< eq. 21 orientation search (T_grasp_tcp is derived)
   IkOptions ik;                                 ///< IK solver settings

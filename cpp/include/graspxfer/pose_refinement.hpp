@@ -37,9 +37,13 @@ namespace graspxfer {
 
 /// Bounds and weights of refine_grasp_pose(). Lengths in metres, angles in radians.
 struct PoseRefinementOptions {
-  /// Planner: refine every transferred grasp (true, the default) or keep the transferred poses
-  /// (false: as before refinement existed). refine_grasp_pose() itself ignores it.
-  bool enabled = true;
+  /// Planner: refine every transferred grasp, or keep the transferred poses (false, the default:
+  /// as before refinement existed). refine_grasp_pose() itself ignores it. Off by default because
+  /// physics says so: on the full-view demo (seed 0, graspxfer.sim) the chosen grasps held 114/120
+  /// without it and 107/120 with it; its objective is the quality model's robustness, which does
+  /// not predict holding well enough. On one-view clouds it raises the executable rate (demo
+  /// partial view, seed 0, with completion: 98.3 %).
+  bool enabled = false;
   double max_closing_shift = 0.004;    ///< +- dy, along the closing axis
   double max_approach_shift = 0.009;   ///< +- dz, along the approach axis
   double max_rotation = 0.2618;        ///< +- rotation about the approach axis (15 deg)
