@@ -37,10 +37,8 @@ from graspxfer import demo_data
 from graspxfer.demo import demo_config
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from eval_real_objects import human_grasp  # noqa: E402  (the workshop tools' GRASP_WRT_MESH)
+from eval_real_objects import REAL, human_grasp  # noqa: E402  (the real objects; GRASP_WRT_MESH)
 
-ROOT = Path(__file__).resolve().parents[1]
-REAL = ROOT / ".." / "shared" / "data" / "real" / "objects"
 
 #: category -> the template mesh (the issue's template objects).
 TEMPLATES = {

@@ -11,7 +11,7 @@ import pytest
 import graspxfer
 from graspxfer import demo_data
 
-sim = pytest.importorskip("graspxfer.sim")
+sim = pytest.importorskip("graspxfer.sim", reason="graspxfer.sim (the [sim] extra) could not be imported")
 pytest.importorskip("mujoco", reason="graspxfer.sim needs mujoco: pip install 'graspxfer[sim]'")
 
 
