@@ -102,6 +102,36 @@ def test_decomposition_is_cached(tmp_path, monkeypatch):
     assert sim.mesh_hash(BOX.vertices, BOX.faces) != sim.mesh_hash(cup.vertices, cup.faces)
 
 
+def _inside_any(parts, point) -> bool:
+    from scipy.spatial import ConvexHull
+
+    for part in parts:
+        eq = ConvexHull(part).equations
+        if np.all(eq[:, :3] @ point + eq[:, 3] <= 1e-9):
+            return True
+    return False
+
+
+def test_grid_pieces_merge_without_filling_the_cavity():
+    """Merging neighbouring grid cubes gives several times fewer pieces on a cup, keeps its volume
+    within a few percent and leaves the inside of the cup empty."""
+    from scipy.spatial import ConvexHull
+
+    cup = demo_data.make_object("cup", 1).mesh
+    cut = sim.decompose(cup.vertices, cup.faces, sim.DecompositionOptions(method="grid", merge_tolerance=0.0), cache=False)
+    merged = sim.decompose(cup.vertices, cup.faces, sim.DecompositionOptions(method="grid"), cache=False)
+    assert len(merged.parts) * 3 <= len(cut.parts), (len(merged.parts), len(cut.parts))
+    volume = lambda parts: sum(ConvexHull(p).volume for p in parts)  # noqa: E731
+    assert volume(merged.parts) <= 1.06 * volume(cut.parts)
+    # The cup's opening faces +z: a point on its axis, half-way up, is in the cavity.
+    lo, hi = cup.vertices.min(axis=0), cup.vertices.max(axis=0)
+    body = cup.vertices[cup.vertices[:, 2] > lo[2] + 0.3 * (hi[2] - lo[2])]
+    axis_xy = 0.5 * (body[:, :2].min(axis=0) + body[:, :2].max(axis=0))
+    inside = np.r_[axis_xy, lo[2] + 0.6 * (hi[2] - lo[2])]
+    assert not _inside_any(cut.parts, inside)
+    assert not _inside_any(merged.parts, inside)
+
+
 def test_convex_mesh_is_its_own_hull(tmp_path):
     d = sim.decompose(BOX.vertices, BOX.faces, cache=False)
     assert d.methods == ["convex"] and len(d.parts) == 1 and d.path is None

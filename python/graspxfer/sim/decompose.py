@@ -18,7 +18,10 @@ Methods (``method=``):
 - ``"grid"``: every concave component cut by a grid of ``grid_cell`` cubes: each piece is the hull of the
   surface samples inside a cube (grown by a small overlap) together with the same samples moved
   ``grid_inset`` inwards along the surface normal, so no piece is flat. Fast, deterministic and with
-  no dependency; its error is the sagitta of a concave surface over one cell.
+  no dependency; its error is the sagitta of a concave surface over one cell. Neighbouring cubes
+  are then merged greedily, cheapest first, while the hull of the two together exceeds their summed
+  volumes by at most ``merge_tolerance`` of it (flat plates and straight walls become a few long
+  pieces; a curved wall keeps its cells): fewer pieces, fewer contacts, a faster step.
 - ``"hull"``: the convex hull of each component (fast; fills cavities and handles).
 
 Cache folder: ``cache_dir`` when given, else the ``GRASPXFER_CACHE_DIR`` environment variable, else
@@ -38,7 +41,7 @@ import numpy as np
 __all__ = ["Decomposition", "DecompositionOptions", "cache_dir", "decompose", "mesh_hash"]
 
 #: Bumped when the pieces a method produces change, so stale cache entries are not read back.
-_CACHE_VERSION = 1
+_CACHE_VERSION = 2
 
 
 @dataclass
@@ -51,6 +54,7 @@ class DecompositionOptions:
     coacd_max_hulls: int = 16       #: most pieces per component from CoACD
     grid_cell: float = 0.015        #: m, cube edge of the grid method
     grid_inset: float = 0.0015      #: m, inward offset of the grid method's second layer of samples
+    merge_tolerance: float = 0.05   #: grid: merge two neighbouring pieces while hull(A u B) <= (1 + this) (vol A + vol B); 0: never
     seed: int = 0                   #: CoACD's and the grid sampler's seed
 
     def validate(self) -> None:
@@ -60,6 +64,8 @@ class DecompositionOptions:
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"decomposition.{name}: expected a finite number > 0, got {v!r}")
+        if not (np.isfinite(self.merge_tolerance) and self.merge_tolerance >= 0):
+            raise ValueError(f"decomposition.merge_tolerance: expected a finite number >= 0, got {self.merge_tolerance!r}")
         if self.coacd_max_hulls < 1:
             raise ValueError(f"decomposition.coacd_max_hulls: expected a count >= 1, got {self.coacd_max_hulls!r}")
 
@@ -190,7 +196,67 @@ def _grid_pieces(v: np.ndarray, f: np.ndarray, opts: DecompositionOptions) -> li
             continue
         if h.volume > 1e-10:  # slivers under 0.1 mm^3 add nothing
             pieces.append(np.ascontiguousarray(p[np.sort(h.vertices)]))
-    return pieces
+    return _merge_pieces(pieces, opts.merge_tolerance, 0.5 * grown * cell)
+
+
+def _merge_pieces(pieces: list[np.ndarray], tolerance: float, gap: float) -> list[np.ndarray]:
+    """Greedy merging of neighbouring convex pieces (bounding boxes within `gap`): the pair whose
+    joint hull adds the least volume relative to the two first, while that excess is at most
+    `tolerance` of their summed volume. Deterministic (ties broken by piece index)."""
+    import heapq
+
+    from scipy.spatial import ConvexHull
+
+    if tolerance <= 0 or len(pieces) < 2:
+        return pieces
+
+    def hull(p):
+        try:
+            h = ConvexHull(p)
+        except Exception:
+            return None, 0.0
+        return np.ascontiguousarray(p[np.sort(h.vertices)]), float(h.volume)
+
+    pts = list(pieces)
+    vol = [hull(p)[1] for p in pts]
+    lo = [p.min(axis=0) for p in pts]
+    hi = [p.max(axis=0) for p in pts]
+    alive = [True] * len(pts)
+
+    def near(a, b):
+        return bool(np.all(lo[a] <= hi[b] + gap) and np.all(lo[b] <= hi[a] + gap))
+
+    heap = []
+
+    def push(a, b):
+        merged, v = hull(np.vstack([pts[a], pts[b]]))
+        base = vol[a] + vol[b]
+        if merged is None or base <= 0:
+            return
+        excess = (v - base) / base
+        if excess <= tolerance:
+            heapq.heappush(heap, (excess, min(a, b), max(a, b)))
+
+    for a in range(len(pts)):
+        for b in range(a + 1, len(pts)):
+            if near(a, b):
+                push(a, b)
+    while heap:
+        _, a, b = heapq.heappop(heap)
+        if not (alive[a] and alive[b]):
+            continue
+        merged, v = hull(np.vstack([pts[a], pts[b]]))
+        alive[a] = alive[b] = False
+        pts.append(merged)
+        vol.append(v)
+        lo.append(merged.min(axis=0))
+        hi.append(merged.max(axis=0))
+        alive.append(True)
+        k = len(pts) - 1
+        for c in range(k):
+            if alive[c] and near(c, k):
+                push(c, k)
+    return [p for p, ok in zip(pts, alive) if ok]
 
 
 def _hull_vertices(points: np.ndarray) -> np.ndarray:
