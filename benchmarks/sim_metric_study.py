@@ -7,6 +7,14 @@
    candidates the quality stage rejects score -1 for every metric (the planner never picks them).
    Also the AUC among the grasps that reached the closing phase (outcome not "collision"), which
    isolates "does it hold" from "can it be approached".
+   Each candidate is executed the way the planner would execute it were it ranked first: at the
+   least-deviation orientation about its grasp axis (eq. 21) that the planner's own gripper
+   collision check (table + object model) finds free, drawn back along the approach as the
+   planner does; a candidate with no such orientation at its transferred pose. (`--as-transferred`
+   simulates every candidate at its transferred pose instead: the fingertips of top-down grasps on
+   flat parts then go into the table, which the planner never does.) The proposed
+   "antipodal, executable" is the planner's decision rule as a score: the antipodal score of a
+   candidate whose orientation search finds a collision-free pose, -1 otherwise.
 2. ACRONYM mug (../shared/data/real/grasps/acronym_mug): its 2000 labelled Panda grasps executed in
    graspxfer.sim without a table (the object floats until grasped, as in ACRONYM's own simulation),
    the Panda placed at the grasp (no approach), its mass and friction from the file: agreement with
@@ -34,9 +42,19 @@ from graspxfer import Planner, Robot, demo, demo_data, quality, sim  # noqa: E40
 from graspxfer.sim import plans  # noqa: E402
 
 
-def metrics_of(q, ok: bool) -> dict[str, float]:
+def metrics_of(q, ok: bool, executable: bool = True) -> dict[str, float]:
     iso, eps, anti = (float(q.isotropy), float(q.epsilon), float(q.antipodal_score)) if ok else (-1.0, -1.0, -1.0)
-    return {"isotropy": iso, "epsilon": eps, "antipodal": anti}
+    return {"isotropy": iso, "epsilon": eps, "antipodal": anti, "executable": 1.0 if executable else 0.0}
+
+
+def executed_pose(candidate, config, scene):
+    """The pose the planner would execute `candidate` at (camera frame), ignoring reachability
+    (the simulated cell has no arm): the least-deviation collision-free orientation, backed off as
+    the planner does; None when every orientation collides."""
+    opts = config.refinement
+    opts.T_grasp_tcp = np.linalg.inv(config.T_flange_grasp)
+    r = graspxfer.refine_orientation([candidate.grasp], [1.0], config.T_base_camera, lambda T: np.zeros(6), scene, opts)
+    return np.asarray(r.grasp.pose) if r.ok else None
 
 
 def combos(m: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -48,6 +66,9 @@ def combos(m: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     # Geometric mean of antipodal and isotropy: penalises grasps that are good by one measure only.
     out["sqrt(antipodal*isotropy)"] = np.where(rej, -1.0, np.sqrt(np.clip(m["antipodal"], 0, None) * np.clip(m["isotropy"], 0, None)))
     out["accepted (status ok)"] = np.where(rej, 0.0, 1.0)
+    # The planner's decision rule: quality-accepted, then a collision-free orientation, best antipodal first.
+    out["antipodal, executable"] = np.where(m["executable"] > 0, m["antipodal"], -1.0)
+    del out["executable"]
     return out
 
 
@@ -60,7 +81,7 @@ def auc_table(title: str, scores: dict[str, np.ndarray], label: np.ndarray, subs
     print(f"  {'(grasps, held)':<26}" + "".join(f"{f'{s.sum()}, {label[s].mean():.0%}':>22}" for s in subsets.values()))
 
 
-def demo_study(per_category: int, views: list[str]) -> None:
+def demo_study(per_category: int, views: list[str], as_transferred: bool = False) -> None:
     rows, walls, chosen_rows = [], [], []
     t0 = time.perf_counter()
     for view in views:
@@ -77,18 +98,28 @@ def demo_study(per_category: int, views: list[str]) -> None:
             # The demo's measure (graspxfer demo --physics): the refined, chosen grasp.
             chosen_rows.append((view, obj.category, plans.simulate_plan(obj.mesh, obj.T_camera_object, d.T_camera_table,
                                                                         plan, simulator=simulator)))
-            for i, r in plans.simulate_candidates(obj.mesh, obj.T_camera_object, d.T_camera_table, plan,
-                                                  simulator=simulator):
-                c = plan.candidates[i]
+            model = np.asarray(plan.completion.points) if len(plan.completion.points) else np.asarray(obj.cloud)
+            copt = config.collision
+            copt.table_plane = config.table_plane
+            scene = graspxfer.CollisionScene(model, config.gripper, copt)
+            T_wo = plans.world_from_camera(d.T_camera_table, obj.T_camera_object)
+            for i, c in enumerate(plan.candidates):
+                w = float(c.grasp.width)
+                if not (np.isfinite(w) and w > 0):
+                    continue
+                pose = None if as_transferred else executed_pose(c, config, scene)
+                executable = as_transferred or pose is not None
+                T = pose if pose is not None else np.asarray(c.grasp.pose)
+                r = simulator.run(T_wo, plans.world_from_camera(d.T_camera_table, T), w)
                 ok = c.rank_score >= 0
                 rows.append(dict(view=view, category=obj.category, obj=obj.name, chosen=i == plan.chosen, outcome=r.outcome,
-                                 held=r.success, **metrics_of(c.quality, ok)))
+                                 held=r.success, **metrics_of(c.quality, ok, executable)))
                 if r.sim_time > 1.0:  # ran the script (a table collision is found before any physics)
-                    walls.append(r.wall_time)
+                    walls.append((r.wall_time, r.cpu_time))
         print(f"  {view}: {sum(r['view'] == view for r in rows)} candidates simulated "
               f"({time.perf_counter() - t0:.0f} s so far)", flush=True)
     label = np.array([r["held"] for r in rows], bool)
-    m = combos({k: np.array([r[k] for r in rows], float) for k in ("isotropy", "epsilon", "antipodal")})
+    m = combos({k: np.array([r[k] for r in rows], float) for k in ("isotropy", "epsilon", "antipodal", "executable")})
     view = np.array([r["view"] for r in rows])
     reached = np.array([r["outcome"] != "collision" for r in rows])
     subsets = {"all": np.ones(len(rows), bool), "reached closing": reached}
@@ -116,8 +147,10 @@ def demo_study(per_category: int, views: list[str]) -> None:
     for k, v in m.items():
         top = [int(np.flatnonzero(obj_id == o)[np.argmax(v[obj_id == o])]) for o in np.unique(obj_id)]
         print(f"  top-1 by {k:<26}: {label[top].mean():.1%} held over {len(top)} objects")
-    print(f"  wall time per simulated grasp (those that ran past the approach check, {len(walls)}): median "
-          f"{np.median(walls):.3f} s, p90 {np.percentile(walls, 90):.3f} s, max {np.max(walls):.3f} s (one core)")
+    wall, cpu = np.array(walls).reshape(-1, 2).T
+    print(f"  per simulated grasp (those that ran past the approach check, {len(walls)}): CPU time median "
+          f"{np.median(cpu):.3f} s, p90 {np.percentile(cpu, 90):.3f} s, max {np.max(cpu):.3f} s; wall time median "
+          f"{np.median(wall):.3f} s, p90 {np.percentile(wall, 90):.3f} s (one thread; wall > CPU on a loaded machine)")
 
 
 def kappa(a: np.ndarray, b: np.ndarray) -> float:
@@ -160,7 +193,7 @@ def acronym_study(n: int) -> None:
     for k in idx:
         r = simulator.run(np.eye(4), T[k] @ T_ACRONYM_OURS, PANDA_OPENING)
         res.append(r)
-        walls.append(r.wall_time)
+        walls.append(r.cpu_time)
     ours = np.array([r.success for r in res])
     lab = held[idx]
     print(f"  graspxfer.sim held {ours.mean():.1%}; agreement with ACRONYM: accuracy {(ours == lab).mean():.3f}, "
@@ -172,11 +205,11 @@ def acronym_study(n: int) -> None:
     cloud, normals = sample_surface(verts, faces, 10000, 0)
     ev = quality.GraspEvaluator(cloud, normals, quality.QualityOptions(max_opening=PANDA_OPENING))
     q = ev.evaluate([graspxfer.Grasp(T[k] @ T_ACRONYM_OURS, PANDA_OPENING, name=str(k)) for k in idx])
-    m = combos({k: np.array([metrics_of(x, x.ok)[k] for x in q]) for k in ("isotropy", "epsilon", "antipodal")})
+    m = combos({k: np.array([metrics_of(x, x.ok)[k] for x in q]) for k in ("isotropy", "epsilon", "antipodal", "executable")})
     all_ = np.ones(len(idx), bool)
     auc_table("ACRONYM mug, metrics against graspxfer.sim's outcome", m, ours, {"all": all_})
     auc_table("ACRONYM mug, metrics against ACRONYM's labels", m, lab, {"all": all_})
-    print(f"  wall time per simulated grasp: median {np.median(walls):.3f} s, p90 {np.percentile(walls, 90):.3f} s")
+    print(f"  CPU time per simulated grasp: median {np.median(walls):.3f} s, p90 {np.percentile(walls, 90):.3f} s")
 
 
 def main() -> int:
@@ -184,12 +217,14 @@ def main() -> int:
     ap.add_argument("--per-category", type=int, default=20, help="demo objects per category and view")
     ap.add_argument("--views", default="full,partial")
     ap.add_argument("--acronym", type=int, default=2000, help="ACRONYM grasps to simulate (0: skip)")
+    ap.add_argument("--as-transferred", action="store_true",
+                    help="simulate each candidate at its transferred pose (no orientation search, no backoff)")
     args = ap.parse_args()
     if not sim.available():
         print("skipped: graspxfer.sim needs mujoco (pip install 'graspxfer[sim]')")
         return 0
     if args.per_category > 0:
-        demo_study(args.per_category, [v for v in args.views.split(",") if v])
+        demo_study(args.per_category, [v for v in args.views.split(",") if v], args.as_transferred)
     if args.acronym > 0:
         acronym_study(args.acronym)
     return 0

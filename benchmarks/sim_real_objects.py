@@ -85,7 +85,7 @@ def main() -> int:
             r = plans.simulate_plan(mesh, T_ct @ T_tm, T_ct, plan, simulator=simulator)
             outcomes["no grasp" if r is None else r.outcome] += 1
             if r is not None:
-                walls.append(r.wall_time)
+                walls.append(r.cpu_time)
         held = outcomes.get("success", 0)
         total += args.yaws
         held_total += held
@@ -96,7 +96,7 @@ def main() -> int:
     print(f"\ngrasp success in physics on the real meshes ({args.view} view): {held_total}/{total} "
           f"= {100.0 * held_total / max(1, total):.1f}%")
     if walls:
-        print(f"wall time per simulated grasp: median {np.median(walls):.3f} s, max {np.max(walls):.3f} s")
+        print(f"CPU time per simulated grasp (one thread): median {np.median(walls):.3f} s, p90 {np.percentile(walls, 90):.3f} s, max {np.max(walls):.3f} s")
     return 0
 
 

@@ -294,8 +294,10 @@ def _print_physics_summary(demo, res) -> None:
     print("\nGrasp execution in physics (graspxfer.sim; paper, real robot: 18.8/20)")
     _print_table(*demo.physics_table(res))
     secs = [r.physics_seconds for r in res.objects if r.physics_seconds > 0]
+    cpu = [r.physics_cpu_seconds for r in res.objects if r.physics_seconds > 0] or [0.0]
     print(f"\ngrasp success {100 * res.physics_rate:.1f}% = {20 * res.physics_rate:.1f}/20 (paper 18.8/20); "
-          f"wall time per simulated grasp: median {float(np.median(secs)) if secs else 0.0:.2f} s")
+          f"per simulated grasp: CPU time median {float(np.median(cpu)):.2f} s, p90 {float(np.percentile(cpu, 90)):.2f} s; "
+          f"wall time median {float(np.median(secs)) if secs else 0.0:.2f} s")
 
 
 def _eval_simulator(args, path: Path, planner):

@@ -56,6 +56,7 @@ class ObjectResult:
     timings: dict[str, float] = field(default_factory=dict)
     physics: Optional[str] = None  # with physics=True: the simulated outcome of the chosen grasp ("no grasp" when none)
     physics_seconds: float = 0.0   # wall time of that simulation (model building excluded)
+    physics_cpu_seconds: float = 0.0  # CPU time of that simulation (one thread: its cost on a free core)
     physics_message: str = ""      # why, in words
 
 
@@ -107,6 +108,7 @@ def run_demo(n_per_category: int = 20, seed: int = 0, view: str = "full", report
             outcome = _simulate(obj, demo.T_camera_table, plan, config.gripper, sim_options)
             results[-1].physics = "no grasp" if outcome is None else outcome.outcome
             results[-1].physics_seconds = 0.0 if outcome is None else outcome.wall_time
+            results[-1].physics_cpu_seconds = 0.0 if outcome is None else outcome.cpu_time
             results[-1].physics_message = plan.message if outcome is None else outcome.message
         confusion[index[obj.category], index.get(plan.category, len(cats))] += 1
         if example is None and plan.ok() and obj.category == "cup":

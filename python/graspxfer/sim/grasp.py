@@ -103,6 +103,7 @@ class SimResult:
     mass: float               #: kg
     sim_time: float           #: s of simulated time
     wall_time: float          #: s of wall time (building the model excluded)
+    cpu_time: float = 0.0     #: s of this process's CPU time over the same span (one thread: the cost on a free core)
     phases: dict = field(default_factory=dict)  #: per phase: object height and slip at its end
 
     def to_dict(self) -> dict[str, Any]:
@@ -353,7 +354,7 @@ class Simulator:
             raise ValueError(f"width: expected a finite number > 0, got {width!r}")
         o, m, d, c = self.options, self.model, self.data, self.cell
         mj = self.mujoco
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         mj.mj_resetData(m, d)
         opening = float(self.gripper.opening(width))
         half = 0.5 * opening
@@ -383,7 +384,8 @@ class Simulator:
             vals = dict(lift_height=0.0, slip=float("nan"), slip_lift=float("nan"), opening=float("nan"), push=0.0)
             vals.update(kw)
             return SimResult(outcome == "success", outcome, message, mass=c.mass, sim_time=float(d.time),
-                             wall_time=time.perf_counter() - t0, phases=phases, **{k: float(v) for k, v in vals.items()})
+                             wall_time=time.perf_counter() - t0,
+                             cpu_time=time.process_time() - c0, phases=phases, **{k: float(v) for k, v in vals.items()})
 
         def mark(name: str) -> None:
             phases[name] = {"time": float(d.time), "object_z": float(self._object_pose()[2, 3])}
