@@ -10,7 +10,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ -f .venv/bin/activate ]; then . .venv/bin/activate; fi
 build=build/asan
-flags="-O1 -g1 -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined"
+# EIGEN_MALLOC_ALREADY_ALIGNED=1: Eigen turns its glibc-malloc shortcut off under ASan and pads
+# allocations by hand instead; PCL's prebuilt libraries (no ASan) use plain malloc/free on the same
+# inline functions, and the mix frees a padded pointer ("attempting free on address which was not
+# malloc()-ed" in RANSAC). ASan's malloc is 16-byte aligned like glibc's, so the shortcut is right.
+flags="-O1 -g1 -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined -DEIGEN_MALLOC_ALREADY_ALIGNED=1"
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="$flags" -DCMAKE_C_FLAGS="$flags" \
   -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" \
   -DGRASPXFER_BUILD_TESTS=ON -DGRASPXFER_BUILD_PYTHON=ON -DGRASPXFER_INPLACE_EXTENSION=OFF -Wno-dev >/dev/null

@@ -24,8 +24,10 @@ inline double exp_nonpositive(double x) {
   p = p * r + 0.5;
   p = p * r + 1.0;
   p = p * r + 1.0;
-  const std::int64_t tb = __builtin_bit_cast(std::int64_t, t);
-  const std::int64_t pb = __builtin_bit_cast(std::int64_t, p) + ((tb - 0x4338000000000000LL) << 52);
+  // 2^n added to the exponent field, in unsigned arithmetic (a left shift of a negative signed
+  // value is undefined in C++17; the two's-complement bits are the same).
+  const std::uint64_t tb = __builtin_bit_cast(std::uint64_t, t);
+  const std::uint64_t pb = __builtin_bit_cast(std::uint64_t, p) + ((tb - 0x4338000000000000ULL) << 52);
   const double out = __builtin_bit_cast(double, pb);
   return x > -708.0 ? out : 0.0;
 }
