@@ -4,6 +4,8 @@
 #include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
 
+#include "config_tree.hpp"
+
 #include <sys/stat.h>
 
 #include <algorithm>
@@ -669,7 +671,11 @@ PlannerConfig PlannerConfig::from_json(const std::string& text, const std::strin
   return from_tree(parse_json_text(text, source), source);
 }
 
-PlannerConfig PlannerConfig::load(const std::string& path) {
+namespace detail {
+// A JSON or YAML file (by extension) as a JSON tree, with the limits of config files (size,
+// nesting, alias expansion, duplicate keys, UTF-8). A null YAML document is an empty object.
+// Throws ConfigError("<path>: ...").
+nlohmann::json read_config_tree(const std::string& path) {
   const bool yaml = is_yaml(path);
   struct stat st{};
   if (::stat(path.c_str(), &st) != 0) throw ConfigError(path + ": no such config file");
@@ -683,18 +689,20 @@ PlannerConfig PlannerConfig::load(const std::string& path) {
     if (text.size() > kMaxConfigBytes) throw ConfigError(path + ": config file is larger than 16 MiB");
   }
   if (in.bad()) throw ConfigError(path + ": cannot read the config file");
-  if (!yaml) return from_json(text, path);
+  if (!yaml) return parse_json_text(text, path);
   check_yaml_nesting(text, path);
-  YAML::Node root;
-  json tree;
   try {
-    root = YAML::Load(text);
-    if (root.IsNull()) return from_tree(json::object(), path);
-    tree = yaml_to_json(root, path);
+    const YAML::Node root = YAML::Load(text);
+    if (root.IsNull()) return json::object();
+    return yaml_to_json(root, path);
   } catch (const YAML::Exception& e) {
     throw ConfigError(path + ": not valid YAML (" + e.what() + ")");
   }
-  return from_tree(tree, path);
+}
+}  // namespace detail
+
+PlannerConfig PlannerConfig::load(const std::string& path) {
+  return from_tree(detail::read_config_tree(path), path);
 }
 
 void PlannerConfig::save(const std::string& path) const {
