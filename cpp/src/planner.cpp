@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -459,9 +460,20 @@ json plan_json(const GraspPlan& p) {
                       {"rigid_dissimilarity", s.rigid_dissimilarity}, {"score", s.score},
                       {"normalized_score", s.normalized_score}, {"shape_distance", s.shape_distance},
                       {"intrinsic_score", s.intrinsic_score}, {"ranking", s.ranking}, {"seconds", s.seconds}});
+  // One meaning per name: a template's normalized_score is its own; what "known" is decided on
+  // (the lowest over all templates, the intrinsic score included) is the known_score.
+  const double chosen_normalized =
+      p.recognition.template_index >= 0 &&
+              static_cast<std::size_t>(p.recognition.template_index) < p.recognition.scores.size()
+          ? p.recognition.scores[static_cast<std::size_t>(p.recognition.template_index)].normalized_score
+          : std::numeric_limits<double>::quiet_NaN();
   j["recognition"] = {{"known", p.recognition.known},
+                      {"category", p.recognition.category},
                       {"nearest_category", p.recognition.nearest_category},
-                      {"normalized_score", p.recognition.normalized_score},
+                      {"template_index", p.recognition.template_index},
+                      {"template_normalized_score", std::isfinite(chosen_normalized) ? json(chosen_normalized) : json(nullptr)},
+                      {"known_score", p.recognition.normalized_score},
+                      {"reason", p.recognition.reason},
                       {"scores", scores}};
   json cands = json::array();
   for (const auto& c : p.candidates)
@@ -479,7 +491,7 @@ json plan_json(const GraspPlan& p) {
                        {"transferred_robustness", c.pose_refinement.transferred_robustness},
                        {"transferred_quality_status", to_string(c.pose_refinement.transferred_quality.status)},
                        {"used_transferred_pose", c.used_transferred_pose}}},
-                     {"width", c.transferred.grasp.width},
+                     {"width_m", c.transferred.grasp.width},
                      {"distortion", std::isfinite(c.transferred.distortion) ? json(c.transferred.distortion) : json(nullptr)},
                      {"quality_status", to_string(c.quality.status)},
                      {"isotropy", c.quality.isotropy},
@@ -499,14 +511,14 @@ json plan_json(const GraspPlan& p) {
     for (Eigen::Index i = 0; i < p.joints.size(); ++i) joints.push_back(p.joints[i]);
     j["chosen"] = {{"index", p.chosen},
                    {"name", p.grasp.name},
-                   {"width", p.grasp.width},
+                   {"width_m", p.grasp.width},
                    {"T_camera_grasp", pose_json(p.T_camera_grasp)},
                    {"T_base_grasp", pose_json(p.T_base_grasp)},
                    {"T_base_flange", pose_json(p.T_base_flange)},
-                   {"joints", joints},
-                   {"rotation_about_axis", p.refinement.angle},
+                   {"joints_rad", joints},
+                   {"rotation_about_axis_rad", p.refinement.angle},
                    {"flipped", p.refinement.flipped},
-                   {"backoff", p.refinement.backoff}};
+                   {"backoff_m", p.refinement.backoff}};
   } else {
     j["chosen"] = nullptr;
   }
@@ -517,7 +529,8 @@ json plan_json(const GraspPlan& p) {
   j["refinement"] = {{"status", to_string(p.refinement.status)}, {"message", p.refinement.message}, {"candidates", reasons}};
   json timings = json::object();
   for (const auto& [k, v] : p.timings) timings[k] = v;
-  j["timings"] = timings;
+  j["timings_s"] = timings;
+  j["schema"] = "graspxfer.plan/2";
   return j;
 }
 }  // namespace
@@ -534,7 +547,7 @@ std::string to_json(const ScenePlan& plan) {
     json o = plan_json(plan.objects[i]);
     if (i < plan.segmentation.objects.size()) {
       const auto& s = plan.segmentation.objects[i];
-      o["centroid_camera"] = {s.centroid.x(), s.centroid.y(), s.centroid.z()};
+      o["centroid_camera_m"] = {s.centroid.x(), s.centroid.y(), s.centroid.z()};
       o["scene_points"] = s.indices.size();
     }
     objs.push_back(o);
@@ -542,7 +555,8 @@ std::string to_json(const ScenePlan& plan) {
   j["objects"] = objs;
   json timings = json::object();
   for (const auto& [k, v] : plan.timings) timings[k] = v;
-  j["timings"] = timings;
+  j["timings_s"] = timings;
+  j["schema"] = "graspxfer.scene_plan/2";
   return j.dump(2);
 }
 

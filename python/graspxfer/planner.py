@@ -9,7 +9,8 @@ from typing import Any
 
 from ._core import CandidateGrasp, GraspPlan, Planner, PlannerConfig, ScenePlan
 
-__all__ = ["CandidateGrasp", "GraspPlan", "Planner", "PlannerConfig", "ScenePlan", "config_to_dict", "config_from_dict"]
+__all__ = ["CandidateGrasp", "GraspPlan", "Planner", "PlannerConfig", "ScenePlan", "config_to_dict", "config_from_dict",
+           "config_yaml", "field_doc"]
 
 
 def config_to_dict(config: PlannerConfig) -> dict[str, Any]:
@@ -20,3 +21,48 @@ def config_to_dict(config: PlannerConfig) -> dict[str, Any]:
 def config_from_dict(data: dict[str, Any]) -> PlannerConfig:
     """A PlannerConfig from plain data; missing fields keep their defaults, unknown ones raise."""
     return PlannerConfig.from_json(json.dumps(data), "<dict>")
+
+
+# A few file keys differ from the C++ field names (a C++ keyword, a clearer file name).
+_KEY_ALIASES = {"lambda": ("lam", "lambda_", "lambda")}
+
+
+def field_doc(struct: str, key: str) -> str:
+    """The header comment of field `key` of C++ struct `struct` ("" when it has none)."""
+    from ._option_docs import DOCS
+
+    fields = DOCS.get(struct, {})
+    for name in _KEY_ALIASES.get(key, (key,)):
+        if name in fields:
+            return fields[name]
+    return ""
+
+
+def config_yaml(config: "PlannerConfig | None" = None, header: str = "") -> str:
+    """Every field of a config as YAML, each with its documentation (the C++ header comment) as
+    a comment above it; PlannerConfig.load reads it back unchanged. examples/cell.yaml is one."""
+    import textwrap
+
+    from ._option_docs import NESTED
+
+    tree = config_to_dict(config if config is not None else PlannerConfig())
+    out: list[str] = [f"# {line}" if line else "#" for line in header.splitlines()]
+    if out:
+        out.append("")
+
+    def emit(struct: str, d: dict, indent: int) -> None:
+        pad = " " * indent
+        for key in sorted(d):
+            doc = field_doc(struct, key)
+            if doc:
+                out.extend(pad + "# " + line for line in textwrap.wrap(doc, max(40, 100 - indent)))
+            value = d[key]
+            child = NESTED.get(struct, {}).get(key)
+            if isinstance(value, dict):
+                out.append(f"{pad}{key}:")
+                emit(child or "", value, indent + 2)
+            else:
+                out.append(f"{pad}{key}: {json.dumps(value)}")
+
+    emit("PlannerConfig", tree, 0)
+    return "\n".join(out) + "\n"

@@ -109,7 +109,7 @@ def test_cli_plan_on_a_pcd_scene(tmp_path, small_demo, capsys):
     assert rc == 0, plan["message"]
     assert plan["status"] == "ok"
     assert plan["objects"][plan["chosen_object"]]["category"] == "cup"
-    assert len(plan["objects"][plan["chosen_object"]]["chosen"]["joints"]) == 6
+    assert len(plan["objects"][plan["chosen_object"]]["chosen"]["joints_rad"]) == 6
     assert (tmp_path / "plan.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

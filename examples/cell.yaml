@@ -1,0 +1,330 @@
+# examples/cell.yaml: the planner config of the demo cell (graspxfer demo, scripts/example.sh),
+# every field with its documentation (the comment of the field in cpp/include/graspxfer/*.hpp).
+#
+# Load it with graspxfer.PlannerConfig.load("examples/cell.yaml") or graspxfer plan --config.
+# Every field is optional: a missing one keeps its default. Regenerate from any config with
+# graspxfer config [--config FILE] [--T-base-camera T] --out cell.yaml.
+#
+# A real cell changes T_base_camera (its hand-eye calibration, camera pose in the robot base frame),
+# table_plane (plan() of single objects; plan_scene() finds the table itself) and the gripper.
+
+# The camera in the robot base frame.
+T_base_camera: [[1.0, 0.0, 0.0, 0.45], [0.0, -0.894427190999916, 0.4472135954999579, -0.29999999999999993], [0.0, -0.4472135954999579, -0.8944271909999159, 0.5999999999999999], [0.0, 0.0, 0.0, 1.0]]
+# The grasp centre (gripper frame) in the robot's tip frame (tool0 for the FANUC): gripper length
+# along the tool z. Default: 0.15 m in front of the flange, axes aligned.
+T_flange_grasp: [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.15], [0.0, 0.0, 0.0, 1.0]]
+# octree resolution (the table plane is set per scene)
+collision:
+  # octree voxel edge, m
+  resolution: 0.003
+# The object model grasps are evaluated and collision-checked on: the observed cloud completed by the
+# warped template (completion.hpp; on by default), or the observed cloud alone.
+completion:
+  # predicted points this close to an observed point are dropped; 0 = 1.5 x the observed point spacing
+  duplicate_radius: 0.0
+  # Planner: plan on the completed model (true, the default) or on the observed cloud alone (false:
+  # the paper's behaviour, exactly as before completion existed). complete_object() itself ignores it.
+  enabled: true
+  # predictions where the warp stretches more than this (s_max / s_min) are dropped
+  max_distortion: 3.0
+  # observed points take template normals from this far; 0 = 2 x the larger point spacing (observed,
+  # predicted)
+  normal_radius: 0.0
+  # carving margin along a ray: depth noise of the sensor plus the warp's residual
+  sensor_noise: 0.004
+  # the camera in the cloud's frame (clouds are in the camera frame)
+  viewpoint: [0.0, 0.0, 0.0]
+# parallel-jaw gripper geometry (collision, max opening)
+gripper:
+  # added to each side of the grasp width when the gripper approaches
+  clearance: 0.005
+  # finger extent along z, from the palm face to the fingertip
+  finger_length: 0.05
+  # finger extent along y (outwards from the pad)
+  finger_thickness: 0.01
+  # the fingertips lie this far beyond the grasp centre along +z
+  finger_tip: 0.01
+  # finger extent along x
+  finger_width: 0.022
+  # distance between the finger pads fully open
+  max_opening: 0.085
+  # palm extent along x, y, z, behind the fingers
+  palm_size: [0.06, 0.13, 0.07]
+# IK solver settings
+ik:
+  # iterations per numeric attempt (Dls, KdlNr)
+  max_iterations: 100
+  # solver
+  method: "auto"
+  # rad, angle of R_target R^T
+  orientation_tolerance: 1e-08
+  # m, at the TCP
+  position_tolerance: 1e-08
+  # seed of the restart configurations (Dls)
+  random_seed: 0
+  # s, numeric solvers: no restart begins after it (the first attempt always runs)
+  timeout: 0.005
+# Joint configuration IK prefers (nearest solution); empty = zero clamped into the limits.
+ik_seed: []
+# Grasps whose warp Jacobian has s_max / s_min above this are distrusted (quality set negative).
+max_distortion: 3.0
+# Objects with fewer points are not planned (PlanStatus::TooFewPoints): registration of a few dozen
+# points says little, and such clusters are mostly fragments (a handle cut off its mug, a strip of
+# table edge). 40 points is about 10 cm^2 of surface at the default 5 mm voxel.
+min_object_points: 40
+# threads for recognition and quality; 0 = all cores
+num_threads: 0
+# plan_scene(): plan every object and take the best executable grasp (false: stop at the first).
+plan_all_objects: true
+# Local search about each transferred pose for the most robust grasp on the object model
+# (pose_refinement.hpp; off by default, see there), contacts kept on the taught grasp's parts.
+pose_refinement:
+  # weight of the antipodal score in the pose score
+  antipodal_weight: 0.25
+  # grid values of dz (odd)
+  approach_steps: 7
+  # grid values of dy (odd; 1 = no search along it)
+  closing_steps: 3
+  # weight of the distance from the transferred pose
+  displacement_weight: 0.1
+  # Planner: refine every transferred grasp, or keep the transferred poses (false, the default: as
+  # before refinement existed). refine_grasp_pose() itself ignores it. Off by default because physics
+  # says so: on the full-view demo (seed 0, graspxfer.sim) the chosen grasps held 114/120 without it
+  # and 107/120 with it; its objective is the quality model's robustness, which does not predict
+  # holding well enough. On one-view clouds it raises the executable rate (demo partial view, seed 0,
+  # with completion: 98.3 %).
+  enabled: false
+  # +- dz, along the approach axis
+  max_approach_shift: 0.009
+  # +- dy, along the closing axis
+  max_closing_shift: 0.004
+  # +- rotation about the approach axis (15 deg)
+  max_rotation: 0.2618
+  # +- tilt of the closing axis towards the approach (10 deg)
+  max_tilt: 0.1745
+  # Planner: a refined grasp's contacts must stay on the taught grasp's parts: the template point each
+  # contact corresponds to (through the completed model) lies within this of the taught contact on the
+  # template (template frame, m). 0 = no such check.
+  part_radius: 0.02
+  # margin (grid steps) at which a pose counts as fully robust along an axis
+  robust_steps: 2
+  # grid values of the rotation (odd)
+  rotation_steps: 5
+  # grid values of the tilt (odd)
+  tilt_steps: 3
+# contacts, isotropy, epsilon, antipodal score
+quality:
+  # a contact patch centroid farther than this from the axis is OffAxis
+  axis_tolerance: 0.004
+  # reference point of the wrenches; unset = the cloud centroid
+  centre_of_mass: null
+  # L for the torque scaling; 0 = RMS radius of the cloud about the reference
+  characteristic_length: 0.0
+  # points within this of a jaw's first point along the axis form its contact patch; the two patches
+  # must be farther apart
+  contact_depth: 0.002
+  # Coulomb friction coefficient mu (antipodal test, epsilon)
+  friction: 0.5
+  # k, edges of the polygon replacing each friction cone (epsilon)
+  friction_cone_edges: 8
+  # true: the cone test and antipodal score use the contact normals' components across the approach
+  # axis only. A flat pad is long along the approach, so a flank that slopes along it (a rounded or
+  # voxelised edge of a flat part: a voxel mixing its top face and side wall) meets the pad face at
+  # its widest section rather than pushing the part along the approach. On the ACRONYM mug (Panda,
+  # physics-simulated outcomes) this raises the ROC AUC of the antipodal score from 0.63 to 0.68.
+  # false: the full 3-D angle (point-finger model).
+  ignore_approach_tilt: true
+  # true: normals point out of the object (an inward normal fails the cone test); false: sign ignored
+  oriented_normals: false
+  # points this close to the closing axis are contact candidates; at least the cloud's point spacing
+  search_radius: 0.005
+  # soft-finger torsion limit per unit normal force, m (epsilon)
+  torsional_friction: 0.005
+# Metric ordering the candidates. The antipodal score by default: it predicts which grasps hold in
+# physics best of the three (graspxfer.sim, benchmarks/sim_metric_study.py: ROC AUC 0.731 against
+# epsilon 0.676 and the paper's isotropy 0.643 on the demo grasps that reach the close; 0.683 / 0.427
+# / 0.350 against ACRONYM's own labels on its mug).
+rank_by: "antipodal"
+# category by registration residual
+recognition:
+  # per-template alignment
+  align:
+    # kernel width (normalised units); paper default
+    beta: 2.0
+    # rigid CPD iterations per hypothesis
+    coarse_iterations: 8
+    # points per cloud when scoring hypotheses
+    coarse_points: 100
+    # initial sigma^2 (units of the object's squared RMS radius): keeps each hypothesis in its own
+    # basin
+    coarse_sigma2: 0.05
+    # rigid CPD iterations of the refinement
+    fine_iterations: 40
+    # points per cloud of the rigid refinement
+    fine_points: 300
+    # also try each hypothesis upside down
+    flips: true
+    # distinct hypotheses refined further
+    keep: 3
+    # smoothness; paper default
+    lambda: 50.0
+    # try all three object axes, not only the one of matching rank
+    match_all_axes: true
+    # run the non-rigid stage
+    nonrigid: true
+    # non-rigid CPD iterations
+    nonrigid_iterations: 30
+    # template points carrying the displacement field
+    nonrigid_points: 400
+    # The best rigid fits the non-rigid stage starts from; the start with the lowest D + strain_weight
+    # * strain * rms_radius(object) wins. An articulated or bent instance often fits the template best
+    # rigidly in a pose the warp cannot bend out of; a runner-up pose it can.
+    nonrigid_starts: 3
+    # object points the field is fitted to
+    nonrigid_target_points: 600
+    # estimate a uniform scale (instances of a category differ in size)
+    scale: true
+    # Weight of the non-rigid stage's RMS Hencky strain (dimensionless) against D / rms_radius(object)
+    # in the start selection and in Criterion::Deformation.
+    strain_weight: 0.1
+    # CPD relative objective tolerance
+    tol: 0.0001
+    # CPD outlier weight (clutter, missing parts)
+    w: 0.1
+    # turns about the matched axis (360 / yaw_steps degrees apart)
+    yaw_steps: 8
+  # which score ranks the templates and decides "unknown"
+  criterion: "deformation"
+  # Farthest-point subsample size of the canonical forms (their cost is O(points^3)).
+  intrinsic_points: 200
+  # Weight w of the intrinsic score in the ranking: a template ranks by the better (lower) of its
+  # extrinsic score, (score - D_sampling) / rms_radius(object), and w times its intrinsic score, the
+  # same quantity for its canonical form registered rigidly (with scale) to the object's
+  # (canonical_form.hpp). The warp cannot bend a cable from an S into a U, a joint far round or pliers
+  # from shut to open; the canonical forms of both poses are the same. Both scores are residuals
+  # relative to the object's size, so 1 (the default) weighs them alike; 0 ranks by the extrinsic
+  # score alone, as the paper does. An object either score explains is known
+  # (RecognitionResult::normalized_score). The grasps are still transferred by the warp, so a template
+  # chosen for its intrinsic score alone may yield grasps that fail the quality check. On the built-in
+  # demo data, 1 lifts classification from 95.4 % to 100 % (480 objects, seeds 0-3) and on single
+  # partial views (seed 0) from 92.5 % to 95.8 %; on ../shared/data/real it changes nothing
+  # (benchmarks/eval_real_objects.py: 70/80). It costs about 0.4 x the rest of recognition
+  # (benchmarks/bench_recognition.py); template forms are kept by the database.
+  intrinsic_weight: 1.0
+  # Fragments: a template whose diameter differs from the object's by more than this factor (either
+  # way) cannot explain it; when no template is within it the object is unknown, with a reason.
+  # Instances of one category differ in size by less (the YCB cups 065-a..j span 1.8x); a handle cut
+  # off its mug or a strip of a box is far smaller. 0 = no size check.
+  max_size_ratio: 2.5
+  # Neighbourhood radius of the shape signatures, metres (raised to 3 point spacings on sparse
+  # clouds): the scale of a gripper jaw's contact, where a cable is a line and a wrench a plate.
+  shape_radius: 0.02
+  # Weight of shape_distance(template, object) (dimensionless, in [0, 1]) in the ranking, against the
+  # normalised score. 0 (the default) ranks by the registration alone, as the paper does. Worth
+  # turning on (~1.5) where categories differ in the kind of surface (tubes, plates, boxes) and
+  # instances bend further than the warp follows: on the built-in demo data 1.5 lifts classification
+  # from 95.4 % to 99.2 % (480 objects, seeds 0-3, flat from 1 to 5). Off by default because within a
+  # category of real flat tools the local shape varies as much as between categories: on
+  # ../shared/data/real a box wrench then ranks as pliers or a clamp (benchmarks/eval_real_objects.py:
+  # 70/80 at 0, 60/80 at 0.3 to 1.5), and on single partial views of the demo data (seed 0) it lowers
+  # classification from 92.5 % to 88.3 %.
+  shape_weight: 0.0
+  # "unknown" when every template's normalized_score (the part of the score that sampling does not
+  # explain, as a fraction of the object's RMS radius), and its intrinsic_weight * intrinsic_score,
+  # exceed this (RecognitionResult::normalized_score). With the default criterion, on the built-in
+  # demo data the best template of a known object scores <= 0.14 (a re-scan of the template's own
+  # shape < 0.02); an object no template explains, > 0.15 (tests/cpp/test_recognition.cpp; derivation
+  # of the rigid variant in recognition.cpp).
+  unknown_threshold: 0.15
+  # the camera in the cloud's frame (clouds are in the camera frame)
+  viewpoint: [0.0, 0.0, 0.0]
+  # One-sided views: when the object cloud is one camera view taken from `viewpoint` (is_single_view,
+  # visibility.hpp: the viewpoint outside the cloud and >= 85 % of the points visible from it), the
+  # template-to-object term of D counts only the warped template points that camera could see (facing
+  # it and not hidden by the rest of the warped template), so the unseen back of a template does not
+  # count against the match. Fused views from all round are scored as before. false: always the full D
+  # (eq. 17-18 literally).
+  visible_only: true
+# eq. 21 orientation search (T_grasp_tcp is derived)
+refinement:
+  # m, step of the approach-depth search on collision; 0 = never back off
+  backoff_step: 0.001
+  # evaluate every sample (IK and collision) of each searched candidate
+  exhaustive: false
+  # also try the gripper turned by pi about its approach axis
+  include_flipped: true
+  # C of eq. 21; must exceed 1, the largest deviation
+  infeasible_cost: 10.0
+  # search at most this many candidates (0 = all)
+  max_candidates: 0
+  # m, the fingertips must still reach this far past the grasp centre along the approach
+  min_tip_reach: 0.0
+  # N, samples over 360 deg about the grasp axis (the original included)
+  num_rotations: 36
+  # skip candidates whose quality is negative (rejected by the quality stage)
+  skip_negative_quality: true
+# plan_scene(): scene -> object clouds
+segmentation:
+  # m; scene points this close to the snapshot are background
+  background_distance: 0.01
+  # m; neighbourhood radius (at least ~2 voxel sizes)
+  cluster_eps: 0.01
+  # a point is core when its eps-neighbourhood (itself included) has this many
+  cluster_min_points: 6
+  # rad; objects that touch meet in a concave crease: two points whose normals close up by more than
+  # this are not neighbours, and a point on such a crease is not core. 0 = plain distance DBSCAN.
+  crease_angle: 0.35
+  # a point is on a crease when at least this share of its eps-neighbourhood meets it sharply
+  # concavely (normals for this test are estimated within cluster_eps)
+  crease_fraction: 0.3
+  # keep only points inside `roi`
+  crop: false
+  # Cluster size limits, in points of the voxelised cloud
+  max_cluster_points: 25000
+  # remove up to this many dominant planes (table, floor, wall); 0 = none
+  max_planes: 3
+  # Cluster size limits, in points of the voxelised cloud
+  min_cluster_points: 20
+  # m; PCL normal estimation radius
+  normal_radius: 0.015
+  # k of the mean k-NN distance; 0 switches the step off
+  outlier_neighbours: 10
+  # drop points whose mean distance exceeds mean + ratio * stddev
+  outlier_std_ratio: 2.0
+  # rad; allowed deviation from plane_axis
+  plane_angle: 0.35
+  # expected plane normal (scene frame); zero = any
+  plane_axis: [0.0, 0.0, 0.0]
+  # m; RANSAC inlier threshold and the widest removal band
+  plane_distance: 0.01
+  # RANSAC iteration cap
+  plane_iterations: 1000
+  # a plane needs this fraction of the (voxelised) points to be removed
+  plane_min_fraction: 0.1
+  # The removal band adapts to the sensor: plane_noise_sigmas times the robust (MAD) standard
+  # deviation of the inliers' residuals, within [plane_distance / 4, plane_distance]. 0 = always
+  # plane_distance.
+  plane_noise_sigmas: 4.0
+  # also drop what lies behind the plane as seen from the sensor
+  remove_below_plane: true
+  # the workspace box, in `roi_frame`
+  roi:
+    # m
+    center: [0.0, 0.0, 0.0]
+    # full side lengths along the axes, m
+    extents: [0.0, 0.0, 0.0]
+    # columns = box axes (right-handed)
+    rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+  # Base: `roi` is in the robot base frame, placed by T_base_camera
+  roi_frame: "camera"
+  # sensor position in the scene frame (camera origin)
+  viewpoint: [0.0, 0.0, 0.0]
+  # m; 0 keeps every point
+  voxel_size: 0.005
+# plan(): the supporting plane (a, b, c, d) in the camera frame, (a, b, c) away from the table, used
+# as a collision obstacle; plan_scene() uses the plane segmentation found instead.
+table_plane: [0.0, -0.4472135954999579, -0.8944271909999159, 0.5999999999999999]
+# When the recognised template's grasps give no executable grasp, also try up to this many runner-up
+# templates whose normalized score is within recognition.unknown_threshold (the object fits them too),
+# best score first. 0 = only the recognised template.
+template_fallbacks: 2
