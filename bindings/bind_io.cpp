@@ -1,7 +1,9 @@
+#include <graspxfer/depth.hpp>
 #include <graspxfer/io.hpp>
 
 #include "common.hpp"
 
+#include <cmath>
 #include <cstring>
 
 namespace graspxfer::bindings {
@@ -52,6 +54,81 @@ io::Triangles triangles_of(const py::object& obj) {
     throw std::invalid_argument("triangles: expected an (F, 3) integer array");
   auto a = py::array_t<int, py::array::c_style | py::array::forcecast>::ensure(arr);
   return Eigen::Map<const io::Triangles>(a.data(), a.shape(0), 3);
+}
+
+// A 2-D numeric array -> a float64 depth image (shape checked before any copy).
+io::DepthImage depth_of(const py::object& obj) {
+  py::array arr;
+  try {
+    arr = py::array::ensure(obj);
+  } catch (const py::error_already_set&) {
+  }
+  if (!arr) throw std::invalid_argument("depth: expected an (H, W) array of numbers");
+  const char kind = arr.dtype().kind();
+  if (kind != 'f' && kind != 'i' && kind != 'u')
+    throw std::invalid_argument(std::string("depth: expected an (H, W) array of numbers, got dtype kind '") + kind + "'");
+  if (arr.ndim() == 3 && arr.shape(2) == 1) arr = py::array::ensure(arr.attr("reshape")(arr.shape(0), arr.shape(1)));
+  if (arr.ndim() != 2) throw std::invalid_argument("depth: expected shape (H, W), got " + shape_of(arr));
+  const std::int64_t n = static_cast<std::int64_t>(arr.shape(0)) * static_cast<std::int64_t>(arr.shape(1));
+  if (n > io::kMaxDepthPixels)
+    throw std::invalid_argument("depth: " + std::to_string(arr.shape(1)) + " x " + std::to_string(arr.shape(0)) +
+                                " pixels exceeds the " + std::to_string(io::kMaxDepthPixels) + "-pixel limit (a wrong shape?)");
+  if (n == 0) throw std::invalid_argument("depth: empty image " + shape_of(arr));
+  auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(arr);
+  if (!a) throw std::invalid_argument("depth: could not convert to float64");
+  return Eigen::Map<const io::DepthImage>(a.data(), a.shape(0), a.shape(1));
+}
+
+Eigen::Matrix3d intrinsics_of(const py::object& obj) {
+  py::array arr;
+  try {
+    arr = py::array::ensure(obj);
+  } catch (const py::error_already_set&) {
+  }
+  if (!arr) throw std::invalid_argument("K: expected a 3x3 camera matrix");
+  const char kind = arr.dtype().kind();
+  if (kind != 'f' && kind != 'i' && kind != 'u')
+    throw std::invalid_argument(std::string("K: expected a 3x3 matrix of numbers, got dtype kind '") + kind + "'");
+  if (arr.size() == 9 && (arr.ndim() == 1 || arr.ndim() == 2)) arr = py::array::ensure(arr.attr("reshape")(3, 3));
+  if (arr.ndim() != 2 || arr.shape(0) != 3 || arr.shape(1) != 3)
+    throw std::invalid_argument("K: expected shape (3, 3), got " + shape_of(arr));
+  auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(arr);
+  Eigen::Matrix3d K;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) K(i, j) = a.at(i, j);
+  return K;
+}
+
+// rgb: (H, W, 3) or (H * W, 3) of 0..255 (an alpha channel (H, W, 4) is dropped).
+io::Colors rgb_of(const py::object& obj, py::ssize_t h, py::ssize_t w) {
+  py::array arr;
+  try {
+    arr = py::array::ensure(obj);
+  } catch (const py::error_already_set&) {
+  }
+  if (!arr) throw std::invalid_argument("rgb: expected an (H, W, 3) array of 0..255 values");
+  const char kind = arr.dtype().kind();
+  if (kind != 'i' && kind != 'u')
+    throw std::invalid_argument(std::string("rgb: expected integer 0..255 values (uint8), got dtype kind '") + kind + "'");
+  if (arr.ndim() == 3 && arr.shape(2) == 4) arr = py::array::ensure(arr[py::make_tuple(py::ellipsis(), py::slice(0, 3, 1))]);
+  if (arr.ndim() == 3) {
+    if (arr.shape(0) != h || arr.shape(1) != w || arr.shape(2) != 3)
+      throw std::invalid_argument("rgb: expected shape (" + std::to_string(h) + ", " + std::to_string(w) +
+                                  ", 3) to match the depth image, got " + shape_of(arr));
+    arr = py::array::ensure(arr.attr("reshape")(h * w, 3));
+  }
+  if (arr.ndim() != 2 || arr.shape(1) != 3 || arr.shape(0) != h * w)
+    throw std::invalid_argument("rgb: expected shape (" + std::to_string(h) + ", " + std::to_string(w) +
+                                ", 3) to match the depth image, got " + shape_of(arr));
+  auto wide = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(arr);
+  io::Colors c(h * w, 3);
+  const std::int64_t* p = wide.data();
+  for (py::ssize_t i = 0; i < h * w * 3; ++i) {
+    if (p[i] < 0 || p[i] > 255)
+      throw std::invalid_argument("rgb: values must lie in 0..255, got " + std::to_string(p[i]));
+    c.data()[i] = static_cast<std::uint8_t>(p[i]);
+  }
+  return c;
 }
 
 }  // namespace
@@ -117,6 +194,74 @@ void bind_io(py::module_& root) {
                " triangles>";
       });
 
+  py::class_<io::Intrinsics>(m, "Intrinsics", "A camera's intrinsics as read from a calibration file.")
+      .def(py::init([](const py::object& K, int width, int height, double depth_scale) {
+             io::Intrinsics in;
+             in.K = intrinsics_of(K);
+             io::check_intrinsics(in.K, "K");
+             if (width < 0 || height < 0) throw std::invalid_argument("width, height: must be >= 0 (0 = unknown)");
+             if (!(std::isfinite(depth_scale) && depth_scale >= 0.0))
+               throw std::invalid_argument("depth_scale: must be finite and >= 0 (0 = unknown)");
+             in.width = width;
+             in.height = height;
+             in.depth_scale = depth_scale;
+             return in;
+           }),
+           py::arg("K"), py::arg("width") = 0, py::arg("height") = 0, py::arg("depth_scale") = 0.0)
+      .def_readonly("K", &io::Intrinsics::K, "(3, 3) camera matrix [[fx, s, cx], [0, fy, cy], [0, 0, 1]], pixels.")
+      .def_readonly("width", &io::Intrinsics::width, "Image width in pixels, 0 when the file does not say.")
+      .def_readonly("height", &io::Intrinsics::height, "Image height in pixels, 0 when the file does not say.")
+      .def_readonly("depth_scale", &io::Intrinsics::depth_scale,
+                    "Metres per depth unit, 0 when the file does not say.")
+      .def("__repr__", [](const io::Intrinsics& in) {
+        return "<Intrinsics fx " + std::to_string(in.K(0, 0)) + " fy " + std::to_string(in.K(1, 1)) + " cx " +
+               std::to_string(in.K(0, 2)) + " cy " + std::to_string(in.K(1, 2)) +
+               (in.width ? ", " + std::to_string(in.width) + "x" + std::to_string(in.height) : std::string()) + ">";
+      });
+  m.def(
+      "read_intrinsics",
+      [](const py::object& path) {
+        const std::string p = fspath(path);
+        py::gil_scoped_release nogil;
+        return io::read_intrinsics(p);
+      },
+      py::arg("path"), R"doc(Camera intrinsics from a .json or .yaml/.yml file (an Intrinsics).
+
+Accepted (at the top level or under "intrinsics", "camera" or "depth"): fx, fy, cx, cy [, skew]
+in pixels; or K / camera_matrix / intrinsics_matrix as a 3x3 list, 9 numbers, or
+{rows: 3, cols: 3, data: [...]} (OpenCV, ROS camera_info); optional width, height
+(image_width, image_height) and depth_scale (metres per depth unit).
+
+Raises graspxfer.IOError naming the file and key when it is missing or malformed, or when K has a
+zero, negative or non-finite focal length.)doc");
+  m.def(
+      "cloud_from_depth",
+      [](const py::object& depth, const py::object& K, double depth_scale, const py::object& rgb) {
+        const io::DepthImage d = depth_of(depth);
+        const Eigen::Matrix3d k = intrinsics_of(K);
+        const bool has_rgb = !rgb.is_none();
+        const io::Colors c = has_rgb ? rgb_of(rgb, d.rows(), d.cols()) : io::Colors(0, 3);
+        py::gil_scoped_release nogil;
+        return io::cloud_from_depth(d, k, depth_scale, has_rgb ? &c : nullptr);
+      },
+      py::arg("depth"), py::arg("K"), py::arg("depth_scale") = 1.0, py::arg("rgb") = py::none(),
+      R"doc(The organised cloud (a CloudData, width x height rows) of a depth image, camera frame.
+
+The pixel in row v, column u (pixel centres at integer coordinates, OpenCV's convention) with
+depth z = depth[v, u] * depth_scale > 0 becomes z * K^-1 (u, v, 1): x right, y down, z along the
+optical axis, metres. Pixels with depth 0, negative, NaN or inf become NaN rows, so the cloud
+keeps its image shape (`width` = W, `height` = H). Pass `data.points` (NaN rows dropped by the
+planner's perception, or `points[np.isfinite(points).all(1)]`) on to the planner.
+
+Parameters
+----------
+    depth : (H, W) array of numbers (float metres, or e.g. uint16 millimetres with depth_scale=0.001)
+    K : (3, 3) camera matrix [[fx, s, cx], [0, fy, cy], [0, 0, 1]], fx, fy > 0
+    depth_scale : metres per depth unit, > 0
+    rgb : optional (H, W, 3) uint8 colour image aligned to the depth image (becomes `colors`)
+
+Raises ValueError naming the argument for a wrong shape, a non-finite or singular K, a scale that
+is not > 0, or an image over 2^26 pixels.)doc");
   m.def(
       "read_cloud",
       [](const py::object& path) {

@@ -174,6 +174,30 @@ def make_seeds(folder: str | os.PathLike) -> list[str]:
     (folder / "small.json").write_bytes(b'{"ik_seed": [0, 0, 0, 0, -1.5, 0], "num_threads": 1, '
                                         b'"recognition": {"align": {"keep": 3, "w": 0.1}}}')
     add(folder / "small.json")
+    # depth images, colour images, frames and intrinsics (RGB-D input)
+    from graspxfer import _png
+
+    depth_mm = (600 + 10 * rng.integers(0, 20, size=(6, 8))).astype(np.uint16)
+    depth_mm[0, 0] = 0
+    (folder / "depth16.png").write_bytes(_png.encode_png(depth_mm))
+    add(folder / "depth16.png")
+    (folder / "rgb8.png").write_bytes(_png.encode_png(rng.integers(0, 256, size=(6, 8, 3)).astype(np.uint8)))
+    add(folder / "rgb8.png")
+    np.save(folder / "depth_m.npy", depth_mm.astype(np.float32) / 1000.0)
+    add(folder / "depth_m.npy")
+    K = np.array([[50.0, 0, 4], [0, 50.0, 3], [0, 0, 1]])
+    np.savez(folder / "frame.npz", depth=depth_mm.astype(np.float32) / 1000.0, K=K)
+    add(folder / "frame.npz")
+    np.save(folder / "frame_dict.npy", np.array({"depth": depth_mm.astype(np.float32) / 1000.0,
+                                                 "intrinsics_matrix": K, "image": np.zeros((6, 8, 3), np.uint8)},
+                                                dtype=object), allow_pickle=True)
+    add(folder / "frame_dict.npy")
+    (folder / "intrinsics_fx.json").write_bytes(b'{"fx": 50, "fy": 50, "cx": 4, "cy": 3, "width": 8, "height": 6, '
+                                                b'"depth_scale": 0.001}')
+    add(folder / "intrinsics_fx.json")
+    (folder / "intrinsics_ros.yaml").write_bytes(b"image_width: 8\nimage_height: 6\ncamera_matrix:\n  rows: 3\n"
+                                                 b"  cols: 3\n  data: [50, 0, 4, 0, 50, 3, 0, 0, 1]\n")
+    add(folder / "intrinsics_ros.yaml")
     # the shipped robot
     urdf = Path(graspxfer.__file__).resolve().parent / "data" / "robots" / "fanuc_lrmate200id7l.urdf"
     if urdf.is_file():
@@ -274,7 +298,8 @@ API_CASES = [
     "evaluate_huge", "evaluate_bad_normals", "evaluate_zero_normals", "recognize_huge", "read_fifo",
     "read_missing", "read_dir", "read_nonutf8_name", "config_nonutf8_name", "urdf_cycle", "urdf_two_parents",
     "urdf_nested", "plan_huge", "plan_bad_normals", "align_huge", "template_object_array", "db_symlink_out",
-    "db_save_user_files", "db_killed_save", "db_roundtrip",
+    "db_save_user_files", "db_killed_save", "db_roundtrip", "depth_huge", "depth_bad_K", "depth_bad_scale",
+    "depth_pickle_exploit", "depth_rgb_shape",
 ]
 
 
@@ -289,7 +314,30 @@ def _api_case(name: str, work: Path, rng: random.Random) -> None:
     cloud = _box_cloud(60, g)
     big = rng.choice([1e300, 1e40, 1e20, 3.5e38, 1e10])
     grasp = graspxfer.Grasp(np.eye(4), 0.05, "g")
-    if name == "canonical_huge":
+    K = np.array([[50.0, 0, 4], [0, 50.0, 3], [0, 0, 1]])
+    if name == "depth_huge":
+        # a view, no memory: the shape must be refused before anything is allocated
+        io.cloud_from_depth(np.broadcast_to(np.float32(1.0), (rng.choice([9000, 20000, 1 << 20]), 9000)), K)
+    elif name == "depth_bad_K":
+        bad = K.copy()
+        bad[rng.choice([(0, 0), (1, 1), (2, 2), (1, 0), (0, 2)])] = rng.choice([0.0, -1.0, float("nan"), float("inf"), 1e300])
+        io.cloud_from_depth(np.ones((6, 8)), bad)
+    elif name == "depth_bad_scale":
+        io.cloud_from_depth(np.ones((6, 8)), K, rng.choice([0.0, -0.001, float("nan"), float("inf")]))
+    elif name == "depth_pickle_exploit":
+        class Exploit:
+            def __reduce__(self):
+                return (os.system, ("touch " + str(work / "pwned"),))
+        p = work / "frame.npy"
+        np.save(p, np.array({"depth": Exploit()}, dtype=object), allow_pickle=True)
+        try:
+            io.read_depth_frame(p, K)
+        finally:
+            if (work / "pwned").exists():
+                raise AssertionError("a pickled frame ran code")
+    elif name == "depth_rgb_shape":
+        io.cloud_from_depth(np.ones((6, 8)), K, rgb=np.zeros(rng.choice([(8, 6, 3), (6, 8), (48, 4), (6, 8, 3, 1)]), np.uint8))
+    elif name == "canonical_huge":
         graspxfer.canonical_form(cloud * big, 50)
     elif name == "template_huge":
         graspxfer.Template("c", "n", cloud * big)
@@ -490,6 +538,19 @@ def run_one(case: Case, work: Path) -> str:
                 graspxfer.io.read_cloud_data(target)
         elif ext == ".obj":
             graspxfer.io.read_mesh(target)
+        elif seed.name.startswith("intrinsics"):
+            graspxfer.io.read_intrinsics(target)
+            graspxfer.io.read_camera_matrix(target)
+        elif ext == ".png" and seed.name.startswith("rgb"):
+            graspxfer.io.read_rgb(target)
+        elif ext == ".png":
+            d = graspxfer.io.read_depth(target)
+            graspxfer.io.cloud_from_depth(d, [[50.0, 0, 4], [0, 50.0, 3], [0, 0, 1]])
+        elif ext in (".npy", ".npz"):
+            if seed.name.startswith("frame"):
+                graspxfer.io.read_depth_cloud(target)
+            else:
+                graspxfer.io.read_depth_cloud(target, [[50.0, 0, 4], [0, 50.0, 3], [0, 0, 1]])
         elif ext in (".json", ".yaml", ".yml"):
             cfg = graspxfer.PlannerConfig.load(target)
             cfg.validate()
