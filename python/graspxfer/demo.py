@@ -220,7 +220,9 @@ def write_demo_report(folder: Path, res: DemoResult, demo, plans) -> Path:
                   for c in plan.candidates]
         highlight = None
         if plan.ok():
-            grasps.append((plan.T_camera_grasp, plan.grasp.width, "chosen", plan.candidates[plan.chosen].rank_score))
+            # The executed pose (after the orientation search), named after its candidate.
+            grasps.append((plan.T_camera_grasp, plan.grasp.width, f"{plan.grasp.name} (executed)",
+                           plan.candidates[plan.chosen].rank_score))
             highlight = len(grasps) - 1
         object_images.append(report.plot_object_grasps(
             folder / f"object_{obj.category}.png", obj.cloud, grasps, title=f"{obj.name}: {plan.status}",
