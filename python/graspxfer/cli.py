@@ -1,4 +1,4 @@
-"""The ``graspxfer`` command: demo, teach, plan, eval, simulate.
+"""The ``graspxfer`` command: demo, teach, plan, eval, simulate, config.
 
 Bad arguments and files exit with status 2 and one line on stderr, never a traceback.
 """
@@ -119,10 +119,107 @@ def _load_grasps(path: Path):
     return items, Grasp
 
 
-def cmd_teach(args) -> int:
-    from . import TemplateDatabase, io, teach_template
 
-    cloud = io.read_cloud(args.cloud)
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (v > 0.0 and np.isfinite(v)):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return v
+
+
+def _cloud_with_normals(path: str):
+    """(points, normals or None) of a cloud file: the file's normals are used when it has them
+    (finite unit vectors, one per point); otherwise the library estimates them."""
+    from . import io
+
+    data = io.read_cloud_data(path)
+    points = np.ascontiguousarray(data.points)
+    normals = np.asarray(data.normals)
+    if len(normals) == len(points) and len(points):
+        ok = np.isfinite(normals).all(axis=1) & (np.abs(np.linalg.norm(normals, axis=1) - 1.0) < 1e-3)
+        if ok.all():
+            return points, np.ascontiguousarray(normals)
+        if ok.any():
+            print(f"graspxfer: {path}: {int((~ok).sum())} of {len(ok)} stored normals are not unit vectors; "
+                  "estimating all normals instead", file=sys.stderr)
+    return points, None
+
+
+def _mesh_input(path: str, points: int, seed: int, scale: Optional[float]):
+    """(points, outward normals) sampled by area from a mesh file."""
+    from . import io
+
+    return io.mesh_cloud(path, points, seed, scale)
+
+
+def _object_input(args):
+    """(points, normals or None, source) of teach/plan --object: --cloud/--scene file or --mesh."""
+    mesh = getattr(args, "mesh", None)
+    if mesh:
+        pts, nrm = _mesh_input(mesh, args.mesh_points, args.seed, args.mesh_scale)
+        return pts, nrm, mesh
+    path = getattr(args, "cloud", None) or getattr(args, "scene", None)
+    if Path(path).suffix.lower() == ".obj":
+        raise CliError(f"{path}: a mesh: pass it as --mesh (sampled by area with outward normals)")
+    pts, nrm = _cloud_with_normals(path)
+    return pts, nrm, path
+
+
+BUILTIN = "builtin"
+
+
+def _database(spec: str):
+    """A TemplateDatabase from a folder, or the demo templates for 'builtin'."""
+    from . import TemplateDatabase
+
+    if spec == BUILTIN:
+        from . import demo, demo_data
+
+        return demo.demo_database([demo_data.make_template(c) for c in demo_data.CATEGORIES])
+    return TemplateDatabase.load(spec)
+
+
+def table_camera_pose(cloud: np.ndarray, distance: float = 0.01, base_offset: float = 0.45):
+    """(T_base_camera, table_plane) from the dominant plane of a camera-frame scene, for trying
+    the planner before a hand-eye calibration exists: the base frame lies on that plane (z up,
+    towards the camera), its origin base_offset metres from where the optical axis meets the
+    plane (or the camera's foot on it), towards the camera; x points away from the camera.
+    Raises CliError when the scene has no plane."""
+    from . import perception
+
+    pts = np.ascontiguousarray(cloud[np.isfinite(cloud).all(axis=1)])
+    if len(pts) < 100:
+        raise CliError("--T-base-camera table: the scene has fewer than 100 points")
+    if len(pts) > 60000:
+        pts = np.ascontiguousarray(pts[np.random.default_rng(0).choice(len(pts), 60000, replace=False)])
+    res = perception.remove_plane(pts, distance)
+    coeffs = np.asarray(res.coefficients, float)
+    if not res.found or not np.any(coeffs[:3]):
+        raise CliError("--T-base-camera table: found no table plane in the scene; give --T-base-camera")
+    n, d = coeffs[:3] / np.linalg.norm(coeffs[:3]), coeffs[3] / np.linalg.norm(coeffs[:3])
+    if d < 0:  # n towards the camera (the origin): n . 0 + d > 0
+        n, d = -n, -d
+    axis = np.array([0.0, 0.0, 1.0])
+    denom = n @ axis
+    hit = -d / denom * axis if denom < -1e-6 else -d * n  # optical axis meets the plane, else the foot
+    x = axis - (axis @ n) * n
+    x = x / np.linalg.norm(x) if np.linalg.norm(x) > 1e-6 else np.cross(n, [1.0, 0, 0])
+    x /= np.linalg.norm(x)
+    T_camera_base = np.eye(4)
+    T_camera_base[:3, :3] = np.column_stack([x, np.cross(n, x), n])
+    T_camera_base[:3, 3] = hit - base_offset * x
+    return np.linalg.inv(T_camera_base), np.r_[n, d]
+
+
+def cmd_teach(args) -> int:
+    from . import TemplateDatabase, teach_template
+
+    if bool(args.cloud) == bool(args.mesh):
+        raise CliError("give the object as --cloud (a .pcd/.ply cloud) or --mesh (a .obj/.ply mesh), one of them")
+    cloud, normals, _ = _object_input(args)
     items, Grasp = _load_grasps(Path(args.grasps))
     T_base_camera = _matrix(args.T_base_camera, "--T-base-camera")
     robot = _robot(args) if any("joints" in g for g in items) else None
@@ -148,9 +245,9 @@ def cmd_teach(args) -> int:
     if frame == "base":
         if T_base_camera is None:
             raise CliError("--frame base needs --T-base-camera")
-        tmpl = teach_template(args.category, args.name, cloud, grasps, T_base_camera=T_base_camera)
+        tmpl = teach_template(args.category, args.name, cloud, grasps, T_base_camera=T_base_camera, normals=normals)
     else:
-        tmpl = teach_template(args.category, args.name, cloud, grasps)
+        tmpl = teach_template(args.category, args.name, cloud, grasps, normals=normals)
     db_dir = Path(args.templates)
     db = TemplateDatabase.load(str(db_dir)) if (db_dir / "templates.json").exists() else TemplateDatabase()
     if db.find(args.name) >= 0:
@@ -159,23 +256,35 @@ def cmd_teach(args) -> int:
         db.remove(args.name)
     db.add(tmpl)
     db.save(str(db_dir))
-    print(f"taught '{args.name}' ({args.category}): {len(cloud)} points, {len(grasps)} grasps -> {db_dir} "
-          f"({len(db)} templates)")
+    print(f"taught '{args.name}' ({args.category}): {len(cloud)} points "
+          f"({'normals from the ' + ('mesh' if args.mesh else 'file') if normals is not None else 'normals estimated'}), "
+          f"{len(grasps)} grasps -> {db_dir} ({len(db)} templates)")
     return 0
 
 
-def _planner(args):
-    from . import Planner, PlannerConfig, TemplateDatabase
+def _planner(args, scene: Optional[np.ndarray] = None):
+    from . import Planner, PlannerConfig
 
     config = PlannerConfig.load(args.config) if args.config else PlannerConfig()
-    T = _matrix(args.T_base_camera, "--T-base-camera")
-    if T is not None:
+    if args.T_base_camera == "table":
+        if scene is None:
+            raise CliError("--T-base-camera table needs a scene (--scene or --depth) with a table in it")
+        T, plane = table_camera_pose(scene)
         config.T_base_camera = T
-    elif not (args.config and _sets_key(args.config, "T_base_camera")):
-        # An identity camera pose would send the robot to grasps in the camera's frame.
-        raise CliError("no camera pose: give --T-base-camera (16 numbers, row-major, or a file holding them) "
-                       "or set T_base_camera in the --config file")
-    return Planner(TemplateDatabase.load(args.templates), _robot(args), config)
+        if config.table_plane is None:
+            config.table_plane = plane
+        print("graspxfer plan: --T-base-camera table: the robot base placed on the scene's table plane "
+              "(a trial pose, not a calibration): " + " ".join(f"{v:.4g}" for v in T.reshape(-1)), file=sys.stderr)
+    else:
+        T = _matrix(args.T_base_camera, "--T-base-camera")
+        if T is not None:
+            config.T_base_camera = T
+        elif not (args.config and _sets_key(args.config, "T_base_camera")):
+            # An identity camera pose would send the robot to grasps in the camera's frame.
+            raise CliError("no camera pose: give --T-base-camera (16 numbers, row-major, or a file holding them; "
+                           "'table' for a trial pose on the scene's table plane) or set T_base_camera in the "
+                           "--config file")
+    return Planner(_database(args.templates), _robot(args), config)
 
 
 def _sets_key(path: str, key: str) -> bool:
@@ -189,21 +298,50 @@ def _sets_key(path: str, key: str) -> bool:
     return re.search(rf'^\s*["\']?{re.escape(key)}["\']?\s*:', text, re.MULTILINE) is not None
 
 
+def _plan_input(args):
+    """(cloud (N, 3) camera frame, NaN rows allowed, normals or None, what) of graspxfer plan."""
+    from . import io
+
+    given = [n for n in ("scene", "depth", "mesh") if getattr(args, n)]
+    if len(given) != 1:
+        raise CliError("give the input as one of --scene (a cloud file), --depth (a depth image) or --mesh "
+                       f"(an object mesh, with --object); got {', '.join('--' + g for g in given) or 'none'}")
+    if args.mesh and not args.object:
+        raise CliError("--mesh is one object: add --object (a scene comes as --scene or --depth)")
+    for flag in ("intrinsics", "rgb", "depth_scale"):
+        if getattr(args, flag) is not None and not args.depth:
+            raise CliError(f"--{flag.replace('_', '-')} goes with --depth")
+    if args.depth:
+        data = io.read_depth_cloud(args.depth, args.intrinsics, args.rgb, args.depth_scale)
+        pts = np.asarray(data.points)
+        valid = int(np.isfinite(pts).all(axis=1).sum())
+        print(f"graspxfer plan: {args.depth}: {data.width} x {data.height} depth image, {valid} pixels with depth",
+              file=sys.stderr)
+        if valid == 0:
+            raise CliError(f"{args.depth}: no pixel has a valid depth (check --depth-scale)")
+        return np.ascontiguousarray(pts), None, args.depth
+    if args.object:
+        pts, nrm, what = _object_input(args)
+        return pts, nrm, what
+    data = io.read_cloud_data(args.scene)
+    return np.ascontiguousarray(data.points), None, args.scene
+
+
 def cmd_plan(args) -> int:
     from . import io
 
-    data = io.read_cloud_data(args.scene)
-    planner = _planner(args)
-    cloud = np.ascontiguousarray(data.points)
+    cloud, normals, what = _plan_input(args)
+    planner = _planner(args, cloud if not args.object else None)
     if args.object:
-        normals = np.ascontiguousarray(data.normals) if len(data.normals) == len(cloud) else None
+        finite = np.isfinite(cloud).all(axis=1)
+        if not finite.all():
+            cloud = np.ascontiguousarray(cloud[finite])
+            normals = None if normals is None else np.ascontiguousarray(normals[finite])
         plan = planner.plan(cloud, normals)
-        text, ok, chosen = plan.to_json(), plan.ok(), plan
     else:
         background = io.read_cloud(args.background) if args.background else None
         plan = planner.plan_scene(cloud, background)
-        text, ok = plan.to_json(), plan.ok()
-        chosen = plan.chosen() if ok else None
+    text, ok = plan.to_json(), plan.ok()
     if args.out:
         Path(args.out).write_text(text + "\n")
     else:
@@ -211,55 +349,203 @@ def cmd_plan(args) -> int:
     if args.picture:
         from . import report
 
-        if chosen is not None:
-            clusters = [o.cloud for o in plan.segmentation.objects] if not args.object else [cloud]
-            labels = [p.category for p in plan.objects] if not args.object else [plan.category]
-            report.plot_scene(args.picture, cloud, clusters, labels, (chosen.T_camera_grasp, chosen.grasp.width))
-        else:
-            report.plot_scene(args.picture, cloud, [], [], None)
+        T_plot = None if args.camera_frame else np.asarray(planner.config.T_base_camera)
+        report.plot_plan(args.picture, plan, scene_cloud=None if args.object else cloud,
+                         object_cloud=cloud if args.object else None, T_plot_camera=T_plot)
+        print(f"graspxfer plan: picture ({'camera' if args.camera_frame else 'robot base'} frame): {args.picture}",
+              file=sys.stderr)
     print(f"graspxfer plan: {plan.status}: {plan.message}", file=sys.stderr)
     return 0 if ok else 1
 
 
-def cmd_eval(args) -> int:
-    from . import PlannerConfig, Planner, TemplateDatabase, io
+def _category_map(args, folders: list[str], known: list[str]) -> dict[str, str]:
+    """Folder name -> true category: --category, else --categories map.json, else the folder name;
+    warns for every folder whose category no template has (it can never be recognised)."""
+    mapping: dict[str, str] = {}
+    if args.category and args.categories:
+        raise CliError("give --category NAME or --categories map.json, not both")
+    if args.categories:
+        try:
+            raw = json.loads(Path(args.categories).read_text())
+        except (OSError, json.JSONDecodeError, UnicodeDecodeError) as e:
+            raise CliError(f"{args.categories}: cannot read the category map: {e}")
+        if not isinstance(raw, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in raw.items()):
+            raise CliError(f"{args.categories}: expected a JSON object of folder name -> category, "
+                           'e.g. {"cups": "cup", "wrenches": "wrench"}')
+        mapping = dict(raw)
+        unused = sorted(set(mapping) - set(folders))
+        if unused:
+            print(f"graspxfer eval: warning: {args.categories}: no folder named {', '.join(unused)}", file=sys.stderr)
+    out = {}
+    for f in folders:
+        out[f] = args.category or mapping.get(f, f)
+        if out[f] not in known:
+            print(f"graspxfer eval: warning: folder '{f}' -> category '{out[f]}' matches no template category "
+                  f"({', '.join(known)}): its objects count as wrong; map it with --categories map.json "
+                  '(e.g. {"' + f + '": "' + (known[0] if known else "cup") + '"}) or --category NAME', file=sys.stderr)
+    return out
 
-    db = TemplateDatabase.load(args.templates)
-    planner = Planner(db, _robot(args), PlannerConfig.load(args.config) if args.config else PlannerConfig())
-    files = sorted(p for p in Path(args.objects).rglob("*") if p.suffix.lower() in (".obj", ".ply", ".pcd"))
+
+def _eval_files(root: Path) -> list[Path]:
+    """The objects of an eval folder: meshes (.obj, .ply) and clouds (.pcd, *_points_m.ply)."""
+    files = sorted(p for p in root.rglob("*") if p.is_file() and p.suffix.lower() in (".obj", ".ply", ".pcd"))
+    return files
+
+
+def _is_cloud_file(f: Path) -> bool:
+    return f.suffix.lower() == ".pcd" or f.name.endswith("_points_m.ply")
+
+
+def cmd_eval(args) -> int:
+    from . import Error, Planner, PlannerConfig, io, report
+
+    root = Path(args.objects)
+    if not root.is_dir():
+        raise CliError(f"{args.objects}: not a folder")
+    db = _database(args.templates)
+    config = PlannerConfig.load(args.config) if args.config else PlannerConfig()
+    T_bc = _matrix(args.T_base_camera, "--T-base-camera")
+    if T_bc is None:
+        if args.config and _sets_key(args.config, "T_base_camera"):
+            T_bc = np.asarray(config.T_base_camera)
+        else:
+            from . import demo, demo_data
+
+            # The demo cell: the table in front of the robot, the camera above it looking down at 45 deg.
+            T_bc = demo.T_BASE_TABLE @ np.linalg.inv(demo_data.default_T_camera_table())
+    config.T_base_camera = T_bc
+    # The table: z = 0 of the base frame (the robot stands on it), objects at --table-xy.
+    T_base_table = np.eye(4)
+    T_base_table[:2, 3] = args.table_xy
+    T_camera_table = np.linalg.inv(T_bc) @ T_base_table
+    n_cam = T_camera_table[:3, :3] @ np.array([0.0, 0.0, 1.0])
+    config.table_plane = np.r_[n_cam, -n_cam @ T_camera_table[:3, 3]]
+    planner = Planner(db, _robot(args), config)
+    known = sorted({t.category for t in db.templates})
+    files = _eval_files(root)
+    if args.skip_clouds:
+        files = [f for f in files if not _is_cloud_file(f)]
     if not files:
         raise CliError(f"{args.objects}: no .obj, .ply or .pcd files")
+    folders = sorted({f.parent.name for f in files})
+    truth_of = _category_map(args, folders, known)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(args.seed)
-    rows, correct, total, held_total = [], 0, 0, 0
+    total_trials = len(files) * args.yaws
+    print(f"graspxfer eval: {len(files)} objects x {args.yaws} poses = {total_trials} plans against "
+          f"{len(db)} templates ({', '.join(known)}); view {args.view}; report -> {out}", file=sys.stderr)
+    results, done = [], 0
+    labels = known + sorted({truth_of[f] for f in folders} - set(known))
+    # Square over every category seen (template categories first), plus "unknown".
+    col = {c: i for i, c in enumerate(labels)}
+    confusion = np.zeros((len(labels), len(labels) + 1), dtype=int)
+    held_total = 0
+    from . import demo_data
+
     for f in files:
-        truth = f.parent.name
-        if f.suffix.lower() == ".pcd" or f.name.endswith("_points_m.ply"):
-            base = io.read_cloud(str(f))
-        else:
-            scale = 0.001 if "_mm" in f.stem else 1.0
-            base = io.sample_surface(io.read_mesh(str(f), scale), args.points, int(rng.integers(1 << 31)))
-        hits, executable, held = 0, 0, 0
-        simulator = _eval_simulator(args, f, planner) if args.physics else None
-        for _ in range(args.yaws):
-            a = rng.uniform(0, 2 * np.pi)
-            R = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
-            cloud = np.ascontiguousarray((base - base.mean(0)) @ R.T + np.array([0.0, 0.0, 0.6]))
-            plan = planner.plan(cloud)
-            hits += plan.category == truth
-            executable += plan.ok()
+        truth = truth_of[f.parent.name]
+        entry = {"file": str(f), "object": f.name, "folder": f.parent.name, "category": truth, "trials": []}
+        mesh = None
+        try:
+            if _is_cloud_file(f):
+                base, base_normals = _cloud_with_normals(str(f))
+                T_table_object = io.stable_pose(base)
+            else:
+                mesh = io.read_mesh(str(f), io.default_mesh_scale(f))
+                T_table_object = io.stable_pose(mesh)
+        except (Error, ValueError, OSError) as e:  # one bad file must not end the evaluation
+            entry["error"] = f"{type(e).__name__}: {e}"
+            results.append(entry)
+            done += args.yaws
+            _progress(done, total_trials, f.name[:16])
+            continue
+        simulator = _eval_simulator(args, f, planner) if args.physics and mesh is not None else None
+        for trial in range(args.yaws):
+            a = float(rng.uniform(0, 2 * np.pi))
+            Rz = np.eye(4)
+            Rz[:2, :2] = [[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]
+            T_tbl_obj = Rz @ T_table_object
+            T_cam_obj = T_camera_table @ T_tbl_obj
+            if mesh is not None and args.view == "partial":
+                dm = demo_data.Mesh(np.asarray(mesh.vertices, float), np.asarray(mesh.triangles, np.int64))
+                cloud, normals = demo_data.sense_mesh(dm, T_tbl_obj, view="partial", T_camera_table=T_camera_table)
+            else:
+                if mesh is not None:
+                    p_obj, n_obj = io.mesh_cloud(mesh, args.points, int(rng.integers(1 << 31)))
+                else:
+                    p_obj, n_obj = base, base_normals
+                cloud = p_obj @ T_cam_obj[:3, :3].T + T_cam_obj[:3, 3]
+                normals = None if n_obj is None else n_obj @ T_cam_obj[:3, :3].T
+            cloud = np.ascontiguousarray(cloud)
+            normals = None if normals is None else np.ascontiguousarray(normals)
+            plan = planner.plan(cloud, normals)
+            pred = plan.category
+            confusion[labels.index(truth), col.get(pred, len(labels))] += 1
+            t = {"trial": trial, "yaw_rad": a, "T_camera_object": T_cam_obj.tolist(), "points": int(len(cloud)),
+                 "predicted": pred, "correct": pred == truth, "status": plan.status, "executable": plan.ok(),
+                 "reason": "" if plan.ok() else plan.message, "recognition_reason": plan.recognition.reason,
+                 "grasp": plan.grasp.name if plan.ok() else None,
+                 "seconds": float(dict(plan.timings).get("total", 0.0))}
             if simulator is not None and plan.ok():
-                held += _eval_physics(simulator, base.mean(0), R, plan).success
-        correct, total = correct + hits, total + args.yaws
-        rows.append([f.name, truth, f"{hits}/{args.yaws}", f"{executable}/{args.yaws}"])
+                r = _eval_physics(simulator, T_tbl_obj, np.linalg.inv(T_camera_table), plan)
+                t["physics"] = {"outcome": r.outcome, "held": bool(r.success), "message": r.message}
+                held_total += bool(r.success)
+            entry["trials"].append(t)
+            if trial == 0 and not args.no_pictures:
+                pic = out / f"{f.parent.name}_{f.stem}.png"
+                report.plot_plan(pic, plan, object_cloud=cloud, T_plot_camera=T_bc, views=("iso", "front"))
+                entry["picture"] = str(pic)
+            done += 1
+            _progress(done, total_trials, f.name[:16])
+        results.append(entry)
+    # ---- tables
+    rows = []
+    for e in results:
+        tr = e["trials"]
+        if "error" in e:
+            rows.append([e["object"], e["category"], "error", "-", e["error"][:60]])
+            continue
+        reasons = sorted({x["status"] for x in tr if not x["executable"]})
+        row = [e["object"], e["category"], f"{sum(x['correct'] for x in tr)}/{len(tr)}",
+               f"{sum(x['executable'] for x in tr)}/{len(tr)}", ", ".join(reasons) or "-"]
         if args.physics:
-            rows[-1].append(f"{held}/{args.yaws}" if simulator is not None else "no mesh")
-            held_total = held_total + held
-    headers = ["object", "category", "recognised", "executable"] + (["held (physics)"] if args.physics else [])
-    _print_table(headers, rows)
-    print(f"\naccuracy {100.0 * correct / max(1, total):.1f}% over {total} trials")
+            row.insert(4, f"{sum(x.get('physics', {}).get('held', False) for x in tr)}/{len(tr)}")
+        rows.append(row)
+    print()
+    _print_table(["object", "category", "recognised", "executable"] + (["held (physics)"] if args.physics else [])
+                 + ["failures"], rows)
+    print("\nConfusion matrix (rows: true category, columns: recognised)")
+    _print_table(["true \\ recognised", *labels, "unknown"], [[c, *confusion[i].tolist()] for i, c in enumerate(labels)])
+    trials = [x for e in results for x in e["trials"]]
+    why: dict[str, int] = {}
+    for x in trials:
+        if not x["executable"]:
+            key = x["status"] + (": " + x["recognition_reason"][:70] if x["recognition_reason"] else "")
+            why[key] = why.get(key, 0) + 1
+    if why:
+        print("\nWhy plans failed (status: reason, count)")
+        _print_table(["reason", "trials"], sorted(([k, v] for k, v in why.items()), key=lambda r: -r[1]))
+    correct = sum(x["correct"] for x in trials)
+    executable = sum(x["executable"] for x in trials)
+    n = max(1, len(trials))
+    print(f"\naccuracy {100.0 * correct / n:.1f}%, executable {100.0 * executable / n:.1f}% over {len(trials)} trials")
     if args.physics:
-        print(f"grasp success in physics {100.0 * held_total / max(1, total):.1f}% over {total} trials "
+        print(f"grasp success in physics {100.0 * held_total / n:.1f}% over {len(trials)} trials "
               f"(paper, real robot: 18.8/20 = 94%)")
+    summary = {
+        "schema": "graspxfer.eval/1", "objects_folder": str(root), "templates": args.templates,
+        "template_categories": known, "category_of_folder": truth_of, "view": args.view, "yaws": args.yaws,
+        "seed": args.seed, "T_base_camera": np.asarray(T_bc).tolist(), "table_xy_m": list(args.table_xy),
+        "confusion": {"rows": labels, "columns": labels + ["unknown"], "counts": confusion.tolist()},
+        "accuracy": correct / n, "executable_rate": executable / n, "failure_reasons": why,
+        "objects": results,
+    }
+    if args.physics:
+        summary["physics_success_rate"] = held_total / n
+    (out / "eval.json").write_text(json.dumps(summary, indent=1) + "\n")
+    report.plot_confusion(out / "confusion.png", confusion, labels, title="graspxfer eval")
+    print(f"report: {out / 'eval.json'}" + ("" if args.no_pictures else f" and pictures in {out}"), file=sys.stderr)
     return 0
 
 
@@ -309,16 +595,10 @@ def _eval_simulator(args, path: Path, planner):
     return sim.Simulator((np.asarray(m.vertices), np.asarray(m.triangles)), planner.config.gripper, _sim_options(args))
 
 
-def _eval_physics(simulator, centre: np.ndarray, R: np.ndarray, plan):
-    """eval's trial in physics. eval places the mesh (z up) at yaw R, its centre at (0, 0, 0.6) in the
-    camera frame; the cell's world is that frame shifted so the table touches the object's lowest point."""
-    T_camera_object = np.eye(4)
-    T_camera_object[:3, :3] = R
-    T_camera_object[:3, 3] = np.array([0.0, 0.0, 0.6]) - R @ centre
-    lowest = float((simulator.vertices @ R.T + T_camera_object[:3, 3])[:, 2].min())
-    T_world_camera = np.eye(4)
-    T_world_camera[2, 3] = -lowest
-    return simulator.run(T_world_camera @ T_camera_object, T_world_camera @ plan.T_camera_grasp, float(plan.grasp.width))
+def _eval_physics(simulator, T_table_object: np.ndarray, T_table_camera: np.ndarray, plan):
+    """eval's trial in physics: the world is the table frame (z up, the table at z = 0), the mesh
+    resting on it at T_table_object as eval placed it."""
+    return simulator.run(T_table_object, T_table_camera @ plan.T_camera_grasp, float(plan.grasp.width))
 
 
 def _load_plan_grasp(path: Path):
@@ -337,7 +617,11 @@ def _load_plan_grasp(path: Path):
         raise CliError(f"{path}: the plan has no chosen grasp (status {data.get('status') if isinstance(data, dict) else None!r})")
     T_cg = np.asarray(chosen["T_camera_grasp"], float)
     T_bg = np.asarray(chosen.get("T_base_grasp", chosen["T_camera_grasp"]), float)
-    return T_cg, T_bg, float(chosen["width"])
+    # width_m since plan schema 2; plans written before it say "width".
+    width = chosen.get("width_m", chosen.get("width"))
+    if width is None:
+        raise CliError(f"{path}: the chosen grasp has no width_m")
+    return T_cg, T_bg, float(width)
 
 
 def cmd_simulate(args) -> int:
@@ -380,6 +664,25 @@ def cmd_simulate(args) -> int:
     return 0 if r.success else 1
 
 
+def cmd_config(args) -> int:
+    from . import PlannerConfig
+    from .planner import config_yaml
+
+    config = PlannerConfig.load(args.config) if args.config else PlannerConfig()
+    T = _matrix(args.T_base_camera, "--T-base-camera")
+    if T is not None:
+        config.T_base_camera = T
+    text = config_yaml(config, header="graspxfer planner config: every field, with its documentation.\n"
+                                      "Load with graspxfer.PlannerConfig.load(path) or graspxfer plan --config path;\n"
+                                      "every field is optional (missing ones keep their defaults).")
+    if args.out:
+        Path(args.out).write_text(text)
+        print(f"graspxfer config: wrote {args.out}", file=sys.stderr)
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
@@ -409,9 +712,17 @@ def build_parser() -> argparse.ArgumentParser:
     _sim_args(d)
     d.set_defaults(func=cmd_demo)
 
-    t = sub.add_parser("teach", help="build or extend a template database from a cloud and taught grasps")
-    t.add_argument("--cloud", required=True, help="object cloud (.pcd/.ply), camera frame")
-    t.add_argument("--grasps", required=True, help="JSON list of {name, pose (4x4) | joints, width, tags}")
+    def mesh_args(s, what):
+        s.add_argument("--mesh", help=f"{what} as a triangle mesh (.obj/.ply), sampled by area with outward normals")
+        s.add_argument("--mesh-points", type=int, default=2000, help="points sampled from --mesh (default 2000)")
+        s.add_argument("--mesh-scale", type=_positive, default=None, metavar="M",
+                       help="metres per mesh unit (default 0.001 for *_mm files, else 1)")
+        s.add_argument("--seed", type=int, default=0, help="seed of the mesh sampling (default 0)")
+
+    t = sub.add_parser("teach", help="build or extend a template database from a cloud or mesh and taught grasps")
+    t.add_argument("--cloud", help="object cloud (.pcd/.ply), camera frame; its normals are used when it has them")
+    mesh_args(t, "the object")
+    t.add_argument("--grasps", required=True, help="JSON list of {name, pose (4x4) | joints (rad), width (m), tags}")
     t.add_argument("--category", required=True)
     t.add_argument("--name", required=True, help="template name (unique in the database)")
     t.add_argument("--templates", required=True, help="template database folder (created if missing)")
@@ -422,30 +733,74 @@ def build_parser() -> argparse.ArgumentParser:
     robot_args(t)
     t.set_defaults(func=cmd_teach)
 
-    pl = sub.add_parser("plan", help="plan a grasp on a scene (or one object) and write the GraspPlan as JSON")
-    pl.add_argument("--scene", required=True, help="scene cloud (.pcd/.ply), camera frame")
-    pl.add_argument("--templates", required=True, help="template database folder")
-    pl.add_argument("--config", help="planner config (.json/.yaml)")
-    pl.add_argument("--T-base-camera", help="camera pose in the robot base frame (16 numbers or a file)")
+    pl = sub.add_parser(
+        "plan", help="plan a grasp on a scene (cloud or depth image) or one object and write the plan as JSON",
+        description="Plan a grasp. Input: --scene CLOUD, --depth IMAGE [--intrinsics K] [--rgb C], or one object "
+                    "(--object with --scene CLOUD or --mesh MESH). Example, the 6-DOF GraspNet frame with the "
+                    "built-in templates: graspxfer plan --depth graspnet6dof_blue_mug.npy --templates builtin "
+                    "--T-base-camera table --picture plan.png --out plan.json",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    pl.add_argument("--scene", help="scene cloud (.pcd/.ply), camera frame (with --object: one segmented object)")
+    pl.add_argument("--depth", help="depth image: 16-bit PNG (millimetres unless --depth-scale), .npy/.npz (metres "
+                                    "for floats), or a .npy/.npz frame holding depth, K and image (6-DOF GraspNet)")
+    pl.add_argument("--intrinsics", help="camera intrinsics for --depth: .json/.yaml with fx, fy, cx, cy or a 3x3 K "
+                                         "(camera_matrix, ROS camera_info), or .npy/.txt K (not needed when the "
+                                         "depth file holds K)")
+    pl.add_argument("--rgb", help="colour image aligned to --depth (.png, .jpg, .npy)")
+    pl.add_argument("--depth-scale", type=_positive, default=None, metavar="M",
+                    help="metres per depth unit (default: the intrinsics file's depth_scale, else 0.001 for "
+                         "integer images, 1 for float images)")
+    mesh_args(pl, "one object (with --object)")
+    pl.add_argument("--templates", required=True,
+                    help="template database folder, or 'builtin' for the demo templates (" + ", ".join(
+                        ("cup", "wrench", "pliers", "cable_adapter", "toy_manipulator", "toy_humanoid")) + ")")
+    pl.add_argument("--config", help="planner config (.json/.yaml; every field: examples/cell.yaml)")
+    pl.add_argument("--T-base-camera", help="camera pose in the robot base frame (16 numbers row-major, or a "
+                                            ".json/.txt file); 'table': a trial pose with the robot base on the "
+                                            "scene's table plane (no calibration needed, not a calibration)")
     pl.add_argument("--background", help="empty-workspace snapshot for background subtraction")
-    pl.add_argument("--object", action="store_true", help="the cloud is one segmented object")
-    pl.add_argument("--out", help="write the plan JSON here (default: stdout)")
-    pl.add_argument("--picture", help="write a PNG of the plan")
+    pl.add_argument("--object", action="store_true", help="the input is one segmented object (--scene or --mesh)")
+    pl.add_argument("--out", help="write the plan JSON here (default: stdout); keys: docs/plan_json.md")
+    pl.add_argument("--picture", help="write a PNG of the plan: every cluster with its category and why it "
+                                      "failed, the chosen grasp when there is one")
+    pl.add_argument("--camera-frame", action="store_true", help="draw the picture in the camera frame "
+                                                                "(default: the robot base frame, z up)")
     robot_args(pl)
     pl.set_defaults(func=cmd_plan)
 
     e = sub.add_parser("eval", help="classification and grasp statistics over a folder of objects")
-    e.add_argument("--objects", required=True, help="folder of meshes/clouds; the parent folder name is the category")
-    e.add_argument("--templates", required=True, help="template database folder")
+    e.add_argument("--objects", required=True,
+                   help="folder of meshes (.obj/.ply; *_mm files in millimetres) and clouds (.pcd, *_points_m.ply), "
+                        "one sub-folder per category")
+    e.add_argument("--templates", required=True, help="template database folder, or 'builtin' for the demo templates")
+    e.add_argument("--categories", metavar="MAP.json",
+                   help='JSON object mapping folder names to template categories, e.g. {"cups": "cup"}')
+    e.add_argument("--category", metavar="NAME", help="the true category of every object (instead of folder names)")
     e.add_argument("--config", help="planner config (.json/.yaml)")
-    e.add_argument("--yaws", type=int, default=5, help="random yaws per object (default 5)")
+    e.add_argument("--T-base-camera", help="camera pose in the robot base frame (default: the demo cell's camera, "
+                                           "above the table looking down at 45 deg)")
+    e.add_argument("--table-xy", type=float, nargs=2, default=(0.45, 0.0), metavar=("X", "Y"),
+                   help="where objects rest on the table (z = 0 of the base frame), m (default 0.45 0)")
+    e.add_argument("--view", choices=["full", "partial"], default="full",
+                   help="full: points over the whole surface; partial: what the camera sees of it")
+    e.add_argument("--yaws", type=int, default=5, help="random yaws per object, each resting in its stable pose (default 5)")
     e.add_argument("--points", type=int, default=1000, help="points sampled from meshes (default 1000)")
     e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--skip-clouds", action="store_true", help="evaluate the meshes only (skip .pcd and *_points_m.ply)")
+    e.add_argument("--out", default="reports/eval", help="report folder: eval.json, confusion.png, one picture per "
+                                                         "object (default reports/eval)")
+    e.add_argument("--no-pictures", action="store_true", help="no per-object pictures")
     e.add_argument("--physics", action="store_true",
-                   help="execute each planned grasp in physics on the mesh (z up, on a table; needs graspxfer[sim])")
+                   help="execute each planned grasp in physics on the mesh (resting on the table; needs graspxfer[sim])")
     _sim_args(e)
     robot_args(e)
     e.set_defaults(func=cmd_eval)
+
+    c = sub.add_parser("config", help="print a planner config as YAML with every field documented")
+    c.add_argument("--config", help="start from this config file (default: the defaults)")
+    c.add_argument("--T-base-camera", help="set the camera pose (16 numbers or a file)")
+    c.add_argument("--out", help="write it here (default: stdout)")
+    c.set_defaults(func=cmd_config)
 
     si = sub.add_parser("simulate", help="replay a plan's chosen grasp in physics (graspxfer.sim)")
     si.add_argument("--mesh", required=True, help="the object's mesh (.ply/.obj; *_mm files are scaled by 0.001)")
