@@ -380,9 +380,13 @@ def _category_map(args, folders: list[str], known: list[str]) -> dict[str, str]:
     for f in folders:
         out[f] = args.category or mapping.get(f, f)
         if out[f] not in known:
+            import difflib
+
+            near = difflib.get_close_matches(out[f].rstrip("s"), known, n=1, cutoff=0.6)
+            hint = '{"' + f + '": "' + (near[0] if near else "<category>") + '"}'
             print(f"graspxfer eval: warning: folder '{f}' -> category '{out[f]}' matches no template category "
                   f"({', '.join(known)}): its objects count as wrong; map it with --categories map.json "
-                  '(e.g. {"' + f + '": "' + (known[0] if known else "cup") + '"}) or --category NAME', file=sys.stderr)
+                  f"(e.g. {hint}) or --category NAME", file=sys.stderr)
     return out
 
 
@@ -515,17 +519,22 @@ def cmd_eval(args) -> int:
     print()
     _print_table(["object", "category", "recognised", "executable"] + (["held (physics)"] if args.physics else [])
                  + ["failures"], rows)
+    # Rows: the true categories of the objects; columns: the template categories and unknown.
+    truths = [c for c in labels if c in {truth_of[f] for f in folders}]
+    table = np.array([[confusion[labels.index(t), labels.index(c)] for c in known] +
+                      [confusion[labels.index(t), len(labels)]] for t in truths], dtype=int).reshape(len(truths), -1)
     print("\nConfusion matrix (rows: true category, columns: recognised)")
-    _print_table(["true \\ recognised", *labels, "unknown"], [[c, *confusion[i].tolist()] for i, c in enumerate(labels)])
+    _print_table(["true \\ recognised", *known, "unknown"], [[t, *table[i].tolist()] for i, t in enumerate(truths)])
     trials = [x for e in results for x in e["trials"]]
-    why: dict[str, int] = {}
+    why: dict[str, dict] = {}
     for x in trials:
         if not x["executable"]:
-            key = x["status"] + (": " + x["recognition_reason"][:70] if x["recognition_reason"] else "")
-            why[key] = why.get(key, 0) + 1
+            w = why.setdefault(x["status"], {"trials": 0, "example": x["recognition_reason"] or x["reason"]})
+            w["trials"] += 1
     if why:
-        print("\nWhy plans failed (status: reason, count)")
-        _print_table(["reason", "trials"], sorted(([k, v] for k, v in why.items()), key=lambda r: -r[1]))
+        print("\nWhy plans failed (per status: trials, and the first one's reason)")
+        _print_table(["status", "trials", "example"],
+                     sorted(([k, v["trials"], v["example"][:110]] for k, v in why.items()), key=lambda r: -r[1]))
     correct = sum(x["correct"] for x in trials)
     executable = sum(x["executable"] for x in trials)
     n = max(1, len(trials))
@@ -537,7 +546,7 @@ def cmd_eval(args) -> int:
         "schema": "graspxfer.eval/1", "objects_folder": str(root), "templates": args.templates,
         "template_categories": known, "category_of_folder": truth_of, "view": args.view, "yaws": args.yaws,
         "seed": args.seed, "T_base_camera": np.asarray(T_bc).tolist(), "table_xy_m": list(args.table_xy),
-        "confusion": {"rows": labels, "columns": labels + ["unknown"], "counts": confusion.tolist()},
+        "confusion": {"rows": truths, "columns": known + ["unknown"], "counts": table.tolist()},
         "accuracy": correct / n, "executable_rate": executable / n, "failure_reasons": why,
         "objects": results,
     }

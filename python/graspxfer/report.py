@@ -585,8 +585,13 @@ def plot_scene(path: PathLike, scene_cloud: Any, clusters: Sequence[Any], labels
             # The iso view names the clusters (first line); the 2-D views carry the full labels,
             # moved apart where they would overlap.
             if str(lab):
+                # Above the cluster as the view shows it, so the label does not hide it.
                 top = c.mean(axis=0)
                 top[2] = c[:, 2].max() + 0.04 * float(half.max())
+                if view == "top":
+                    top[1] = c[:, 1].max() + 0.08 * float(half.max())
+                elif view == "side":
+                    top[2] = c[:, 2].max() + 0.08 * float(half.max())
                 text = str(lab) if view != "iso" or len(objs) == 1 else str(lab).split("\n", 1)[0]
                 texts.append(_draw_text(ax, view, top, text, edge=col, size=7.0 if view != "iso" else 6.5))
         if view != "iso":
@@ -597,10 +602,11 @@ def plot_scene(path: PathLike, scene_cloud: Any, clusters: Sequence[Any], labels
             _style_2d(ax, view, centre, half)
         if vi == n - 1:
             handles = [Line2D([], [], ls="", marker="o", ms=4, color="#c8c8c8",
-                              label="scene (not clustered)")]
+                              label="scene (not clustered)")] if len(scene) else []
             if wire is not None:
                 handles.append(Line2D([], [], color=_HIGHLIGHT, lw=2.6, label="chosen grasp"))
-            ax.legend(handles=handles, fontsize=7, loc="upper right", framealpha=0.9)
+            if handles:
+                ax.legend(handles=handles, fontsize=7, loc="lower right", framealpha=0.9)
     fig.suptitle(title or f"Scene: {len(objs)} cluster{'s' if len(objs) != 1 else ''}",
                  fontsize=10)
     _declutter(fig, placements)
@@ -712,7 +718,15 @@ def plot_plan(path: PathLike, plan: Any, scene_cloud: Any = None, object_cloud: 
     pic = plan_picture(plan, scene_cloud, object_cloud, T_plot_camera)
     if not pic.clusters and len(pic.scene) == 0:
         raise ValueError("plan: nothing to draw (no scene cloud and no clusters)")
-    return plot_scene(path, pic.scene, pic.clusters, pic.labels, pic.chosen, title=pic.title, **kwargs)
+    scene = pic.scene
+    if pic.clusters and len(scene):
+        # The picture is about the objects: the scene around them, not the whole room.
+        allc = np.vstack(pic.clusters)
+        lo, hi = allc.min(axis=0), allc.max(axis=0)
+        margin = 0.5 * float((hi - lo).max()) + 0.05
+        keep = ((scene >= lo - margin) & (scene <= hi + margin)).all(axis=1)
+        scene = scene[keep]
+    return plot_scene(path, scene, pic.clusters, pic.labels, pic.chosen, title=pic.title, **kwargs)
 
 
 # ----------------------------------------------------------------------------------------------

@@ -156,12 +156,14 @@ def test_eval_with_a_category_map_writes_json_and_confusion(tmp_path, db_dir, ca
     j = json.loads((out / "eval.json").read_text())
     assert j["category_of_folder"] == {"clamps": "clamps", "cups": "cup", "wrenches": "wrench"}
     counts = np.array(j["confusion"]["counts"])
-    assert counts.sum() == 6 and counts.shape == (3, 4)
+    assert counts.sum() == 6 and counts.shape == (3, 3)
     assert j["confusion"]["rows"] == ["cup", "wrench", "clamps"]
-    assert counts[2, 2] == 0                       # nothing is ever recognised as "clamps"
+    assert j["confusion"]["columns"] == ["cup", "wrench", "unknown"]
     trials = [t for o in j["objects"] for t in o["trials"]]
     assert len(trials) == 6 and all(t["executable"] or t["reason"] for t in trials)
-    assert sum(t["correct"] for t in trials) == np.trace(counts[:, :3])
+    assert sum(t["correct"] for t in trials) == counts[0, 0] + counts[1, 1]
+    for row, truth in zip(counts, j["confusion"]["rows"]):
+        assert row.sum() == sum(1 for t in trials for o in j["objects"] if t in o["trials"] and o["category"] == truth)
     assert all(Path(o["picture"]).exists() for o in j["objects"])
     assert (out / "confusion.png").exists()
     # --category forces every truth
