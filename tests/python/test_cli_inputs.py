@@ -249,3 +249,28 @@ def test_picture_of_a_plan_that_chose_draws_that_grasp(db_dir):
         assert pic.chosen[1] == pytest.approx(plan.grasp.width)
     else:
         assert pic.chosen is None
+
+
+REAL = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "real"
+
+
+@pytest.mark.skipif(not (REAL / "scenes" / "graspnet6dof_blue_mug.npy").exists(),
+                    reason="../shared/data/real is absent (a fresh clone)")
+def test_the_readme_graspnet_command_plans(tmp_path, monkeypatch, capsys):
+    """The one documented command from the GraspNet depth frame to a plan, exactly as README.md gives it."""
+    import re
+    import shlex
+
+    root = Path(__file__).resolve().parents[2]
+    text = (root / "README.md").read_text().replace("\\\n", " ")
+    m = re.search(r"^graspxfer (plan --depth \S*graspnet6dof_blue_mug\.npy[^\n]*)$", text, re.MULTILINE)
+    assert m, "README.md lost its GraspNet command"
+    argv = shlex.split(m.group(1))
+    argv = [str(root / a) if a.startswith("../shared") else a for a in argv]   # the README runs from the root
+    monkeypatch.chdir(tmp_path)
+    rc = cli.main(argv)
+    err = capsys.readouterr().err
+    assert "640 x 480 depth image" in err
+    plan = json.loads((tmp_path / "plan.json").read_text())
+    assert rc == (0 if plan["status"] == "ok" else 1)
+    assert len(plan["objects"]) >= 1 and (tmp_path / "plan.png").exists()
