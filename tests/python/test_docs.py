@@ -134,3 +134,19 @@ def test_plan_json_names_units_and_one_meaning_per_name():
     for key in ("known_score", "template_normalized_score", "joints_rad", "width_m", "intrinsic_score",
                 "timings_s", "backoff_m", "rotation_about_axis_rad"):
         assert f"`{key}`" in doc, key
+
+
+def test_config_command_writes_a_documented_loadable_file(tmp_path, capsys):
+    from graspxfer import cli
+
+    T = np.eye(4)
+    T[:3, 3] = [0.4, 0.1, 0.8]
+    assert cli.main(["config", "--T-base-camera", " ".join(map(str, T.reshape(-1))), "--out", str(tmp_path / "c.yaml")]) == 0
+    cfg = graspxfer.PlannerConfig.load(tmp_path / "c.yaml")
+    np.testing.assert_allclose(np.asarray(cfg.T_base_camera), T)
+    text = (tmp_path / "c.yaml").read_text()
+    assert "# points within this of a jaw's first point along the axis form its contact patch" in text
+    defaults = config_to_dict(graspxfer.PlannerConfig())
+    got = config_to_dict(cfg)
+    got.pop("T_base_camera"), defaults.pop("T_base_camera")
+    assert got == defaults
