@@ -44,11 +44,6 @@ configure_file(cmake/version.hpp.in ${PROJECT_BINARY_DIR}/include/graspxfer/vers
 # The shipped robot URDFs, compiled into the library (Robot::fanuc_lr_mate_200id_7l()).
 include(cmake/GraspxferEmbeddedData.cmake)
 
-# Where the shipped data (robot URDFs) lives, for the C++ side.
-target_compile_definitions(graspxfer PRIVATE
-  GRASPXFER_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/python/graspxfer/data"
-  GRASPXFER_INSTALL_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/graspxfer")
-
 # ---------------------------------------------------------------- install + export
 if(NOT SKBUILD)
   install(TARGETS graspxfer EXPORT graspxferTargets
