@@ -74,6 +74,7 @@ CompletedObject complete_object(const CloudRef& observed, const CloudRef& observ
   CompletedObject out;
   out.untrusted = m - static_cast<Eigen::Index>(kept_rows.size());
   const double dup = o.duplicate_radius > 0.0 ? o.duplicate_radius : 1.5 * spacing_y;
+  const double shell = std::max(4.0 * spacing_y, 2.0 * dup);  // how near an observed surface judges a prediction
   const double nrad = o.normal_radius > 0.0 ? o.normal_radius : 2.0 * std::max(spacing_y, spacing_t);
 
   // Free-space carving against the observed surface, ray by ray.
@@ -83,13 +84,28 @@ CompletedObject complete_object(const CloudRef& observed, const CloudRef& observ
   for (std::size_t k = 0; k < kept_rows.size(); ++k) {
     const Eigen::RowVector3d p = T.row(static_cast<Eigen::Index>(k));
     double d2 = 0.0;
-    tree_y.nearest_index(p, &d2);
+    const Eigen::Index near = tree_y.nearest_index(p, &d2);
     if (d2 <= dup * dup) {
       ++out.duplicates;
       continue;
     }
+    // Free space along an observed surface's normal: a surface is seen from the side its normal
+    // faces, so a prediction close to it (a few spacings) and more than the sensor noise out along
+    // that normal would have been seen instead (e.g. a template part warped a little too large;
+    // on a cloud seen from around, the viewpoint's rays below miss that for the far side).
+    if (near >= 0 && d2 <= shell * shell) {
+      const Eigen::Vector3d n = observed_normals.row(near).transpose();
+      const double len = n.norm();
+      if (len > 0.0 && (p - Y.row(near)).dot(n.transpose()) / len > o.sensor_noise) {
+        ++out.carved;
+        continue;
+      }
+    }
+    // Free space: an observed surface nearer along the ray by more than the sensor noise, or no
+    // observed point on the ray at all (the camera saw past where the template puts a surface:
+    // a template part beside the observed silhouette, e.g. a limb bent elsewhere on this instance).
     const double front = rays.nearest_range(p.transpose(), angle);
-    if (std::isfinite(front) && (p.transpose() - o.viewpoint).norm() < front - o.sensor_noise) {
+    if (!std::isfinite(front) || (p.transpose() - o.viewpoint).norm() < front - o.sensor_noise) {
       ++out.carved;
       continue;
     }

@@ -83,6 +83,17 @@ void bar(int n, const Eigen::Vector3d& size, const Eigen::Vector3d& c, std::uint
   }
 }
 
+// A screen of points at depth z in front of the camera (|x|, |y| <= 0.2, 1 cm apart) facing it:
+// an observation that hides whatever lies behind it and contradicts no prediction there.
+void screen(double z, Cloud& p, Cloud& nrm) {
+  const int k = 41;
+  p.resize(k * k, 3);
+  nrm.resize(k * k, 3);
+  for (int i = 0; i < k * k; ++i) {
+    p.row(i) << (i % k - 20) * 0.01, (i / k - 20) * 0.01, z;
+    nrm.row(i) << 0, 0, -1;
+  }
+}
 // A top-down grasp (approach -z) closing across a bar along x (closing axis y), 6 cm open.
 Grasp across_bar() {
   Grasp g;
@@ -200,6 +211,30 @@ TEST(Completion, CarvesPredictionsInFrontOfTheObservedSurface) {
   EXPECT_EQ(complete_object(observed, normals, make_tmpl(tp, tn), identity, loose).carved, 0);
 }
 
+TEST(Completion, CarvesPredictionsBesideTheObservedSilhouette) {
+  // The camera sees a 10 cm patch 0.5 m away; the template predicts a second patch 10 cm to its
+  // side (where the camera saw nothing: it looked past) and one 3 cm behind the first (hidden).
+  Cloud observed(900, 3), normals(900, 3);
+  for (int i = 0; i < 900; ++i) {
+    observed.row(i) << (i % 30 - 14.5) * 0.0033, (i / 30 - 14.5) * 0.0033, 0.5;
+    normals.row(i) << 0, 0, -1;
+  }
+  Cloud tp(800, 3), tn(800, 3);
+  for (int i = 0; i < 800; ++i) {
+    const int k = i % 400;
+    tp.row(i) << (k % 20 - 9.5) * 0.004 + (i < 400 ? 0.15 : 0.0), (k / 20 - 9.5) * 0.004, i < 400 ? 0.5 : 0.53;
+    tn.row(i) << 0, 0, -1;
+  }
+  const RigidWarp identity(1.0, Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
+  const CompletedObject c = complete_object(observed, normals, make_tmpl(tp, tn), identity);
+  EXPECT_EQ(c.carved, 400);
+  EXPECT_EQ(c.predicted_count, 400);
+  for (Eigen::Index i = c.observed_count; i < c.points.rows(); ++i) {
+    EXPECT_NEAR(c.points(i, 2), 0.53, 1e-12);
+    EXPECT_LT(std::abs(c.points(i, 0)), 0.05);
+  }
+}
+
 TEST(Completion, WarpedNormalsFollowTheInverseTranspose) {
   // A sphere template stretched into an ellipsoid: the carried normals are the ellipsoid's
   // normals (gradient of its implicit function), not the stretched radial vectors.
@@ -207,10 +242,9 @@ TEST(Completion, WarpedNormalsFollowTheInverseTranspose) {
   sphere(2000, 1.0, Eigen::Vector3d::Zero(), 6, p, n);
   const Eigen::Vector3d axes(0.06, 0.04, 0.03);
   const AffineWarp stretch(axes.asDiagonal(), Eigen::Vector3d(0, 0, 0.8));
-  Cloud far(1, 3), far_n(1, 3);
-  far << 0, 0, 5.0;
-  far_n << 0, 0, -1;
-  const CompletedObject c = complete_object(far, far_n, make_tmpl(p * 0.05, n), stretch);
+  Cloud front, front_n;
+  screen(0.5, front, front_n);  // hides the ellipsoid (at 0.8 m) from the camera
+  const CompletedObject c = complete_object(front, front_n, make_tmpl(p * 0.05, n), stretch);
   double worst = 0.0;
   for (Eigen::Index i = c.observed_count; i < c.points.rows(); ++i) {
     const Eigen::Vector3d q = c.points.row(i).transpose() - Eigen::Vector3d(0, 0, 0.8);
@@ -234,10 +268,9 @@ TEST(Completion, NormalsOfANonrigidlyWarpedSphereAreRadial) {
   const NonrigidWarp swell(centres, 0.02 * centres, 1.0, Eigen::Vector3d::Zero(), 0.03, Eigen::Vector3d(0, 0, 0.7), 0.03);
   Cloud p, n;
   sphere(2000, 0.03, Eigen::Vector3d::Zero(), 7, p, n);
-  Cloud far(1, 3), far_n(1, 3);
-  far << 0, 0, 5.0;
-  far_n << 0, 0, -1;
-  const CompletedObject c = complete_object(far, far_n, make_tmpl(p, n), swell);
+  Cloud front, front_n;
+  screen(0.5, front, front_n);  // hides the swollen sphere (at 0.7 m) from the camera
+  const CompletedObject c = complete_object(front, front_n, make_tmpl(p, n), swell);
   ASSERT_EQ(c.predicted_count, 2000);
   double worst = 0.0, r_min = 1.0, r_max = 0.0;
   for (Eigen::Index i = c.observed_count; i < c.points.rows(); ++i) {

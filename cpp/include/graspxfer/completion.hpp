@@ -6,9 +6,14 @@
 /// The completed model holds the observed points (first, in input order) and the predicted points
 /// the observation does not contradict:
 /// - a predicted point within `duplicate_radius` of an observed point is the observation's (dropped);
-/// - free-space carving: a predicted point that lies in front of the observed surface along its
-///   camera ray (nearer to the camera than the nearest observed point on that ray by more than
-///   `sensor_noise`) would have been seen; it is removed;
+/// - free-space carving: a predicted point would have been seen, and is removed, when
+///   - it lies in front of the observed surface along its camera ray (nearer to the camera than
+///     the nearest observed point on that ray by more than `sensor_noise`), or
+///   - no observed point lies on its camera ray at all (the camera saw past it: a template part
+///     beside the observed silhouette), or
+///   - it lies within a few point spacings of an observed point and more than `sensor_noise` out
+///     along that point's normal (a surface is seen from the side its normal faces; this catches a
+///     template part warped a little too large on a cloud seen from around);
 /// - where the warp is not trusted (s_max / s_min of dT above `max_distortion`, or singular) the
 ///   prediction is dropped.
 /// Predicted normals are the template's normals carried by the warp, n' = normalise(dT^-T n) (a
