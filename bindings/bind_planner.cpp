@@ -158,6 +158,7 @@ config : PlannerConfig, optional)doc")
           "Segments a scene (camera frame), plans its objects and chooses one grasp.")
       .def_property_readonly("config", &Planner::config)
       .def_property_readonly("database", &Planner::database)
+      .def_property_readonly("recognizer", &Planner::recognizer, "The templates prepared for config.recognition (Recognizer).")
       .def_property_readonly("robot", &Planner::robot);
 }
 

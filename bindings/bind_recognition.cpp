@@ -73,6 +73,15 @@ void bind_recognition(py::module_& m) {
       .def_readwrite("max_size_ratio", &RecognitionOptions::max_size_ratio,
                      "A template whose diameter differs from the object's by more than this factor cannot explain "
                      "it (fragments are unknown); 0 = no size check.")
+      .def_readwrite("shortlist", &RecognitionOptions::shortlist,
+                     "Align in full only the templates nearest the object by a cheap pose-invariant descriptor "
+                     "(the shortlist_min nearest, and every one within shortlist_margin of the nearest); a database "
+                     "of at most shortlist_min templates is aligned exhaustively. False: align every template.")
+      .def_readwrite("shortlist_min", &RecognitionOptions::shortlist_min,
+                     "Fewest templates the shortlist keeps (>= 1), nearest descriptor first.")
+      .def_readwrite("shortlist_margin", &RecognitionOptions::shortlist_margin,
+                     "The shortlist also keeps every template whose descriptor distance is at most this much "
+                     "(>= 0, dimensionless) above the nearest template's.")
       .def_readwrite("num_threads", &RecognitionOptions::num_threads, "Templates aligned in parallel; 0 = all cores.");
 
   py::class_<AlignResult>(m, "AlignResult", "The alignment of one template onto an object.")
@@ -123,6 +132,10 @@ void bind_recognition(py::module_& m) {
       .def_readonly("strain", &TemplateScore::strain, "RMS Hencky strain of the non-rigid stage (0 = isometric).")
       .def_readonly("size_ratio", &TemplateScore::size_ratio,
                     "max(d_t / d_o, d_o / d_t) of the template's and the object's diameters.")
+      .def_readonly("aligned", &TemplateScore::aligned,
+                    "Whether the template was aligned; one the shortlist left out has its scores and ranking at inf.")
+      .def_readonly("descriptor_distance", &TemplateScore::descriptor_distance,
+                    "Shortlist descriptor distance of template and object, >= 0 (0 when not computed).")
       .def_readonly("seconds", &TemplateScore::seconds)
       .def_readonly("alignment", &TemplateScore::alignment)
       .def("__repr__", [](const TemplateScore& s) {
@@ -149,6 +162,9 @@ void bind_recognition(py::module_& m) {
       .def_readonly("single_view", &RecognitionResult::single_view, "The cloud was scored as one camera view.")
       .def_readonly("reason", &RecognitionResult::reason, "Why the object is unknown (empty when known).")
       .def_readonly("threads", &RecognitionResult::threads)
+      .def_readonly("aligned", &RecognitionResult::aligned, "Templates aligned in full (all without a shortlist).")
+      .def_readonly("seconds_shortlist", &RecognitionResult::seconds_shortlist,
+                    "Time of the shortlist: the object's descriptor and the ranking of the templates.")
       .def_readonly("seconds", &RecognitionResult::seconds)
       .def("__repr__", [](const RecognitionResult& r) {
         return "RecognitionResult(category='" + r.category + "', template_index=" + std::to_string(r.template_index) +
@@ -186,6 +202,40 @@ Returns
 RecognitionResult
     .category ("unknown" above the threshold), .scores (every template's D, residuals, timings),
     .warp (best template -> object), .template_index.)doc");
+  py::class_<Recognizer>(m, "Recognizer",
+                         "Recognition against one database with one set of options, prepared once (every template's "
+                         "subsamples, principal frame, canonical form, signatures, shortlist descriptor). Immutable: "
+                         "recognize() may run in several threads at once.")
+      .def(py::init([](const TemplateDatabase& database, const RecognitionOptions& options) {
+             TemplateDatabase copy = database;
+             py::gil_scoped_release nogil;
+             return Recognizer(std::move(copy), options);
+           }),
+           py::arg("database"), py::arg("options") = RecognitionOptions{},
+           "Prepares every template of `database` (a copy) for `options` (ValueError: empty database, bad options).")
+      .def(
+          "recognize",
+          [](const Recognizer& r, const py::object& cloud) {
+            const CloudArray a = cloud_array(cloud, "cloud");
+            py::gil_scoped_release nogil;
+            return r.recognize(view(a));
+          },
+          py::arg("cloud"), "Recognises an object cloud (N, 3), metres; the same result as graspxfer.recognize.")
+      .def_property_readonly("database", [](const Recognizer& r) { return r.database(); }, "The templates (a copy).")
+      .def_property_readonly("options", [](const Recognizer& r) { return r.options(); },
+                             "The options it was prepared for (a copy: a Recognizer does not change).")
+      .def(
+          "canonical_form",
+          [](const Recognizer& r, std::size_t index) {
+            if (index >= r.size()) throw py::index_error("template index out of range");
+            return r.canonical_form(index);
+          },
+          py::arg("index"),
+          "Template `index`'s canonical form (options.intrinsic_points points) as the intrinsic score uses it; "
+          "empty when intrinsic_weight is 0.")
+      .def("__len__", &Recognizer::size)
+      .def("__repr__", [](const Recognizer& r) { return "Recognizer(" + std::to_string(r.size()) + " templates)"; });
+
   m.def(
       "cloud_diameter", [](const py::object& cloud) { return cloud_diameter(view(cloud_array(cloud, "cloud"))); },
       py::arg("cloud"), "The largest distance between two points of the cloud (two farthest-point sweeps), m.");

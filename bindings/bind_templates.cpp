@@ -90,16 +90,6 @@ grasps : list of Grasp
       .def("find", &TemplateDatabase::find, py::arg("name"), "Index of the template called `name`, or -1.")
       .def_property_readonly("templates", &TemplateDatabase::templates, "The templates (copies).")
       .def_property_readonly("categories", &TemplateDatabase::categories, "Distinct categories, first-seen order.")
-      .def(
-          "canonical_form",
-          [](const TemplateDatabase& db, std::size_t index, int points) {
-            if (index >= db.size()) throw py::index_error("template index out of range");
-            if (points < 10) throw py::value_error("points: must be at least 10 (got " + std::to_string(points) + ")");
-            py::gil_scoped_release nogil;
-            return db.canonical_form(index, points);
-          },
-          py::arg("index"), py::arg("points") = 200,
-          "The template's canonical form (graspxfer.canonical_form), computed once and kept until the database changes.")
       .def("__len__", &TemplateDatabase::size)
       .def("__getitem__",
            [](const TemplateDatabase& db, py::ssize_t i) {

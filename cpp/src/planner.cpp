@@ -104,26 +104,38 @@ const GraspPlan& ScenePlan::chosen() const {
   return objects[static_cast<std::size_t>(chosen_object)];
 }
 
+namespace {
+
+// The config the Planner runs with: validated, with the values several stages need set from one
+// place. Throws std::invalid_argument.
+PlannerConfig effective_config(const TemplateDatabase& database, const Robot& robot, PlannerConfig config) {
+  if (database.empty()) throw std::invalid_argument("database: holds no template");
+  config.validate();
+  if (config.ik_seed.size() != 0 && config.ik_seed.size() != robot.dof())
+    throw std::invalid_argument("ik_seed: has " + std::to_string(config.ik_seed.size()) + " entries, the robot has " +
+                                std::to_string(robot.dof()) + " joints");
+  config.quality.max_opening = config.gripper.max_opening;
+  config.segmentation.T_base_camera = config.T_base_camera;
+  config.quality.num_threads = config.num_threads;
+  config.recognition.num_threads = config.num_threads;
+  config.refinement.T_grasp_tcp = config.T_flange_grasp.inverse();
+  return config;
+}
+
+}  // namespace
+
 Planner::Planner(TemplateDatabase database, Robot robot, PlannerConfig config)
-    : database_(std::move(database)), robot_(std::move(robot)), config_(std::move(config)) {
-  if (database_.empty()) throw std::invalid_argument("database: holds no template");
-  config_.validate();
-  if (config_.ik_seed.size() != 0 && config_.ik_seed.size() != robot_.dof())
-    throw std::invalid_argument("ik_seed: has " + std::to_string(config_.ik_seed.size()) + " entries, the robot has " +
-                                std::to_string(robot_.dof()) + " joints");
-  // One source of truth for values several stages need.
-  config_.quality.max_opening = config_.gripper.max_opening;
-  config_.segmentation.T_base_camera = config_.T_base_camera;
-  config_.quality.num_threads = config_.num_threads;
-  config_.recognition.num_threads = config_.num_threads;
-  config_.refinement.T_grasp_tcp = config_.T_flange_grasp.inverse();
+    : robot_(std::move(robot)),
+      config_(effective_config(database, robot_, std::move(config))),
+      recognizer_(std::move(database), config_.recognition) {
+  const TemplateDatabase& db = recognizer_.database();
   // The taught contacts, found once: the pose refinement keeps transferred contacts near them.
-  taught_contacts_.resize(database_.size());
+  taught_contacts_.resize(db.size());
   if (config_.completion.enabled && config_.pose_refinement.enabled && config_.pose_refinement.part_radius > 0.0) {
     QualityOptions q = config_.quality;
     q.num_threads = 1;
-    for (std::size_t k = 0; k < database_.size(); ++k) {
-      const Template& t = database_.at(k);
+    for (std::size_t k = 0; k < db.size(); ++k) {
+      const Template& t = db.at(k);
       if (t.grasps.empty()) continue;
       const GraspEvaluator ev(t.cloud, t.normals, q);
       for (const Grasp& g : t.grasps) {
@@ -166,7 +178,7 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
                              : perception::estimate_normals(cloud, config_.segmentation.normal_radius, Eigen::Vector3d::Zero());
 
   auto t = Clock::now();
-  plan.recognition = recognize(cloud, database_, config_.recognition);
+  plan.recognition = recognizer_.recognize(cloud);
   plan.timings.emplace_back("recognition", since(t));
   plan.category = plan.recognition.category;
   if (!plan.recognition.known) {
@@ -220,7 +232,7 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
   std::string first_message;
   for (std::size_t attempt = 0; attempt < order.size(); ++attempt) {
     const int index = order[attempt];
-    const Template& tmpl = database_.at(static_cast<std::size_t>(index));
+    const Template& tmpl = recognizer_.database().at(static_cast<std::size_t>(index));
     plan.template_index = index;
     plan.candidates.clear();
     plan.refinement = RefinementResult{};
@@ -391,7 +403,7 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
           << pr.rotation * 180.0 / M_PI << " deg about the approach, " << pr.tilt * 180.0 / M_PI << " deg tilt";
   }
   if (plan.template_index != plan.recognition.template_index)
-    msg << ", from runner-up template '" << database_.at(static_cast<std::size_t>(plan.template_index)).name
+    msg << ", from runner-up template '" << recognizer_.database().at(static_cast<std::size_t>(plan.template_index)).name
         << "' (the best template's grasps were not executable)";
   return finish(PlanStatus::Ok, msg.str());
 }
@@ -458,7 +470,8 @@ json plan_json(const GraspPlan& p) {
     scores.push_back({{"template", s.name}, {"category", s.category}, {"dissimilarity", s.dissimilarity},
                       {"rigid_dissimilarity", s.rigid_dissimilarity}, {"score", s.score},
                       {"normalized_score", s.normalized_score}, {"shape_distance", s.shape_distance},
-                      {"intrinsic_score", s.intrinsic_score}, {"ranking", s.ranking}, {"seconds", s.seconds}});
+                      {"intrinsic_score", s.intrinsic_score}, {"ranking", s.ranking}, {"seconds", s.seconds},
+                      {"aligned", s.aligned}, {"descriptor_distance", s.descriptor_distance}});
   j["recognition"] = {{"known", p.recognition.known},
                       {"nearest_category", p.recognition.nearest_category},
                       {"normalized_score", p.recognition.normalized_score},

@@ -270,6 +270,9 @@ void visit(F& f, RecognitionOptions& o) {
   f("visible_only", o.visible_only);
   f("viewpoint", o.viewpoint);
   f("max_size_ratio", o.max_size_ratio);
+  f("shortlist", o.shortlist);
+  f("shortlist_min", o.shortlist_min);
+  f("shortlist_margin", o.shortlist_margin);
 }
 template <class F>
 void visit(F& f, CompletionOptions& o) {
@@ -632,6 +635,8 @@ void check_config_values(const PlannerConfig& c) {
   positive(r.shape_radius, "recognition.shape_radius");
   non_negative(r.intrinsic_weight, "recognition.intrinsic_weight");
   in_range(r.intrinsic_points, 10, 1000000, "recognition.intrinsic_points");
+  in_range(r.shortlist_min, 1, 1000000, "recognition.shortlist_min");
+  non_negative(r.shortlist_margin, "recognition.shortlist_margin");
 
   const QualityOptions& q = c.quality;
   positive(q.search_radius, "quality.search_radius");

@@ -244,12 +244,32 @@ double rotation_angle(const Eigen::Matrix3d& R) {
   return std::acos(std::clamp((R.trace() - 1.0) / 2.0, -1.0, 1.0));
 }
 
-AlignResult align_prepared(const Template& tmpl, const ObjectData& obj, const AlignOptions& o) {
+// The template side of an alignment, which depends only on the template and the options: computed
+// once (a Recognizer keeps it) and shared read-only.
+struct TemplateData {
+  const Template* tmpl = nullptr;
+  Cloud coarse, fine, nonrigid;  // farthest-point subsamples (fine / nonrigid empty when unused)
+  detail::PrincipalAxes axes;    // of `coarse`
+  double rms_coarse = 0.0;
+};
+
+TemplateData prepare_template(const Template& tmpl, const AlignOptions& o) {
+  TemplateData d;
+  d.tmpl = &tmpl;
+  d.coarse = detail::farthest_point_subsample(tmpl.cloud, o.coarse_points);
+  d.axes = detail::principal_axes(d.coarse);
+  d.rms_coarse = rms_radius(d.coarse);
+  if (o.fine_iterations > 0) d.fine = detail::farthest_point_subsample(tmpl.cloud, o.fine_points);
+  if (o.nonrigid) d.nonrigid = detail::farthest_point_subsample(tmpl.cloud, o.nonrigid_points);
+  return d;
+}
+
+AlignResult align_prepared(const TemplateData& td, const ObjectData& obj, const AlignOptions& o) {
   const auto t0 = Clock::now();
+  const Template& tmpl = *td.tmpl;
   AlignResult res;
-  const Cloud Xc = detail::farthest_point_subsample(tmpl.cloud, o.coarse_points);
-  const detail::PrincipalAxes tx = detail::principal_axes(Xc);
-  const std::vector<Similarity> hs = hypotheses(tx, rms_radius(Xc), obj.axes, obj.rms_coarse, o);
+  const Cloud& Xc = td.coarse;
+  const std::vector<Similarity> hs = hypotheses(td.axes, td.rms_coarse, obj.axes, obj.rms_coarse, o);
   res.hypotheses = static_cast<int>(hs.size());
 
   std::vector<Candidate> coarse;
@@ -276,7 +296,7 @@ AlignResult align_prepared(const Template& tmpl, const ObjectData& obj, const Al
   const auto t1 = Clock::now();
   std::vector<Candidate> fits = kept;  // refined rigid fits, best first
   if (o.fine_iterations > 0) {
-    const Cloud Xf = detail::farthest_point_subsample(tmpl.cloud, o.fine_points);
+    const Cloud& Xf = td.fine;
     for (Candidate& k : fits) {
       const double s2 = std::max(k.sigma2 / (obj.rms_fine * obj.rms_fine), 1e-6);
       const int h = k.hypothesis;
@@ -297,7 +317,7 @@ AlignResult align_prepared(const Template& tmpl, const ObjectData& obj, const Al
   };
   Stage best;
   if (o.nonrigid) {
-    const Cloud Xsub = detail::farthest_point_subsample(tmpl.cloud, o.nonrigid_points);
+    const Cloud& Xsub = td.nonrigid;
     const double rms_t = rms_radius(obj.nonrigid_target);
     for (int i = 0; i < starts; ++i) {
       const Candidate& c = fits[static_cast<std::size_t>(i)];
@@ -405,14 +425,13 @@ AlignResult align(const Template& tmpl, const CloudRef& object, const AlignOptio
   check_options(options);
   const auto obj = prepare_object(object, options);
   if (!(obj->rms > 1e-9)) throw std::invalid_argument("object: all points coincide");
-  return align_prepared(tmpl, *obj, options);
+  return align_prepared(prepare_template(tmpl, options), *obj, options);
 }
 
-RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& database, const RecognitionOptions& options) {
-  const auto t0 = Clock::now();
-  check_cloud(cloud, "cloud", kMinObjectPoints);
-  check_options(options.align);
-  if (database.empty()) throw std::invalid_argument("database: has no templates");
+namespace {
+
+// Everything of RecognitionOptions but the alignment's own options (check_options).
+void check_recognition_options(const RecognitionOptions& options) {
   if (!(options.unknown_threshold > 0.0)) {
     std::ostringstream m;
     m << "options.unknown_threshold: must be positive (got " << options.unknown_threshold << ")";
@@ -436,6 +455,163 @@ RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& datab
   check_finite(options.max_size_ratio, options.max_size_ratio == 0.0 || options.max_size_ratio >= 1.0,
                "max_size_ratio: must be 0 (no check) or a finite ratio >= 1");
   if (!options.viewpoint.allFinite()) throw std::invalid_argument("options.viewpoint: must be finite");
+  if (options.shortlist_min < 1) {
+    std::ostringstream m;
+    m << "options.shortlist_min: must be at least 1 (got " << options.shortlist_min << ")";
+    throw std::invalid_argument(m.str());
+  }
+  check_finite(options.shortlist_margin, options.shortlist_margin >= 0.0,
+               "shortlist_margin: must be a finite number >= 0");
+}
+
+// The canonical forms are registered rigidly: bending is what they have already taken out.
+// MDS lays a form's axes out in order of spread, so its principal axes match by rank (the yaw
+// steps and flips still cover two axes of equal spread): a third of the hypotheses, the same
+// classification on the demo, partial-view and real-object evaluations.
+AlignOptions intrinsic_align_options(const AlignOptions& align) {
+  AlignOptions o = align;
+  o.nonrigid = false;
+  o.match_all_axes = false;
+  return o;
+}
+
+// The shortlist descriptor: what a cloud looks like as a whole, free of pose, cheap to compare.
+// Chosen by measurement (a catalogue of 102 templates, the 6 demo categories with 16 generated
+// instances each, against 480 demo objects of seeds 0-3, full and one-view clouds; the measure:
+// how far down the descriptor's ranking the first template of the object's own category comes):
+//  - extents: the principal spreads s1 >= s2 >= s3 of the cloud as s2 / s1, s3 / s1. Alone: the
+//    own category within the 8 nearest templates for 99.6 % of full and 98.8 % of one-view clouds.
+//  - d2: the shape distribution D2 (Osada et al. 2002), quantiles of the distances between the
+//    points of a 64-point farthest-point subsample, divided by their mean (scale-free).
+//  - form extents: the extents of the canonical form (canonical_form.hpp), which bending and
+//    articulation do not change: the one term that tells an arm at an odd joint angle from a
+//    humanoid figure (the misses of the other terms were such arms).
+//  - size: |log| of the ratio of the diameters, weighted 0.1 (instances differ in size).
+// The local shape signature (shape_signature.hpp) ranks full clouds best of all (99.6 % within 8)
+// but fails on one-view clouds (68 %: one side of a surface looks like a plate), so it is not used.
+// All four with these weights: the own category within the 8 nearest for every full and every
+// one-view cloud of the measurement (with 6 nearest: 100 % and 99.6 %).
+constexpr int kD2Points = 64;
+constexpr int kD2Levels = 32;
+constexpr double kSizeWeight = 0.1;
+
+struct ShortlistDescriptor {
+  Eigen::Vector2d extents = Eigen::Vector2d::Zero();
+  Eigen::Vector2d form_extents = Eigen::Vector2d::Zero();
+  Eigen::Matrix<double, kD2Levels, 1> d2 = Eigen::Matrix<double, kD2Levels, 1>::Zero();
+  double log_diameter = 0.0;
+};
+
+Eigen::Vector2d extent_ratios(const CloudRef& p) {
+  const Eigen::Vector3d s = detail::principal_axes(p).variances.cwiseMax(0.0).cwiseSqrt();  // ascending
+  if (!(s[2] > 0.0)) return Eigen::Vector2d::Zero();
+  return Eigen::Vector2d(s[1] / s[2], s[0] / s[2]);
+}
+
+// `form`: the cloud's canonical form.
+ShortlistDescriptor shortlist_descriptor(const CloudRef& cloud, const CloudRef& form, double diameter) {
+  ShortlistDescriptor d;
+  d.extents = extent_ratios(cloud);
+  d.form_extents = extent_ratios(form);
+  d.log_diameter = std::log(std::max(diameter, 1e-12));
+  const Cloud P = detail::farthest_point_subsample(cloud, kD2Points);
+  std::vector<double> dist;
+  dist.reserve(static_cast<std::size_t>(P.rows() * (P.rows() - 1) / 2));
+  for (Eigen::Index i = 0; i < P.rows(); ++i)
+    for (Eigen::Index j = i + 1; j < P.rows(); ++j) dist.push_back((P.row(i) - P.row(j)).norm());
+  if (dist.empty()) return d;
+  const double mean = std::accumulate(dist.begin(), dist.end(), 0.0) / static_cast<double>(dist.size());
+  if (!(mean > 0.0)) return d;
+  std::sort(dist.begin(), dist.end());
+  for (int l = 0; l < kD2Levels; ++l) {
+    const double pos = (l + 0.5) / kD2Levels * static_cast<double>(dist.size() - 1);
+    const auto i = static_cast<std::size_t>(pos);
+    const double f = pos - static_cast<double>(i);
+    const double v = i + 1 < dist.size() ? dist[i] + f * (dist[i + 1] - dist[i]) : dist.back();
+    d.d2[l] = v / mean;
+  }
+  return d;
+}
+
+double descriptor_distance(const ShortlistDescriptor& a, const ShortlistDescriptor& b) {
+  return (a.extents - b.extents).cwiseAbs().sum() + (a.form_extents - b.form_extents).cwiseAbs().sum() +
+         (a.d2 - b.d2).cwiseAbs().mean() + kSizeWeight * std::abs(a.log_diameter - b.log_diameter);
+}
+
+// Everything recognition derives from one template alone.
+struct PreparedTemplate {
+  TemplateData data;            // subsamples and principal frame of the cloud
+  double diameter = 0.0;        // cloud_diameter
+  Template form[2];             // canonical form and its mirror image (cloud only); empty without intrinsic score
+  TemplateData form_data[2];
+  ShapeSignature shape;         // with shape_weight > 0
+  ShortlistDescriptor descriptor;  // with the shortlist on
+};
+
+}  // namespace
+
+struct Recognizer::Impl {
+  TemplateDatabase database;
+  RecognitionOptions options;
+  AlignOptions intrinsic_align;
+  bool use_shortlist = false;
+  // Sized once and never resized: PreparedTemplate points into `database` and into itself.
+  std::vector<PreparedTemplate> templates;
+};
+
+Recognizer::Recognizer(TemplateDatabase database, RecognitionOptions options) {
+  check_options(options.align);
+  if (database.empty()) throw std::invalid_argument("database: has no templates");
+  check_recognition_options(options);
+  auto impl = std::make_shared<Impl>();
+  impl->database = std::move(database);
+  impl->options = options;
+  impl->intrinsic_align = intrinsic_align_options(options.align);
+  const int n = static_cast<int>(impl->database.size());
+  impl->use_shortlist = options.shortlist && n > options.shortlist_min;
+  impl->templates.resize(static_cast<std::size_t>(n));
+  const bool use_intrinsic = options.intrinsic_weight > 0.0;
+  const bool use_shape = options.shape_weight > 0.0;
+  const int threads = std::max(1, std::min(n, options.num_threads > 0 ? options.num_threads : omp_get_max_threads()));
+  std::vector<std::exception_ptr> errors(static_cast<std::size_t>(n));
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads) if (threads > 1)
+  for (int k = 0; k < n; ++k) {
+    try {
+      const Template& t = impl->database.at(static_cast<std::size_t>(k));
+      PreparedTemplate& p = impl->templates[static_cast<std::size_t>(k)];
+      p.data = prepare_template(t, options.align);
+      p.diameter = cloud_diameter(t.cloud);
+      if (use_intrinsic) {
+        // MDS fixes a form only up to a reflection: the mirror image is tried too.
+        p.form[0].cloud = graspxfer::canonical_form(t.cloud, options.intrinsic_points);
+        p.form[1].cloud = p.form[0].cloud;
+        p.form[1].cloud.col(2) = -p.form[1].cloud.col(2);
+        for (int mirror = 0; mirror < 2; ++mirror) p.form_data[mirror] = prepare_template(p.form[mirror], impl->intrinsic_align);
+      }
+      if (use_shape) p.shape = shape_signature(t.cloud, options.shape_radius);
+      if (impl->use_shortlist)
+        p.descriptor = shortlist_descriptor(
+            t.cloud, use_intrinsic ? p.form[0].cloud : graspxfer::canonical_form(t.cloud, options.intrinsic_points),
+            p.diameter);
+    } catch (...) {
+      errors[static_cast<std::size_t>(k)] = std::current_exception();
+    }
+  }
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
+  impl_ = std::move(impl);
+}
+
+const TemplateDatabase& Recognizer::database() const { return impl_->database; }
+const RecognitionOptions& Recognizer::options() const { return impl_->options; }
+std::size_t Recognizer::size() const { return impl_->templates.size(); }
+const Cloud& Recognizer::canonical_form(std::size_t index) const { return impl_->templates.at(index).form[0].cloud; }
+
+RecognitionResult Recognizer::recognize(const CloudRef& cloud) const {
+  const auto t0 = Clock::now();
+  const Impl& impl = *impl_;
+  const RecognitionOptions& options = impl.options;
+  check_cloud(cloud, "cloud", kMinObjectPoints);
   check_metres(cloud, "cloud");
   const auto obj = prepare_object(cloud, options.align);
   if (!(obj->rms > 1e-9)) throw std::invalid_argument("cloud: all points coincide");
@@ -443,47 +619,92 @@ RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& datab
   obj->single_view = options.visible_only && is_single_view(cloud, options.viewpoint);
   const double object_diameter = cloud_diameter(cloud);
   const bool use_intrinsic = options.intrinsic_weight > 0.0;
-  // The canonical forms are registered rigidly: bending is what they have already taken out.
-  AlignOptions intrinsic_align = options.align;
-  intrinsic_align.nonrigid = false;
-  // MDS lays a form's axes out in order of spread, so its principal axes match by rank (the yaw
-  // steps and flips still cover two axes of equal spread): a third of the hypotheses, the same
-  // classification on the demo, partial-view and real-object evaluations.
-  intrinsic_align.match_all_axes = false;
+  const AlignOptions& intrinsic_align = impl.intrinsic_align;
   std::unique_ptr<ObjectData> object_form;
   if (use_intrinsic) {
-    object_form = prepare_object(canonical_form(cloud, options.intrinsic_points), intrinsic_align);
+    object_form = prepare_object(graspxfer::canonical_form(cloud, options.intrinsic_points), intrinsic_align);
     if (!(object_form->rms > 1e-9)) throw std::invalid_argument("cloud: its canonical form collapses to a point");
   }
   const bool use_shape = options.shape_weight > 0.0;
   const ShapeSignature object_shape = use_shape ? shape_signature(cloud, options.shape_radius) : ShapeSignature{};
 
   RecognitionResult res;
-  const int n = static_cast<int>(database.size());
-  res.threads = std::max(1, std::min(n, options.num_threads > 0 ? options.num_threads : omp_get_max_threads()));
+  const int n = static_cast<int>(impl.templates.size());
   res.object_rms_radius = obj->rms;
   res.object_diameter = object_diameter;
   res.single_view = obj->single_view;
   res.scores.resize(static_cast<std::size_t>(n));
-  std::vector<std::exception_ptr> errors(static_cast<std::size_t>(n));
-#pragma omp parallel for schedule(dynamic, 1) num_threads(res.threads) if (res.threads > 1)
   for (int k = 0; k < n; ++k) {
-    try {
-      const Template& t = database.at(static_cast<std::size_t>(k));
+    const Template& t = impl.database.at(static_cast<std::size_t>(k));
+    TemplateScore& s = res.scores[static_cast<std::size_t>(k)];
+    s.template_index = k;
+    s.name = t.name;
+    s.category = t.category;
+    const double dt = impl.templates[static_cast<std::size_t>(k)].diameter;
+    s.size_ratio = (dt > 0.0 && object_diameter > 0.0) ? std::max(dt / object_diameter, object_diameter / dt)
+                                                       : std::numeric_limits<double>::infinity();
+  }
+  // Only templates of about the object's size compete (a fragment is no instance of anything).
+  auto fits_size = [&](const TemplateScore& s) {
+    return options.max_size_ratio == 0.0 || s.size_ratio <= options.max_size_ratio;
+  };
+  bool any_size = false;
+  for (const auto& s : res.scores) any_size = any_size || fits_size(s);
+
+  // The templates to align: all of them, or the shortlist.
+  std::vector<int> todo(static_cast<std::size_t>(n));
+  std::iota(todo.begin(), todo.end(), 0);
+  if (impl.use_shortlist) {
+    const auto ts = Clock::now();
+    const ShortlistDescriptor d = shortlist_descriptor(
+        cloud, use_intrinsic ? object_form->full : graspxfer::canonical_form(cloud, options.intrinsic_points),
+        object_diameter);
+    std::vector<int> candidates;
+    for (int k = 0; k < n; ++k) {
       TemplateScore& s = res.scores[static_cast<std::size_t>(k)];
-      s.alignment = align_prepared(t, *obj, options.align);
-      s.template_index = k;
-      s.name = t.name;
-      s.category = t.category;
+      s.descriptor_distance = descriptor_distance(impl.templates[static_cast<std::size_t>(k)].descriptor, d);
+      // A template the size check rules out cannot be chosen: it takes no place on the list.
+      if (!any_size || fits_size(s)) candidates.push_back(k);
+    }
+    auto nearer = [&](int a, int b) {
+      return res.scores[static_cast<std::size_t>(a)].descriptor_distance < res.scores[static_cast<std::size_t>(b)].descriptor_distance;
+    };
+    std::stable_sort(candidates.begin(), candidates.end(), nearer);
+    const double best_d = candidates.empty() ? 0.0 : res.scores[static_cast<std::size_t>(candidates[0])].descriptor_distance;
+    todo.clear();
+    for (int k : candidates)
+      if (static_cast<int>(todo.size()) < options.shortlist_min ||
+          res.scores[static_cast<std::size_t>(k)].descriptor_distance <= best_d + options.shortlist_margin)
+        todo.push_back(k);
+    std::sort(todo.begin(), todo.end());
+    std::vector<char> on(static_cast<std::size_t>(n), 0);
+    for (int k : todo) on[static_cast<std::size_t>(k)] = 1;
+    const double inf = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < n; ++k) {
+      if (on[static_cast<std::size_t>(k)]) continue;
+      TemplateScore& s = res.scores[static_cast<std::size_t>(k)];
+      s.aligned = false;
+      s.dissimilarity = s.rigid_dissimilarity = s.score = s.normalized_score = s.ranking = inf;
+      s.intrinsic_score = use_intrinsic ? inf : 0.0;
+      s.shape_distance = 0.0;
+    }
+    res.seconds_shortlist = since(ts);
+  }
+  const int m = static_cast<int>(todo.size());
+  res.aligned = m;
+  res.threads = std::max(1, std::min(m, options.num_threads > 0 ? options.num_threads : omp_get_max_threads()));
+  std::vector<std::exception_ptr> errors(static_cast<std::size_t>(m));
+#pragma omp parallel for schedule(dynamic, 1) num_threads(res.threads) if (res.threads > 1)
+  for (int i = 0; i < m; ++i) {
+    try {
+      const int k = todo[static_cast<std::size_t>(i)];
+      const PreparedTemplate& p = impl.templates[static_cast<std::size_t>(k)];
+      TemplateScore& s = res.scores[static_cast<std::size_t>(k)];
+      s.alignment = align_prepared(p.data, *obj, options.align);
       s.dissimilarity = s.alignment.dissimilarity;
       s.rigid_dissimilarity = s.alignment.rigid_dissimilarity;
       s.sampling_dissimilarity = s.alignment.sampling_dissimilarity;
       s.strain = s.alignment.strain;
-      {
-        const double dt = cloud_diameter(t.cloud);
-        s.size_ratio = (dt > 0.0 && object_diameter > 0.0) ? std::max(dt / object_diameter, object_diameter / dt)
-                                                           : std::numeric_limits<double>::infinity();
-      }
       switch (options.criterion) {
         case Criterion::Rigid: s.score = s.rigid_dissimilarity; break;
         case Criterion::Nonrigid: s.score = s.dissimilarity; break;
@@ -494,16 +715,12 @@ RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& datab
       s.normalized_score = std::max(0.0, s.score - s.sampling_dissimilarity) / obj->rms;
       // At the metric radius on both sides, not at the scale the rigid stage found: the scale of a
       // wrong template is not a size to trust, and the kind of surface at a jaw's scale is metric.
-      if (use_shape) s.shape_distance = shape_distance(shape_signature(t.cloud, options.shape_radius), object_shape);
+      if (use_shape) s.shape_distance = shape_distance(p.shape, object_shape);
       double ranking = (s.score - s.sampling_dissimilarity) / obj->rms;
       if (use_intrinsic) {
-        // MDS fixes a form only up to a reflection: the mirror image is tried too.
-        Template form;
-        form.cloud = database.canonical_form(static_cast<std::size_t>(k), options.intrinsic_points);
         double best_form = std::numeric_limits<double>::infinity();
         for (int mirror = 0; mirror < 2; ++mirror) {
-          if (mirror) form.cloud.col(2) = -form.cloud.col(2);
-          const AlignResult a = align_prepared(form, *object_form, intrinsic_align);
+          const AlignResult a = align_prepared(p.form_data[mirror], *object_form, intrinsic_align);
           best_form = std::min(best_form, (a.rigid_dissimilarity - a.sampling_dissimilarity) / object_form->rms);
         }
         s.intrinsic_score = best_form;
@@ -514,7 +731,7 @@ RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& datab
       s.nonrigid_sigma2 = s.alignment.nonrigid_sigma2;
       s.seconds = s.alignment.seconds;
     } catch (...) {
-      errors[static_cast<std::size_t>(k)] = std::current_exception();
+      errors[static_cast<std::size_t>(i)] = std::current_exception();
     }
   }
   for (const auto& e : errors)
@@ -522,16 +739,10 @@ RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& datab
 
   // Ranked by the part of the score sampling does not explain (a template scanned denser than
   // another would otherwise win on its finer spacing alone) plus the shape term.
-  // Only templates of about the object's size compete (a fragment is no instance of anything).
-  auto fits_size = [&](const TemplateScore& s) {
-    return options.max_size_ratio == 0.0 || s.size_ratio <= options.max_size_ratio;
-  };
-  bool any_size = false;
-  for (const auto& s : res.scores) any_size = any_size || fits_size(s);
   int best = -1;
   for (int k = 0; k < n; ++k) {
     const TemplateScore& s = res.scores[static_cast<std::size_t>(k)];
-    if (any_size && !fits_size(s)) continue;
+    if ((any_size && !fits_size(s)) || !s.aligned) continue;
     if (best < 0 || s.ranking < res.scores[static_cast<std::size_t>(best)].ranking) best = k;
   }
   const TemplateScore& b = res.scores[static_cast<std::size_t>(best)];
@@ -541,7 +752,7 @@ RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& datab
   res.normalized_score = b.normalized_score;
   // An object is known when some template explains it, extrinsically or (bending aside) intrinsically.
   for (const auto& s : res.scores) {
-    if (any_size && !fits_size(s)) continue;
+    if ((any_size && !fits_size(s)) || !s.aligned) continue;
     res.normalized_score = std::min(res.normalized_score, s.normalized_score);
     if (use_intrinsic)
       res.normalized_score = std::min(res.normalized_score, options.intrinsic_weight * std::max(0.0, s.intrinsic_score));
@@ -566,6 +777,12 @@ RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& datab
   }
   res.seconds = since(t0);
   return res;
+}
+
+RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& database, const RecognitionOptions& options) {
+  // The cloud is checked first, as before the Recognizer existed (the first error a caller sees).
+  check_cloud(cloud, "cloud", kMinObjectPoints);
+  return Recognizer(database, options).recognize(cloud);
 }
 
 }  // namespace graspxfer

@@ -2,7 +2,6 @@
 // as binary PCD, float32 coordinates: ~10 nm at 0.1 m, and stable from the first load on).
 #include "graspxfer/templates.hpp"
 
-#include "graspxfer/canonical_form.hpp"
 
 #include <Eigen/SVD>
 #include <nlohmann/json.hpp>
@@ -24,8 +23,6 @@
 #include <fstream>
 #include <iomanip>
 #include <limits>
-#include <map>
-#include <mutex>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -522,39 +519,16 @@ Template teach_template(const std::string& category, const std::string& name, co
 
 // ------------------------------------------------------------------ database
 
-struct TemplateDatabase::FormCache {
-  std::mutex mutex;
-  std::map<std::pair<std::size_t, int>, Cloud> forms;
-};
-
-TemplateDatabase::TemplateDatabase() : forms_(std::make_shared<FormCache>()) {}
-
-Cloud TemplateDatabase::canonical_form(std::size_t index, int points) const {
-  const Template& t = templates_.at(index);
-  const auto key = std::make_pair(index, points);
-  {
-    std::lock_guard<std::mutex> lock(forms_->mutex);
-    const auto it = forms_->forms.find(key);
-    if (it != forms_->forms.end()) return it->second;
-  }
-  // Computed outside the lock (deterministic, so a race only computes it twice).
-  Cloud form = graspxfer::canonical_form(t.cloud, points);
-  std::lock_guard<std::mutex> lock(forms_->mutex);
-  return forms_->forms.emplace(key, std::move(form)).first->second;
-}
-
 void TemplateDatabase::add(Template tmpl) {
   check_template(tmpl, "template");
   if (find(tmpl.name) >= 0) throw std::invalid_argument("template: name '" + tmpl.name + "' is already in the database");
   templates_.push_back(std::move(tmpl));
-  forms_ = std::make_shared<FormCache>();
 }
 
 bool TemplateDatabase::remove(const std::string& name) {
   const int i = find(name);
   if (i < 0) return false;
   templates_.erase(templates_.begin() + i);
-  forms_ = std::make_shared<FormCache>();
   return true;
 }
 

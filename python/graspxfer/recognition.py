@@ -1,6 +1,8 @@
 """Recognition: coarse-to-fine alignment of every template onto an object, category by residual.
 
 >>> res = graspxfer.recognize(cloud, db)                      # doctest: +SKIP
+>>> rec = graspxfer.Recognizer(db, opts)   # prepared once: many objects, many threads  # doctest: +SKIP
+>>> rec.recognize(cloud).category, rec.recognize(cloud).aligned                          # doctest: +SKIP
 >>> res.category, res.dissimilarity, [s.dissimilarity for s in res.scores]   # doctest: +SKIP
 >>> form = graspxfer.canonical_form(cloud)   # bending-invariant: geodesic distances by MDS  # doctest: +SKIP
 >>> graspxfer.shape_distance(graspxfer.shape_signature(a), graspxfer.shape_signature(b))  # doctest: +SKIP
@@ -14,6 +16,7 @@ from ._core import (
     Criterion,
     RecognitionOptions,
     RecognitionResult,
+    Recognizer,
     ShapeSignature,
     TemplateScore,
     align,
@@ -32,6 +35,7 @@ __all__ = [
     "Criterion",
     "RecognitionOptions",
     "RecognitionResult",
+    "Recognizer",
     "ShapeSignature",
     "TemplateScore",
     "align",

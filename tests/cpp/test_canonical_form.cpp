@@ -138,19 +138,21 @@ TEST(Recognition, IntrinsicScoreFollowsABendTheWarpCannot) {
   EXPECT_THROW(recognize(bent, db, on), std::invalid_argument);
 }
 
-TEST(TemplateDatabase, KeepsCanonicalFormsUntilItChanges) {
+TEST(Recognizer, PreparesTheCanonicalFormsOnce) {
   TemplateDatabase db;
   const Cloud rod = tube(0.15, 0.0, 300, 21), bent = tube(0.15, M_PI, 300, 22);
   db.add(make_template("rod", "rod", rod));
   db.add(make_template("rod", "bent", bent));
-  const Cloud a = db.canonical_form(0, 100);
-  EXPECT_EQ((a - canonical_form(rod, 100)).cwiseAbs().maxCoeff(), 0.0);
-  EXPECT_EQ((db.canonical_form(0, 100) - a).cwiseAbs().maxCoeff(), 0.0);  // kept
-  EXPECT_EQ(db.canonical_form(0, 50).rows(), 50);                          // per subsample size
-  const TemplateDatabase copy = db;
+  RecognitionOptions o;
+  o.intrinsic_points = 100;
+  const Recognizer r(db, o);
+  EXPECT_EQ((r.canonical_form(0) - canonical_form(rod, 100)).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ((r.canonical_form(1) - canonical_form(bent, 100)).cwiseAbs().maxCoeff(), 0.0);
+  // The database stays plain data: the Recognizer keeps its own copy.
   ASSERT_TRUE(db.remove("rod"));
-  // The changed database forgets; its copy keeps its own templates' forms.
-  EXPECT_EQ((db.canonical_form(0, 100) - canonical_form(bent, 100)).cwiseAbs().maxCoeff(), 0.0);
-  EXPECT_EQ((copy.canonical_form(0, 100) - a).cwiseAbs().maxCoeff(), 0.0);
-  EXPECT_THROW(db.canonical_form(1, 100), std::out_of_range);
+  EXPECT_EQ(r.size(), 2u);
+  EXPECT_EQ(r.database().at(0).name, "rod");
+  EXPECT_THROW(r.canonical_form(2), std::out_of_range);
+  o.intrinsic_weight = 0.0;
+  EXPECT_EQ(Recognizer(r.database(), o).canonical_form(0).rows(), 0);
 }

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <random>
 
 using namespace graspxfer;
@@ -300,6 +301,126 @@ TEST(Recognition, ResultsDoNotDependOnTheThreadCount) {
   }
   const Cloud probe = db.at(2).cloud.topRows(20);
   EXPECT_EQ(a.warp->transform(probe), b.warp->transform(probe));
+}
+
+void expect_same(const RecognitionResult& a, const RecognitionResult& b) {
+  EXPECT_EQ(a.category, b.category);
+  EXPECT_EQ(a.known, b.known);
+  EXPECT_EQ(a.template_index, b.template_index);
+  EXPECT_EQ(a.score, b.score);
+  EXPECT_EQ(a.normalized_score, b.normalized_score);
+  EXPECT_EQ(a.dissimilarity, b.dissimilarity);
+  EXPECT_EQ(a.reason, b.reason);
+  EXPECT_EQ(a.aligned, b.aligned);
+  ASSERT_EQ(a.scores.size(), b.scores.size());
+  for (std::size_t k = 0; k < a.scores.size(); ++k) {
+    const TemplateScore &s = a.scores[k], &t = b.scores[k];
+    EXPECT_EQ(s.aligned, t.aligned);
+    EXPECT_EQ(s.dissimilarity, t.dissimilarity);
+    EXPECT_EQ(s.rigid_dissimilarity, t.rigid_dissimilarity);
+    EXPECT_EQ(s.sampling_dissimilarity, t.sampling_dissimilarity);
+    EXPECT_EQ(s.score, t.score);
+    EXPECT_EQ(s.normalized_score, t.normalized_score);
+    EXPECT_EQ(s.intrinsic_score, t.intrinsic_score);
+    EXPECT_EQ(s.shape_distance, t.shape_distance);
+    EXPECT_EQ(s.ranking, t.ranking);
+    EXPECT_EQ(s.strain, t.strain);
+    EXPECT_EQ(s.size_ratio, t.size_ratio);
+    EXPECT_EQ(s.alignment.hypothesis, t.alignment.hypothesis);
+    EXPECT_EQ(s.alignment.nonrigid_start, t.alignment.nonrigid_start);
+  }
+  if (a.warp && b.warp) {
+    Cloud probe(3, 3);
+    probe << 0.01, 0.02, 0.0, -0.03, 0.0, 0.01, 0.0, 0.0, 0.02;
+    EXPECT_EQ(a.warp->transform(probe), b.warp->transform(probe));
+  }
+}
+
+TEST(Recognizer, GivesTheConveniencePathsResultsBitForBit) {
+  // One Recognizer, prepared once, against several clouds (every category, turned and flipped,
+  // one unknown), with and without the shape term: the same numbers as recognize() each time.
+  const TemplateDatabase db = make_db({0, 1, 2, 3});
+  for (double shape_weight : {0.0, 1.5}) {
+    RecognitionOptions o;
+    o.num_threads = 2;
+    o.shape_weight = shape_weight;
+    const Recognizer r(db, o);
+    EXPECT_EQ(r.size(), db.size());
+    for (int c = 0; c < 5; ++c) {
+      const Placed obj = place(kCategories[c], 0.7 * c, c % 2 == 1, 600 + c, {0.05 * c, -0.1, 0.5});
+      const RecognitionResult a = r.recognize(obj.cloud), b = recognize(obj.cloud, db, o);
+      expect_same(a, b);
+      EXPECT_EQ(a.aligned, 4);  // four templates <= shortlist_min: exhaustive
+    }
+  }
+}
+
+TEST(Recognizer, ShortlistOffAndASmallDatabaseAreExhaustive) {
+  const TemplateDatabase db = make_db({0, 1, 2, 3, 4});
+  RecognitionOptions on, off;
+  on.num_threads = off.num_threads = 2;
+  off.shortlist = false;
+  on.shortlist_min = 5;  // = the database: every template aligned
+  const Placed obj = place(kCategories[1], 2.0, true, 700, {0.0, 0.1, 0.4});
+  const RecognitionResult a = Recognizer(db, on).recognize(obj.cloud), b = Recognizer(db, off).recognize(obj.cloud);
+  expect_same(a, b);
+  for (const TemplateScore& s : a.scores) EXPECT_EQ(s.descriptor_distance, 0.0);
+}
+
+TEST(Recognizer, TheShortlistAlignsOnlyTheNearestTemplates) {
+  const TemplateDatabase db = make_db({0, 1, 2, 3, 4});
+  RecognitionOptions o, off;
+  o.num_threads = off.num_threads = 2;
+  o.shortlist_min = 2;
+  o.shortlist_margin = 0.0;
+  off.shortlist = false;
+  const Recognizer r(db, o), all(db, off);
+  for (int c = 0; c < 5; ++c) {
+    const Placed obj = place(kCategories[c], 1.1 * c, c % 2 == 0, 800 + c, {0.1, 0.0, 0.5});
+    const RecognitionResult a = r.recognize(obj.cloud), b = all.recognize(obj.cloud);
+    EXPECT_EQ(a.aligned, 2);
+    EXPECT_EQ(b.aligned, 5);
+    EXPECT_EQ(a.category, b.category) << kCategories[c].name;
+    EXPECT_EQ(a.category, kCategories[c].name);
+    int aligned = 0;
+    double worst_on = 0.0, best_off = std::numeric_limits<double>::infinity();
+    for (const TemplateScore& s : a.scores) {
+      EXPECT_GT(s.descriptor_distance, 0.0);
+      if (s.aligned) {
+        ++aligned;
+        worst_on = std::max(worst_on, s.descriptor_distance);
+        // An aligned template's scores are those of the exhaustive run.
+        EXPECT_EQ(s.ranking, b.scores[static_cast<std::size_t>(s.template_index)].ranking);
+      } else {
+        best_off = std::min(best_off, s.descriptor_distance);
+        EXPECT_TRUE(std::isinf(s.ranking));
+        EXPECT_TRUE(std::isinf(s.normalized_score));
+        EXPECT_FALSE(s.alignment.warp);
+      }
+    }
+    EXPECT_EQ(aligned, 2);
+    EXPECT_LE(worst_on, best_off);  // the nearest were aligned
+  }
+  // The margin widens the list adaptively; a margin no distance exceeds aligns everything.
+  o.shortlist_margin = 1e6;
+  const Placed obj = place(kCategories[0], 0.3, false, 900, {0.0, 0.0, 0.5});
+  EXPECT_EQ(Recognizer(db, o).recognize(obj.cloud).aligned, 5);
+}
+
+TEST(Recognizer, RejectsBadOptionsAndAnEmptyDatabase) {
+  const TemplateDatabase db = make_db({0, 1});
+  EXPECT_THROW(Recognizer(TemplateDatabase{}), std::invalid_argument);
+  RecognitionOptions o;
+  o.shortlist_min = 0;
+  EXPECT_THROW(Recognizer(db, o), std::invalid_argument);
+  o.shortlist_min = 1;
+  o.shortlist_margin = -0.1;
+  EXPECT_THROW(Recognizer(db, o), std::invalid_argument);
+  o.shortlist_margin = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(Recognizer(db, o), std::invalid_argument);
+  const Recognizer r(db);
+  EXPECT_THROW(r.recognize(Cloud::Zero(5, 3)), std::invalid_argument);
+  EXPECT_THROW(r.recognize(Cloud::Constant(50, 3, std::numeric_limits<double>::quiet_NaN())), std::invalid_argument);
 }
 
 TEST(Recognition, RejectsBadInput) {

@@ -107,6 +107,7 @@ def test_f2_deep_json_manifest_tags(tmp_path):
     "graspxfer.Template('c', 'n', X)",
     "graspxfer.evaluate_grasps(X, N, [graspxfer.Grasp(np.eye(4), 0.05, 'g')])",
     "graspxfer.recognize(X, db)",
+    "graspxfer.Recognizer(db).recognize(X)",
     "planner.plan(X)",
 ])
 def test_f3_coordinates_beyond_float_range(call):
@@ -354,6 +355,7 @@ def test_f14_round_trip_is_stable(tmp_path):
     ("recognition.align.fine_points", -1), ("recognition.align.beta", -1), ("recognition.align.lambda", -1),
     ("recognition.align.keep", -1), ("recognition.align.w", 1), ("quality.friction_cone_edges", 2),
     ("refinement.max_candidates", -1), ("ik.position_tolerance", 0), ("recognition.intrinsic_points", 3),
+    ("recognition.shortlist_min", 0), ("recognition.shortlist_margin", -0.5),
 ])
 @pytest.mark.parametrize("ext", ["json", "yaml"])
 def test_f10_config_values_fail_at_load_naming_file_and_key(tmp_path, key, value, ext):

@@ -175,9 +175,10 @@ def test_canonical_form_and_the_intrinsic_score(db):
     f = graspxfer.canonical_form(arc, points=181, neighbours=3)
     assert f.shape == (181, 3) and np.abs(f.mean(axis=0)).max() < 1e-12
     assert np.ptp(f[:, 0]) == pytest.approx(0.1 * np.pi, rel=0.01)
-    assert np.array_equal(db.canonical_form(0), graspxfer.canonical_form(db[0].cloud, points=200))
+    rec = graspxfer.Recognizer(db)
+    assert np.array_equal(rec.canonical_form(0), graspxfer.canonical_form(db[0].cloud, points=200))
     with pytest.raises(IndexError):
-        db.canonical_form(len(db))
+        rec.canonical_form(len(db))
     Y = (box(800, 9) - BOX_CENTRE) @ rot_z(1.0).T
     res = graspxfer.recognize(Y, db)
     assert res.category == "box"

@@ -172,15 +172,17 @@ class Planner {
   /// Segments the scene (camera frame), plans its objects and chooses one grasp. `background` is an
   /// empty-workspace snapshot for background subtraction (else the table plane is removed).
   ScenePlan plan_scene(const CloudRef& scene_cloud, const Cloud* background = nullptr) const;
-  const TemplateDatabase& database() const { return database_; }
+  const TemplateDatabase& database() const { return recognizer_.database(); }
   const Robot& robot() const { return robot_; }
   const PlannerConfig& config() const { return config_; }
+  /// The templates prepared for config().recognition once, on construction (recognition.hpp).
+  const Recognizer& recognizer() const { return recognizer_; }
 
  private:
   GraspPlan plan_object(const CloudRef& cloud, const Cloud* normals, const std::optional<Eigen::Vector4d>& plane) const;
-  TemplateDatabase database_;
   Robot robot_;
   PlannerConfig config_;
+  Recognizer recognizer_;  // holds the database
   /// Per template, per taught grasp: its contacts on the template itself (template frame), when
   /// the quality stage finds them; the pose refinement keeps transferred contacts near them.
   std::vector<std::vector<std::optional<ContactPair>>> taught_contacts_;

@@ -143,7 +143,7 @@ struct RecognitionOptions {
   /// On the built-in demo data, 1 lifts classification from 95.4 % to 100 % (480 objects, seeds
   /// 0-3) and on single partial views (seed 0) from 92.5 % to 95.8 %; on ../shared/data/real it
   /// changes nothing (benchmarks/eval_real_objects.py: 70/80). It costs about 0.4 x the rest of
-  /// recognition (benchmarks/bench_recognition.py); template forms are kept by the database.
+  /// recognition (benchmarks/bench_recognition.py); a Recognizer computes the template forms once.
   double intrinsic_weight = 1.0;
   /// Farthest-point subsample size of the canonical forms (their cost is O(points^3)).
   int intrinsic_points = 200;
@@ -163,6 +163,24 @@ struct RecognitionOptions {
   /// reason. Instances of one category differ in size by less (the YCB cups 065-a..j span 1.8x);
   /// a handle cut off its mug or a strip of a box is far smaller. 0 = no size check.
   double max_size_ratio = 2.5;
+  /// Shortlist (a catalogue of many templates): before any alignment, every template that passes
+  /// the size check (max_size_ratio) is ranked by the distance between a cheap pose-invariant
+  /// descriptor of its cloud and the object's (TemplateScore::descriptor_distance: principal
+  /// extent ratios of the cloud and of its canonical form, the D2 distribution of point-pair
+  /// distances, the size; recognition.cpp says why these), and the coarse-to-fine alignment runs
+  /// only on the shortlist_min nearest and every other within shortlist_margin of the nearest. The
+  /// rest are reported unaligned (TemplateScore::aligned false, scores +inf) and cannot be chosen.
+  /// A database of at most shortlist_min templates is aligned exhaustively (the results are those
+  /// of shortlist = false, bit for bit); false aligns every template always. On a catalogue of
+  /// 100 templates (6 demo categories, benchmarks/bench_catalogue.py) the defaults align about 8.5
+  /// and classify as the exhaustive recognition does (benchmarks/README.md).
+  bool shortlist = true;
+  /// Fewest templates aligned in full (>= 1): the nearest by descriptor distance.
+  int shortlist_min = 8;
+  /// Also aligned: every template whose descriptor distance is at most this much above the
+  /// nearest template's (dimensionless, >= 0; on the demo data the nearest is ~0.1 away, the
+  /// median template ~1).
+  double shortlist_margin = 0.05;
   int num_threads = 0;                   ///< templates aligned in parallel; 0 = all cores
 };
 
@@ -197,6 +215,12 @@ struct TemplateScore {
   double nonrigid_sigma2 = 0.0;          ///< non-rigid CPD residual variance, m^2
   double strain = 0.0;                   ///< RMS Hencky strain of the non-rigid stage (AlignResult::strain)
   double size_ratio = 1.0;               ///< max(d_t / d_o, d_o / d_t) of the template's and the object's cloud_diameter
+  /// Whether the template was aligned (always, with RecognitionOptions::shortlist off). One the
+  /// shortlist left out has every score and the ranking at +inf and an empty alignment.
+  bool aligned = true;
+  /// Distance of the shortlist descriptors of template and object (dimensionless, >= 0); 0 (not
+  /// computed) when the shortlist is off or the database no larger than shortlist_min.
+  double descriptor_distance = 0.0;
   double seconds = 0.0;                  ///< time of this template's alignment
   AlignResult alignment;                 ///< everything align() returned, warps included
 };
@@ -219,12 +243,40 @@ struct RecognitionResult {
   bool single_view = false;              ///< the cloud was scored as one camera view (RecognitionOptions::visible_only)
   std::string reason;                    ///< why the object is unknown (empty when known)
   int threads = 1;                       ///< templates aligned concurrently
+  int aligned = 0;                       ///< templates aligned in full (all of them without a shortlist)
+  double seconds_shortlist = 0.0;        ///< the object's descriptor and the ranking of the templates
   double seconds = 0.0;                  ///< wall time
 };
 
-/// Recognises `cloud` (N x 3, metres) against every template of `database` in parallel.
-/// Throws std::invalid_argument for a bad cloud (check_metres among the checks), an empty
-/// database or bad options.
+/// Recognition against one database with one set of options, prepared once: every template's
+/// subsamples, principal frame, diameter, canonical form (and its mirror image), shape signature
+/// and shortlist descriptor are computed on construction, so recognize() spends its time on the
+/// object and the alignments. Immutable after construction: recognize() may be called from
+/// several threads at once. Copies share the prepared data.
+class Recognizer {
+ public:
+  /// Prepares every template of `database` for `options` (templates in parallel,
+  /// options.num_threads). Throws std::invalid_argument for an empty database or bad options.
+  explicit Recognizer(TemplateDatabase database, RecognitionOptions options = {});
+  /// Recognises `cloud` (N x 3, metres). Throws std::invalid_argument for a bad cloud
+  /// (check_metres among the checks).
+  RecognitionResult recognize(const CloudRef& cloud) const;
+  const TemplateDatabase& database() const;
+  const RecognitionOptions& options() const;
+  std::size_t size() const;
+  /// The canonical form (canonical_form.hpp, options().intrinsic_points points) of template
+  /// `index` the intrinsic score uses; empty when intrinsic_weight is 0. Throws std::out_of_range.
+  const Cloud& canonical_form(std::size_t index) const;
+
+ private:
+  struct Impl;
+  std::shared_ptr<const Impl> impl_;
+};
+
+/// Recognises `cloud` (N x 3, metres) against every template of `database` in parallel: a
+/// convenience for Recognizer(database, options).recognize(cloud), which prepares the templates
+/// anew on every call (keep a Recognizer for many objects). Throws std::invalid_argument for a bad
+/// cloud (check_metres among the checks), an empty database or bad options.
 RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& database,
                             const RecognitionOptions& options = {});
 

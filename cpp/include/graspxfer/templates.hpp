@@ -62,10 +62,11 @@ Template teach_template(const std::string& category, const std::string& name, co
                         const std::vector<Grasp>& grasps_base, const Eigen::Isometry3d& T_base_camera,
                         const Cloud& normals_camera = Cloud());
 
-/// An ordered collection of templates with unique names.
+/// An ordered collection of templates with unique names: plain data (what recognition derives
+/// from the templates, a Recognizer prepares and keeps; recognition.hpp).
 class TemplateDatabase {
  public:
-  TemplateDatabase();
+  TemplateDatabase() = default;
   /// Reads and validates `dir`/templates.json and every cloud it names. Throws IOError when a
   /// file cannot be read or parsed and ConfigError when a value is invalid, naming file and field.
   static TemplateDatabase load(const std::string& dir);
@@ -88,15 +89,9 @@ class TemplateDatabase {
   int find(const std::string& name) const;
   /// The distinct categories, in order of first appearance.
   std::vector<std::string> categories() const;
-  /// canonical_form(at(index).cloud, points) (canonical_form.hpp), computed on first use and kept
-  /// until the database changes; safe to call from several threads. Throws std::out_of_range.
-  Cloud canonical_form(std::size_t index, int points) const;
 
  private:
-  struct FormCache;
   std::vector<Template> templates_;
-  // Shared by copies until one of them changes (add, remove), which gives it a fresh cache.
-  std::shared_ptr<FormCache> forms_;
 };
 
 }  // namespace graspxfer
