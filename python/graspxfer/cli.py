@@ -80,7 +80,12 @@ def cmd_demo(args) -> int:
     res = demo.run_demo(n_per_category=args.objects_per_category, seed=args.seed, view=args.view,
                         report_dir=out, progress=None if args.quiet else _progress, shape_weight=args.shape_weight,
                         intrinsic_weight=args.intrinsic_weight, physics=args.physics,
-                        sim_options=_sim_options(args) if args.physics else None)
+                        sim_options=_sim_options(args) if args.physics else None, executor=args.executor,
+                        workers=args.workers, ray_address=args.ray_address, threads=args.threads)
+    if args.json:
+        _write_json(args.json, {"command": "demo", "seed": args.seed, "view": args.view, "accuracy": res.accuracy,
+                                "executable_rate": res.executable_rate, "physics_rate": res.physics_rate,
+                                "objects": demo.result_records(res)})
     print("\nClassification (rows: true, columns: predicted)")
     _print_table(["true \\ predicted", *res.categories, "unknown"],
                  [[c, *res.confusion[i].tolist()] for i, c in enumerate(res.categories)])
@@ -221,38 +226,89 @@ def cmd_plan(args) -> int:
     return 0 if ok else 1
 
 
-def cmd_eval(args) -> int:
-    from . import PlannerConfig, Planner, TemplateDatabase, io
+def _is_cloud_file(path: Path) -> bool:
+    return path.suffix.lower() == ".pcd" or path.name.endswith("_points_m.ply")
 
-    db = TemplateDatabase.load(args.templates)
-    planner = Planner(db, _robot(args), PlannerConfig.load(args.config) if args.config else PlannerConfig())
+
+def _eval_state(templates: str, config: Optional[str], robot: tuple, threads: Optional[int], physics: bool,
+                sim_options) -> dict:
+    """An eval worker: its Planner (templates prepared once) and, with physics, a Simulator per mesh."""
+    from types import SimpleNamespace
+
+    from . import Planner, PlannerConfig, TemplateDatabase
+
+    cfg = PlannerConfig.load(config) if config else PlannerConfig()
+    if threads is not None:
+        cfg.num_threads = int(threads)
+    planner = Planner(TemplateDatabase.load(templates), _robot(SimpleNamespace(robot=robot[0], base=robot[1], tip=robot[2])),
+                      cfg)
+    return {"planner": planner, "physics": physics, "sim_options": sim_options, "bases": {}, "simulators": {}}
+
+
+def _eval_base(state: dict, path: Path, sample_seed: Optional[int], points: int) -> np.ndarray:
+    from . import io
+
+    key = (str(path), sample_seed, points)
+    if key not in state["bases"]:
+        if _is_cloud_file(path):
+            base = io.read_cloud(str(path))
+        else:
+            scale = 0.001 if "_mm" in path.stem else 1.0
+            base = io.sample_surface(io.read_mesh(str(path), scale), points, sample_seed)
+        state["bases"] = {key: base}  # trials of one object come in a row: keep one
+    return state["bases"][key]
+
+
+def _eval_trial(state: dict, trial: tuple) -> dict:
+    """One eval trial (an object at one yaw, and its grasp in physics): what it gave, no timings."""
+    path, truth, sample_seed, points, a = trial
+    path = Path(path)
+    base = _eval_base(state, path, sample_seed, points)
+    R = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+    cloud = np.ascontiguousarray((base - base.mean(0)) @ R.T + np.array([0.0, 0.0, 0.6]))
+    planner = state["planner"]
+    plan = planner.plan(cloud)
+    out = {"object": path.name, "category": truth, "yaw": float(a), "predicted": plan.category, "status": plan.status,
+           "executable": bool(plan.ok()), "held": None}
+    if state["physics"] and not _is_cloud_file(path):
+        if str(path) not in state["simulators"]:
+            state["simulators"] = {str(path): _eval_simulator(state["sim_options"], path, planner)}
+        out["held"] = bool(plan.ok() and _eval_physics(state["simulators"][str(path)], base.mean(0), R, plan).success)
+    return out
+
+
+def cmd_eval(args) -> int:
+    from . import PlannerConfig, TemplateDatabase, batch
+
+    # Bad inputs fail here, once, with the file's own message (the workers read them again).
+    TemplateDatabase.load(args.templates)
+    if args.config:
+        PlannerConfig.load(args.config)
     files = sorted(p for p in Path(args.objects).rglob("*") if p.suffix.lower() in (".obj", ".ply", ".pcd"))
     if not files:
         raise CliError(f"{args.objects}: no .obj, .ply or .pcd files")
+    sim_options = _sim_options(args) if args.physics else None
+    # The random draws in the order of a serial run: each mesh's sampling seed, then its yaws.
     rng = np.random.default_rng(args.seed)
+    trials = []
+    for f in files:
+        sample_seed = None if _is_cloud_file(f) else int(rng.integers(1 << 31))
+        for _ in range(args.yaws):
+            trials.append((str(f), f.parent.name, sample_seed, args.points, float(rng.uniform(0, 2 * np.pi))))
+    threads = args.threads if args.threads is not None else (None if args.executor == "serial" else 1)
+    state_args = (args.templates, args.config, (args.robot, args.base, args.tip), threads, args.physics, sim_options)
+    outcomes = batch.run_batch(_eval_state, state_args, _eval_trial, trials, executor=args.executor,
+                               workers=args.workers, ray_address=args.ray_address)
     rows, correct, total, held_total = [], 0, 0, 0
     for f in files:
-        truth = f.parent.name
-        if f.suffix.lower() == ".pcd" or f.name.endswith("_points_m.ply"):
-            base = io.read_cloud(str(f))
-        else:
-            scale = 0.001 if "_mm" in f.stem else 1.0
-            base = io.sample_surface(io.read_mesh(str(f), scale), args.points, int(rng.integers(1 << 31)))
-        hits, executable, held = 0, 0, 0
-        simulator = _eval_simulator(args, f, planner) if args.physics else None
-        for _ in range(args.yaws):
-            a = rng.uniform(0, 2 * np.pi)
-            R = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
-            cloud = np.ascontiguousarray((base - base.mean(0)) @ R.T + np.array([0.0, 0.0, 0.6]))
-            plan = planner.plan(cloud)
-            hits += plan.category == truth
-            executable += plan.ok()
-            if simulator is not None and plan.ok():
-                held += _eval_physics(simulator, base.mean(0), R, plan).success
+        mine = [o for o, t in zip(outcomes, trials) if t[0] == str(f)]
+        hits = sum(o["predicted"] == o["category"] for o in mine)
+        executable = sum(o["executable"] for o in mine)
+        held = sum(bool(o["held"]) for o in mine)
         correct, total = correct + hits, total + args.yaws
-        rows.append([f.name, truth, f"{hits}/{args.yaws}", f"{executable}/{args.yaws}"])
+        rows.append([f.name, f.parent.name, f"{hits}/{args.yaws}", f"{executable}/{args.yaws}"])
         if args.physics:
-            rows[-1].append(f"{held}/{args.yaws}" if simulator is not None else "no mesh")
+            rows[-1].append(f"{held}/{args.yaws}" if not _is_cloud_file(f) else "no mesh")
             held_total = held_total + held
     headers = ["object", "category", "recognised", "executable"] + (["held (physics)"] if args.physics else [])
     _print_table(headers, rows)
@@ -260,7 +316,54 @@ def cmd_eval(args) -> int:
     if args.physics:
         print(f"grasp success in physics {100.0 * held_total / max(1, total):.1f}% over {total} trials "
               f"(paper, real robot: 18.8/20 = 94%)")
+    if args.json:
+        _write_json(args.json, {"command": "eval", "accuracy": correct / max(1, total), "trials": outcomes})
     return 0
+
+
+def _write_json(path: str, data) -> None:
+    try:
+        Path(path).write_text(json.dumps(data, indent=1) + "\n")
+    except OSError as e:
+        raise CliError(f"{path}: cannot write the results: {e}")
+
+
+def _executor_args(s) -> None:
+    from .batch import EXECUTORS
+
+    s.add_argument("--executor", choices=EXECUTORS, default="serial",
+                   help="where the work runs: serial (this process), process (local processes) or ray (a local Ray "
+                        "instance, or the cluster at --ray-address; needs pip install 'graspxfer[cluster]')")
+    s.add_argument("--workers", type=_positive_int, default=None,
+                   help="parallel workers (default: 1 for serial, else this machine's CPUs)")
+    s.add_argument("--ray-address", default=None, metavar="HOST:PORT",
+                   help="the Ray cluster to run on (started with `ray start --head`; 'auto' on a cluster machine); "
+                        "default: a local Ray instance with --workers CPUs")
+    s.add_argument("--threads", type=_non_negative_int, default=None,
+                   help="planner threads per worker (PlannerConfig.num_threads; default: the config's for serial, "
+                        "else 1; 0 = all cores)")
+    s.add_argument("--json", default=None, metavar="PATH",
+                   help="also write every object's outcome (no timings) as JSON: the same for every executor")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return v
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
+    return v
 
 
 # ----------------------------------------------------------------------------------------------
@@ -298,15 +401,15 @@ def _print_physics_summary(demo, res) -> None:
           f"wall time per simulated grasp: median {float(np.median(secs)) if secs else 0.0:.2f} s")
 
 
-def _eval_simulator(args, path: Path, planner):
+def _eval_simulator(sim_options, path: Path, planner):
     """A Simulator for a mesh file of eval (None for clouds: nothing to simulate)."""
     from . import io, sim
 
-    if path.suffix.lower() == ".pcd" or path.name.endswith("_points_m.ply"):
+    if _is_cloud_file(path):
         return None
     scale = 0.001 if "_mm" in path.stem else 1.0
     m = io.read_mesh(str(path), scale)
-    return sim.Simulator((np.asarray(m.vertices), np.asarray(m.triangles)), planner.config.gripper, _sim_options(args))
+    return sim.Simulator((np.asarray(m.vertices), np.asarray(m.triangles)), planner.config.gripper, sim_options)
 
 
 def _eval_physics(simulator, centre: np.ndarray, R: np.ndarray, plan):
@@ -407,6 +510,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--physics", action="store_true",
                    help="execute each chosen grasp in physics (graspxfer.sim, needs pip install 'graspxfer[sim]')")
     _sim_args(d)
+    _executor_args(d)
     d.set_defaults(func=cmd_demo)
 
     t = sub.add_parser("teach", help="build or extend a template database from a cloud and taught grasps")
@@ -444,6 +548,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--physics", action="store_true",
                    help="execute each planned grasp in physics on the mesh (z up, on a table; needs graspxfer[sim])")
     _sim_args(e)
+    _executor_args(e)
     robot_args(e)
     e.set_defaults(func=cmd_eval)
 

@@ -10,7 +10,8 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Optional
+from types import SimpleNamespace
+from typing import Any, Callable, Optional
 
 import numpy as np
 
@@ -75,45 +76,44 @@ class DemoResult:
 def run_demo(n_per_category: int = 20, seed: int = 0, view: str = "full", report_dir: Optional[Path] = None,
              progress: Optional[Callable[[int, int, str], None]] = None,
              shape_weight: Optional[float] = None, intrinsic_weight: Optional[float] = None,
-             physics: bool = False, sim_options=None) -> DemoResult:
+             physics: bool = False, sim_options=None, *, executor: str = "serial", workers: Optional[int] = None,
+             ray_address: Optional[str] = None, threads: Optional[int] = None) -> DemoResult:
     """Runs the experiment; writes the report to `report_dir` when given. `shape_weight` and
     `intrinsic_weight` override those RecognitionOptions (None: the library defaults).
 
     With `physics`, each object's chosen grasp is executed in simulation (graspxfer.sim, needs the
     [sim] extra; `sim_options` a graspxfer.sim.SimOptions) on the object's true mesh at its true
-    pose, with the planner's GripperModel: grasp success per category and overall (paper: 18.8/20)."""
+    pose, with the planner's GripperModel: grasp success per category and overall (paper: 18.8/20).
+
+    `executor` ("serial", "process" or "ray"; graspxfer.batch), `workers` and `ray_address` spread
+    the objects (each with its simulated grasp) over workers, each with its own Planner; the
+    results are those of the serial run. `threads`: the Planner's threads per worker (default: all
+    cores for serial, 1 otherwise)."""
+    from . import batch
+
     t0 = time.perf_counter()
     demo = demo_data.make_demo(seed=seed, n_per_category=n_per_category, view=view)
-    db = demo_database(demo.templates)
-    config = demo_config(demo.T_camera_table)
-    if shape_weight is not None:
-        config.recognition.shape_weight = shape_weight
-    if intrinsic_weight is not None:
-        config.recognition.intrinsic_weight = intrinsic_weight
-    planner = Planner(db, Robot.fanuc_lr_mate_200id_7l(), config)
+    if threads is None:
+        threads = 0 if executor == "serial" else 1
+    state_args = (demo.templates, demo.T_camera_table, shape_weight, intrinsic_weight, threads, physics, sim_options)
     cats = tuple(demo_data.CATEGORIES)
     index = {c: i for i, c in enumerate(cats)}
     confusion = np.zeros((len(cats), len(cats) + 1), dtype=int)
-    results: list[ObjectResult] = []
-    example = None
-    plans = []
-    for k, obj in enumerate(demo.test_objects):
-        plan = planner.plan(np.ascontiguousarray(obj.cloud), np.ascontiguousarray(obj.normals))
-        timings = dict(plan.timings)
-        valid = sum(1 for c in plan.candidates if c.rank_score >= 0)
-        results.append(ObjectResult(obj.category, obj.name, plan.category, plan.status, len(obj.cloud), valid,
-                                    plan.ok(), timings.get("recognition", 0.0), timings))
-        if physics:
-            outcome = _simulate(obj, demo.T_camera_table, plan, config.gripper, sim_options)
-            results[-1].physics = "no grasp" if outcome is None else outcome.outcome
-            results[-1].physics_seconds = 0.0 if outcome is None else outcome.wall_time
-            results[-1].physics_message = plan.message if outcome is None else outcome.message
-        confusion[index[obj.category], index.get(plan.category, len(cats))] += 1
-        if example is None and plan.ok() and obj.category == "cup":
-            example = {"object": obj, "plan": plan}
-        plans.append((obj, plan))
+    objects = list(demo.test_objects)
+
+    def tick(done: int, total: int) -> None:
         if progress:
-            progress(k + 1, len(demo.test_objects), obj.category)
+            progress(done, total, objects[min(done, total) - 1].category if executor == "serial" else "")
+
+    outputs = batch.run_batch(_demo_state, state_args, _demo_object, objects, executor=executor, workers=workers,
+                              ray_address=ray_address, progress=tick)
+    results: list[ObjectResult] = [r for r, _ in outputs]
+    plans = [(obj, summary) for obj, (_, summary) in zip(objects, outputs)]
+    example = None
+    for obj, r, (_, summary) in zip(objects, results, outputs):
+        confusion[index[obj.category], index.get(r.predicted, len(cats))] += 1
+        if example is None and summary.ok() and obj.category == "cup":
+            example = {"object": obj, "plan": summary}
     n = max(1, len(results))
     res = DemoResult(cats, results, confusion, float(np.trace(confusion[:, : len(cats)])) / n,
                      sum(r.executable for r in results) / n, None, None, 0.0)
@@ -126,6 +126,80 @@ def run_demo(n_per_category: int = 20, seed: int = 0, view: str = "full", report
         res.report = write_demo_report(Path(report_dir).resolve(), res, demo, plans)
     res.seconds = time.perf_counter() - t0
     return res
+
+
+@dataclass
+class PlanSummary:
+    """What the demo's report reads of a GraspPlan, as plain picklable data (a worker sends it back)."""
+
+    status: str
+    category: str
+    message: str
+    candidates: list  # SimpleNamespace(grasp, transferred, quality, rank_score, rejection) per candidate
+    chosen: int
+    grasp: Any        # SimpleNamespace(name, pose, width) of the chosen grasp
+    T_camera_grasp: np.ndarray
+    timings: list
+
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    @staticmethod
+    def of(plan) -> "PlanSummary":
+        def grasp(g):
+            return SimpleNamespace(name=g.name, pose=np.array(g.pose), width=float(g.width))
+
+        cands = [SimpleNamespace(
+            grasp=grasp(c.grasp), rank_score=float(c.rank_score), rejection=c.rejection,
+            transferred=SimpleNamespace(distortion=float(c.transferred.distortion)),
+            quality=SimpleNamespace(isotropy=float(c.quality.isotropy), epsilon=float(c.quality.epsilon),
+                                    antipodal_score=float(c.quality.antipodal_score)))
+            for c in plan.candidates]
+        return PlanSummary(plan.status, plan.category, plan.message, cands, int(plan.chosen), grasp(plan.grasp),
+                           np.array(plan.T_camera_grasp), list(plan.timings))
+
+
+@dataclass
+class _DemoState:
+    planner: Any
+    config: Any
+    T_camera_table: np.ndarray
+    physics: bool
+    sim_options: Any
+
+
+def _demo_state(templates, T_camera_table, shape_weight, intrinsic_weight, threads, physics, sim_options) -> _DemoState:
+    """A demo worker: the Planner of the demo cell (templates prepared once)."""
+    db = demo_database(list(templates))
+    config = demo_config(T_camera_table)
+    if shape_weight is not None:
+        config.recognition.shape_weight = shape_weight
+    if intrinsic_weight is not None:
+        config.recognition.intrinsic_weight = intrinsic_weight
+    config.num_threads = int(threads)
+    planner = Planner(db, Robot.fanuc_lr_mate_200id_7l(), config)
+    return _DemoState(planner, planner.config, T_camera_table, physics, sim_options)
+
+
+def _demo_object(state: _DemoState, obj) -> tuple[ObjectResult, PlanSummary]:
+    """One demo object: plan it (and execute the chosen grasp in physics)."""
+    plan = state.planner.plan(np.ascontiguousarray(obj.cloud), np.ascontiguousarray(obj.normals))
+    timings = dict(plan.timings)
+    valid = sum(1 for c in plan.candidates if c.rank_score >= 0)
+    r = ObjectResult(obj.category, obj.name, plan.category, plan.status, len(obj.cloud), valid, plan.ok(),
+                     timings.get("recognition", 0.0), timings)
+    if state.physics:
+        outcome = _simulate(obj, state.T_camera_table, plan, state.config.gripper, state.sim_options)
+        r.physics = "no grasp" if outcome is None else outcome.outcome
+        r.physics_seconds = 0.0 if outcome is None else outcome.wall_time
+        r.physics_message = plan.message if outcome is None else outcome.message
+    return r, PlanSummary.of(plan)
+
+
+def result_records(res: DemoResult) -> list[dict]:
+    """Every object's outcome as plain data without timings: what must not depend on the executor."""
+    keys = ("category", "name", "predicted", "status", "points", "grasps", "executable", "physics", "physics_message")
+    return [{k: getattr(r, k) for k in keys} for r in res.objects]
 
 
 def _simulate(obj, T_camera_table, plan, gripper, sim_options):

@@ -1,0 +1,172 @@
+"""Batch evaluation on several processes or machines: ``graspxfer eval`` and ``graspxfer demo`` with
+``--executor {serial,process,ray}``.
+
+A batch is a list of independent tasks (one object, or one simulated grasp) and a worker state
+built once per worker (a Planner: the templates prepared once). Every executor returns the results
+in task order, and a task's result depends only on the task and the state, so the process and Ray
+executors give exactly the serial results (timings aside).
+
+- ``serial``: one worker, this process.
+- ``process``: ``workers`` local processes (concurrent.futures; spawn, so nothing of this process's
+  threads or OpenMP pool is inherited).
+- ``ray``: ``workers`` Ray actors (one CPU each) on a local Ray instance started for the batch, or on
+  the cluster at ``ray_address`` (``ray start --head`` on one machine, ``ray start --address=HOST:6379``
+  on the others; then ``--ray-address HOST:6379`` or ``auto`` on a cluster machine). Ray is the
+  optional extra ``pip install 'graspxfer[cluster]'``; graspxfer itself does not need it.
+
+``make_state(*state_args)`` and ``run_task(state, task)`` must be module-level functions (they are
+sent to the workers by reference), and tasks, state arguments and results picklable.
+"""
+from __future__ import annotations
+
+import os
+from typing import Any, Callable, Optional, Sequence
+
+EXECUTORS = ("serial", "process", "ray")
+
+Progress = Optional[Callable[[int, int], None]]
+
+
+class ExecutorError(ValueError):
+    """A batch cannot run as asked (unknown executor, bad worker count, Ray missing or unreachable)."""
+
+
+def default_workers(executor: str) -> int:
+    """Workers when none are given: 1 for serial, else the CPUs of this machine (for Ray on a
+    cluster, pass the number of CPUs the cluster has)."""
+    return 1 if executor == "serial" else max(1, os.cpu_count() or 1)
+
+
+def ray_available() -> bool:
+    """Whether Ray can be imported (the optional extra graspxfer[cluster])."""
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _check(executor: str, workers: Optional[int], ray_address: Optional[str]) -> int:
+    if executor not in EXECUTORS:
+        raise ExecutorError(f"executor: must be one of {', '.join(EXECUTORS)} (got {executor!r})")
+    if workers is None:
+        workers = default_workers(executor)
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ExecutorError(f"workers: must be a whole number >= 1 (got {workers!r})")
+    if ray_address is not None and executor != "ray":
+        raise ExecutorError(f"ray_address: only with executor 'ray' (got executor {executor!r})")
+    return workers
+
+
+# A process worker's state, built once by its initializer.
+_STATE: Any = None
+
+
+def _init_process(make_state: Callable, state_args: tuple) -> None:
+    global _STATE
+    _STATE = make_state(*state_args)
+
+
+def _run_in_process(run_task: Callable, task: Any) -> Any:
+    return run_task(_STATE, task)
+
+
+def run_batch(make_state: Callable[..., Any], state_args: Sequence[Any], run_task: Callable[[Any, Any], Any],
+              tasks: Sequence[Any], *, executor: str = "serial", workers: Optional[int] = None,
+              ray_address: Optional[str] = None, progress: Progress = None) -> list:
+    """``[run_task(state, t) for t in tasks]`` with ``state = make_state(*state_args)`` built once per
+    worker, on the chosen executor; results in task order. Raises ExecutorError for a bad executor,
+    worker count or Ray address, and re-raises a task's exception."""
+    workers = _check(executor, workers, ray_address)
+    tasks = list(tasks)
+    state_args = tuple(state_args)
+    if not tasks:
+        return []
+    if executor == "serial" or (executor == "process" and workers == 1):
+        state = make_state(*state_args)
+        out = []
+        for k, t in enumerate(tasks):
+            out.append(run_task(state, t))
+            if progress:
+                progress(k + 1, len(tasks))
+        return out
+    if executor == "process":
+        return _run_processes(make_state, state_args, run_task, tasks, workers, progress)
+    return _run_ray(make_state, state_args, run_task, tasks, workers, ray_address, progress)
+
+
+def _run_processes(make_state, state_args, run_task, tasks, workers, progress) -> list:
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    ctx = mp.get_context("spawn")
+    out: list = [None] * len(tasks)
+    with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=ctx, initializer=_init_process,
+                             initargs=(make_state, state_args)) as pool:
+        futures = {pool.submit(_run_in_process, run_task, t): k for k, t in enumerate(tasks)}
+        from concurrent.futures import as_completed
+
+        for done, f in enumerate(as_completed(futures), 1):
+            out[futures[f]] = f.result()
+            if progress:
+                progress(done, len(tasks))
+    return out
+
+
+def _run_ray(make_state, state_args, run_task, tasks, workers, ray_address, progress) -> list:
+    try:
+        import ray
+    except ImportError:
+        raise ExecutorError("executor 'ray' needs Ray: pip install 'graspxfer[cluster]'") from None
+    started = False
+    if not ray.is_initialized():
+        try:
+            if ray_address:
+                ray.init(address=ray_address, log_to_driver=False)
+            else:
+                # A local instance with exactly the CPUs asked for, one per worker.
+                ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+        except Exception as e:  # ConnectionError, RuntimeError, ValueError: Ray's own words
+            where = f"the Ray cluster at {ray_address!r}" if ray_address else "a local Ray instance"
+            raise ExecutorError(f"cannot start or reach {where}: {e}") from e
+        started = True
+    try:
+        Worker = ray.remote(num_cpus=1)(_RayWorker)
+        actors = [Worker.remote(make_state, state_args) for _ in range(min(workers, len(tasks)))]
+        out: list = [None] * len(tasks)
+        # Each actor takes the next task as soon as it is free: the slow objects do not hold up a
+        # worker's queue (results still go back in task order).
+        pending = {}
+        queue = list(enumerate(tasks))
+        for a in actors:
+            if queue:
+                k, t = queue.pop(0)
+                pending[a.run.remote(run_task, t)] = (k, a)
+        done = 0
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            ref = ready[0]
+            k, a = pending.pop(ref)
+            out[k] = ray.get(ref)
+            done += 1
+            if progress:
+                progress(done, len(tasks))
+            if queue:
+                k2, t2 = queue.pop(0)
+                pending[a.run.remote(run_task, t2)] = (k2, a)
+        for a in actors:
+            ray.kill(a)
+        return out
+    finally:
+        if started:
+            ray.shutdown()
+
+
+class _RayWorker:
+    """One Ray actor: its state built once, then tasks one at a time."""
+
+    def __init__(self, make_state, state_args):
+        self.state = make_state(*state_args)
+
+    def run(self, run_task, task):
+        return run_task(self.state, task)
