@@ -80,7 +80,12 @@ def cmd_demo(args) -> int:
     res = demo.run_demo(n_per_category=args.objects_per_category, seed=args.seed, view=args.view,
                         report_dir=out, progress=None if args.quiet else _progress, shape_weight=args.shape_weight,
                         intrinsic_weight=args.intrinsic_weight, physics=args.physics,
-                        sim_options=_sim_options(args) if args.physics else None)
+                        sim_options=_sim_options(args) if args.physics else None, executor=args.executor,
+                        workers=args.workers, ray_address=args.ray_address, threads=args.threads)
+    if args.json:
+        _write_json(args.json, {"command": "demo", "seed": args.seed, "view": args.view, "accuracy": res.accuracy,
+                                "executable_rate": res.executable_rate, "physics_rate": res.physics_rate,
+                                "objects": demo.result_records(res)})
     print("\nClassification (rows: true, columns: predicted)")
     _print_table(["true \\ predicted", *res.categories, "unknown"],
                  [[c, *res.confusion[i].tolist()] for i, c in enumerate(res.categories)])
@@ -558,6 +563,51 @@ def cmd_eval(args) -> int:
     return 0
 
 
+def _write_json(path: str, data) -> None:
+    try:
+        Path(path).write_text(json.dumps(data, indent=1) + "\n")
+    except OSError as e:
+        raise CliError(f"{path}: cannot write the results: {e}")
+
+
+def _executor_args(s) -> None:
+    from .batch import EXECUTORS
+
+    s.add_argument("--executor", choices=EXECUTORS, default="serial",
+                   help="where the work runs: serial (this process), process (local processes) or ray (a local Ray "
+                        "instance, or the cluster at --ray-address; needs pip install 'graspxfer[cluster]')")
+    s.add_argument("--workers", type=_positive_int, default=None,
+                   help="parallel workers (default: 1 for serial, else this machine's CPUs)")
+    s.add_argument("--ray-address", default=None, metavar="HOST:PORT",
+                   help="the Ray cluster to run on (started with `ray start --head`; 'auto' on a cluster machine); "
+                        "default: a local Ray instance with --workers CPUs")
+    s.add_argument("--threads", type=_non_negative_int, default=None,
+                   help="planner threads per worker (PlannerConfig.num_threads; default: the config's for serial, "
+                        "else 1; 0 = all cores)")
+    s.add_argument("--json", default=None, metavar="PATH",
+                   help="also write every object's outcome (no timings) as JSON: the same for every executor")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return v
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
+    return v
+
+
 # ----------------------------------------------------------------------------------------------
 # Physics (graspxfer.sim): demo --physics, eval --physics, simulate
 
@@ -595,15 +645,15 @@ def _print_physics_summary(demo, res) -> None:
           f"wall time median {float(np.median(secs)) if secs else 0.0:.2f} s")
 
 
-def _eval_simulator(args, path: Path, planner):
+def _eval_simulator(sim_options, path: Path, planner):
     """A Simulator for a mesh file of eval (None for clouds: nothing to simulate)."""
     from . import io, sim
 
-    if path.suffix.lower() == ".pcd" or path.name.endswith("_points_m.ply"):
+    if _is_cloud_file(path):
         return None
     scale = 0.001 if "_mm" in path.stem else 1.0
     m = io.read_mesh(str(path), scale)
-    return sim.Simulator((np.asarray(m.vertices), np.asarray(m.triangles)), planner.config.gripper, _sim_options(args))
+    return sim.Simulator((np.asarray(m.vertices), np.asarray(m.triangles)), planner.config.gripper, sim_options)
 
 
 def _eval_physics(simulator, T_table_object: np.ndarray, T_table_camera: np.ndarray, plan):
@@ -721,6 +771,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--physics", action="store_true",
                    help="execute each chosen grasp in physics (graspxfer.sim, needs pip install 'graspxfer[sim]')")
     _sim_args(d)
+    _executor_args(d)
     d.set_defaults(func=cmd_demo)
 
     def mesh_args(s, what):
