@@ -209,7 +209,7 @@ recognition:
   # demo data, 1 lifts classification from 95.4 % to 100 % (480 objects, seeds 0-3) and on single
   # partial views (seed 0) from 92.5 % to 95.8 %; on ../shared/data/real it changes nothing
   # (benchmarks/eval_real_objects.py: 70/80). It costs about 0.4 x the rest of recognition
-  # (benchmarks/bench_recognition.py); template forms are kept by the database.
+  # (benchmarks/bench_recognition.py); a Recognizer computes the template forms once.
   intrinsic_weight: 1.0
   # Fragments: a template whose diameter differs from the object's by more than this factor (either
   # way) cannot explain it; when no template is within it the object is unknown, with a reason.
@@ -229,6 +229,24 @@ recognition:
   # 70/80 at 0, 60/80 at 0.3 to 1.5), and on single partial views of the demo data (seed 0) it lowers
   # classification from 92.5 % to 88.3 %.
   shape_weight: 0.0
+  # Shortlist (a catalogue of many templates): before any alignment, every template that passes the
+  # size check (max_size_ratio) is ranked by the distance between a cheap pose-invariant descriptor of
+  # its cloud and the object's (TemplateScore::descriptor_distance: principal extent ratios of the
+  # cloud and of its canonical form, the D2 distribution of point-pair distances, the size;
+  # recognition.cpp says why these), and the coarse-to-fine alignment runs only on the shortlist_min
+  # nearest and every other within shortlist_margin of the nearest. The rest are reported unaligned
+  # (TemplateScore::aligned false, scores +inf) and cannot be chosen. A database of at most
+  # shortlist_min templates is aligned exhaustively (the results are those of shortlist = false, bit
+  # for bit); false aligns every template always. On a catalogue of 100 templates (6 demo categories,
+  # benchmarks/bench_catalogue.py) the defaults align about 8.5 and classify as the exhaustive
+  # recognition does (benchmarks/README.md).
+  shortlist: true
+  # Also aligned: every template whose descriptor distance is at most this much above the nearest
+  # template's (dimensionless, >= 0; on the demo data the nearest is ~0.1 away, the median template
+  # ~1).
+  shortlist_margin: 0.05
+  # Fewest templates aligned in full (>= 1): the nearest by descriptor distance.
+  shortlist_min: 8
   # "unknown" when every template's normalized_score (the part of the score that sampling does not
   # explain, as a fraction of the object's RMS radius), and its intrinsic_weight * intrinsic_score,
   # exceed this (RecognitionResult::normalized_score). With the default criterion, on the built-in
