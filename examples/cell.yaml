@@ -334,7 +334,7 @@ segmentation:
   # Containers (method Lccp): LCCP cuts the concave inside of a cup or bowl off its convex outside
   merge_containers: true
   # Clustering
-  method: "dbscan"
+  method: "lccp"
   # Cluster size limits, in points of the voxelised cloud
   min_cluster_points: 20
   # a segment of fewer supervoxels joins its largest neighbour

@@ -881,8 +881,10 @@ LccpResult lccp(const CloudRef& points, double resolution, const SegmentationCon
   return out;
 }
 
-int merge_containers(const CloudRef& points, std::vector<int>& labels, const SegmentationConfig& config) {
+int merge_containers(const CloudRef& points, std::vector<int>& labels, const SegmentationConfig& config,
+                     const Eigen::Vector3d& up) {
   quiet_pcl();
+  if (!up.allFinite()) throw std::invalid_argument("up: must be finite");
   if (labels.size() != static_cast<std::size_t>(points.rows()))
     throw std::invalid_argument("labels: expected one per point (" + std::to_string(points.rows()) + "), got " +
                                 std::to_string(labels.size()));
@@ -924,6 +926,25 @@ int merge_containers(const CloudRef& points, std::vector<int>& labels, const Seg
     hi[static_cast<std::size_t>(j)] = S.colwise().maxCoeff().transpose();
   }
   const double reach = std::max(config.cluster_eps, config.container_distance);
+  // "Up" in the scene: the table's normal when known, else the image's up (a camera frame) or +z (a
+  // robot base frame).
+  const Eigen::Vector3d scene_up = up.norm() > 0                   ? Eigen::Vector3d(up.normalized())
+                                   : config.viewpoint.norm() == 0.0 ? Eigen::Vector3d(0.0, -1.0, 0.0)
+                                                                    : Eigen::Vector3d::UnitZ();
+  // Lateral extent of segment j as seen from the viewpoint: tangents of the angle along `across`,
+  // the direction parallel to the table and perpendicular to the line of sight `sight`.
+  const auto lateral = [&](int j, const Eigen::Vector3d& sight, const Eigen::Vector3d& across) {
+    double lo_s = std::numeric_limits<double>::infinity(), hi_s = -lo_s;
+    for (const int r : members[static_cast<std::size_t>(j)]) {
+      const Eigen::Vector3d d = points.row(r).transpose() - config.viewpoint;
+      const double depth = d.dot(sight);
+      if (!(depth > 0)) continue;
+      const double s = d.dot(across) / depth;
+      lo_s = std::min(lo_s, s);
+      hi_s = std::max(hi_s, s);
+    }
+    return std::make_pair(lo_s, hi_s);
+  };
   for (int i = 0; i < k; ++i) {
     const auto& m = members[static_cast<std::size_t>(i)];
     if (static_cast<int>(m.size()) < std::max(3, config.min_cluster_points)) continue;
@@ -935,7 +956,22 @@ int merge_containers(const CloudRef& points, std::vector<int>& labels, const Seg
     const Cloud D = (-S).rowwise() + c;
     const double rms = std::sqrt(D.rowwise().squaredNorm().mean());
     if (!(rms > 0) || (D.cwiseProduct(N).rowwise().sum().mean() / rms) <= config.container_score) continue;
-    // It joins what touches it, or else what is nearest within container_distance.
+    // It joins what touches it, or else what is nearest within container_distance, among the
+    // segments that enclose it across the view: the inside of a cup is seen through its opening,
+    // between the left and right ends of its outer wall. (Along the line of sight the far inner wall
+    // lies beyond the near outer wall, and across it, along the table's normal, the far rim rises
+    // above the outer wall; so only this one direction is tested.)
+    const Eigen::Vector3d sight = (c.transpose() - config.viewpoint).normalized();
+    Eigen::Vector3d across = scene_up.cross(sight);
+    if (across.norm() < 0.2) across = sight.unitOrthogonal();  // seen along "up": any direction across
+    across.normalize();
+    const auto [lo_i, hi_i] = lateral(i, sight, across);
+    const double depth_i = (c.transpose() - config.viewpoint).dot(sight);
+    const double slack = depth_i > 0 ? config.cluster_eps / depth_i : 0.0;
+    const auto encloses = [&](int j) {
+      const auto [lo_j, hi_j] = lateral(j, sight, across);
+      return lo_i >= lo_j - slack && hi_i <= hi_j + slack;
+    };
     int nearest = -1;
     double nearest_d = std::numeric_limits<double>::infinity();
     for (int j = 0; j < k; ++j) {
@@ -943,6 +979,7 @@ int merge_containers(const CloudRef& points, std::vector<int>& labels, const Seg
       const auto ui = static_cast<std::size_t>(i), uj = static_cast<std::size_t>(j);
       if (((lo[uj].array() - hi[ui].array()) > reach).any() || ((lo[ui].array() - hi[uj].array()) > reach).any())
         continue;
+      if (!encloses(j)) continue;
       auto& t = tree(j);
       double dmin = std::numeric_limits<double>::infinity();
       std::vector<int> idx(1);
@@ -1126,7 +1163,9 @@ SegmentationResult segment(const CloudRef& scene, const SegmentationConfig& conf
                          colors ? &PC : nullptr);
     labels = std::move(lr.labels);
     num_clusters = config.join_smooth_seams ? join_smooth_seams(P, labels, config) : lr.num_segments;
-    if (config.merge_containers) num_clusters = merge_containers(P, labels, config);
+    if (config.merge_containers)
+      num_clusters = merge_containers(P, labels, config,
+                                      res.planes.empty() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(res.planes[0].head<3>()));
   } else {
     const Cloud N = config.crease_angle > 0 ? crease_normals(P, config) : Cloud();
     DbscanResult db = dbscan(P, config.cluster_eps, config.cluster_min_points, config.crease_angle > 0 ? &N : nullptr,

@@ -1,10 +1,10 @@
 """From a depth-camera scene to one clean cloud per object.
 
 crop to the workspace -> remove the empty-workspace snapshot (or the table plane) -> voxel grid ->
-statistical outlier removal -> clustering -> cluster size limits -> normals. Clustering is the
-paper's DBSCAN with a concave-crease cut by default; ClusterMethod.Lccp is LCCP on supervoxels
-(Stein et al. 2014; colour-aware when `colors` are given; smooth seams and the insides of containers
-joined again), better for touching and stacked objects. Every step is also a function of its own; each returns rows of its input so results map
+statistical outlier removal -> clustering -> cluster size limits -> normals. Clustering is LCCP on
+supervoxels by default (ClusterMethod.Lccp: Stein et al. 2014; colour-aware when `colors` are given;
+smooth seams and the insides of containers joined again), which separates touching and stacked
+objects; ClusterMethod.Dbscan is the paper's DBSCAN with a concave-crease cut. Every step is also a function of its own; each returns rows of its input so results map
 back to pixels.
 
 >>> import graspxfer

@@ -325,8 +325,18 @@ TEST(Lccp, TheInsideOfACupJoinsItsOutside) {
   below.viewpoint = Eigen::Vector3d(0.0, 0.05, -0.3);
   std::vector<int> convex = labels;
   EXPECT_EQ(merge_containers(P, convex, below), 2);
+  // Across the view (parallel to the table, perpendicular to the line of sight, here -z) the
+  // inside must lie within what it joins. With the table's normal along y, "across" is x, where the
+  // patch lies beside the inside, not around it: a neighbour, not the cup's outside.
+  std::vector<int> beside = labels;
+  EXPECT_EQ(merge_containers(P, beside, cfg, Eigen::Vector3d(0.0, 1.0, 0.0)), 2);
+  // With the table's normal along x, "across" is y, where the patch spans the inside's 0.1 m.
+  std::vector<int> around = labels;
+  EXPECT_EQ(merge_containers(P, around, cfg, Eigen::Vector3d(1.0, 0.0, 0.0)), 1);
   std::vector<int> short_labels(3, 0);
   EXPECT_THROW(merge_containers(P, short_labels, cfg), std::invalid_argument);
+  std::vector<int> nan_up = labels;
+  EXPECT_THROW(merge_containers(P, nan_up, cfg, Eigen::Vector3d(NAN, 0.0, 0.0)), std::invalid_argument);
 }
 
 // ------------------------------------------------------------------ single steps
@@ -516,6 +526,7 @@ TEST(OrientedBox, RecoversABoxPose) {
 TEST(Segment, SyntheticTabletopExactMemberships) {
   const Synthetic s = tabletop();
   SegmentationConfig c;
+  c.method = ClusterMethod::Dbscan;  // the paper's clustering; LCCP (the default) is compared below
   c.viewpoint = Eigen::Vector3d(0.0, 0.0, 1.0);
   // Statistical outlier removal would trim the sparser rim voxels of a clean scan (tested alone).
   c.outlier_neighbours = 0;

@@ -215,7 +215,7 @@ def test_lccp_separates_stacked_and_touching_objects():
     assert all(v >= 0.8 for v in found.values()), found
     assert len(lccp.objects) == 4
     # Plain distance DBSCAN (the paper's) sees one blob where the objects touch.
-    assert SegmentationConfig().method == perception.ClusterMethod.Dbscan  # the default
+    assert SegmentationConfig().method == perception.ClusterMethod.Lccp  # the default
     plain = perception.segment(scene.points, SegmentationConfig(method=perception.ClusterMethod.Dbscan, crease_angle=0))
     assert len(plain.objects) < 4
 
@@ -234,6 +234,20 @@ def test_cup_inside_joins_its_outside():
                                                                     merge_containers=False, join_smooth_seams=False))
         assert len(split.objects) >= 2
         assert max(_iou(o.indices, cup_px) for o in split.objects) < 0.8
+
+
+def test_a_container_joins_only_what_encloses_it_across_the_view():
+    # Demo scenes of a toy manipulator, a toy humanoid and a cup, one 5 mm cell apart. The container
+    # test scores the whole cup (0.14) and the manipulator's links (0.18) as seen from inside; before
+    # the across-the-view test each joined its neighbour 18-19 mm away (seeds 3 and 4).
+    from graspxfer import demo_data
+    for seed in (3, 4):
+        sc = demo_data.scene_cloud(["toy_manipulator", "toy_humanoid", "cup"], seed=seed)
+        labels = np.asarray(sc.labels)
+        result = perception.segment(sc.cloud, LCCP, sc.background)
+        found = _objects_found(result, labels, [0, 1, 2])
+        assert all(v >= 0.5 for v in found.values()), (seed, found)
+        assert found[2] > 0.8, (seed, found)  # the cup alone
 
 
 def test_lccp_keeps_articulated_parts_whole():

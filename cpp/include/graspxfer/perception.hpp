@@ -2,10 +2,10 @@
 /// From a depth-camera scene to one clean cloud per object (the paper's preprocessing, Fig. 4):
 /// workspace crop -> background removal (empty-workspace snapshot) or table-plane removal (RANSAC)
 /// -> voxel grid -> statistical outlier removal -> clustering -> cluster size limits -> normals.
-/// Clustering is crease-aware DBSCAN by default (the paper's DBSCAN with a concave-crease cut); LCCP
-/// on supervoxels (geometry and, when given, colour; smooth seams and the insides of containers
-/// joined again) separates touching and stacked objects better, but near toy robots it has both cut
-/// and joined objects that DBSCAN kept right (SegmentationConfig::method; benchmarks/README.md).
+/// Clustering is LCCP on supervoxels by default (geometry and, when given, colour; smooth seams and
+/// the insides of containers joined again), which separates touching and stacked objects; the
+/// paper's DBSCAN (with a concave-crease cut) keeps articulated parts whole more often but joins
+/// objects that touch (SegmentationConfig::method; benchmarks/README.md).
 ///
 /// Every step is usable alone and returns indices into its input, so results map back to the
 /// scene's rows (for an organised cloud read with keep_invalid, rows are pixels). segment() chains
@@ -39,13 +39,13 @@ enum class Frame { Camera, Base };
 /// How segment() splits the foreground into objects.
 enum class ClusterMethod {
   /// Density clusters (Ester et al. 1996), cut where surfaces meet in a sharp concave crease
-  /// (crease_angle; 0 = the paper's plain DBSCAN).
+  /// (crease_angle; 0 = the paper's plain DBSCAN). Keeps articulated parts whole; joins objects that touch.
   Dbscan,
   /// Supervoxels (Papon et al. CVPR 2013, colour-aware when colours are given) joined across convex
   /// connections: Locally Convex Connected Patches (Stein et al. CVPR 2014). Touching and stacked
   /// objects separate at the concave seam where they meet, even where a few points bridge it.
   /// Then every segment whose surface is seen from inside (the inside of a cup or bowl) joins the
-  /// segments that close it (merge_containers).
+  /// segments that close it (merge_containers). The default.
   Lccp,
 };
 
@@ -90,7 +90,7 @@ struct SegmentationConfig {
   double crease_fraction = 0.3;
 
   // clustering
-  ClusterMethod method = ClusterMethod::Dbscan;
+  ClusterMethod method = ClusterMethod::Lccp;
 
   // LCCP on supervoxels (method Lccp); the supervoxel voxel is voxel_size (5 mm when voxel_size is 0),
   // and voxels within cluster_eps (at least the 26-neighbourhood) are adjacent
@@ -243,9 +243,15 @@ struct LccpResult {
 LccpResult lccp(const CloudRef& points, double resolution, const SegmentationConfig& config,
                 const Colors* colors = nullptr);
 
-/// Joins segments seen from inside to those that close them (see SegmentationConfig::merge_containers).
+/// Joins segments seen from inside to those that close them (see SegmentationConfig::merge_containers):
+/// a segment seen from inside joins the segments within cluster_eps of it, or else the nearest one within
+/// container_distance, of those that enclose it across the view (along the direction parallel to the
+/// table and perpendicular to the line of sight, with cluster_eps of slack). `up` is the table's normal in
+/// the scene frame (segment() passes the support plane's); zero = the image's up (-y) when the viewpoint
+/// is the origin (a camera frame), else +z (a robot base frame).
 /// `labels` (one per row of `points`, -1 = none) are relabelled in place to 0..k-1; returns k.
-int merge_containers(const CloudRef& points, std::vector<int>& labels, const SegmentationConfig& config);
+int merge_containers(const CloudRef& points, std::vector<int>& labels, const SegmentationConfig& config,
+                     const Eigen::Vector3d& up = Eigen::Vector3d::Zero());
 
 /// The whole chain. `background` (optional) is a snapshot of the empty workspace in the scene's
 /// frame; when given, it replaces the plane removal. `colors` (optional) has one row per scene row
