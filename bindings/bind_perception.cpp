@@ -89,6 +89,8 @@ void bind_perception(py::module_& root) {
                      "Removal band = this many robust sigmas of the plane inliers, within [plane_distance/4, "
                      "plane_distance]; 0 = plane_distance.")
       .def_readwrite("plane_iterations", &SegmentationConfig::plane_iterations)
+      .def_readwrite("low_part_sigmas", &SegmentationConfig::low_part_sigmas,
+                     "Band points this many plane sigmas above the support plane come back when dense (0 = off).")
       .def_readwrite("plane_min_fraction", &SegmentationConfig::plane_min_fraction,
                      "A plane needs this fraction of the points to count as the support.")
       .def_readwrite("remove_below_plane", &SegmentationConfig::remove_below_plane,

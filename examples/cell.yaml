@@ -327,6 +327,12 @@ segmentation:
   # segments join again when fewer than crease_fraction of the point pairs within cluster_eps across
   # their seam meet in a sharp concave crease (crease_angle), as DBSCAN's crease test
   join_smooth_seams: true
+  # Flat parts lying on the table (a wrench, pliers) sink into the removal band of the support plane
+  # or of the background snapshot. Removed points higher than this many noise sigmas (robust, of the
+  # band) above the surface around them (the band's median within 4 cluster_eps; at least
+  # plane_distance / 8, or background_distance / 8) come back when they are dense: cluster_min_points
+  # of them, or of the points kept, within cluster_eps. Table noise that high is scattered. 0 = off.
+  low_part_sigmas: 2.0
   # Cluster size limits, in points of the voxelised cloud
   max_cluster_points: 25000
   # remove up to this many dominant planes (table, floor, wall); 0 = none

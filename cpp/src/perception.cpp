@@ -279,6 +279,62 @@ std::vector<int> far_from(const CloudRef& points, const std::vector<int>& rows,
   return kept;
 }
 
+// Flat parts in the background's removal band (SegmentationConfig::low_part_sigmas): `kept` plus the
+// rows of `band` (removed as background, with their heights above it) higher than the bound above
+// the background around them that have cluster_min_points of such rows or of `kept` within
+// cluster_eps. The bound is low_part_sigmas * sigma, at least `floor`. Sorted rows.
+std::vector<int> with_low_parts(const CloudRef& points, const std::vector<int>& kept, const std::vector<int>& band,
+                                const std::vector<double>& heights, double sigma, double floor,
+                                const SegmentationConfig& config) {
+  const double bound = std::max(config.low_part_sigmas * sigma, floor);
+  std::vector<std::size_t> high, flat;
+  for (std::size_t k = 0; k < band.size(); ++k) (heights[k] > bound ? high : flat).push_back(k);
+  if (high.empty() || flat.empty()) return kept;
+  // Heights are taken against the background around the point (the median of the band's other
+  // points within 4 cluster_eps): a real table bends by more than its noise over its width, a part
+  // is a step.
+  std::vector<int> flat_rows;
+  for (const std::size_t k : flat) flat_rows.push_back(band[k]);
+  pcl::KdTreeFLANN<pcl::PointXYZ> flat_tree(false);
+  flat_tree.setInputCloud(to_pcl(points, &flat_rows));
+  const auto at = [&](int i) {
+    return pcl::PointXYZ(static_cast<float>(points(i, 0)), static_cast<float>(points(i, 1)),
+                         static_cast<float>(points(i, 2)));
+  };
+  std::vector<int> low;
+  pcl::Indices nn;
+  std::vector<float> d2;
+  std::vector<double> h;
+  for (const std::size_t k : high) {
+    if (flat_tree.radiusSearch(at(band[k]), 4.0 * config.cluster_eps, nn, d2) < 3) continue;
+    h.clear();
+    for (const auto j : nn) h.push_back(heights[flat[static_cast<std::size_t>(j)]]);
+    std::nth_element(h.begin(), h.begin() + static_cast<std::ptrdiff_t>(h.size() / 2), h.end());
+    if (heights[k] - h[h.size() / 2] > bound) low.push_back(band[k]);
+  }
+  if (low.empty()) return kept;
+  std::vector<int> both = kept;
+  both.insert(both.end(), low.begin(), low.end());
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree(false);
+  tree.setInputCloud(to_pcl(points, &both));
+  std::vector<int> out = kept;
+  const auto need = static_cast<std::size_t>(std::max(1, config.cluster_min_points));
+  for (const int i : low)
+    if (static_cast<std::size_t>(tree.radiusSearch(at(i), config.cluster_eps, nn, d2, static_cast<unsigned int>(need))) >= need)
+      out.push_back(i);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// The support plane's band as with_low_parts() takes it.
+std::vector<int> with_low_parts(const CloudRef& points, const std::vector<int>& kept, const PlaneResult& plane,
+                                const SegmentationConfig& config) {
+  std::vector<double> heights;
+  for (const int i : plane.inliers)
+    heights.push_back(plane.coefficients.head<3>().dot(points.row(i).transpose()) + plane.coefficients[3]);
+  return with_low_parts(points, kept, plane.inliers, heights, plane.sigma, config.plane_distance / 8.0, config);
+}
+
 // Rows `rows` of `points` fitted with one plane; indices returned are into `points`.
 PlaneResult plane_of(const CloudRef& points, const std::vector<int>& rows, double distance, double noise_sigmas,
                      int max_iterations, std::size_t min_inliers, bool remove_below, const Eigen::Vector3d& viewpoint,
@@ -1024,6 +1080,7 @@ void check_config(const SegmentationConfig& c) {
   check_positive(c.background_distance, "background_distance");
   check_positive(c.plane_distance, "plane_distance");
   check_non_negative(c.plane_noise_sigmas, "plane_noise_sigmas");
+  check_non_negative(c.low_part_sigmas, "low_part_sigmas");
   if (c.max_planes < 0) bad("max_planes", "must be non-negative", c.max_planes);
   if (c.plane_iterations < 1) bad("plane_iterations", "must be at least 1", c.plane_iterations);
   if (!(c.plane_min_fraction >= 0 && c.plane_min_fraction <= 1))
@@ -1118,6 +1175,33 @@ SegmentationResult segment(const CloudRef& scene, const SegmentationConfig& conf
       pcl::KdTreeFLANN<pcl::PointXYZ> tree(false);
       tree.setInputCloud(to_pcl(bvox.centroids));
       fg = far_from(V, all, tree, config.background_distance);
+      if (config.low_part_sigmas > 0 && fg.size() < all.size()) {
+        // Heights above the snapshot's surface (along its normal at the nearest snapshot point) of
+        // what was removed; their robust spread is the sensor's noise there.
+        const Cloud BN = normals_of(bvox.centroids, config.normal_radius, config.viewpoint);
+        std::vector<int> band;
+        std::vector<double> heights;
+        std::vector<char> is_fg(all.size(), 0);
+        for (const int i : fg) is_fg[static_cast<std::size_t>(i)] = 1;
+        pcl::Indices nn(1);
+        std::vector<float> d2(1);
+        for (const int i : all) {
+          if (is_fg[static_cast<std::size_t>(i)]) continue;
+          const pcl::PointXYZ q(static_cast<float>(V(i, 0)), static_cast<float>(V(i, 1)), static_cast<float>(V(i, 2)));
+          if (tree.nearestKSearch(q, 1, nn, d2) < 1) continue;
+          band.push_back(i);
+          heights.push_back(BN.row(nn[0]).dot(V.row(i) - bvox.centroids.row(nn[0])));
+        }
+        std::vector<double> dev = heights;
+        const auto median = [](std::vector<double>& v) {
+          std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+          return v[v.size() / 2];
+        };
+        const double mid = median(dev);
+        for (double& x : dev) x = std::abs(x - mid);
+        const double sigma = 1.4826 * median(dev);
+        fg = with_low_parts(V, fg, band, heights, sigma, config.background_distance / 8.0, config);
+      }
     }
     step("background", fg.size(), t0);
   } else if (config.max_planes > 0) {
@@ -1126,6 +1210,7 @@ SegmentationResult segment(const CloudRef& scene, const SegmentationConfig& conf
     const auto min_inliers =
         static_cast<std::size_t>(std::ceil(config.plane_min_fraction * static_cast<double>(all.size())));
     fg = all;
+    PlaneResult support;
     for (int k = 0; k < config.max_planes; ++k) {
       PlaneResult pr =
           plane_of(V, fg, config.plane_distance, config.plane_noise_sigmas, config.plane_iterations, min_inliers,
@@ -1134,7 +1219,9 @@ SegmentationResult segment(const CloudRef& scene, const SegmentationConfig& conf
       res.planes.push_back(pr.coefficients);
       res.plane_bands.push_back(pr.band);
       fg = std::move(pr.kept);
+      if (k == 0) support = std::move(pr);
     }
+    if (support.found && config.low_part_sigmas > 0) fg = with_low_parts(V, fg, support, config);
     step("plane", fg.size(), t0);
   } else {
     fg = all;

@@ -227,6 +227,7 @@ void visit(F& f, perception::SegmentationConfig& c) {
   f("plane_noise_sigmas", c.plane_noise_sigmas);
   f("plane_iterations", c.plane_iterations);
   f("plane_min_fraction", c.plane_min_fraction);
+  f("low_part_sigmas", c.low_part_sigmas);
   f("remove_below_plane", c.remove_below_plane);
   f("plane_axis", c.plane_axis);
   f("plane_angle", c.plane_angle);

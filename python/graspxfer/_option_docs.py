@@ -395,6 +395,7 @@ DOCS: dict[str, dict[str, str]] = {
         'crease_fraction': 'a point is on a crease when at least this share of its eps-neighbourhood meets it sharply concavely (normals for this test are estimated within cluster_eps)',
         'crop': 'keep only points inside `roi`',
         'join_smooth_seams': "LCCP cuts at any concave supervoxel connection, also inside one part (the joint of pliers): two segments join again when fewer than crease_fraction of the point pairs within cluster_eps across their seam meet in a sharp concave crease (crease_angle), as DBSCAN's crease test",
+        'low_part_sigmas': "Flat parts lying on the table (a wrench, pliers) sink into the removal band of the support plane or of the background snapshot. Removed points higher than this many noise sigmas (robust, of the band) above the surface around them (the band's median within 4 cluster_eps; at least plane_distance / 8, or background_distance / 8) come back when they are dense: cluster_min_points of them, or of the points kept, within cluster_eps. Table noise that high is scattered. 0 = off.",
         'max_cluster_points': 'Cluster size limits, in points of the voxelised cloud',
         'max_planes': 'remove up to this many dominant planes (table, floor, wall); 0 = none',
         'merge_containers': 'Containers (method Lccp): LCCP cuts the concave inside of a cup or bowl off its convex outside',

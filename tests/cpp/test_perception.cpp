@@ -630,3 +630,40 @@ TEST(Segment, StatusAndErrors) {
   bad.crop = true;  // a zero-size box
   EXPECT_THROW(segment(s.points, bad), std::invalid_argument);
 }
+
+TEST(Segment, FlatPartsComeBackFromThePlanesBand) {
+  // A 40 x 20 cm table (z = 0, 1 mm noise) under a camera 0.6 m above, with a 3.5 mm thick bar
+  // (15 x 2 cm) lying on it: its top is 3.5 sigma above the table, within the removal band
+  // (4 sigma), which takes most of it.
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 0.001);
+  std::vector<Eigen::Vector3d> pts;
+  for (double x = -0.2; x <= 0.2 + 1e-9; x += 0.004)
+    for (double y = -0.1; y <= 0.1 + 1e-9; y += 0.004)
+      if (!(std::abs(x) <= 0.075 && std::abs(y) <= 0.01)) pts.emplace_back(x, y, noise(rng));
+  const auto n_table = static_cast<Eigen::Index>(pts.size());
+  for (double x = -0.075; x <= 0.075 + 1e-9; x += 0.004)
+    for (double y = -0.01; y <= 0.01 + 1e-9; y += 0.004) pts.emplace_back(x, y, 0.0035 + noise(rng));
+  Cloud P(static_cast<Eigen::Index>(pts.size()), 3);
+  for (std::size_t i = 0; i < pts.size(); ++i) P.row(static_cast<Eigen::Index>(i)) = pts[i].transpose();
+  SegmentationConfig c;
+  c.viewpoint = Eigen::Vector3d(0.0, 0.0, 0.6);
+  c.voxel_size = 0.0;
+  c.max_planes = 1;
+  const SegmentationResult with = segment(P, c);
+  ASSERT_EQ(with.planes.size(), 1u);
+  EXPECT_NEAR(with.plane_bands[0], 4.0 * 0.001, 0.0008);
+  ASSERT_EQ(with.objects.size(), 1u) << with.message;
+  std::size_t bar = 0;
+  for (const int i : with.objects[0].indices) bar += i >= n_table;
+  EXPECT_GT(static_cast<double>(bar), 0.75 * static_cast<double>(P.rows() - n_table));  // most of the bar
+  EXPECT_EQ(bar, with.objects[0].indices.size());                                        // and no table
+  // Without the low parts only the bar's noisiest top points clear the band.
+  c.low_part_sigmas = 0.0;
+  const SegmentationResult without = segment(P, c);
+  std::size_t kept = 0;
+  for (const auto& o : without.objects) kept += o.indices.size();
+  EXPECT_LT(static_cast<double>(kept), 0.35 * static_cast<double>(P.rows() - n_table));
+  c.low_part_sigmas = -1.0;
+  EXPECT_THROW(segment(P, c), std::invalid_argument);
+}

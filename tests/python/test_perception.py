@@ -258,10 +258,32 @@ def test_lccp_keeps_articulated_parts_whole():
         labels = np.asarray(sc.labels)
         pliers = np.flatnonzero(labels == 2)
         whole = perception.segment(sc.cloud, LCCP)
-        # (a third of the pliers' points lie in the table's removal band: 0.64-0.70 is all of the rest)
-        assert max(_iou(o.indices, pliers) for o in whole.objects) > 0.6
-        cut = perception.segment(sc.cloud, SegmentationConfig(method=perception.ClusterMethod.Lccp, join_smooth_seams=False))
-        assert max(_iou(o.indices, pliers) for o in cut.objects) < 0.5
+        # (the pliers lie flat: 0.71-0.80 with the low parts recovered from the table's band)
+        assert max(_iou(o.indices, pliers) for o in whole.objects) > 0.7
+        # Without the band's low parts (the joint's lower half is in the band) LCCP alone cuts them.
+        no_low = SegmentationConfig(method=perception.ClusterMethod.Lccp, low_part_sigmas=0)
+        assert max(_iou(o.indices, pliers) for o in perception.segment(sc.cloud, no_low).objects) > 0.6
+        no_low.join_smooth_seams = False
+        assert max(_iou(o.indices, pliers) for o in perception.segment(sc.cloud, no_low).objects) < 0.5
+
+
+def test_flat_parts_come_back_from_the_tables_band():
+    # A demo wrench is 6 mm thick and the plane's band 4.2-4.5 mm (4 sigma): without the low parts
+    # it is lost in 3 of 4 scenes (best IoU 0.00-0.26); with them it is found in 3 of 4 (0.17-0.72).
+    # With an empty-table snapshot (background_distance 1 cm) nothing flat is left without them.
+    from graspxfer import demo_data
+    found = {"plane": [0, 0], "snapshot": [0, 0]}
+    for seed in range(4):
+        sc = demo_data.scene_cloud(["cup", "wrench", "pliers", "cable_adapter"], seed=seed)
+        labels = np.asarray(sc.labels)
+        for key, background in (("plane", None), ("snapshot", sc.background)):
+            for k, sigmas in enumerate((0.0, 2.0)):
+                r = perception.segment(sc.cloud, SegmentationConfig(low_part_sigmas=sigmas), background)
+                best = _objects_found(r, labels, [0, 1, 2])
+                found[key][k] += (best[1] >= 0.5) + (best[2] >= 0.5)  # wrench, pliers
+                assert best[0] > 0.85  # the cup stays whole either way
+    assert found["plane"][1] >= found["plane"][0] + 3, found
+    assert found["snapshot"][0] == 0 and found["snapshot"][1] >= 5, found
 
 
 def test_lccp_is_deterministic():

@@ -66,6 +66,12 @@ struct SegmentationConfig {
   /// The removal band adapts to the sensor: plane_noise_sigmas times the robust (MAD) standard
   /// deviation of the inliers' residuals, within [plane_distance / 4, plane_distance]. 0 = always plane_distance.
   double plane_noise_sigmas = 4.0;
+  /// Flat parts lying on the table (a wrench, pliers) sink into the removal band of the support plane
+  /// or of the background snapshot. Removed points higher than this many noise sigmas (robust, of the
+  /// band) above the surface around them (the band's median within 4 cluster_eps; at least
+  /// plane_distance / 8, or background_distance / 8) come back when they are dense: cluster_min_points
+  /// of them, or of the points kept, within cluster_eps. Table noise that high is scattered. 0 = off.
+  double low_part_sigmas = 2.0;
   int plane_iterations = 1000;      ///< RANSAC iteration cap
   double plane_min_fraction = 0.1;  ///< a plane needs this fraction of the (voxelised) points to be removed
   bool remove_below_plane = true;   ///< also drop what lies behind the plane as seen from the sensor
