@@ -2,7 +2,7 @@
 process, and batch evaluation of the demo on Ray against one serial worker.
 
 The catalogue: the 6 demo templates, then generated instances of the 6 categories in turn
-(demo_data.make_test_set, seed 100, full views, moved into their object frames), and, when
+(sim.make_test_set, seed 100, full views, moved into their object frames), and, when
 ../shared/data/real is there, its 12 real objects (categories "real_cups", ... : distractors no
 demo object belongs to) spread evenly through the instances; the first N form the catalogue of N.
 
@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 import graspxfer
-from graspxfer import batch, demo, demo_data
+from graspxfer import batch, demo, sim
 
 REAL = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "real" / "objects"
 SIZES = (6, 12, 24, 48, 100)
@@ -52,13 +52,13 @@ def real_templates(points: int = 1000) -> list:
 
 
 def catalogue(n: int = 100) -> list:
-    templates = [t for t in demo.demo_database(demo_data.make_demo(seed=0, n_per_category=1).templates).templates]
+    templates = [t for t in demo.demo_database(sim.make_demo(seed=0, n_per_category=1).templates).templates]
     real = real_templates()
-    per_cat = -(-(n - len(templates) - len(real)) // len(demo_data.CATEGORIES))
-    sets = {c: demo_data.make_test_set(c, per_cat, seed=100) for c in demo_data.CATEGORIES}
+    per_cat = -(-(n - len(templates) - len(real)) // len(sim.CATEGORIES))
+    sets = {c: sim.make_test_set(c, per_cat, seed=100) for c in sim.CATEGORIES}
     instances = []
     for i in range(per_cat):
-        for c in demo_data.CATEGORIES:
+        for c in sim.CATEGORIES:
             o = sets[c][i]
             T = np.linalg.inv(o.T_camera_object)
             instances.append(graspxfer.Template(c, o.name, np.ascontiguousarray(o.cloud @ T[:3, :3].T + T[:3, 3]),
@@ -80,7 +80,7 @@ def database(templates: list) -> graspxfer.TemplateDatabase:
 
 
 def timing_curve(cat: list, threads: int, per_category: int) -> dict:
-    objs = [np.ascontiguousarray(o.cloud) for o in demo_data.make_demo(seed=0, n_per_category=per_category).test_objects]
+    objs = [np.ascontiguousarray(o.cloud) for o in sim.make_demo(seed=0, n_per_category=per_category).test_objects]
     rows = {}
     for n in SIZES:
         db = database(cat[:n])
@@ -113,7 +113,7 @@ def classification(cat: list, per_category: int, threads: int) -> None:
         n = agree = right_e = right_s = 0
         aligned = []
         for seed in range(4):
-            for o in demo_data.make_demo(seed=seed, n_per_category=per_category, view=view).test_objects:
+            for o in sim.make_demo(seed=seed, n_per_category=per_category, view=view).test_objects:
                 Y = np.ascontiguousarray(o.cloud)
                 a, b = ex.recognize(Y), sl.recognize(Y)
                 n += 1
@@ -147,7 +147,7 @@ def ray_throughput(n_per_category: int) -> None:
 
 def demo_gen_seconds(n_per_category: int) -> float:
     t0 = time.perf_counter()
-    demo_data.make_demo(seed=0, n_per_category=n_per_category)
+    sim.make_demo(seed=0, n_per_category=n_per_category)
     return time.perf_counter() - t0
 
 

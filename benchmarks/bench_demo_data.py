@@ -2,7 +2,7 @@
 sensor's hidden-surface removal is.
 
 Visibility is checked against an oracle: for random dense surface samples, a ray from the sample
-towards the viewpoint (graspxfer.demo_data.ray_cast on the true mesh) says whether it is seen.
+towards the viewpoint (graspxfer.sim.ray_cast on the true mesh) says whether it is seen.
 "false visible" counts samples the sensor keeps although the mesh hides them, "missed" samples it
 drops although they are seen (both mostly within half a 2 mm pixel of an occluding edge).
 
@@ -15,25 +15,25 @@ import time
 
 import numpy as np
 
-from graspxfer import demo_data as dd
+from graspxfer import sim
 
 
 def visibility_errors(category: str, rng: np.random.Generator) -> tuple[int, float, float]:
-    obj = dd.make_object(category, variant="template")
+    obj = sim.make_object(category, variant="template")
     mesh = obj.mesh
-    pts, nrm = dd._surface_samples(mesh, np.random.default_rng(1))
+    pts, nrm = sim.sensor._surface_samples(mesh, np.random.default_rng(1))
     fn = mesh.face_normals
     planes = np.c_[fn, np.einsum("ij,ij->i", fn, mesh.vertices[mesh.faces[:, 0]])]
     centre = 0.5 * (mesh.vertices.min(axis=0) + mesh.vertices.max(axis=0))
-    views = dd._full_views(centre) + dd._rig_views(dd.default_T_camera_table(), centre,
+    views = sim.sensor._full_views(centre) + sim.sensor._rig_views(sim.default_T_camera_table(), centre,
                                                    "partial", 0.12)
     seen = false_vis = missed = 0
     for T, dist in views:
-        vis = dd._visible(pts, nrm, mesh, planes, T, dist)
+        vis = sim.sensor._visible(pts, nrm, mesh, planes, T, dist)
         sel = rng.choice(len(pts), 1000, replace=False)
         d = T[:3, 3] - pts[sel]
         length = np.linalg.norm(d, axis=1)
-        t, _ = dd.ray_cast(mesh, pts[sel] + 2e-4 * d / length[:, None], d)
+        t, _ = sim.ray_cast(mesh, pts[sel] + 2e-4 * d / length[:, None], d)
         cos = np.einsum("ij,ij->i", nrm[sel], d) / length
         truth = (cos > 0.05) & (t >= length - 2e-4)
         seen += truth.sum()
@@ -48,9 +48,9 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=20, help="test objects per category")
     args = ap.parse_args()
 
-    for view in dd.VIEWS:
+    for view in sim.VIEWS:
         wall, cpu = time.perf_counter(), time.process_time()
-        demo = dd.make_demo(args.seed, args.n, view=view)
+        demo = sim.make_demo(args.seed, args.n, view=view)
         wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
         print(f"make_demo(view={view!r}, n={args.n}): {wall:.2f} s wall, {cpu:.2f} s cpu, "
               f"{len(demo.templates) + len(demo.test_objects)} objects")
@@ -65,13 +65,13 @@ def main() -> None:
                   f"{grasps:7.2f} of {len(t.grasps)}")
 
     wall = time.perf_counter()
-    sc = dd.scene_cloud(list(dd.CATEGORIES[:4]), args.seed)
+    sc = sim.scene_cloud(list(sim.CATEGORIES[:4]), args.seed)
     print(f"scene_cloud(4 objects): {time.perf_counter() - wall:.2f} s, {len(sc.cloud)} points "
           f"({np.sum(sc.labels < 0)} table), background {len(sc.background)}")
 
     rng = np.random.default_rng(args.seed)
     print("hidden-surface removal against ray casting (10 full views + the left camera):")
-    for c in dd.CATEGORIES:
+    for c in sim.CATEGORIES:
         seen, fv, miss = visibility_errors(c, rng)
         print(f"  {c:16s} visible samples {seen:6d}  false visible {100 * fv:4.1f} %  "
               f"missed {100 * miss:4.1f} %")

@@ -9,7 +9,7 @@ round, so that a drift in the machine's load hits them alike). Printed per run:
 - total: run_demo's wall time; setup (the templates, in the driver), batch (graspxfer.batch.run_batch:
   workers started, every object made, planned and sent back), report (tables and the report folder);
 - in the batch, summed over the objects (wall time on their workers): generation
-  (demo_data.make_test_object), planning (the Planner's total), physics; "per worker" is that sum over
+  (sim.make_test_object), planning (the Planner's total), physics; "per worker" is that sum over
   the workers; "start" is a batch of one empty task per worker with the demo's state, run alone
   before (pool or Ray instance started, each worker's Planner built from the templates, Ray shut
   down); "rest" is what the batch took beyond start + per worker (the last objects' imbalance,
@@ -42,7 +42,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from graspxfer import batch, demo, demo_data
+from graspxfer import batch, demo, sim
 
 
 def _load() -> float:
@@ -74,8 +74,8 @@ def _nothing(state, task) -> int:
 
 def start_seconds(executor: str, workers: int, ray_address, threads: int) -> float:
     """A batch of one empty task per worker with the demo's worker state: the executor's start."""
-    T_ct = demo_data.default_T_camera_table()
-    templates = tuple(demo_data.make_template(c, 0, T_camera_table=T_ct) for c in demo_data.CATEGORIES)
+    T_ct = sim.default_T_camera_table()
+    templates = tuple(sim.make_template(c, 0, T_camera_table=T_ct) for c in sim.CATEGORIES)
     args = (templates, T_ct, None, None, threads, False, None, 0, "full")
     t0 = time.perf_counter()
     batch.run_batch(demo._demo_state, args, _nothing, list(range(workers)), executor=executor, workers=workers,
@@ -111,7 +111,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--objects-per-category", type=int, default=20)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--view", default="full", choices=demo_data.VIEWS)
+    ap.add_argument("--view", default="full", choices=sim.VIEWS)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--threads", type=int, default=1, help="planner threads per worker (serial too)")
     ap.add_argument("--executors", nargs="+", default=["serial", "process", "ray"],

@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 import graspxfer as gx
-from graspxfer import demo, demo_data
+from graspxfer import demo, sim
 
 
 def legacy(config: gx.PlannerConfig) -> gx.PlannerConfig:
@@ -35,13 +35,13 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--n", type=int, default=20, help="objects per category")
     args = ap.parse_args(argv)
-    d = demo_data.make_demo(seed=args.seed, n_per_category=args.n, view=args.view)
+    d = sim.make_demo(seed=args.seed, n_per_category=args.n, view=args.view)
     db = demo.demo_database(d.templates)
     robot = gx.Robot.fanuc_lr_mate_200id_7l()
     planners = {"before": gx.Planner(db, robot, legacy(demo.demo_config(d.T_camera_table))),
                 "after": gx.Planner(db, robot, demo.demo_config(d.T_camera_table))}
     stats = {k: {"right": 0, "exec": 0, "times": [], "fail": {}} for k in planners}
-    per_cat = {k: {c: [0, 0] for c in demo_data.CATEGORIES} for k in planners}
+    per_cat = {k: {c: [0, 0] for c in sim.CATEGORIES} for k in planners}
     for i, obj in enumerate(d.test_objects):
         order = list(planners) if i % 2 == 0 else list(planners)[::-1]  # alternate: no order bias in time
         for name in order:
@@ -59,7 +59,7 @@ def main(argv=None) -> int:
     n = len(d.test_objects)
     print(f"demo, view {args.view}, seed {args.seed}, {n} objects")
     print(f"{'category':14s}" + "".join(f"{k + ' class':>14s}{k + ' exec':>13s}" for k in planners))
-    for c in demo_data.CATEGORIES:
+    for c in sim.CATEGORIES:
         print(f"{c:14s}" + "".join(f"{per_cat[k][c][0]:>14d}{per_cat[k][c][1]:>13d}" for k in planners))
     for k, s in stats.items():
         print(f"{k:7s} classification {100.0 * s['right'] / n:5.1f} %   executable {100.0 * s['exec'] / n:5.1f} %   "

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from graspxfer import demo_data as dd
+from graspxfer import sim
 from graspxfer import report as rp
 
 
@@ -33,16 +33,16 @@ def main() -> None:
     args = ap.parse_args()
     out, rng = args.out, np.random.default_rng(0)
 
-    cup = dd.make_template("cup")
+    cup = sim.make_template("cup")
     grasps = [(g.pose, g.width, g.name, float(rng.uniform(0.2, 0.95))) for g in cup.grasps]
-    labels = list(dd.CATEGORIES)
+    labels = list(sim.CATEGORIES)
     K = len(labels)
     M = np.c_[np.diag(rng.integers(15, 21, K)), np.zeros(K, int)]
     M[1, 2], M[3, K], M[5, 4] = 1, 2, 2
     stages = {s: rng.lognormal(np.log(m), 0.3, 120) for s, m in
               (("perception", 0.004), ("recognition", 0.25), ("transfer", 0.0004),
                ("evaluation", 0.002), ("refinement", 0.03), ("total", 0.29))}
-    scene = dd.scene_cloud(["cup", "wrench", "pliers", "toy_humanoid"], seed=1)
+    scene = sim.scene_cloud(["cup", "wrench", "pliers", "toy_humanoid"], seed=1)
     clusters = [scene.cloud[scene.labels == i] for i in range(len(scene.objects))]
     first = scene.objects[0]
     chosen = (first.T_camera_object @ first.grasps[0].pose, first.grasps[0].width)

@@ -1,6 +1,6 @@
 """Times graspxfer.perception.segment on 640x480 organised scenes, pinned to one core.
 
-Scenes: a rendered tabletop (synthetic_scenes.tabletop: 307200 valid points, four objects) and,
+Scenes: a rendered tabletop (tabletop.tabletop: 307200 valid points, four objects) and,
 when ../shared is present, the PCL stereo table scene with a mug (307200 pixels, 209280 valid).
 Prints the median wall time over the repeats and the median of each step. Target: <= 150 ms.
 
@@ -19,7 +19,9 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from graspxfer import io, perception, synthetic_scenes  # noqa: E402
+from graspxfer import io, perception  # noqa: E402
+
+from graspxfer.sim import tabletop
 
 REAL = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "real"
 
@@ -50,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
               f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
     config = perception.SegmentationConfig()
     print("settings:", config)
-    scene = synthetic_scenes.tabletop()
+    scene = tabletop.tabletop()
     bench("synthetic tabletop 640x480", scene.points, config, args.repeats)
     stereo = REAL / "scenes" / "pcl_table_scene_mug_stereo_textured.pcd"
     if stereo.exists():

@@ -3,11 +3,11 @@ one-view work (shape completion, visible-only scoring, local pose refinement).
 
 The real meshes of ../shared/data/real/objects (skipped when absent) rest on the table in a
 stable pose (the convex-hull face nearest the centre of mass), at a random yaw, and the demo's
-sensor model (graspxfer.demo_data.sense_mesh, one camera, 5 mm voxels, 1 mm noise) sees them
+sensor model (graspxfer.sim.sense_mesh, one camera, 5 mm voxels, 1 mm noise) sees them
 from straight above or at 45 degrees. One template per category is the full-view scan of one of
 the meshes; its grasps are the workshop tools' human grasps (GRASP_WRT_MESH) where there is one,
 plus grasps taught automatically on the template mesh: antipodal pairs across the part, approached
-from above in the template's resting pose, checked by ray casting (demo_data.check_antipodal).
+from above in the template's resting pose, checked by ray casting (sim.check_antipodal).
 
 Each object is planned with several configurations side by side, in one process:
   before      completion, pose refinement, visible-only scoring and the size check off (the
@@ -35,7 +35,7 @@ from typing import Dict, List, Optional, Tuple
 import numpy as np
 
 import graspxfer as gx
-from graspxfer import demo_data
+from graspxfer import sim
 from graspxfer.demo import demo_config
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -51,12 +51,12 @@ TEMPLATES = {
 }
 
 
-def read_mesh(path: Path) -> demo_data.Mesh:
+def read_mesh(path: Path) -> sim.Mesh:
     m = gx.io.read_mesh(str(path), scale=1e-3 if path.name.endswith("_mm.ply") else 1.0)
-    return demo_data.Mesh(np.asarray(m.vertices, float), np.asarray(m.triangles, np.int64))
+    return sim.Mesh(np.asarray(m.vertices, float), np.asarray(m.triangles, np.int64))
 
 
-def stable_pose(mesh: demo_data.Mesh) -> np.ndarray:
+def stable_pose(mesh: sim.Mesh) -> np.ndarray:
     """T_table_mesh resting on the convex-hull face nearest the centre of mass, centred on the
     table origin (x, y) with its lowest point on the table (z = 0)."""
     from scipy.spatial import ConvexHull
@@ -104,7 +104,7 @@ def camera(elevation_deg: float, azimuth: float, target: np.ndarray, distance: f
     return np.linalg.inv(T)
 
 
-def auto_grasps(mesh: demo_data.Mesh, rng: np.random.Generator, count: int = 6,
+def auto_grasps(mesh: sim.Mesh, rng: np.random.Generator, count: int = 6,
                 max_width: float = 0.085) -> List[np.ndarray]:
     """Antipodal top-down grasps across the part (mesh resting frame: z up), spread over it."""
     tri = mesh.vertices[mesh.faces]
@@ -118,7 +118,7 @@ def auto_grasps(mesh: demo_data.Mesh, rng: np.random.Generator, count: int = 6,
     nrm = fn[k]
     side = np.abs(nrm[:, 2]) < 0.5  # side walls: the jaws close horizontally
     pts, nrm = pts[side], nrm[side]
-    t, _ = demo_data.ray_cast(mesh, pts - 1e-4 * nrm, -nrm)
+    t, _ = sim.ray_cast(mesh, pts - 1e-4 * nrm, -nrm)
     ok = np.isfinite(t) & (t > 0.001) & (t < max_width - 0.012)
     cands = []
     for p, n, d in zip(pts[ok], nrm[ok], t[ok]):
@@ -132,7 +132,7 @@ def auto_grasps(mesh: demo_data.Mesh, rng: np.random.Generator, count: int = 6,
         T[:3, :3] = np.column_stack([x, y, z])
         T[:3, 3] = centre
         width = min(d + 0.012, max_width)
-        chk = demo_data.check_antipodal(mesh, T, width)
+        chk = sim.check_antipodal(mesh, T, width)
         if chk.ok:
             cands.append((T, width, float(np.max(chk.normal_angles))))
     cands.sort(key=lambda c: c[2])
@@ -145,7 +145,7 @@ def auto_grasps(mesh: demo_data.Mesh, rng: np.random.Generator, count: int = 6,
     return chosen
 
 
-def build_database(rng: np.random.Generator) -> Tuple[gx.TemplateDatabase, Dict[str, demo_data.Mesh]]:
+def build_database(rng: np.random.Generator) -> Tuple[gx.TemplateDatabase, Dict[str, sim.Mesh]]:
     db = gx.TemplateDatabase()
     meshes = {}
     for cat, rel in TEMPLATES.items():
@@ -153,9 +153,9 @@ def build_database(rng: np.random.Generator) -> Tuple[gx.TemplateDatabase, Dict[
         mesh = read_mesh(path)
         T_rest = stable_pose(mesh)
         rest = mesh.transformed(T_rest)
-        cloud, normals = demo_data.sense_mesh(rest, np.eye(4), view="full", seed=int(rng.integers(1 << 31)))
+        cloud, normals = sim.sense_mesh(rest, np.eye(4), view="full", seed=int(rng.integers(1 << 31)))
         # sense_mesh returns the camera frame of its default camera: back to the table frame.
-        T_table_cam = np.linalg.inv(demo_data.default_T_camera_table())
+        T_table_cam = np.linalg.inv(sim.default_T_camera_table())
         cloud = cloud @ T_table_cam[:3, :3].T + T_table_cam[:3, 3]
         normals = normals @ T_table_cam[:3, :3].T
         centre = cloud.mean(axis=0)
@@ -238,8 +238,8 @@ def main(argv: Optional[List[str]] = None) -> int:
             elevation = 90.0 if k % 2 == 0 else 45.0
             T_table_mesh = rot_z(rng.uniform(0, 2 * np.pi)) @ T_rest
             T_ct = camera(elevation, rng.uniform(0, 2 * np.pi), np.array([0, 0, 0.02]))
-            cloud, normals = demo_data.sense_mesh(mesh, T_table_mesh, view="partial", T_camera_table=T_ct,
-                                                  seed=int(rng.integers(1 << 31)))
+            cloud, normals = sim.sense_mesh(mesh, T_table_mesh, view="partial", T_camera_table=T_ct,
+                                            seed=int(rng.integers(1 << 31)))
             for n, config in configs(T_ct).items():
                 planner = gx.Planner(db, robot, config)
                 plan = planner.plan(np.ascontiguousarray(cloud), np.ascontiguousarray(normals))

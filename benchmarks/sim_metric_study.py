@@ -38,7 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from eval_acronym_quality import DATA, PANDA_OPENING, T_ACRONYM_OURS, load_obj, roc_auc, sample_surface  # noqa: E402
 
 import graspxfer  # noqa: E402
-from graspxfer import Planner, Robot, demo, demo_data, quality, sim  # noqa: E402
+from graspxfer import Planner, Robot, demo, sim, quality             # noqa: E402
 from graspxfer.sim import plans  # noqa: E402
 
 
@@ -85,7 +85,7 @@ def demo_study(per_category: int, views: list[str], as_transferred: bool = False
     rows, walls, chosen_rows = [], [], []
     t0 = time.perf_counter()
     for view in views:
-        d = demo_data.make_demo(seed=0, n_per_category=per_category, view=view)
+        d = sim.make_demo(seed=0, n_per_category=per_category, view=view)
         db = demo.demo_database(d.templates)
         config = demo.demo_config(d.T_camera_table)
         planner = Planner(db, Robot.fanuc_lr_mate_200id_7l(), config)
@@ -131,13 +131,13 @@ def demo_study(per_category: int, views: list[str], as_transferred: bool = False
     for v in views:
         s = chosen & (view == v)
         print(f"  chosen grasps ({v} view): {label[s].sum()}/{s.sum()} held")
-    for cat in demo_data.CATEGORIES:
+    for cat in sim.CATEGORIES:
         s = np.array([r["category"] == cat for r in rows])
         print(f"  {cat:<16} {s.sum():>4} candidates, {label[s].mean():.0%} held; AUC isotropy "
               f"{roc_auc(m['isotropy'][s], label[s]):.3f}, antipodal {roc_auc(m['antipodal'][s], label[s]):.3f}")
     for v in views:
         print(f"\n  graspxfer demo --physics --view {v} (seed 0, {per_category} per category): the chosen, refined grasp")
-        h, t = plans.success_table(demo_data.CATEGORIES, [(c, r) for vv, c, r in chosen_rows if vv == v])
+        h, t = plans.success_table(sim.CATEGORIES, [(c, r) for vv, c, r in chosen_rows if vv == v])
         print("  " + " | ".join(h))
         for row in t:
             print("  " + " | ".join(str(x) for x in row))

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 import graspxfer
-from graspxfer import Planner, Robot, demo, demo_data, sim
+from graspxfer import Planner, Robot, demo, sim
 from graspxfer.sim import plans
 
 REAL = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "real" / "objects"
@@ -60,8 +60,8 @@ def main() -> int:
         print(f"skipped: no real objects at {REAL}")
         return 0
     files = sorted(p for p in REAL.rglob("*") if p.suffix in (".obj", ".ply") and not p.name.endswith("_points_m.ply"))
-    T_ct = demo_data.default_T_camera_table()
-    d = demo_data.make_demo(seed=args.seed, n_per_category=0)
+    T_ct = sim.default_T_camera_table()
+    d = sim.make_demo(seed=args.seed, n_per_category=0)
     config = demo.demo_config(T_ct)
     planner = Planner(demo.demo_database(d.templates), Robot.fanuc_lr_mate_200id_7l(), config)
     rng = np.random.default_rng(args.seed)
@@ -70,7 +70,7 @@ def main() -> int:
     for f in files:
         m = graspxfer.io.read_mesh(str(f), 1e-3 if "_mm" in f.stem else 1.0)
         v, faces = np.asarray(m.vertices, float), np.asarray(m.triangles, np.int64)
-        mesh = demo_data.Mesh(v, faces)
+        mesh = sim.Mesh(v, faces)
         flat = f.parent.name in ("wrenches", "pliers", "clamps") and f.name.startswith("workshop")
         t0 = time.perf_counter()
         simulator = sim.Simulator(mesh, config.gripper, sim.SimOptions())
@@ -78,8 +78,8 @@ def main() -> int:
         cats, outcomes = Counter(), Counter()
         for k in range(args.yaws):
             T_tm = rest_pose(v, flat, rng.uniform(0, 2 * np.pi), rng.uniform(-0.05, 0.05, 2))
-            cloud, normals = demo_data.sense_mesh(mesh, T_tm, view=args.view, seed=int(rng.integers(1 << 31)),
-                                                  T_camera_table=T_ct)
+            cloud, normals = sim.sense_mesh(mesh, T_tm, view=args.view, seed=int(rng.integers(1 << 31)),
+                                            T_camera_table=T_ct)
             plan = planner.plan(np.ascontiguousarray(cloud), np.ascontiguousarray(normals))
             cats[plan.category] += 1
             r = plans.simulate_plan(mesh, T_ct @ T_tm, T_ct, plan, simulator=simulator)

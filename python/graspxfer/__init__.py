@@ -2,8 +2,9 @@
 
 The pipeline lives in the C++ core (graspxfer._core); this package is a thin, typed front end.
 Submodules: cpd, completion, io, perception, templates, recognition, transfer, quality, collision,
-refinement, kinematics, planner, demo_data, demo, report, cli; sim (grasp execution in physics, the
-optional [sim] extra, imported on its own: ``from graspxfer import sim``).
+refinement, kinematics, planner, demo, report, cli; sim (the demo's synthetic objects, sensor and
+data sets, and grasp execution in physics, the optional [sim] extra; imported on its own:
+``from graspxfer import sim``).
 """
 from __future__ import annotations
 
@@ -21,7 +22,8 @@ from ._core import (
     Warp,
     compose,
 )
-from . import collision, completion, cpd, demo_data, io, kinematics, perception, planner, quality, recognition, refinement
+from ._deps import MissingDependencyError
+from . import collision, completion, cpd, io, kinematics, perception, planner, quality, recognition, refinement
 from . import templates, transfer
 from .collision import CollisionScene, CollisionSceneOptions, GripperModel, GripperPart, Obstacle
 from .completion import (
@@ -97,11 +99,11 @@ __all__ = [
     "CompletedObject", "CompletionOptions", "PoseRefinement", "PoseRefinementOptions", "VisibilityOptions",
     "cloud_diameter", "complete_object", "completion", "is_single_view", "refine_grasp_pose", "visible_points",
     "ComposedWarp", "ConfigError", "Criterion", "Error", "Grasp", "GraspEvaluator", "GraspPlan", "GraspQuality",
-    "GripperModel", "GripperPart", "IOError", "NonrigidWarp", "Obstacle", "Planner", "PlannerConfig",
+    "GripperModel", "GripperPart", "IOError", "MissingDependencyError", "NonrigidWarp", "Obstacle", "Planner", "PlannerConfig",
     "QualityOptions", "QualityStatus", "RecognitionOptions", "RecognitionResult", "Recognizer", "RefinementOptions",
     "RefinementResult", "RefinementStatus", "RigidWarp", "Robot", "ScenePlan", "ShapeSignature", "TEMPLATE_SCHEMA_VERSION",
     "Template", "TemplateDatabase", "TemplateScore", "TransferredGrasp", "Warp", "align", "canonical_form", "collision", "compose",
-    "cpd", "demo_data", "dissimilarity", "evaluate_grasp", "evaluate_grasps", "geodesic_distances", "io", "kinematics", "perception",
+    "cpd", "dissimilarity", "evaluate_grasp", "evaluate_grasps", "geodesic_distances", "io", "kinematics", "perception",
     "planner", "quality", "recognition", "recognize", "refine_orientation", "refinement", "shape_distance",
     "shape_signature", "teach_template",
     "templates", "transfer", "transfer_grasps", "__version__",

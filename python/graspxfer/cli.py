@@ -195,9 +195,9 @@ def _database(spec: str):
     from . import TemplateDatabase
 
     if spec == BUILTIN:
-        from . import demo, demo_data
+        from . import demo, sim
 
-        return demo.demo_database([demo_data.make_template(c) for c in demo_data.CATEGORIES])
+        return demo.demo_database([sim.make_template(c) for c in sim.CATEGORIES])
     return TemplateDatabase.load(spec)
 
 
@@ -443,10 +443,10 @@ def cmd_eval(args) -> int:
         if args.config and _sets_key(args.config, "T_base_camera"):
             T_bc = np.asarray(config.T_base_camera)
         else:
-            from . import demo, demo_data
+            from . import demo, sim
 
             # The demo cell: the table in front of the robot, the camera above it looking down at 45 deg.
-            T_bc = demo.T_BASE_TABLE @ np.linalg.inv(demo_data.default_T_camera_table())
+            T_bc = demo.T_BASE_TABLE @ np.linalg.inv(sim.default_T_camera_table())
     config.T_base_camera = T_bc
     # The table: z = 0 of the base frame (the robot stands on it), objects at --table-xy.
     T_base_table = np.eye(4)
@@ -651,7 +651,7 @@ def _eval_trial(state: _EvalState, task) -> dict:
     """run_task of eval's batch: one object at one yaw, planned (and its grasp executed in physics
     with a simulator). {"trial": the trial's record, "picture": PNG bytes or None}, or {"error": why
     the file cannot be read}."""
-    from . import demo_data, io, report
+    from . import sim, io, report
 
     _, path, truth, trial, a, seed, picture = task
     obj = state.object(path)
@@ -663,8 +663,8 @@ def _eval_trial(state: _EvalState, task) -> dict:
     T_tbl_obj = Rz @ T_table_object
     T_cam_obj = state.T_camera_table @ T_tbl_obj
     if mesh is not None and state.view == "partial":
-        dm = demo_data.Mesh(np.asarray(mesh.vertices, float), np.asarray(mesh.triangles, np.int64))
-        cloud, normals = demo_data.sense_mesh(dm, T_tbl_obj, view="partial", T_camera_table=state.T_camera_table)
+        dm = sim.Mesh(np.asarray(mesh.vertices, float), np.asarray(mesh.triangles, np.int64))
+        cloud, normals = sim.sense_mesh(dm, T_tbl_obj, view="partial", T_camera_table=state.T_camera_table)
     else:
         if mesh is not None:
             p_obj, n_obj = io.mesh_cloud(mesh, state.points, seed)

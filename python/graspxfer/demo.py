@@ -1,4 +1,4 @@
-"""The paper's experiment on the built-in demo data (graspxfer.demo_data).
+"""The paper's experiment on the built-in demo data (graspxfer.sim).
 
 One template per category (taught grasps on a source object), N test objects per category at
 random poses; every object goes through the C++ Planner. Reports the classification confusion
@@ -15,7 +15,7 @@ from typing import Any, Callable, Optional
 
 import numpy as np
 
-from . import demo_data
+from . import sim
 from ._core import Grasp, Planner, PlannerConfig, Robot, Template, TemplateDatabase
 
 #: Where the table's origin sits in the robot base frame for the demo cell (metres): in front of
@@ -25,7 +25,7 @@ T_BASE_TABLE = np.array([[1.0, 0, 0, 0.45], [0, 1.0, 0, 0.0], [0, 0, 1.0, 0.0], 
 STAGES = ("recognition", "transfer", "completion", "quality", "refinement", "total")
 
 
-def demo_database(templates: list[demo_data.TemplateSpec]) -> TemplateDatabase:
+def demo_database(templates: list[sim.TemplateSpec]) -> TemplateDatabase:
     """A TemplateDatabase from the generator's template specs (object frame)."""
     db = TemplateDatabase()
     for t in templates:
@@ -59,7 +59,7 @@ class ObjectResult:
     physics_seconds: float = 0.0   # wall time of that simulation (model building excluded)
     physics_cpu_seconds: float = 0.0  # CPU time of that simulation (one thread: its cost on a free core)
     physics_message: str = ""      # why, in words
-    generation_seconds: float = 0.0  # wall time of making the object (demo_data.make_test_object), on its worker
+    generation_seconds: float = 0.0  # wall time of making the object (sim.make_test_object), on its worker
     cpu_seconds: float = 0.0  # CPU time of the whole task on its worker (make, plan, simulate; all its threads)
 
 
@@ -94,7 +94,7 @@ def run_demo(n_per_category: int = 20, seed: int = 0, view: str = "full", report
 
     `executor` ("serial", "process" or "ray"; graspxfer.batch), `workers` and `ray_address` spread
     the objects over workers, each with its own Planner: a task is only (category, i); the worker
-    makes the object (demo_data.make_test_object, which depends only on seed, category and i),
+    makes the object (sim.make_test_object, which depends only on seed, category and i),
     plans it, simulates its grasp under `physics` and sends back the object with its result, so
     the results are those of the serial run and the driver generates nothing but the templates.
     With `report_dir`, the driver draws the report's object pictures while the workers run (the
@@ -106,19 +106,19 @@ def run_demo(n_per_category: int = 20, seed: int = 0, view: str = "full", report
     # What make_demo checked before the objects are made on the workers.
     if n_per_category < 0:
         raise ValueError(f"n_per_category: expected a non-negative count, got {n_per_category}")
-    if view not in demo_data.VIEWS:
-        raise ValueError(f"view: expected one of {demo_data.VIEWS}, got {view!r}")
-    T_camera_table = demo_data.default_T_camera_table()
+    if view not in sim.VIEWS:
+        raise ValueError(f"view: expected one of {sim.VIEWS}, got {view!r}")
+    T_camera_table = sim.default_T_camera_table()
     # The templates of make_demo(seed): made once, here, and sent to every worker.
-    templates = tuple(demo_data.make_template(c, seed, T_camera_table=T_camera_table) for c in demo_data.CATEGORIES)
+    templates = tuple(sim.make_template(c, seed, T_camera_table=T_camera_table) for c in sim.CATEGORIES)
     if threads is None:
         threads = 0 if executor == "serial" else 1
     state_args = (templates, T_camera_table, shape_weight, intrinsic_weight, threads, physics, sim_options, seed,
                   view)
-    cats = tuple(demo_data.CATEGORIES)
+    cats = tuple(sim.CATEGORIES)
     index = {c: i for i, c in enumerate(cats)}
     confusion = np.zeros((len(cats), len(cats) + 1), dtype=int)
-    # Object i of category c is demo_data.make_test_set(c, n, seed)[i]: in the order of make_demo.
+    # Object i of category c is sim.make_test_set(c, n, seed)[i]: in the order of make_demo.
     tasks = [(c, i) for c in cats for i in range(n_per_category)]
 
     def tick(done: int, total: int) -> None:
@@ -159,7 +159,7 @@ def run_demo(n_per_category: int = 20, seed: int = 0, view: str = "full", report
         example = {"object": plans[0][0], "plan": plans[0][1]}
     res.example = example
     if folder is not None:
-        demo = demo_data.DemoSet(templates, tuple(objects), T_camera_table)
+        demo = sim.DemoSet(templates, tuple(objects), T_camera_table)
         res.report = write_demo_report(folder, res, demo, plans, drawn)
     res.seconds = time.perf_counter() - t0
     res.phases = {"setup": t_batch - t0, "batch": t_done - t_batch, "report": time.perf_counter() - t_done}
@@ -223,12 +223,12 @@ def _demo_state(templates, T_camera_table, shape_weight, intrinsic_weight, threa
     return _DemoState(planner, planner.config, T_camera_table, physics, sim_options, int(seed), str(view))
 
 
-def _demo_object(state: _DemoState, task) -> tuple[ObjectResult, PlanSummary, demo_data.TestObject]:
-    """One demo object, task = (category, i): make it (demo_data.make_test_object), plan it (and execute
+def _demo_object(state: _DemoState, task) -> tuple[ObjectResult, PlanSummary, sim.TestObject]:
+    """One demo object, task = (category, i): make it (sim.make_test_object), plan it (and execute
     the chosen grasp in physics). Returns its result, the plan as plain data and the object."""
     category, i = task
     cpu0, t0 = time.process_time(), time.perf_counter()
-    obj = demo_data.make_test_object(category, i, state.seed, view=state.view, T_camera_table=state.T_camera_table)
+    obj = sim.make_test_object(category, i, state.seed, view=state.view, T_camera_table=state.T_camera_table)
     generation = time.perf_counter() - t0
     plan = state.planner.plan(np.ascontiguousarray(obj.cloud), np.ascontiguousarray(obj.normals))
     timings = dict(plan.timings)

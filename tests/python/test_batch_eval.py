@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from graspxfer import cli, demo, demo_data, io
+from graspxfer import cli, demo, sim, io
 
 
 @pytest.fixture(scope="module")
@@ -19,13 +19,13 @@ def folder(tmp_path_factory):
     root = d / "objects"
     for folder, cat, seed in (("cups", "cup", 4), ("wrenches", "wrench", 5)):
         (root / folder).mkdir(parents=True)
-        o = demo_data.make_object(cat, seed)
+        o = sim.make_object(cat, seed)
         io.write_mesh(root / folder / f"{cat}_{seed}.ply", io.Mesh(o.mesh.vertices, o.mesh.faces.astype(np.int32)))
-    o = demo_data.make_object("cup", 9)
+    o = sim.make_object("cup", 9)
     p, n = io.mesh_cloud(io.Mesh(o.mesh.vertices, o.mesh.faces.astype(np.int32)), 700, seed=3)
     io.write_cloud(root / "cups" / "mug9.pcd", p, n)
     (root / "wrenches" / "broken.obj").write_text("v 0 0 0\nf 1 2 3\n")
-    demo.demo_database([demo_data.make_template(c) for c in ("cup", "wrench")]).save(str(d / "db"))
+    demo.demo_database([sim.make_template(c) for c in ("cup", "wrench")]).save(str(d / "db"))
     (d / "map.json").write_text(json.dumps({"cups": "cup", "wrenches": "wrench"}))
     return d
 
@@ -166,7 +166,7 @@ def demo_serial():
 def test_the_demo_makes_on_its_workers_what_make_demo_makes(demo_serial):
     # The objects made up front in one process (make_demo), each planned by one Planner: the records
     # of the demo whose worker makes every object itself from (seed, category, i).
-    d = demo_data.make_demo(seed=0, n_per_category=2)
+    d = sim.make_demo(seed=0, n_per_category=2)
     state = demo._demo_state(d.templates, d.T_camera_table, None, None, 1, False, None)
     want = []
     for o in d.test_objects:

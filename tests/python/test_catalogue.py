@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import graspxfer
-from graspxfer import batch, demo, demo_data
+from graspxfer import batch, demo, sim
 from graspxfer.cli import main as cli_main
 
 
@@ -29,9 +29,9 @@ def same(a: graspxfer.RecognitionResult, b: graspxfer.RecognitionResult) -> None
 @pytest.fixture(scope="module")
 def catalogue():
     """The 6 demo templates and a generated instance of each category (object frame): 12 templates."""
-    db = demo.demo_database(demo_data.make_demo(seed=0, n_per_category=1).templates)
-    for c in demo_data.CATEGORIES:
-        for o in demo_data.make_test_set(c, 1, seed=50):
+    db = demo.demo_database(sim.make_demo(seed=0, n_per_category=1).templates)
+    for c in sim.CATEGORIES:
+        for o in sim.make_test_set(c, 1, seed=50):
             T = np.linalg.inv(o.T_camera_object)
             db.add(graspxfer.Template(c, o.name, np.ascontiguousarray(o.cloud @ T[:3, :3].T + T[:3, 3]),
                                       np.ascontiguousarray(o.normals @ T[:3, :3].T)))
@@ -41,8 +41,8 @@ def catalogue():
 @pytest.fixture(scope="module")
 def objects():
     """Demo objects of seed 3, full and one-view clouds, of four categories."""
-    full = demo_data.make_demo(seed=3, n_per_category=1).test_objects
-    partial = demo_data.make_demo(seed=3, n_per_category=1, view="partial").test_objects
+    full = sim.make_demo(seed=3, n_per_category=1).test_objects
+    partial = sim.make_demo(seed=3, n_per_category=1, view="partial").test_objects
     return [np.ascontiguousarray(o.cloud) for o in (full[0], full[4], partial[1], partial[3])]
 
 

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import graspxfer
-from graspxfer import cli, demo, demo_data, io, report
+from graspxfer import cli, demo, sim, io, report
 
-T_CT = demo_data.default_T_camera_table()
+T_CT = sim.default_T_camera_table()
 T_BC = demo.T_BASE_TABLE @ np.linalg.inv(T_CT)
 POSE = " ".join(f"{v:.12g}" for v in T_BC.reshape(-1))
 
@@ -18,7 +18,7 @@ POSE = " ".join(f"{v:.12g}" for v in T_BC.reshape(-1))
 @pytest.fixture(scope="module")
 def db_dir(tmp_path_factory):
     d = tmp_path_factory.mktemp("db") / "templates"
-    demo.demo_database([demo_data.make_template(c) for c in ("cup", "wrench")]).save(str(d))
+    demo.demo_database([sim.make_template(c) for c in ("cup", "wrench")]).save(str(d))
     return d
 
 
@@ -44,7 +44,7 @@ def box_mesh(size=(0.08, 0.05, 0.03), inward=False):
 
 
 def test_plan_from_a_depth_png_and_intrinsics(tmp_path, db_dir, capsys):
-    scene = demo_data.scene_cloud(["cup"], seed=0)
+    scene = sim.scene_cloud(["cup"], seed=0)
     K = np.array([[420.0, 0, 159.5], [0, 420.0, 119.5], [0, 0, 1]])
     d = depth_image(scene.cloud, K, (240, 320))
     io.write_depth_png(tmp_path / "depth.png", d)
@@ -75,7 +75,7 @@ def test_plan_input_errors_are_one_line(tmp_path, db_dir, capsys):
 
 
 def test_trial_camera_pose_from_the_table_plane():
-    scene = demo_data.scene_cloud(["cup"], seed=0)
+    scene = sim.scene_cloud(["cup"], seed=0)
     T_bc, plane = cli.table_camera_pose(scene.cloud)
     table = scene.cloud[scene.labels == -1]
     up = (T_bc[:3, :3] @ table.T).T + T_bc[:3, 3]
@@ -127,7 +127,7 @@ def test_teach_uses_stored_normals_and_mesh_normals(tmp_path):
 
 
 def test_plan_object_from_a_mesh(tmp_path, db_dir, capsys):
-    obj = demo_data.make_object("cup", 2)
+    obj = sim.make_object("cup", 2)
     placed = obj.mesh.transformed(T_CT @ obj.T_table_object)
     io.write_mesh(tmp_path / "mug.ply", io.Mesh(placed.vertices, placed.faces.astype(np.int32)))
     rc = cli.main(["plan", "--object", "--mesh", str(tmp_path / "mug.ply"), "--mesh-points", "1500",
@@ -141,7 +141,7 @@ def test_eval_with_a_category_map_writes_json_and_confusion(tmp_path, db_dir, ca
     root = tmp_path / "objects"
     for folder, cat, seed in (("cups", "cup", 4), ("wrenches", "wrench", 5), ("clamps", "pliers", 6)):
         (root / folder).mkdir(parents=True)
-        o = demo_data.make_object(cat, seed)
+        o = sim.make_object(cat, seed)
         io.write_mesh(root / folder / f"{cat}_{seed}.ply", io.Mesh(o.mesh.vertices, o.mesh.faces.astype(np.int32)))
     (tmp_path / "map.json").write_text(json.dumps({"cups": "cup", "wrenches": "wrench"}))
     out = tmp_path / "report"
@@ -176,7 +176,7 @@ def test_eval_with_a_category_map_writes_json_and_confusion(tmp_path, db_dir, ca
 def test_eval_places_objects_resting_on_the_table(tmp_path, db_dir):
     root = tmp_path / "objects" / "cups"
     root.mkdir(parents=True)
-    o = demo_data.make_object("cup", 7)
+    o = sim.make_object("cup", 7)
     io.write_mesh(root / "mug.ply", io.Mesh(o.mesh.vertices, o.mesh.faces.astype(np.int32)))
     cli.main(["eval", "--objects", str(root.parent), "--templates", str(db_dir), "--categories",
               str(_write(tmp_path / "m.json", {"cups": "cup"})),
@@ -210,7 +210,7 @@ def failing_planner(db_dir):
 
 
 def test_picture_of_a_failed_scene_plan_shows_every_cluster_and_no_grasp(failing_planner, tmp_path):
-    scene = demo_data.scene_cloud(["cup", "wrench"], seed=5)
+    scene = sim.scene_cloud(["cup", "wrench"], seed=5)
     plan = failing_planner.plan_scene(scene.cloud)
     assert not plan.ok() and len(plan.segmentation.objects) >= 2
     pic = report.plan_picture(plan, scene_cloud=scene.cloud, T_plot_camera=T_BC)
@@ -227,8 +227,8 @@ def test_picture_of_a_failed_scene_plan_shows_every_cluster_and_no_grasp(failing
 
 
 def test_picture_of_a_failed_object_plan_draws_no_phantom_grasp(failing_planner):
-    obj = demo_data.make_object("cup", 3)
-    cloud, normals = demo_data.sense_mesh(obj.mesh, obj.T_table_object, view="full", T_camera_table=T_CT)
+    obj = sim.make_object("cup", 3)
+    cloud, normals = sim.sense_mesh(obj.mesh, obj.T_table_object, view="full", T_camera_table=T_CT)
     plan = failing_planner.plan(cloud, normals)
     assert not plan.ok()
     pic = report.plan_picture(plan, object_cloud=cloud)
@@ -240,8 +240,8 @@ def test_picture_of_a_failed_object_plan_draws_no_phantom_grasp(failing_planner)
 def test_picture_of_a_plan_that_chose_draws_that_grasp(db_dir):
     planner = graspxfer.Planner(graspxfer.TemplateDatabase.load(str(db_dir)), graspxfer.Robot.fanuc_lr_mate_200id_7l(),
                                 demo.demo_config(T_CT))
-    obj = demo_data.make_object("cup", 3)
-    cloud, normals = demo_data.sense_mesh(obj.mesh, obj.T_table_object, view="full", T_camera_table=T_CT)
+    obj = sim.make_object("cup", 3)
+    cloud, normals = sim.sense_mesh(obj.mesh, obj.T_table_object, view="full", T_camera_table=T_CT)
     plan = planner.plan(cloud, normals)
     pic = report.plan_picture(plan, object_cloud=cloud, T_plot_camera=T_BC)
     if plan.ok():
@@ -299,7 +299,7 @@ def test_the_graspnet_mug_gets_an_executable_grasp_with_lccp(tmp_path, monkeypat
 # ------------------------------------------------------------------------------------ --roi
 
 def test_plan_roi_crops_the_scene(tmp_path, db_dir, capsys):
-    scene = demo_data.scene_cloud(["cup", "wrench"], seed=5)
+    scene = sim.scene_cloud(["cup", "wrench"], seed=5)
     io.write_cloud(tmp_path / "scene.pcd", scene.cloud)
     base = ["plan", "--scene", str(tmp_path / "scene.pcd"), "--templates", str(db_dir), "--T-base-camera", POSE]
     labels = np.asarray(scene.labels)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from graspxfer import demo_data as dd
+from graspxfer import sim
 
 VOXEL = 0.005
 
@@ -22,11 +22,11 @@ TEMPLATE_GRASPS = {
 
 
 @pytest.fixture(scope="module")
-def demo() -> dd.DemoSet:
-    return dd.make_demo(seed=0, n_per_category=20)
+def demo() -> sim.DemoSet:
+    return sim.make_demo(seed=0, n_per_category=20)
 
 
-def by_category(demo: dd.DemoSet, category: str) -> list[dd.TestObject]:
+def by_category(demo: sim.DemoSet, category: str) -> list[sim.TestObject]:
     return [o for o in demo.test_objects if o.category == category]
 
 
@@ -34,10 +34,10 @@ def to_frame(T: np.ndarray, p: np.ndarray) -> np.ndarray:
     return p @ T[:3, :3].T + T[:3, 3]
 
 
-def line_hits(mesh: dd.Mesh, origin: np.ndarray, direction: np.ndarray):
+def line_hits(mesh: sim.Mesh, origin: np.ndarray, direction: np.ndarray):
     """Every crossing of the infinite line origin + s * direction with the mesh: (s, normal . dir).
 
-    An oracle independent of dd.ray_cast: plane intersection, then inside-edge tests.
+    An oracle independent of sim.ray_cast: plane intersection, then inside-edge tests.
     """
     v = mesh.vertices[mesh.faces]
     n = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
@@ -61,11 +61,11 @@ def diameter(vertices: np.ndarray) -> float:
 
 
 def test_counts_and_names(demo):
-    assert dd.CATEGORIES == ("cup", "wrench", "pliers", "cable_adapter", "toy_manipulator",
+    assert sim.CATEGORIES == ("cup", "wrench", "pliers", "cable_adapter", "toy_manipulator",
                              "toy_humanoid")
-    assert [t.category for t in demo.templates] == list(dd.CATEGORIES)
+    assert [t.category for t in demo.templates] == list(sim.CATEGORIES)
     assert len(demo.test_objects) == 6 * 20
-    for c in dd.CATEGORIES:
+    for c in sim.CATEGORIES:
         objs = by_category(demo, c)
         assert len(objs) == 20
         assert [o.name for o in objs] == [f"{c}_{i:02d}" for i in range(20)]
@@ -89,7 +89,7 @@ def test_object_sizes_within_5_to_25_cm(demo):
     meshes = [t.mesh for t in demo.templates] + [o.mesh for o in demo.test_objects]
     d = np.array([diameter(m.vertices) for m in meshes])
     assert d.min() >= 0.05 and d.max() <= 0.25, (d.min(), d.max())
-    for c in dd.CATEGORIES:
+    for c in sim.CATEGORIES:
         dc = np.array([diameter(o.mesh.vertices) for o in by_category(demo, c)])
         assert dc.std() > 0.003, c  # sizes really vary
 
@@ -130,7 +130,7 @@ def test_every_taught_grasp_is_antipodal_on_its_mesh(demo):
                 start = c + sign * (h + tol) * y - 0.05 * z
                 sf, _ = line_hits(t.mesh, start, z)
                 assert not np.any((sf > 0) & (sf < 0.05)), (t.category, g.name, sign)
-            res = dd.check_antipodal(t.mesh, g.pose, g.width)
+            res = sim.check_antipodal(t.mesh, g.pose, g.width)
             assert res.ok and res.approach_clear
             gap = np.linalg.norm(res.contacts[0] - res.contacts[1])
             assert gap <= g.width and gap > 0.001
@@ -144,7 +144,7 @@ def test_ground_truth_grasps_on_test_objects(demo):
         names = [g.name for g in o.grasps]
         assert set(names) <= TEMPLATE_GRASPS[o.category] and len(set(names)) == len(names)
         for g in o.grasps:
-            assert dd.check_antipodal(o.mesh, g.pose, g.width).ok, (o.name, g.name)
+            assert sim.check_antipodal(o.mesh, g.pose, g.width).ok, (o.name, g.name)
         total += len(o.grasps)
         expected += len(TEMPLATE_GRASPS[o.category])
     assert total / expected > 0.85
@@ -153,22 +153,22 @@ def test_ground_truth_grasps_on_test_objects(demo):
 def test_check_antipodal_rejects_bad_grasps(demo):
     cup = demo.templates[0]
     g = next(g for g in cup.grasps if g.name == "handle")
-    narrow = dd.check_antipodal(cup.mesh, g.pose, 0.004)  # narrower than the handle tube
+    narrow = sim.check_antipodal(cup.mesh, g.pose, 0.004)  # narrower than the handle tube
     assert not narrow.ok
     moved = g.pose.copy()
     moved[:3, 3] += 0.05 * moved[:3, 2]  # centre pushed 5 cm into the cup along the approach
-    assert not dd.check_antipodal(cup.mesh, moved, g.width).ok
+    assert not sim.check_antipodal(cup.mesh, moved, g.width).ok
     with pytest.raises(ValueError, match="width"):
-        dd.check_antipodal(cup.mesh, g.pose, -1.0)
+        sim.check_antipodal(cup.mesh, g.pose, -1.0)
     with pytest.raises(ValueError, match="pose"):
-        dd.check_antipodal(cup.mesh, np.eye(3), 0.03)
+        sim.check_antipodal(cup.mesh, np.eye(3), 0.03)
 
 
 def test_ray_cast_known_box():
-    box = dd._box([0.2, 0.1, 0.04], np.eye(4))
+    box = sim.meshes._box([0.2, 0.1, 0.04], np.eye(4))
     o = np.array([[-1.0, 0, 0], [0, 0, 1.0], [0.05, 0.02, 0.0], [0, 1.0, 1.0]])
     d = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0], [0, 0, 1]])
-    t, f = dd.ray_cast(box, o, d)
+    t, f = sim.ray_cast(box, o, d)
     np.testing.assert_allclose(t[:3], [0.9, 0.98, 0.03], atol=1e-12)
     assert t[3] == np.inf and f[3] == -1
     np.testing.assert_allclose(box.face_normals[f[:3]], [[-1, 0, 0], [0, 0, 1], [0, 1, 0]],
@@ -177,32 +177,32 @@ def test_ray_cast_known_box():
 
 
 def test_deterministic_by_seed():
-    runs = [(c, "full") for c in dd.CATEGORIES] + [("pliers", "stereo"), ("cup", "partial")]
+    runs = [(c, "full") for c in sim.CATEGORIES] + [("pliers", "stereo"), ("cup", "partial")]
     for c, view in runs:
-        a = dd.make_test_set(c, 1, seed=5, view=view)[0]
-        b = dd.make_test_set(c, 1, seed=5, view=view)[0]
+        a = sim.make_test_set(c, 1, seed=5, view=view)[0]
+        b = sim.make_test_set(c, 1, seed=5, view=view)[0]
         np.testing.assert_array_equal(a.cloud, b.cloud)
         np.testing.assert_array_equal(a.normals, b.normals)
         np.testing.assert_array_equal(a.T_camera_object, b.T_camera_object)
         np.testing.assert_array_equal(a.mesh.vertices, b.mesh.vertices)
-        other = dd.make_test_set(c, 1, seed=6, view=view)[0]
+        other = sim.make_test_set(c, 1, seed=6, view=view)[0]
         assert other.cloud.shape != a.cloud.shape or not np.array_equal(other.cloud, a.cloud)
-    t1, t2 = dd.make_template("cable_adapter", 3), dd.make_template("cable_adapter", 3)
+    t1, t2 = sim.make_template("cable_adapter", 3), sim.make_template("cable_adapter", 3)
     np.testing.assert_array_equal(t1.cloud, t2.cloud)
     np.testing.assert_array_equal(t1.grasps[0].pose, t2.grasps[0].pose)
-    s1, s2 = dd.scene_cloud(["cup", "wrench"], seed=2), dd.scene_cloud(["cup", "wrench"], seed=2)
+    s1, s2 = sim.scene_cloud(["cup", "wrench"], seed=2), sim.scene_cloud(["cup", "wrench"], seed=2)
     np.testing.assert_array_equal(s1.cloud, s2.cloud)
     np.testing.assert_array_equal(s1.labels, s2.labels)
 
 
 def test_test_set_prefix_matches_full_set(demo):
     for c in ("cup", "toy_humanoid"):
-        few = dd.make_test_set(c, 3, seed=0)
+        few = sim.make_test_set(c, 3, seed=0)
         for x, y in zip(few, by_category(demo, c)[:3]):
             np.testing.assert_array_equal(x.cloud, y.cloud)
 
 
-def assert_same_test_object(a: dd.TestObject, b: dd.TestObject) -> None:
+def assert_same_test_object(a: sim.TestObject, b: sim.TestObject) -> None:
     assert (a.category, a.name) == (b.category, b.name)
     for x, y in ((a.cloud, b.cloud), (a.normals, b.normals), (a.T_camera_object, b.T_camera_object),
                  (a.T_camera_table, b.T_camera_table), (a.mesh.vertices, b.mesh.vertices),
@@ -216,23 +216,23 @@ def assert_same_test_object(a: dd.TestObject, b: dd.TestObject) -> None:
 
 def test_make_test_object_is_element_i_of_the_test_set(demo):
     # The demo's set (seed 0, full view) object by object, as the demo's workers make them.
-    for c in dd.CATEGORIES:
+    for c in sim.CATEGORIES:
         for i in (0, 7, 19):
-            assert_same_test_object(dd.make_test_object(c, i, 0), by_category(demo, c)[i])
+            assert_same_test_object(sim.make_test_object(c, i, 0), by_category(demo, c)[i])
     # Other views, seeds, sensor settings and a moved camera.
-    T_ct = dd.default_T_camera_table() @ dd._pose(dd._rot([0, 0, 1], 0.3), [0.02, -0.01, 0.0])
+    T_ct = sim.default_T_camera_table() @ sim.meshes._pose(sim.meshes._rot([0, 0, 1], 0.3), [0.02, -0.01, 0.0])
     for c, view, kw in (("pliers", "stereo", dict(baseline=0.08)), ("cup", "partial", {}),
                         ("toy_humanoid", "full", dict(voxel=0.004, noise=0.0005, T_camera_table=T_ct))):
-        few = dd.make_test_set(c, 3, seed=4, view=view, **kw)
+        few = sim.make_test_set(c, 3, seed=4, view=view, **kw)
         for i, o in enumerate(few):
-            assert_same_test_object(dd.make_test_object(c, i, 4, view=view, **kw), o)
-    assert_same_test_object(dd.make_test_object("wrench", np.int64(2), 4), dd.make_test_set("wrench", 3, 4)[2])
+            assert_same_test_object(sim.make_test_object(c, i, 4, view=view, **kw), o)
+    assert_same_test_object(sim.make_test_object("wrench", np.int64(2), 4), sim.make_test_set("wrench", 3, 4)[2])
     with pytest.raises(ValueError, match="i:"):
-        dd.make_test_object("cup", -1)
+        sim.make_test_object("cup", -1)
     with pytest.raises(ValueError, match="i:"):
-        dd.make_test_object("cup", 1.0)
+        sim.make_test_object("cup", 1.0)
     with pytest.raises(ValueError, match="category.*'mug'"):
-        dd.make_test_object("mug", 0)
+        sim.make_test_object("mug", 0)
 
 
 def test_objects_rest_on_the_table_in_view(demo):
@@ -252,10 +252,10 @@ def test_objects_rest_on_the_table_in_view(demo):
 
 
 def test_clouds_lie_on_their_meshes_with_even_spacing():
-    for c in dd.CATEGORIES:
-        for o in dd.make_test_set(c, 3, seed=1, noise=0.0):
+    for c in sim.CATEGORIES:
+        for o in sim.make_test_set(c, 3, seed=1, noise=0.0):
             p = to_frame(np.linalg.inv(o.T_camera_object), o.cloud)
-            dense, dense_n = dd._surface_samples(o.mesh, np.random.default_rng(0), 0.001)
+            dense, dense_n = sim.sensor._surface_samples(o.mesh, np.random.default_rng(0), 0.001)
             dist, idx = cKDTree(dense).query(p)
             # A voxel centroid lies within the voxel's reach of the surface it averages.
             assert np.quantile(dist, 0.95) < 0.4 * VOXEL and dist.max() < 0.9 * VOXEL, c
@@ -270,8 +270,8 @@ def test_clouds_lie_on_their_meshes_with_even_spacing():
 
 def test_noise_has_the_requested_std():
     for noise in (0.001, 0.003):
-        clean = dd.make_test_set("cup", 2, seed=2, noise=0.0)
-        noisy = dd.make_test_set("cup", 2, seed=2, noise=noise)
+        clean = sim.make_test_set("cup", 2, seed=2, noise=0.0)
+        noisy = sim.make_test_set("cup", 2, seed=2, noise=noise)
         diff = np.vstack([b.cloud - a.cloud for a, b in zip(clean, noisy)])
         assert diff.std() == pytest.approx(noise, rel=0.05)
         assert np.abs(diff.mean(axis=0)).max() < 0.1 * noise
@@ -279,10 +279,10 @@ def test_noise_has_the_requested_std():
 
 
 def test_partial_view_is_a_smaller_one_sided_subset():
-    for c in dd.CATEGORIES:
-        full = dd.make_test_set(c, 3, seed=4, noise=0.0)
-        stereo = dd.make_test_set(c, 3, seed=4, view="stereo", noise=0.0)
-        part = dd.make_test_set(c, 3, seed=4, view="partial", noise=0.0)
+    for c in sim.CATEGORIES:
+        full = sim.make_test_set(c, 3, seed=4, noise=0.0)
+        stereo = sim.make_test_set(c, 3, seed=4, view="stereo", noise=0.0)
+        part = sim.make_test_set(c, 3, seed=4, view="partial", noise=0.0)
         for f, s, p in zip(full, stereo, part):
             assert len(p.cloud) < len(f.cloud), c
             assert len(p.cloud) <= len(s.cloud) * 1.02, c
@@ -300,10 +300,10 @@ def test_templates_in_object_frame_match_their_mesh(demo):
     for t in demo.templates:
         assert t.cloud.shape[1] == 3 and t.cloud.shape == t.normals.shape
         assert len(t.cloud) > 150
-        dense, _ = dd._surface_samples(t.mesh, np.random.default_rng(0), 0.001)
+        dense, _ = sim.sensor._surface_samples(t.mesh, np.random.default_rng(0), 0.001)
         d, _ = cKDTree(dense).query(t.cloud)
         assert np.quantile(d, 0.95) < 0.4 * VOXEL + 3e-3  # noise 1 mm on top of the voxel
-        obj = dd.make_object(t.category, variant="template")
+        obj = sim.make_object(t.category, variant="template")
         np.testing.assert_array_equal(obj.mesh.vertices, t.mesh.vertices)
         assert [g.name for g in obj.grasps] == [g.name for g in t.grasps]
 
@@ -320,28 +320,28 @@ def shape_descriptor(cloud: np.ndarray) -> np.ndarray:
 
 def test_variation_within_smaller_than_between_categories(demo):
     D = {c: np.array([shape_descriptor(o.cloud) for o in by_category(demo, c)])
-         for c in dd.CATEGORIES}
+         for c in sim.CATEGORIES}
     off = ~np.eye(20, dtype=bool)
-    for c in dd.CATEGORIES:
+    for c in sim.CATEGORIES:
         intra = np.linalg.norm(D[c][:, None] - D[c][None], axis=-1)[off]
         assert intra.min() > 1e-4, c  # no two test objects are the same
-        for o in dd.CATEGORIES:
+        for o in sim.CATEGORIES:
             if o != c:
                 inter = np.linalg.norm(D[c][:, None] - D[o][None], axis=-1)
                 assert intra.mean() < inter.mean(), (c, o, intra.mean(), inter.mean())
 
 
 def test_shape_parameters_vary_with_seed():
-    a = dd.make_object("wrench", 1).params
-    b = dd.make_object("wrench", 2).params
+    a = sim.make_object("wrench", 1).params
+    b = sim.make_object("wrench", 2).params
     assert a.keys() == b.keys() and a["length"] != b["length"]
-    pl = [dd.make_object("pliers", k).params["opening"] for k in range(30)]
+    pl = [sim.make_object("pliers", k).params["opening"] for k in range(30)]
     assert min(pl) == 0.0 and max(pl) > np.deg2rad(20)  # closed and open pliers
 
 
 def test_scene_cloud():
     cats = ["cup", "wrench", "toy_manipulator", "cable_adapter"]
-    sc = dd.scene_cloud(cats, seed=3)
+    sc = sim.scene_cloud(cats, seed=3)
     assert sc.cloud.shape == sc.normals.shape and len(sc.labels) == len(sc.cloud)
     assert set(np.unique(sc.labels)) == {-1, 0, 1, 2, 3}
     assert [o.category for o in sc.objects] == cats
@@ -349,7 +349,7 @@ def test_scene_cloud():
         np.testing.assert_array_equal(o.cloud, sc.cloud[sc.labels == i])
         assert len(o.cloud) > 50
         p = to_frame(np.linalg.inv(o.T_camera_object), o.cloud)
-        dense, _ = dd._surface_samples(o.mesh, np.random.default_rng(0), 0.001)
+        dense, _ = sim.sensor._surface_samples(o.mesh, np.random.default_rng(0), 0.001)
         assert np.quantile(cKDTree(dense).query(p)[0], 0.95) < 0.4 * VOXEL + 3e-3
     T_table_camera = np.linalg.inv(sc.T_camera_table)
     table = to_frame(T_table_camera, sc.cloud[sc.labels == -1])
@@ -365,30 +365,30 @@ def test_scene_cloud():
 
 
 def test_sense_mesh_matches_test_set_geometry():
-    obj = dd.make_object("cup", 7)
+    obj = sim.make_object("cup", 7)
     T = np.eye(4)
     T[:2, 3] = [0.05, -0.02]
-    cloud, normals = dd.sense_mesh(obj.mesh, T @ obj.T_table_object, noise=0.0)
-    p = to_frame(np.linalg.inv(dd.default_T_camera_table() @ T @ obj.T_table_object), cloud)
-    dense, _ = dd._surface_samples(obj.mesh, np.random.default_rng(0), 0.001)
+    cloud, normals = sim.sense_mesh(obj.mesh, T @ obj.T_table_object, noise=0.0)
+    p = to_frame(np.linalg.inv(sim.default_T_camera_table() @ T @ obj.T_table_object), cloud)
+    dense, _ = sim.sensor._surface_samples(obj.mesh, np.random.default_rng(0), 0.001)
     assert cKDTree(dense).query(p)[0].max() < 0.9 * VOXEL
     assert len(cloud) > 800 and normals.shape == cloud.shape
 
 
 def test_bad_input_names_the_argument():
     with pytest.raises(ValueError, match="category.*'mug'"):
-        dd.make_test_set("mug")
+        sim.make_test_set("mug")
     with pytest.raises(ValueError, match="view"):
-        dd.make_test_set("cup", 1, view="side")
+        sim.make_test_set("cup", 1, view="side")
     with pytest.raises(ValueError, match="voxel"):
-        dd.make_template("cup", voxel=0.0)
+        sim.make_template("cup", voxel=0.0)
     with pytest.raises(ValueError, match="noise"):
-        dd.make_test_set("cup", 1, noise=-0.001)
+        sim.make_test_set("cup", 1, noise=-0.001)
     with pytest.raises(ValueError, match="variant"):
-        dd.make_object("cup", 0, variant="big")
+        sim.make_object("cup", 0, variant="big")
     with pytest.raises(ValueError, match="n:"):
-        dd.make_test_set("cup", -1)
+        sim.make_test_set("cup", -1)
     with pytest.raises(ValueError, match="T_camera_table"):
-        dd.make_test_set("cup", 1, T_camera_table=np.eye(3))
+        sim.make_test_set("cup", 1, T_camera_table=np.eye(3))
     with pytest.raises(ValueError, match="categories"):
-        dd.scene_cloud(["cup"], table_size=(0.05, 0.05))
+        sim.scene_cloud(["cup"], table_size=(0.05, 0.05))

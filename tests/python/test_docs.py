@@ -109,13 +109,13 @@ def test_config_yaml_round_trips(tmp_path):
 
 
 def test_plan_json_names_units_and_one_meaning_per_name():
-    from graspxfer import demo, demo_data
+    from graspxfer import demo, sim
 
-    db = demo.demo_database([demo_data.make_template("cup")])
-    T_ct = demo_data.default_T_camera_table()
+    db = demo.demo_database([sim.make_template("cup")])
+    T_ct = sim.default_T_camera_table()
     planner = graspxfer.Planner(db, graspxfer.Robot.fanuc_lr_mate_200id_7l(), demo.demo_config(T_ct))
-    obj = demo_data.make_object("cup", 1)
-    view, normals = demo_data.sense_mesh(obj.mesh, obj.T_table_object, view="full", T_camera_table=T_ct)
+    obj = sim.make_object("cup", 1)
+    view, normals = sim.sense_mesh(obj.mesh, obj.T_table_object, view="full", T_camera_table=T_ct)
     plan = planner.plan(view, normals)
     j = json.loads(plan.to_json())
     rec = j["recognition"]

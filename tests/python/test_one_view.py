@@ -8,25 +8,25 @@ import numpy as np
 import pytest
 
 import graspxfer as gx
-from graspxfer import demo, demo_data
+from graspxfer import demo, sim
 
 
 @pytest.fixture(scope="module")
 def cup_template():
-    return demo_data.make_template("cup", seed=0)
+    return sim.make_template("cup", seed=0)
 
 
 @pytest.fixture(scope="module")
 def database():
-    return demo.demo_database([demo_data.make_template(c, seed=0) for c in demo_data.CATEGORIES])
+    return demo.demo_database([sim.make_template(c, seed=0) for c in sim.CATEGORIES])
 
 
 def view_of(template, T_camera_table, rng, T_table_object=None):
     """One camera's cloud of the template's own mesh, at rest at the table origin."""
-    obj = demo_data.make_object("cup", variant="template")
+    obj = sim.make_object("cup", variant="template")
     T = obj.T_table_object if T_table_object is None else T_table_object
-    return demo_data.sense_mesh(template.mesh, T, view="partial", T_camera_table=T_camera_table,
-                                seed=int(rng.integers(1 << 31)))
+    return sim.sense_mesh(template.mesh, T, view="partial", T_camera_table=T_camera_table,
+                          seed=int(rng.integers(1 << 31)))
 
 
 def camera_above(height: float = 0.6) -> np.ndarray:
@@ -51,7 +51,7 @@ def test_cup_seen_from_straight_above_is_a_cup(database, cup_template):
 
 
 def test_full_views_are_scored_as_before(database):
-    d = demo_data.make_demo(seed=0, n_per_category=1)
+    d = sim.make_demo(seed=0, n_per_category=1)
     obj = d.test_objects[0]
     a = gx.recognize(obj.cloud, database)
     b = gx.recognize(obj.cloud, database, gx.RecognitionOptions(visible_only=False))
@@ -60,7 +60,7 @@ def test_full_views_are_scored_as_before(database):
 
 
 def test_a_30_point_fragment_of_a_mug_is_unknown(database):
-    d = demo_data.make_demo(seed=0, n_per_category=1, view="partial")
+    d = sim.make_demo(seed=0, n_per_category=1, view="partial")
     cup = next(o for o in d.test_objects if o.category == "cup")
     # The 30 points nearest one point of the mug: a patch of its wall or handle.
     seed = cup.cloud[np.argmax(cup.cloud[:, 0])]
@@ -93,7 +93,7 @@ def test_clouds_in_millimetres_or_kilometres_raise(database, cup_template):
 
 def test_completion_predicts_the_unseen_side(database, cup_template):
     rng = np.random.default_rng(2)
-    T_ct = demo_data.default_T_camera_table()
+    T_ct = sim.default_T_camera_table()
     cloud, normals = view_of(cup_template, T_ct, rng)
     res = gx.recognize(cloud, database)
     assert res.category == "cup"
@@ -103,9 +103,9 @@ def test_completion_predicts_the_unseen_side(database, cup_template):
     assert not model.observed[len(cloud):].any()
     assert model.predicted_count > 0.3 * len(cloud)
     # The predicted points lie on the real mug (its mesh in the camera frame) within a few mm.
-    obj = demo_data.make_object("cup", variant="template")
+    obj = sim.make_object("cup", variant="template")
     mesh = cup_template.mesh.transformed(T_ct @ obj.T_table_object)
-    truth = demo_data._surface_samples(mesh, np.random.default_rng(0), spacing=0.002)[0]
+    truth = sim.sensor._surface_samples(mesh, np.random.default_rng(0), spacing=0.002)[0]
     pred = model.points[~model.observed]
     d = np.array([np.min(np.linalg.norm(truth - p, axis=1)) for p in pred[::5]])
     assert np.median(d) < 0.004, np.median(d)
@@ -121,7 +121,7 @@ def test_completion_predicts_the_unseen_side(database, cup_template):
 
 def test_planner_reports_completion_and_refinement(database, cup_template):
     rng = np.random.default_rng(3)
-    T_ct = demo_data.default_T_camera_table()
+    T_ct = sim.default_T_camera_table()
     cloud, normals = view_of(cup_template, T_ct, rng)
     config = demo.demo_config(T_ct)
     config.pose_refinement.enabled = True
@@ -179,13 +179,13 @@ def test_plan_cli_needs_a_camera_pose(tmp_path, database):
 
     db_dir = tmp_path / "db"
     database.save(str(db_dir))
-    cloud = demo_data.make_demo(seed=0, n_per_category=1).test_objects[0].cloud
+    cloud = sim.make_demo(seed=0, n_per_category=1).test_objects[0].cloud
     gx.io.write_cloud(str(tmp_path / "o.pcd"), cloud)
     rc = cli_main(["plan", "--scene", str(tmp_path / "o.pcd"), "--templates", str(db_dir), "--object"])
     assert rc != 0
     cfg = tmp_path / "cell.json"
     c = gx.PlannerConfig()
-    c.T_base_camera = demo.demo_config(demo_data.default_T_camera_table()).T_base_camera
+    c.T_base_camera = demo.demo_config(sim.default_T_camera_table()).T_base_camera
     c.save(str(cfg))
     rc = cli_main(["plan", "--scene", str(tmp_path / "o.pcd"), "--templates", str(db_dir), "--object",
                    "--config", str(cfg), "--out", str(tmp_path / "plan.json")])
@@ -195,7 +195,7 @@ def test_plan_cli_needs_a_camera_pose(tmp_path, database):
 def _flat_wrench_plans(level_near_table):
     """The demo's wrench_00 (seed 0) from one camera: a flat part on the table, whose one-view
     registration leaves the taught grasps' closing axes tilted 7-8 degrees out of the table plane."""
-    demo_set = demo_data.make_demo(seed=0, n_per_category=1, view="partial")
+    demo_set = sim.make_demo(seed=0, n_per_category=1, view="partial")
     wrench = next(o for o in demo_set.test_objects if o.category == "wrench")
     config = demo.demo_config(demo_set.T_camera_table)
     config.level_near_table = level_near_table

@@ -8,7 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from graspxfer import io, perception, synthetic_scenes
+from graspxfer import io, perception
+
+from graspxfer.sim import tabletop
 from graspxfer.perception import SegmentationConfig, SegmentationStatus
 
 REAL = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "real"
@@ -17,7 +19,7 @@ needs_real = pytest.mark.skipif(not REAL.is_dir(), reason=f"shared data not foun
 
 @pytest.fixture(scope="module")
 def scene():
-    return synthetic_scenes.tabletop(seed=3)
+    return tabletop.tabletop(seed=3)
 
 
 def _iou(a: np.ndarray, b: np.ndarray) -> float:
@@ -39,7 +41,7 @@ def test_rendered_tabletop_one_cluster_per_object(scene):
         obj = seen[np.argmax(counts)]
         assert obj in objects and obj not in matched
         matched.add(obj)
-        assert set(seen) <= {obj, synthetic_scenes.TABLE}
+        assert set(seen) <= {obj, tabletop.TABLE}
         assert counts[seen == obj][0] / counts.sum() > 0.99
         assert _iou(o.indices, np.flatnonzero(labels == obj)) > 0.9
         assert np.all(np.diff(o.indices) > 0)
@@ -67,9 +69,9 @@ def test_boxes_and_centroids_match_the_rendered_objects(scene):
 
 
 def test_background_snapshot_and_nan_rows():
-    objects = [synthetic_scenes.Sphere((0.0, 0.0), 0.04), synthetic_scenes.Box((0.15, 0.05), (0.06, 0.06, 0.1))]
-    empty = synthetic_scenes.tabletop(objects=[], seed=1)
-    full = synthetic_scenes.tabletop(objects=objects, seed=2)
+    objects = [tabletop.Sphere((0.0, 0.0), 0.04), tabletop.Box((0.15, 0.05), (0.06, 0.06, 0.1))]
+    empty = tabletop.tabletop(objects=[], seed=1)
+    full = tabletop.tabletop(objects=objects, seed=2)
     result = perception.segment(full.points, SegmentationConfig(), background=empty.points)
     assert result.status == SegmentationStatus.Ok and len(result.planes) == 0
     assert result.steps[3].name == "background"
@@ -81,7 +83,7 @@ def test_background_snapshot_and_nan_rows():
     # The standalone step at full resolution: the table goes, the objects stay (but their lowest
     # centimetre); the far wall's depth noise (about 6 mm at 2 m) lets a little of it through.
     kept = perception.remove_background(full.points, empty.points, distance=0.01)
-    table = full.labels == synthetic_scenes.TABLE
+    table = full.labels == tabletop.TABLE
     on_objects = np.isin(full.labels, [10, 11])
     assert np.isin(np.flatnonzero(table), kept).mean() < 0.01
     assert np.isin(np.flatnonzero(on_objects), kept).mean() > 0.85
@@ -197,7 +199,7 @@ def _objects_found(result, labels: np.ndarray, ids) -> dict:
 
 
 def _stacked_and_touching():
-    S = synthetic_scenes
+    S = tabletop
     return S.tabletop([
         S.Box((0.0, 0.0), (0.14, 0.10, 0.06), yaw=0.2),              # 10: a box on the table
         S.Box((0.01, 0.0), (0.08, 0.06, 0.05), yaw=-0.3, lift=0.06),  # 11: stacked on it
@@ -221,7 +223,7 @@ def test_lccp_separates_stacked_and_touching_objects():
 
 
 def test_cup_inside_joins_its_outside():
-    S = synthetic_scenes
+    S = tabletop
     for cup in (S.Cup((0.0, 0.0), 0.045, 0.10), S.Cup((0.02, -0.03), 0.075, 0.06, wall=0.003)):  # a cup, a bowl
         scene = S.tabletop([cup], seed=2)
         cup_px = np.flatnonzero(scene.labels == 10)
@@ -238,9 +240,9 @@ def test_cup_inside_joins_its_outside():
 
 def test_lccp_keeps_articulated_parts_whole():
     # Pliers: LCCP's local test cuts at the joint; the seam there is no crease, so it joins again.
-    from graspxfer import demo_data
+    from graspxfer import sim
     for seed in (3, 4, 5):
-        sc = demo_data.scene_cloud(["cup", "wrench", "pliers", "cable_adapter"], seed=seed)
+        sc = sim.scene_cloud(["cup", "wrench", "pliers", "cable_adapter"], seed=seed)
         labels = np.asarray(sc.labels)
         pliers = np.flatnonzero(labels == 2)
         whole = perception.segment(sc.cloud, LCCP)

@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 
 import graspxfer
-from graspxfer import Planner, PlannerConfig, Robot, demo, demo_data, io
+from graspxfer import Planner, PlannerConfig, Robot, demo, sim, io
 from graspxfer.cli import main as cli_main
 
 
 @pytest.fixture(scope="module")
 def small_demo():
-    d = demo_data.make_demo(seed=0, n_per_category=2)
+    d = sim.make_demo(seed=0, n_per_category=2)
     return d, Planner(demo.demo_database(d.templates), Robot.fanuc_lr_mate_200id_7l(), demo.demo_config(d.T_camera_table))
 
 
@@ -41,7 +41,7 @@ def test_plan_cup_gives_an_executable_grasp(small_demo):
 
 def test_plan_scene_segments_and_chooses(small_demo):
     d, planner = small_demo
-    scene = demo_data.scene_cloud(["cup", "toy_humanoid"], seed=3)
+    scene = sim.scene_cloud(["cup", "toy_humanoid"], seed=3)
     plan = planner.plan_scene(scene.cloud, scene.background)
     assert len(plan.segmentation.objects) >= 2
     assert plan.ok(), plan.message
@@ -98,7 +98,7 @@ def test_cli_plan_on_a_pcd_scene(tmp_path, small_demo, capsys):
     d, _ = small_demo
     db_dir = tmp_path / "templates"
     demo.demo_database(d.templates).save(str(db_dir))
-    scene = demo_data.scene_cloud(["cup"], seed=4)
+    scene = sim.scene_cloud(["cup"], seed=4)
     io.write_cloud(str(tmp_path / "scene.pcd"), scene.cloud)
     cfg = demo.demo_config(d.T_camera_table)
     cfg.save(str(tmp_path / "cell.yaml"))

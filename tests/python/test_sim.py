@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import graspxfer
-from graspxfer import demo_data
+from graspxfer import sim
 
 sim = pytest.importorskip("graspxfer.sim", reason="graspxfer.sim (the [sim] extra) could not be imported")
 pytest.importorskip("mujoco", reason="graspxfer.sim needs mujoco: pip install 'graspxfer[sim]'")
@@ -25,8 +25,8 @@ def top_down(centre) -> np.ndarray:
     return T
 
 
-BOX = demo_data._box([0.05, 0.05, 0.05], demo_data._pose(t=[0, 0, 0.025]))  # 5 cm cube on the table
-CYLINDER = demo_data._cylinder(0.03, 0.0, 0.12, np.eye(4), k=32)           # 6 cm wide, 12 cm tall
+BOX = sim.meshes._box([0.05, 0.05, 0.05], sim.meshes._pose(t=[0, 0, 0.025]))  # 5 cm cube on the table
+CYLINDER = sim.meshes._cylinder(0.03, 0.0, 0.12, np.eye(4), k=32)           # 6 cm wide, 12 cm tall
 
 
 @pytest.fixture()
@@ -68,7 +68,7 @@ def test_heavy_smooth_cylinder_slips(options):
 
 
 def test_same_inputs_same_outcome(options):
-    T_o = demo_data._pose(demo_data._rot([0, 0, 1], 0.3), [0.1, -0.05, 0.0])
+    T_o = sim.meshes._pose(sim.meshes._rot([0, 0, 1], 0.3), [0.1, -0.05, 0.0])
     T_g = T_o @ top_down([0.0, 0.005, 0.03])
     a = sim.simulate_grasp(BOX, T_o, T_g, 0.05, None, options)
     s = sim.Simulator(BOX, None, options)
@@ -115,7 +115,7 @@ def test_pre_grasp_of_a_rising_approach_stays_above_the_table(options):
 
 
 def test_decomposition_is_cached(tmp_path, monkeypatch):
-    cup = demo_data.make_object("cup", 1).mesh
+    cup = sim.make_object("cup", 1).mesh
     opts = sim.DecompositionOptions()
     first = sim.decompose(cup.vertices, cup.faces, opts, cache=tmp_path)
     assert not first.cached and first.path.exists() and len(first.parts) > 10
@@ -147,7 +147,7 @@ def test_grid_pieces_merge_without_filling_the_cavity():
     bulge bound), keeps its volume within a few percent and leaves the inside of the cup empty."""
     from scipy.spatial import ConvexHull
 
-    cup = demo_data.make_object("cup", 1).mesh
+    cup = sim.make_object("cup", 1).mesh
     cut = sim.decompose(cup.vertices, cup.faces, sim.DecompositionOptions(method="grid", merge_tolerance=0.0), cache=False)
     merged = sim.decompose(cup.vertices, cup.faces, sim.DecompositionOptions(method="grid"), cache=False)
     loose = sim.decompose(cup.vertices, cup.faces, sim.DecompositionOptions(method="grid", merge_max_bulge=float("inf")),
@@ -188,7 +188,7 @@ def test_merged_pieces_of_a_thin_bent_cable_bulge_at_most_half_a_millimetre():
     """A cable adapter's 5-7 mm cable bends; merging its cells within 5 % of their volume alone
     let a hull reach 1.6 mm beyond them (a quarter of the cable's diameter, where the pads press);
     the bulge bound keeps every merged hull within 0.5 mm (0.55 on this test's finer facet grid)."""
-    cable = demo_data.make_object("cable_adapter", 1).mesh
+    cable = sim.make_object("cable_adapter", 1).mesh
     grid = lambda **kw: sim.decompose(cable.vertices, cable.faces, sim.DecompositionOptions(method="grid", **kw),  # noqa: E731
                                       cache=False).parts
     cells = grid(merge_tolerance=0.0)
@@ -258,7 +258,7 @@ def planned(tmp_path_factory):
     """A toy manipulator (convex parts: a quick decomposition) planned by the demo's planner."""
     from graspxfer import demo
 
-    d = demo_data.make_demo(seed=0, n_per_category=1)
+    d = sim.make_demo(seed=0, n_per_category=1)
     obj = next(o for o in d.test_objects if o.category == "toy_manipulator")
     config = demo.demo_config(d.T_camera_table)
     planner = graspxfer.Planner(demo.demo_database(d.templates), graspxfer.Robot.fanuc_lr_mate_200id_7l(), config)

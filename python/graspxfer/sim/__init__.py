@@ -1,7 +1,18 @@
-"""Grasp execution in physics: does the planned grasp hold the part?
+"""Simulation: the built-in demo data (category objects, sensor, data sets) and grasp execution
+in physics (does the planned grasp hold the part?).
 
-An optional extra: ``pip install 'graspxfer[sim]'`` brings MuJoCo (the physics) and CoACD (convex
-decomposition of concave meshes). Importing this subpackage does not import either; the first
+The generator needs only numpy: ``objects`` (the six categories as parametric meshes with taught
+grasps), ``sensor`` (the simulated stereo sensor and its views), ``dataset`` (templates, test
+objects and scenes of the demo), ``meshes`` (the closed-mesh type and primitives),
+``ground_truth`` (ray casting, the antipodal check) and ``tabletop`` (organised depth-camera
+scenes of primitives, for perception tests). Their public names are re-exported here:
+
+>>> from graspxfer import sim
+>>> mug = sim.make_template("cup")                                                   # doctest: +SKIP
+>>> obj = sim.make_test_object("cup", 0, seed=0, view="partial")                     # doctest: +SKIP
+
+The physics is an optional extra: ``pip install 'graspxfer[sim]'`` brings MuJoCo (the physics)
+and CoACD (convex decomposition of concave meshes). Importing this subpackage does not import either; the first
 simulation does, and raises ``MissingDependencyError`` (a ``graspxfer.Error`` and an
 ``ImportError``) with the install command when one is missing.
 
@@ -9,22 +20,31 @@ simulation does, and raises ``MissingDependencyError`` (a ``graspxfer.Error`` an
 >>> r = sim.simulate_grasp(mesh, T_world_object, T_world_grasp, width=0.05)          # doctest: +SKIP
 >>> r.success, r.outcome, r.lift_height, r.slip                                      # doctest: +SKIP
 
-Submodules: ``grasp`` (simulate_grasp, SimOptions, SimResult, Simulator), ``cell`` (the MJCF model of
-table, object and gripper), ``decompose`` (convex decomposition with an on-disk cache), ``plans``
+Physics submodules: ``grasp`` (simulate_grasp, SimOptions, SimResult, Simulator), ``cell`` (the
+MJCF model of table, object and gripper), ``decompose`` (convex decomposition with an on-disk cache), ``plans``
 (frames between planner output and the simulated cell, batch helpers for the demo and the CLI),
 ``render`` (optional pictures of the phases).
 """
 from __future__ import annotations
 
-from .._core import Error
-
-
-class MissingDependencyError(Error, ImportError):
-    """An optional dependency of graspxfer.sim (mujoco, coacd) is not installed."""
-
-
-from .decompose import Decomposition, DecompositionOptions, cache_dir, decompose, mesh_hash  # noqa: E402
-from .grasp import OUTCOMES, SimOptions, SimResult, Simulator, simulate_grasp, simulate_grasps  # noqa: E402
+from .._deps import MissingDependencyError
+from .dataset import (
+    DemoSet,
+    Scene,
+    TemplateSpec,
+    TestObject,
+    make_demo,
+    make_template,
+    make_test_object,
+    make_test_set,
+    scene_cloud,
+)
+from .decompose import Decomposition, DecompositionOptions, cache_dir, decompose, mesh_hash
+from .grasp import OUTCOMES, SimOptions, SimResult, Simulator, simulate_grasp, simulate_grasps
+from .ground_truth import AntipodalCheck, check_antipodal, ray_cast
+from .meshes import Mesh
+from .objects import CATEGORIES, DemoObject, GraspSpec, make_object
+from .sensor import VIEWS, View, default_T_camera_table, sense_mesh
 
 
 def available() -> bool:
@@ -37,6 +57,11 @@ def available() -> bool:
 
 
 __all__ = [
+    # physics
     "OUTCOMES", "Decomposition", "DecompositionOptions", "MissingDependencyError", "SimOptions", "SimResult",
     "Simulator", "available", "cache_dir", "decompose", "mesh_hash", "simulate_grasp", "simulate_grasps",
+    # demo data: objects, sensor, data sets
+    "CATEGORIES", "VIEWS", "AntipodalCheck", "DemoObject", "DemoSet", "GraspSpec", "Mesh", "Scene", "TemplateSpec",
+    "TestObject", "View", "check_antipodal", "default_T_camera_table", "make_demo", "make_object", "make_template",
+    "make_test_object", "make_test_set", "ray_cast", "scene_cloud", "sense_mesh",
 ]

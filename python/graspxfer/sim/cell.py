@@ -1,7 +1,7 @@
 """The simulated cell, built programmatically as MJCF: a table, the object as a free body made of
 convex pieces, and a parallel-jaw gripper built from a ``GripperModel``.
 
-World frame = the table frame of graspxfer.demo_data: z up, the table surface is z = 0.
+World frame = the table frame of graspxfer.sim: z up, the table surface is z = 0.
 
 Gripper (in the gripper frame of docs/design.md: origin midway between the pads, y = closing axis,
 z = approach, palm towards the object): a palm box of ``palm_size`` behind the fingers and two

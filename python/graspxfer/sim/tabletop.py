@@ -5,8 +5,8 @@ table top, a floor, a back wall and the objects (spheres, upright cylinders, box
 the vertical), so each pixel carries the id of what it sees. Depth noise grows with the square of
 the range, as for structured-light sensors.
 
->>> from graspxfer import synthetic_scenes
->>> scene = synthetic_scenes.tabletop()          # doctest: +SKIP
+>>> from graspxfer.sim import tabletop
+>>> scene = tabletop.tabletop()                  # doctest: +SKIP
 >>> scene.points.shape, scene.labels.shape        # (307200, 3), (307200,)
 """
 from __future__ import annotations
