@@ -5,5 +5,5 @@ cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 bash scripts/setup-python.sh
 . .venv/bin/activate
-pip install --no-build-isolation -q . -C build-dir=build/wheel
+pip install --no-build-isolation -q ".[report]" -C build-dir=build/wheel
 graspxfer demo "$@"

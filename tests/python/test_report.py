@@ -2,6 +2,7 @@
 blank), confusion percentages, timings, scenes, markdown/HTML pages, bad input."""
 from __future__ import annotations
 
+import builtins
 import os
 import re
 import struct
@@ -12,10 +13,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import graspxfer
 from graspxfer import report as rp
 from shapes import rot
 
-pytest.importorskip("matplotlib", reason="matplotlib (report pictures, a dependency of graspxfer) not installed")
+pytest.importorskip("matplotlib", reason="matplotlib (report pictures, the [report] extra) not installed")
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
@@ -417,3 +419,20 @@ def test_import_does_not_load_matplotlib():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=Path(__file__).parent, env=env, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_a_picture_without_matplotlib_names_the_extra_and_pages_still_work(monkeypatch, tmp_path):
+    real_import = builtins.__import__
+
+    def no_matplotlib(name, *args, **kwargs):
+        if name == "matplotlib" or name.startswith("matplotlib."):
+            raise ImportError("No module named 'matplotlib'")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_matplotlib)
+    with pytest.raises(graspxfer.MissingDependencyError, match=r"pip install 'graspxfer\[report\]'") as e:
+        rp.plot_confusion(tmp_path / "c.png", [[1, 0], [0, 1]], ["a", "b"])
+    assert isinstance(e.value, graspxfer.Error) and isinstance(e.value, ImportError)
+    assert not (tmp_path / "c.png").exists()
+    index = rp.write_report(tmp_path, "t", [rp.Section("a", text="no pictures", table=(["x"], [[1]]))])
+    assert index.read_text().startswith("# t")
