@@ -232,7 +232,7 @@ in pixels; or K / camera_matrix / intrinsics_matrix as a 3x3 list, 9 numbers, or
 {rows: 3, cols: 3, data: [...]} (OpenCV, ROS camera_info); optional width, height
 (image_width, image_height) and depth_scale (metres per depth unit).
 
-Raises graspxfer.IOError naming the file and key when it is missing or malformed, or when K has a
+Raises graspxfer.FileFormatError naming the file and key when it is missing or malformed, or when K has a
 zero, negative or non-finite focal length.)doc");
   m.def(
       "cloud_from_depth",
@@ -271,7 +271,7 @@ is not > 0, or an image over 2^26 pixels.)doc");
       },
       py::arg("path"), R"doc(The finite xyz points of a .pcd or .ply file as an (N, 3) float64 array.
 
-Raises graspxfer.IOError naming the file when it is missing, malformed or truncated.)doc");
+Raises graspxfer.FileFormatError naming the file when it is missing, malformed or truncated.)doc");
   m.def(
       "read_cloud_data",
       [](const py::object& path, bool keep_invalid, const std::string& label_field) {

@@ -73,7 +73,7 @@ grasps : list of Grasp
             return TemplateDatabase::load(dir);
           },
           py::arg("dir"),
-          "Reads and validates a database folder. Raises graspxfer.IOError (unreadable file) or "
+          "Reads and validates a database folder. Raises graspxfer.FileFormatError (unreadable file) or "
           "graspxfer.ConfigError (invalid value), naming the file and field.")
       .def(
           "save",

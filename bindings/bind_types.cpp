@@ -23,7 +23,8 @@ void set_error(PyObject* type, const char* what) {
 void bind_types(py::module_& m) {
   // graspxfer.Error family; std::invalid_argument maps to ValueError.
   static py::exception<Error> error(m, "Error", PyExc_RuntimeError);
-  static py::exception<IOError> io_error(m, "IOError", error.ptr());
+  // Python name FileFormatError (not IOError, a builtin alias of OSError); also an OSError.
+  static py::exception<IOError> io_error(m, "FileFormatError", py::make_tuple(error, py::handle(PyExc_OSError)));
   static py::exception<ConfigError> config_error(m, "ConfigError", error.ptr());
   py::register_exception_translator([](std::exception_ptr p) {
     try {

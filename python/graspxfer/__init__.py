@@ -14,8 +14,8 @@ from ._core import (
     ComposedWarp,
     ConfigError,
     Error,
+    FileFormatError,
     Grasp,
-    IOError,
     NonrigidWarp,
     RigidWarp,
     Robot,
@@ -94,12 +94,24 @@ def _document_fields() -> None:
 
 _document_fields()
 
+
+def __getattr__(name: str):
+    # graspxfer.IOError: the old name of FileFormatError, kept as a deprecated alias outside __all__
+    # (it shadowed the builtin IOError on ``from graspxfer import *``).
+    if name == "IOError":
+        import warnings
+
+        warnings.warn("graspxfer.IOError is deprecated: use graspxfer.FileFormatError (an OSError)",
+                      DeprecationWarning, stacklevel=2)
+        return FileFormatError
+    raise AttributeError(f"module 'graspxfer' has no attribute {name!r}")
+
 __all__ = [
     "AffineWarp", "AlignOptions", "AlignResult", "CandidateGrasp", "CollisionScene", "CollisionSceneOptions",
     "CompletedObject", "CompletionOptions", "PoseRefinement", "PoseRefinementOptions", "VisibilityOptions",
     "cloud_diameter", "complete_object", "completion", "is_single_view", "refine_grasp_pose", "visible_points",
     "ComposedWarp", "ConfigError", "Criterion", "Error", "Grasp", "GraspEvaluator", "GraspPlan", "GraspQuality",
-    "GripperModel", "GripperPart", "IOError", "MissingDependencyError", "NonrigidWarp", "Obstacle", "Planner", "PlannerConfig",
+    "GripperModel", "GripperPart", "FileFormatError", "MissingDependencyError", "NonrigidWarp", "Obstacle", "Planner", "PlannerConfig",
     "QualityOptions", "QualityStatus", "RecognitionOptions", "RecognitionResult", "Recognizer", "RefinementOptions",
     "RefinementResult", "RefinementStatus", "RigidWarp", "Robot", "ScenePlan", "ShapeSignature", "TEMPLATE_SCHEMA_VERSION",
     "Template", "TemplateDatabase", "TemplateScore", "TransferredGrasp", "Warp", "align", "canonical_form", "collision", "compose",

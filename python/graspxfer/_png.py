@@ -3,7 +3,7 @@
 Reads greyscale (8/16-bit, the usual depth-image format: uint16 millimetres), grey + alpha, RGB,
 RGBA (8/16-bit) and 8-bit palette images, non-interlaced. Every chunk's CRC is checked, the
 decompressed size is bounded by the header before it is inflated (no zip bombs), and any
-malformation raises ValueError with what is wrong; graspxfer.io turns it into graspxfer.IOError
+malformation raises ValueError with what is wrong; graspxfer.io turns it into graspxfer.FileFormatError
 naming the file.
 """
 from __future__ import annotations

@@ -2,7 +2,7 @@
 depth images (16-bit PNG, .npy, .npz) with camera intrinsics (JSON, YAML).
 
 Every reader validates the file before PCL parses it: a missing, empty, malformed or truncated
-file raises graspxfer.IOError naming the file and what is wrong.
+file raises graspxfer.FileFormatError naming the file and what is wrong.
 
 >>> import graspxfer
 >>> scene = graspxfer.io.read_cloud_data("scene.pcd", keep_invalid=True)   # doctest: +SKIP
@@ -69,7 +69,7 @@ from typing import Any as _Any, Optional as _Optional
 import numpy as _np
 
 from . import _png
-from ._core import IOError as _IOError
+from ._core import FileFormatError as _FileFormatError
 
 # Largest depth/colour/container file read (a 4K float64 depth image is 66 MB).
 MAX_IMAGE_FILE_BYTES = 1 << 30
@@ -121,15 +121,15 @@ def _file_bytes(path: _Path) -> bytes:
     try:
         st = path.stat()
     except OSError as e:
-        raise _IOError(f"{path}: cannot read ({e.strerror or e})") from None
+        raise _FileFormatError(f"{path}: cannot read ({e.strerror or e})") from None
     if not path.is_file():
-        raise _IOError(f"{path}: not a regular file")
+        raise _FileFormatError(f"{path}: not a regular file")
     if st.st_size > MAX_IMAGE_FILE_BYTES:
-        raise _IOError(f"{path}: {st.st_size} bytes is larger than the {MAX_IMAGE_FILE_BYTES >> 20} MiB limit")
+        raise _FileFormatError(f"{path}: {st.st_size} bytes is larger than the {MAX_IMAGE_FILE_BYTES >> 20} MiB limit")
     try:
         return path.read_bytes()
     except OSError as e:
-        raise _IOError(f"{path}: cannot read ({e.strerror or e})") from None
+        raise _FileFormatError(f"{path}: cannot read ({e.strerror or e})") from None
 
 
 def _load_npy(path: _Path) -> _Any:
@@ -151,10 +151,10 @@ def _load_npy(path: _Path) -> _Any:
             f.seek(0)
             return _np.load(f, allow_pickle=False)
         obj = _NumpyOnlyUnpickler(f, encoding="latin1").load()
-    except _IOError:
+    except _FileFormatError:
         raise
-    except Exception as e:  # noqa: BLE001 - any malformation of a user's file is an IOError
-        raise _IOError(f"{path}: not a readable .npy file ({type(e).__name__}: {str(e)[:200]})") from None
+    except Exception as e:  # noqa: BLE001 - any malformation of a user's file is a FileFormatError
+        raise _FileFormatError(f"{path}: not a readable .npy file ({type(e).__name__}: {str(e)[:200]})") from None
     if isinstance(obj, _np.ndarray) and obj.dtype.hasobject and obj.shape == ():
         obj = obj.item()
     return obj
@@ -170,13 +170,13 @@ def _load_container(path: _Path) -> _Any:
             with _np.load(_stdio.BytesIO(blob), allow_pickle=False) as z:
                 return {k: z[k] for k in z.files}
         except Exception as e:  # noqa: BLE001
-            raise _IOError(f"{path}: not a readable .npz file ({type(e).__name__}: {str(e)[:200]})") from None
+            raise _FileFormatError(f"{path}: not a readable .npz file ({type(e).__name__}: {str(e)[:200]})") from None
     if suffix == ".png":
         try:
             return _png.decode_png(_file_bytes(path))
         except ValueError as e:
-            raise _IOError(f"{path}: {e}") from None
-    raise _IOError(f"{path}: unknown extension {path.suffix!r} for an image (expected .png, .npy or .npz)")
+            raise _FileFormatError(f"{path}: {e}") from None
+    raise _FileFormatError(f"{path}: unknown extension {path.suffix!r} for an image (expected .png, .npy or .npz)")
 
 
 def _pick(d: dict, keys, path: _Path, what: str, required: bool = True) -> _Any:
@@ -184,7 +184,8 @@ def _pick(d: dict, keys, path: _Path, what: str, required: bool = True) -> _Any:
         if k in d:
             return d[k]
     if required:
-        raise _IOError(f"{path}: no {what} in the file (looked for {', '.join(keys)}; it holds {', '.join(map(str, d))})")
+        raise _FileFormatError(f"{path}: no {what} in the file (looked for {', '.join(keys)}; "
+                               f"it holds {', '.join(map(str, d))})")
     return None
 
 
@@ -193,9 +194,9 @@ def _depth_metres(raw: _Any, path: _Path, depth_scale: _Optional[float]) -> _np.
     if a.ndim == 3 and a.shape[2] == 1:
         a = a[..., 0]
     if a.ndim != 2 or a.size == 0:
-        raise _IOError(f"{path}: expected a depth image of shape (H, W), got {a.shape}")
+        raise _FileFormatError(f"{path}: expected a depth image of shape (H, W), got {a.shape}")
     if a.dtype.kind not in "fiu":
-        raise _IOError(f"{path}: depth must be numbers, got dtype {a.dtype}")
+        raise _FileFormatError(f"{path}: depth must be numbers, got dtype {a.dtype}")
     if depth_scale is None:
         depth_scale = 1.0 if a.dtype.kind == "f" else 0.001
     if not (isinstance(depth_scale, (int, float)) and _np.isfinite(depth_scale) and depth_scale > 0):
@@ -211,7 +212,7 @@ def read_depth(path, depth_scale: _Optional[float] = None) -> _np.ndarray:
     frames; read without running pickled code: only numpy arrays are accepted).
     depth_scale: metres per stored unit; default 0.001 for integer images (millimetres, the usual
     16-bit PNG convention of RealSense, Kinect and the BOP/GraspNet datasets) and 1 for floats.
-    Raises graspxfer.IOError naming the file when it is missing, malformed or not a depth image.
+    Raises graspxfer.FileFormatError naming the file when it is missing, malformed or not a depth image.
     """
     p = _Path(_os.fsdecode(path))
     obj = _load_container(p)
@@ -225,12 +226,12 @@ def read_depth(path, depth_scale: _Optional[float] = None) -> _np.ndarray:
 def _as_K(a: _Any, where: str) -> _np.ndarray:
     K = _np.asarray(a)
     if K.dtype.kind not in "fiu" or K.size != 9:
-        raise _IOError(f"{where}: expected a 3x3 camera matrix, got shape {K.shape} dtype {K.dtype}")
+        raise _FileFormatError(f"{where}: expected a 3x3 camera matrix, got shape {K.shape} dtype {K.dtype}")
     K = K.astype(_np.float64).reshape(3, 3)
     try:
         Intrinsics(K)  # the C++ check: finite, fx, fy > 0, last row (0, 0, 1)
     except ValueError as e:
-        raise _IOError(f"{where}: {e}") from None
+        raise _FileFormatError(f"{where}: {e}") from None
     return K
 
 
@@ -245,7 +246,7 @@ def read_camera_matrix(path) -> _np.ndarray:
         try:
             values = [float(v) for v in _file_bytes(p).decode("utf-8", "replace").replace(",", " ").split()]
         except ValueError as e:
-            raise _IOError(f"{p}: expected 9 numbers (K row-major): {e}") from None
+            raise _FileFormatError(f"{p}: expected 9 numbers (K row-major): {e}") from None
         return _as_K(_np.asarray(values), str(p))
     obj = _load_container(p)
     if isinstance(obj, dict):
@@ -260,19 +261,19 @@ def _as_rgb(a: _Any, where: str, shape: tuple) -> _np.ndarray:
     if img.ndim == 3 and img.shape[2] == 4:
         img = img[..., :3]
     if img.ndim != 3 or img.shape[2] != 3:
-        raise _IOError(f"{where}: expected a colour image (H, W, 3), got shape {img.shape}")
+        raise _FileFormatError(f"{where}: expected a colour image (H, W, 3), got shape {img.shape}")
     if img.dtype == _np.uint16:
         img = (img >> 8).astype(_np.uint8)
     elif img.dtype.kind == "f":
         if not _np.isfinite(img).all():
-            raise _IOError(f"{where}: colour image has non-finite values")
+            raise _FileFormatError(f"{where}: colour image has non-finite values")
         img = _np.clip(_np.round(img * (255.0 if img.max() <= 1.0 else 1.0)), 0, 255).astype(_np.uint8)
     elif img.dtype != _np.uint8:
         if img.dtype.kind not in "iu" or img.min() < 0 or img.max() > 255:
-            raise _IOError(f"{where}: expected 0..255 colour values, got dtype {img.dtype}")
+            raise _FileFormatError(f"{where}: expected 0..255 colour values, got dtype {img.dtype}")
         img = img.astype(_np.uint8)
     if img.shape[:2] != tuple(shape):
-        raise _IOError(f"{where}: colour image is {img.shape[1]} x {img.shape[0]}, the depth image "
+        raise _FileFormatError(f"{where}: colour image is {img.shape[1]} x {img.shape[0]}, the depth image "
                        f"{shape[1]} x {shape[0]}: they must be aligned (registered) pixel for pixel")
     return _np.ascontiguousarray(img)
 
@@ -292,7 +293,7 @@ def read_rgb(path, shape: _Optional[tuple] = None) -> _np.ndarray:
 
             obj = mpimg.imread(str(p))
         except Exception as e:  # noqa: BLE001
-            raise _IOError(f"{p}: cannot read the colour image ({type(e).__name__}: {str(e)[:200]})") from None
+            raise _FileFormatError(f"{p}: cannot read the colour image ({type(e).__name__}: {str(e)[:200]})") from None
     img = _np.asarray(obj)
     return _as_rgb(img, str(p), img.shape[:2] if shape is None else shape)
 
@@ -326,7 +327,7 @@ def read_depth_frame(depth, intrinsics: _Any = None, rgb: _Any = None,
     elif intrinsics is not None:
         try:
             K = _as_K(intrinsics, "intrinsics")
-        except _IOError as e:
+        except _FileFormatError as e:
             raise ValueError(str(e)) from None
     if isinstance(depth, (str, bytes, _os.PathLike)):
         p = _Path(_os.fsdecode(depth))
@@ -336,7 +337,7 @@ def read_depth_frame(depth, intrinsics: _Any = None, rgb: _Any = None,
             if K is None:
                 Kraw = _pick(obj, _K_KEYS, p, "camera matrix (give the intrinsics)", required=False)
                 if Kraw is None:
-                    raise _IOError(f"{p}: holds no camera matrix (K, intrinsics_matrix or camera_matrix): "
+                    raise _FileFormatError(f"{p}: holds no camera matrix (K, intrinsics_matrix or camera_matrix): "
                                    "give the intrinsics file")
                 K = _as_K(Kraw, f"{p}: camera matrix")
             if rgb is None:
@@ -358,7 +359,7 @@ def read_depth_frame(depth, intrinsics: _Any = None, rgb: _Any = None,
     elif rgb is not None:
         try:
             rgb_img = _as_rgb(rgb, "rgb", d.shape)
-        except _IOError as e:
+        except _FileFormatError as e:
             raise ValueError(str(e)) from None
     elif rgb_img is not None:
         rgb_img = _as_rgb(rgb_img, f"{source}: colour image", d.shape)
@@ -390,7 +391,7 @@ def write_depth_png(path, depth_m: _Any, depth_scale: float = 0.001) -> None:
         tmp.write_bytes(blob)
         _os.replace(tmp, p)
     except OSError as e:
-        raise _IOError(f"{p}: cannot write ({e.strerror or e})") from None
+        raise _FileFormatError(f"{p}: cannot write ({e.strerror or e})") from None
 
 
 # ----------------------------------------------------------------------------------------------

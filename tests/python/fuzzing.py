@@ -9,7 +9,7 @@ One module for the CI suite (tests/python/test_fuzz.py) and the long run (script
 - ``make_case(seed, i)`` picks a seed file and a chain of mutations, reproducibly from (seed, i).
 - ``run(cases, ...)`` runs the cases in child processes (``python fuzzing.py worker``), a batch
   per child, each case under a watchdog, and classifies every case: ``ok`` (accepted),
-  ``rejected`` (graspxfer.IOError / ConfigError, or ValueError / TypeError for arguments),
+  ``rejected`` (graspxfer.FileFormatError / ConfigError, or ValueError / TypeError for arguments),
   ``wrong-type`` (any other exception), ``crash`` (the child died), ``hang`` (watchdog),
   ``lost`` (a save removed a file the library did not write).
 
@@ -499,7 +499,7 @@ def run_one(case: Case, work: Path) -> str:
     """Runs one case in this process; returns 'ok', 'rejected' or 'wrong-type: ...', or raises LostFile."""
     import graspxfer
 
-    allowed = (graspxfer.IOError, graspxfer.ConfigError)
+    allowed = (graspxfer.FileFormatError, graspxfer.ConfigError)
     try:
         if case.kind == "api":
             try:

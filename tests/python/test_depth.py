@@ -117,11 +117,11 @@ def test_bad_png_files_raise_io_error(tmp_path):
     }
     for name, blob in cases.items():
         (tmp_path / name).write_bytes(blob)
-        with pytest.raises(graspxfer.IOError, match=name):
+        with pytest.raises(graspxfer.FileFormatError, match=name):
             io.read_depth(tmp_path / name)
-    with pytest.raises(graspxfer.IOError, match="missing"):
+    with pytest.raises(graspxfer.FileFormatError, match="missing"):
         io.read_depth(tmp_path / "missing.png")
-    with pytest.raises(graspxfer.IOError, match="extension"):
+    with pytest.raises(graspxfer.FileFormatError, match="extension"):
         io.read_depth(tmp_path / "d.tiff")
 
 
@@ -152,10 +152,10 @@ def test_intrinsics_files(tmp_path):
     c = io.read_intrinsics(tmp_path / "c.yml")
     assert (c.width, c.height) == (8, 6)
     (tmp_path / "bad.json").write_text(json.dumps({"fx": 0, "fy": 520, "cx": 3.5, "cy": 2.5}))
-    with pytest.raises(graspxfer.IOError, match="bad.json.*fx"):
+    with pytest.raises(graspxfer.FileFormatError, match="bad.json.*fx"):
         io.read_intrinsics(tmp_path / "bad.json")
     (tmp_path / "none.yaml").write_text("focal: 500\n")
-    with pytest.raises(graspxfer.IOError, match="no intrinsics"):
+    with pytest.raises(graspxfer.FileFormatError, match="no intrinsics"):
         io.read_intrinsics(tmp_path / "none.yaml")
 
 
@@ -168,7 +168,7 @@ def test_depth_cloud_from_files_uses_the_intrinsics_depth_scale(tmp_path):
     np.testing.assert_allclose(np.asarray(c.points)[:, 2], ramp().reshape(-1) / 1000.0, atol=1e-9)
     assert (np.asarray(c.colors) == 7).all()
     (tmp_path / "small.png").write_bytes(_png.encode_png(np.zeros((3, 3, 3), np.uint8)))
-    with pytest.raises(graspxfer.IOError, match="aligned"):
+    with pytest.raises(graspxfer.FileFormatError, match="aligned"):
         io.read_depth_cloud(tmp_path / "d.png", tmp_path / "k.json", rgb=tmp_path / "small.png")
 
 
@@ -184,10 +184,10 @@ def test_pickled_frames_are_read_without_running_code(tmp_path):
         def __reduce__(self):
             return (os.system, (f"touch {tmp_path / 'pwned'}",))
     np.save(tmp_path / "evil.npy", np.array({"depth": Exploit()}, dtype=object), allow_pickle=True)
-    with pytest.raises(graspxfer.IOError, match="refusing to load"):
+    with pytest.raises(graspxfer.FileFormatError, match="refusing to load"):
         io.read_depth_frame(tmp_path / "evil.npy", K)
     assert not (tmp_path / "pwned").exists()
-    with pytest.raises(graspxfer.IOError, match="camera matrix"):
+    with pytest.raises(graspxfer.FileFormatError, match="camera matrix"):
         np.save(tmp_path / "nok.npy", np.array({"depth": np.ones((2, 2))}, dtype=object), allow_pickle=True)
         io.read_depth_frame(tmp_path / "nok.npy")
 

@@ -1,7 +1,7 @@
 """The CI fuzz corpus: 6,000 deterministic mutations of the library's own files and bad API
 calls, each case in a child process (a crash or a hang fails the test instead of the runner).
 
-Every case must be accepted, or rejected with graspxfer.IOError / graspxfer.ConfigError (ValueError
+Every case must be accepted, or rejected with graspxfer.FileFormatError / graspxfer.ConfigError (ValueError
 / TypeError for arguments); no crash, no hang over 10 s, no other exception type, no file lost.
 scripts/fuzz.sh runs the same engine on any number of cases and any seed.
 """

@@ -173,21 +173,21 @@ def test_f5_ply_mixed_colour_types(tmp_path):
     p.write_text("ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
                  "property float red\nproperty float green\nproperty uchar blue\nend_header\n"
                  "0 0 0 0.5 0.5 7\n1 1 1 0.1 0.2 9\n")
-    expect_child_raises("", f"io.read_cloud_data({str(p)!r})", "graspxfer.IOError")
+    expect_child_raises("", f"io.read_cloud_data({str(p)!r})", "graspxfer.FileFormatError")
 
 
 def test_f6_ply_huge_element_without_properties(tmp_path):
     p = tmp_path / "c.ply"
     p.write_text(PLY_HEAD + "element face 9223372036854775807\nend_header\n0 0 0\n1 1 1\n")
-    expect_child_raises("", f"io.read_mesh({str(p)!r})", "graspxfer.IOError", timeout=10)
-    expect_child_raises("", f"io.read_cloud({str(p)!r})", "graspxfer.IOError", timeout=10)
+    expect_child_raises("", f"io.read_mesh({str(p)!r})", "graspxfer.FileFormatError", timeout=10)
+    expect_child_raises("", f"io.read_cloud({str(p)!r})", "graspxfer.FileFormatError", timeout=10)
 
 
 def test_f9_ply_obj_info_does_not_invent_points(tmp_path):
     p = tmp_path / "c.ply"
     p.write_text("ply\nformat ascii 1.0\nobj_info num_cols 60\nelement vertex 2\nproperty float x\n"
                  "property float y\nproperty float z\nend_header\n0 0 0\n1 1 1\n")
-    with pytest.raises(graspxfer.IOError, match="num_cols"):
+    with pytest.raises(graspxfer.FileFormatError, match="num_cols"):
         io.read_cloud(p)
 
 
@@ -201,11 +201,11 @@ def test_f9_organised_ply_written_by_pcl_reads_back(tmp_path):
 def test_f9_ply_data_after_last_element(tmp_path):
     p = tmp_path / "c.ply"
     p.write_text(PLY_HEAD + "end_header\n0 0 0\n1 1 1\n2 2 2\n")
-    with pytest.raises(graspxfer.IOError, match="after the last"):
+    with pytest.raises(graspxfer.FileFormatError, match="after the last"):
         io.read_cloud(p)
     io.write_cloud(tmp_path / "b.ply", box(5), binary=True)
     (tmp_path / "b.ply").write_bytes((tmp_path / "b.ply").read_bytes() + b"\x01\x02\x03\x04")
-    with pytest.raises(graspxfer.IOError, match="after the last"):
+    with pytest.raises(graspxfer.FileFormatError, match="after the last"):
         io.read_cloud(tmp_path / "b.ply")
 
 
@@ -213,7 +213,7 @@ def test_f9_ply_shrunk_property_type(tmp_path):
     io.write_cloud(tmp_path / "b.ply", box(5), binary=True)
     data = (tmp_path / "b.ply").read_bytes().replace(b"property float z", b"property uchar z", 1)
     (tmp_path / "b.ply").write_bytes(data)
-    with pytest.raises(graspxfer.IOError):
+    with pytest.raises(graspxfer.FileFormatError):
         io.read_cloud(tmp_path / "b.ply")
 
 
@@ -221,18 +221,18 @@ def test_f9_ply_ascii_relabelled_binary(tmp_path):
     io.write_cloud(tmp_path / "a.ply", box(5), binary=False)
     data = (tmp_path / "a.ply").read_bytes().replace(b"format ascii", b"format binary_little_endian", 1)
     (tmp_path / "a.ply").write_bytes(data)
-    with pytest.raises(graspxfer.IOError):
+    with pytest.raises(graspxfer.FileFormatError):
         io.read_cloud(tmp_path / "a.ply")
 
 
 # ---------------------------------------------------------------------------- 7: exception types
 
 
-def test_f7_non_utf8_in_message_is_ioerror(tmp_path):
+def test_f7_non_utf8_in_message_is_file_format_error(tmp_path):
     p = tmp_path / "c.pcd"
     p.write_bytes(b"VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\n"
                   b"POINTS 1\nDATA ascii\n1 2 \xde\n")
-    with pytest.raises(graspxfer.IOError, match=r"\\xde"):
+    with pytest.raises(graspxfer.FileFormatError, match=r"\\xde"):
         io.read_cloud(p)
 
 
@@ -252,9 +252,9 @@ def test_f7_config_rejections_are_config_errors(tmp_path, ext, text):
 def test_f7_non_utf8_file_name(tmp_path):
     name = os.fsdecode(bytes(tmp_path) + b"/\xde\xad.pcd")
     Path(name).write_bytes(b"junk")
-    with pytest.raises(graspxfer.IOError):
+    with pytest.raises(graspxfer.FileFormatError):
         io.read_cloud(name)
-    with pytest.raises(graspxfer.IOError):
+    with pytest.raises(graspxfer.FileFormatError):
         io.read_cloud(os.fsencode(name))
     cfg = os.fsdecode(bytes(tmp_path) + b"/\xde\xad.yaml")
     Path(cfg).write_bytes(b"num_threads: 2\n")
@@ -414,7 +414,7 @@ def test_f11_binary_pcd_size_lie(tmp_path):
     for old, new in ((b"SIZE 4 4 4", b"SIZE 4 4 2"), (b"COUNT 1 1 1", b"COUNT 1 1 2")):
         lie = data.replace(old, new, 1) + b"\x00" * 64
         (tmp_path / "l.pcd").write_bytes(lie)
-        with pytest.raises(graspxfer.IOError):
+        with pytest.raises(graspxfer.FileFormatError):
             io.read_cloud(tmp_path / "l.pcd")
 
 
@@ -422,7 +422,7 @@ def test_f11_compressed_relabelled_binary(tmp_path):
     io.write_cloud(tmp_path / "c.pcd", box(200), binary=True, compressed=True)
     data = (tmp_path / "c.pcd").read_bytes().replace(b"DATA binary_compressed", b"DATA binary", 1)
     (tmp_path / "c.pcd").write_bytes(data + b"\x00" * 4096)
-    with pytest.raises(graspxfer.IOError):
+    with pytest.raises(graspxfer.FileFormatError):
         io.read_cloud(tmp_path / "c.pcd")
 
 
@@ -484,7 +484,7 @@ def test_f15_manifest_cloud_symlink_out_of_folder(tmp_path):
 
 def test_f15_fifo_does_not_block(tmp_path):
     os.mkfifo(tmp_path / "x.pcd")
-    out = expect_child_raises("", f"io.read_cloud({str(tmp_path / 'x.pcd')!r})", "graspxfer.IOError", timeout=10)
+    out = expect_child_raises("", f"io.read_cloud({str(tmp_path / 'x.pcd')!r})", "graspxfer.FileFormatError", timeout=10)
     assert "regular file" in out
 
 
@@ -492,7 +492,7 @@ def test_f15_pcd_width_beyond_int(tmp_path):
     p = tmp_path / "w.pcd"
     p.write_text("VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2147483648\nHEIGHT 0\n"
                  "POINTS 0\nDATA ascii\n")
-    with pytest.raises(graspxfer.IOError, match="WIDTH"):
+    with pytest.raises(graspxfer.FileFormatError, match="WIDTH"):
         io.read_cloud_data(p)
 
 
@@ -510,7 +510,7 @@ def test_fuzz_finds_ply_indented_header_line_and_range_grid_overflow(tmp_path):
     io.write_cloud(tmp_path / "b.ply", box(5), binary=True)
     data = (tmp_path / "b.ply").read_bytes().replace(b"\nproperty float y", b"\n property float y", 1)
     (tmp_path / "i.ply").write_bytes(data)
-    expect_child_raises("", f"io.read_cloud({str(tmp_path / 'i.ply')!r})", "graspxfer.IOError")
+    expect_child_raises("", f"io.read_cloud({str(tmp_path / 'i.ply')!r})", "graspxfer.FileFormatError")
     pts = box(6)
     pts[2] = np.nan
     io.write_cloud_data(tmp_path / "g.ply", io.CloudData(pts, width=3, height=2), binary=False)
@@ -519,8 +519,8 @@ def test_fuzz_finds_ply_indented_header_line_and_range_grid_overflow(tmp_path):
     lines = body.split(b"\n")
     lines[5] = b"18446744073709551615 0"  # first range_grid cell
     (tmp_path / "g2.ply").write_bytes(head + b"end_header\n" + b"\n".join(lines))
-    expect_child_raises("", f"io.read_cloud_data({str(tmp_path / 'g2.ply')!r})", "graspxfer.IOError")
+    expect_child_raises("", f"io.read_cloud_data({str(tmp_path / 'g2.ply')!r})", "graspxfer.FileFormatError")
     lines[5] = b"1 4000"  # vertex index out of range
     (tmp_path / "g3.ply").write_bytes(head + b"end_header\n" + b"\n".join(lines))
-    expect_child_raises("", f"io.read_cloud_data({str(tmp_path / 'g3.ply')!r})", "graspxfer.IOError")
+    expect_child_raises("", f"io.read_cloud_data({str(tmp_path / 'g3.ply')!r})", "graspxfer.FileFormatError")
     assert io.read_cloud_data(tmp_path / "g.ply").points.shape == (5, 3)

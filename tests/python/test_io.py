@@ -59,54 +59,67 @@ def test_write_cloud_points_and_normals(tmp_path):
         io.write_cloud(tmp_path / "c.pcd", np.zeros((4, 2)))
     with pytest.raises(ValueError, match="normals"):
         io.write_cloud(tmp_path / "c.pcd", pts, normals=np.zeros((2, 3)))
-    with pytest.raises(graspxfer.IOError, match="unknown extension"):
+    with pytest.raises(graspxfer.FileFormatError, match="unknown extension"):
         io.write_cloud(tmp_path / "c.txt", pts)
 
 
-def _expect_ioerror(path: Path, what: str, mesh: bool = False):
-    with pytest.raises(graspxfer.IOError) as e:
+def test_file_errors_are_file_format_errors_and_oserrors_and_ioerror_is_a_deprecated_alias(tmp_path):
+    assert issubclass(graspxfer.FileFormatError, graspxfer.Error)
+    assert issubclass(graspxfer.FileFormatError, OSError)
+    with pytest.raises(OSError, match="unknown extension"):
+        io.write_cloud(tmp_path / "c.txt", np.zeros((4, 3)))
+    assert "IOError" not in graspxfer.__all__ and "FileFormatError" in graspxfer.__all__
+    names: dict = {}
+    exec("from graspxfer import *", names)
+    assert "IOError" not in names  # the builtin IOError is no longer shadowed
+    with pytest.warns(DeprecationWarning, match="FileFormatError"):
+        assert graspxfer.IOError is graspxfer.FileFormatError
+
+
+def _expect_file_format_error(path: Path, what: str, mesh: bool = False):
+    with pytest.raises(graspxfer.FileFormatError) as e:
         io.read_mesh(path) if mesh else io.read_cloud(path)
     assert str(path) in str(e.value)
     assert what in str(e.value)
 
 
-def test_malformed_files_raise_ioerror(tmp_path):
+def test_malformed_files_raise_file_format_error(tmp_path):
     rng = np.random.default_rng(7)
     noise = rng.integers(0, 256, 4096, dtype=np.uint8).tobytes()
     for ext in ("pcd", "ply"):
         (tmp_path / f"r.{ext}").write_bytes(noise)
-        _expect_ioerror(tmp_path / f"r.{ext}", "not a P")
+        _expect_file_format_error(tmp_path / f"r.{ext}", "not a P")
     (tmp_path / "r.obj").write_bytes(noise)
-    _expect_ioerror(tmp_path / "r.obj", "not a text OBJ", mesh=True)
+    _expect_file_format_error(tmp_path / "r.obj", "not a text OBJ", mesh=True)
     (tmp_path / "e.pcd").write_bytes(b"")
-    _expect_ioerror(tmp_path / "e.pcd", "empty file")
-    _expect_ioerror(tmp_path / "missing.ply", "no such file")
+    _expect_file_format_error(tmp_path / "e.pcd", "empty file")
+    _expect_file_format_error(tmp_path / "missing.ply", "no such file")
     (tmp_path / "c.xyz").write_text("1 2 3\n")
-    _expect_ioerror(tmp_path / "c.xyz", "unknown extension")
+    _expect_file_format_error(tmp_path / "c.xyz", "unknown extension")
 
     head = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
     (tmp_path / "lie.pcd").write_text(head + "WIDTH 4\nHEIGHT 1\nPOINTS 4\nDATA ascii\n1 2 3\n")
-    _expect_ioerror(tmp_path / "lie.pcd", "truncated ascii body")
+    _expect_file_format_error(tmp_path / "lie.pcd", "truncated ascii body")
 
     io.write_cloud(tmp_path / "good.pcd", rng.normal(size=(50, 3)), binary=True)
     raw = (tmp_path / "good.pcd").read_bytes()
     body = raw.index(b"DATA binary\n") + 12
     (tmp_path / "cut.pcd").write_bytes(raw[: body + 100])
-    _expect_ioerror(tmp_path / "cut.pcd", "truncated binary body")
+    _expect_file_format_error(tmp_path / "cut.pcd", "truncated binary body")
     lie = raw.replace(b"WIDTH 50", b"WIDTH 70").replace(b"POINTS 50", b"POINTS 70")
     (tmp_path / "lie2.pcd").write_bytes(lie[: body + 600])  # PCL pads files to a page: cut the padding
-    _expect_ioerror(tmp_path / "lie2.pcd", "header promises 70 points")
+    _expect_file_format_error(tmp_path / "lie2.pcd", "header promises 70 points")
 
     io.write_cloud(tmp_path / "good_c.pcd", rng.normal(size=(50, 3)), compressed=True)
     raw = (tmp_path / "good_c.pcd").read_bytes()
     body = raw.index(b"DATA binary_compressed\n") + 23
     (tmp_path / "cut_c.pcd").write_bytes(raw[: body + 30])
-    _expect_ioerror(tmp_path / "cut_c.pcd", "truncated binary_compressed body")
+    _expect_file_format_error(tmp_path / "cut_c.pcd", "truncated binary_compressed body")
 
     io.write_cloud(tmp_path / "good.ply", rng.normal(size=(50, 3)))
     raw = (tmp_path / "good.ply").read_bytes()
     (tmp_path / "cut.ply").write_bytes(raw[:-30])
-    _expect_ioerror(tmp_path / "cut.ply", "truncated binary body")
+    _expect_file_format_error(tmp_path / "cut.ply", "truncated binary body")
 
 
 def test_meshes_and_sampling(tmp_path):
@@ -129,7 +142,7 @@ def test_meshes_and_sampling(tmp_path):
     with pytest.raises(ValueError, match="triangle"):
         io.sample_surface(io.Mesh(v, [[0, 1, 9]]), 10)
     (tmp_path / "bad.obj").write_text("v 0 0 0\nv 1 0 0\nf 1 2 3\n")
-    _expect_ioerror(tmp_path / "bad.obj", "refers to vertex 3 of 2", mesh=True)
+    _expect_file_format_error(tmp_path / "bad.obj", "refers to vertex 3 of 2", mesh=True)
 
 
 @needs_real

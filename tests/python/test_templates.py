@@ -77,7 +77,7 @@ def test_hand_edited_manifest_errors_name_the_field(tmp_path: Path):
     m = json.loads(text)
     m["templates"][2]["cloud"] = "gone.pcd"
     (d / "templates.json").write_text(json.dumps(m))
-    with pytest.raises(graspxfer.IOError, match="gone.pcd"):
+    with pytest.raises(graspxfer.FileFormatError, match="gone.pcd"):
         graspxfer.TemplateDatabase.load(str(d))
     with pytest.raises(graspxfer.Error):
         graspxfer.TemplateDatabase.load(str(tmp_path / "nothing"))
