@@ -142,7 +142,7 @@ def ray_throughput(n_per_category: int) -> None:
     print(f"   serial {t_serial:6.1f} s   ray {t_ray:6.1f} s   throughput x {t_serial / t_ray:.2f} (target >= 1.7)   "
           f"identical results: {'yes' if same else 'NO'}   accuracy {100 * ray.accuracy:.1f}%   "
           f"(both include making the demo objects, on the workers for Ray; all of them in one process: "
-          f"{'%.1f' % demo_gen_seconds(n_per_category)} s; bench_demo_executors.py breaks the time down)")
+          f"{demo_gen_seconds(n_per_category):.1f} s; bench_demo_executors.py breaks the time down)")
 
 
 def demo_gen_seconds(n_per_category: int) -> float:
@@ -173,10 +173,10 @@ def main() -> int:
         print(f"\n1. time per object ({6 * args.curve_per_category} demo objects, seed 0, full view), "
               f"{args.threads} threads")
         rows = timing_curve(cat, args.threads, args.curve_per_category)
-        e6, s6 = rows[6][0], rows[6][1]
+        e6 = rows[6][0]
         print(f"\n   {'templates':>9s} {'exhaustive s':>12s} {'x 6-tmpl':>8s} {'shortlist s':>11s} {'x 6-tmpl':>8s} "
               f"{'aligned':>7s} {'speed-up':>8s}")
-        for n, (te, ts, agree, total, al) in rows.items():
+        for n, (te, ts, _agree, _total, al) in rows.items():
             print(f"   {n:9d} {te:12.2f} {te / e6:8.2f} {ts:11.2f} {ts / e6:8.2f} {al:7.1f} {te / ts:8.2f}")
         print(f"   target: shortlist at 100 templates <= 2 x the 6-template time: x {rows[100][1] / e6:.2f}")
     if not args.skip_classification:

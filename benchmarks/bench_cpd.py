@@ -43,7 +43,7 @@ except ImportError:  # running from a source checkout without PYTHONPATH=python
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
     import graspxfer  # noqa: E402
 
-from cpd_case import BETA, LAMBDA, W, Case, gt_error_mm, make_case, normalisation  # noqa: E402
+from cpd_case import BETA, LAMBDA, Case, W, gt_error_mm, make_case, normalisation  # noqa: E402
 
 
 # ---------------------------------------------------------------------------------------------

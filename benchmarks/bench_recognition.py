@@ -21,9 +21,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import synthetic as S  # noqa: E402
-
 import graspxfer  # noqa: E402
+import synthetic as S  # noqa: E402
 
 
 def main() -> int:

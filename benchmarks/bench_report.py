@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from graspxfer import sim
 from graspxfer import report as rp
+from graspxfer import sim
 
 
 def timed(fn, repeat: int) -> tuple[float, object]:

@@ -20,7 +20,6 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 from graspxfer import io, perception  # noqa: E402
-
 from graspxfer.sim import tabletop
 
 REAL = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "real"

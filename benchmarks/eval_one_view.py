@@ -30,7 +30,7 @@ import argparse
 import sys
 import time
 from pathlib import Path
-from typing import Dict, List, Optional, Tuple
+from typing import Optional
 
 import numpy as np
 
@@ -40,7 +40,6 @@ from graspxfer.demo import demo_config
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from eval_real_objects import REAL, human_grasp  # noqa: E402  (the real objects; GRASP_WRT_MESH)
-
 
 #: category -> the template mesh (the issue's template objects).
 TEMPLATES = {
@@ -105,7 +104,7 @@ def camera(elevation_deg: float, azimuth: float, target: np.ndarray, distance: f
 
 
 def auto_grasps(mesh: sim.Mesh, rng: np.random.Generator, count: int = 6,
-                max_width: float = 0.085) -> List[np.ndarray]:
+                max_width: float = 0.085) -> list[np.ndarray]:
     """Antipodal top-down grasps across the part (mesh resting frame: z up), spread over it."""
     tri = mesh.vertices[mesh.faces]
     area = mesh.face_areas
@@ -136,7 +135,7 @@ def auto_grasps(mesh: sim.Mesh, rng: np.random.Generator, count: int = 6,
         if chk.ok:
             cands.append((T, width, float(np.max(chk.normal_angles))))
     cands.sort(key=lambda c: c[2])
-    chosen: List[Tuple[np.ndarray, float]] = []
+    chosen: list[tuple[np.ndarray, float]] = []
     for T, width, _ in cands:  # best antipodal first, at least 1.5 cm apart
         if all(np.linalg.norm(T[:3, 3] - c[0][:3, 3]) > 0.015 for c in chosen):
             chosen.append((T, width))
@@ -145,7 +144,7 @@ def auto_grasps(mesh: sim.Mesh, rng: np.random.Generator, count: int = 6,
     return chosen
 
 
-def build_database(rng: np.random.Generator) -> Tuple[gx.TemplateDatabase, Dict[str, sim.Mesh]]:
+def build_database(rng: np.random.Generator) -> tuple[gx.TemplateDatabase, dict[str, sim.Mesh]]:
     db = gx.TemplateDatabase()
     meshes = {}
     for cat, rel in TEMPLATES.items():
@@ -180,7 +179,7 @@ NAMES = ("before", "completion", "refinement", "no_table_rules", "after")
 PHYSICS = ("no_table_rules", "after")
 
 
-def configs(T_camera_table: np.ndarray) -> Dict[str, gx.PlannerConfig]:
+def configs(T_camera_table: np.ndarray) -> dict[str, gx.PlannerConfig]:
     out = {}
     for name in NAMES:
         c = demo_config(T_camera_table)
@@ -200,7 +199,7 @@ def configs(T_camera_table: np.ndarray) -> Dict[str, gx.PlannerConfig]:
     return out
 
 
-def main(argv: Optional[List[str]] = None) -> int:
+def main(argv: Optional[list[str]] = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--poses", type=int, default=4, help="poses per object (alternating above / 45 degrees)")
     ap.add_argument("--seed", type=int, default=0)

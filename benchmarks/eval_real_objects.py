@@ -18,7 +18,7 @@ import re
 import sys
 import time
 from pathlib import Path
-from typing import Dict, List, Optional, Tuple
+from typing import Optional
 
 import numpy as np
 
@@ -38,11 +38,11 @@ TEMPLATES = {
 
 # ------------------------------------------------------------------ meshes
 
-def read_mesh(path: Path) -> "graspxfer.io.Mesh":
+def read_mesh(path: Path) -> graspxfer.io.Mesh:
     return graspxfer.io.read_mesh(str(path), scale=1e-3 if path.name.endswith("_mm.ply") else 1.0)
 
 
-def sample_surface(mesh: "graspxfer.io.Mesh", n: int, rng: np.random.Generator) -> np.ndarray:
+def sample_surface(mesh: graspxfer.io.Mesh, n: int, rng: np.random.Generator) -> np.ndarray:
     return graspxfer.io.sample_surface(mesh, n, seed=int(rng.integers(1 << 31)))
 
 
@@ -69,7 +69,7 @@ FLIP = np.diag([1.0, -1.0, -1.0])  # half turn about x: upside down
 
 # ------------------------------------------------------------------ evaluation
 
-def main(argv: Optional[List[str]] = None) -> int:
+def main(argv: Optional[list[str]] = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--yaws", type=int, default=10, help="random poses per test object (every other one flipped)")
     ap.add_argument("--points", type=int, default=1000, help="points sampled per template and per object")
@@ -86,7 +86,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     rng = np.random.default_rng(args.seed)
 
     db = graspxfer.TemplateDatabase()
-    taught: Dict[str, np.ndarray] = {}
+    taught: dict[str, np.ndarray] = {}
     for cat, rel in TEMPLATES.items():
         path = REAL / rel
         X = sample_surface(read_mesh(path), args.points, rng)
@@ -107,9 +107,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     labels = cats + ["unknown"]
     conf = np.zeros((len(cats), len(labels)), int)
     conf_nonrigid = np.zeros((len(cats), len(cats)), int)  # argmin of the composed-warp D instead
-    best_scores: List[float] = []
-    times: List[float] = []
-    transfer_lines: List[str] = []
+    best_scores: list[float] = []
+    times: list[float] = []
+    transfer_lines: list[str] = []
     options = graspxfer.RecognitionOptions(num_threads=args.threads)
     if args.shape_weight is not None:
         options.shape_weight = args.shape_weight
@@ -142,7 +142,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         print(f"{path.relative_to(REAL)!s:50s} -> {' '.join(r[:5] for r in row)}")
 
     print("\nconfusion matrix (rows: true category, columns: predicted)")
-    print(" " * 10 + "".join(f"{l:>9s}" for l in labels))
+    print(" " * 10 + "".join(f"{lab:>9s}" for lab in labels))
     for i, c in enumerate(cats):
         if conf[i].sum():
             print(f"{c:10s}" + "".join(f"{x:9d}" for x in conf[i]))

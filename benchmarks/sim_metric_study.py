@@ -35,10 +35,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from eval_acronym_quality import DATA, PANDA_OPENING, T_ACRONYM_OURS, load_obj, roc_auc, sample_surface  # noqa: E402
-
 import graspxfer  # noqa: E402
-from graspxfer import Planner, Robot, demo, sim, quality             # noqa: E402
+from eval_acronym_quality import DATA, PANDA_OPENING, T_ACRONYM_OURS, load_obj, roc_auc, sample_surface  # noqa: E402
+from graspxfer import Planner, Robot, demo, quality, sim  # noqa: E402
 from graspxfer.sim import plans  # noqa: E402
 
 

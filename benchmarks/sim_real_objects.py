@@ -76,7 +76,7 @@ def main() -> int:
         simulator = sim.Simulator(mesh, config.gripper, sim.SimOptions())
         build = time.perf_counter() - t0
         cats, outcomes = Counter(), Counter()
-        for k in range(args.yaws):
+        for _ in range(args.yaws):
             T_tm = rest_pose(v, flat, rng.uniform(0, 2 * np.pi), rng.uniform(-0.05, 0.05, 2))
             cloud, normals = sim.sense_mesh(mesh, T_tm, view=args.view, seed=int(rng.integers(1 << 31)),
                                             T_camera_table=T_ct)

@@ -6,11 +6,11 @@ have no rotational symmetry (their pose is unique); `bottle`, `box` and `bowl` d
 """
 from __future__ import annotations
 
-from typing import Callable, Dict, List, Tuple
+from typing import Callable
 
 import numpy as np
 
-Patch = Tuple[float, Callable[[np.random.Generator, int], np.ndarray]]
+Patch = tuple[float, Callable[[np.random.Generator, int], np.ndarray]]
 
 
 def _cylinder(r: float, z0: float, z1: float, centre=(0.0, 0.0)) -> Patch:
@@ -28,9 +28,9 @@ def _disc(r: float, z: float, r0: float = 0.0) -> Patch:
     return np.pi * (r**2 - r0**2), f
 
 
-def _box(lo, hi) -> List[Patch]:
+def _box(lo, hi) -> list[Patch]:
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    out: List[Patch] = []
+    out: list[Patch] = []
     for axis in range(3):
         u, v = [a for a in range(3) if a != axis]
         area = (hi[u] - lo[u]) * (hi[v] - lo[v])
@@ -54,7 +54,7 @@ def _torus_arc(R: float, r: float, b0: float, b1: float, offset) -> Patch:
     return (b1 - b0) * R * 2 * np.pi * r, f
 
 
-def _sample(patches: List[Patch], n: int, seed: int) -> np.ndarray:
+def _sample(patches: list[Patch], n: int, seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
     areas = np.array([a for a, _ in patches])
     counts = rng.multinomial(n, areas / areas.sum())
@@ -100,7 +100,7 @@ def bowl(n: int = 1000, seed: int = 0) -> np.ndarray:
     return _sample([(2 * np.pi * 0.05**2, cap), _disc(0.02, 0.0)], n, seed)
 
 
-SHAPES: Dict[str, Callable[..., np.ndarray]] = {
+SHAPES: dict[str, Callable[..., np.ndarray]] = {
     "mug": mug, "bottle": bottle, "box": box, "bracket": bracket, "hammer": hammer, "bowl": bowl,
 }
 ASYMMETRIC = ("mug", "bracket", "hammer")
@@ -123,7 +123,7 @@ def pose(R: np.ndarray, t) -> np.ndarray:
     return T
 
 
-def surface_grasps(cloud: np.ndarray, k: int = 3, seed: int = 0) -> List[np.ndarray]:
+def surface_grasps(cloud: np.ndarray, k: int = 3, seed: int = 0) -> list[np.ndarray]:
     """k poses centred on the cloud's points, closing axis towards the centroid."""
     rng = np.random.default_rng(seed)
     c = cloud.mean(axis=0)

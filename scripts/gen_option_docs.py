@@ -32,7 +32,6 @@ def parse(text: str) -> dict[str, dict[str, str]]:
     pending: list[str] = []
     group = ""
     for raw in text.splitlines():
-        line = raw.split("//")[0] if "///" not in raw else raw
         m = _STRUCT.match(raw)
         stripped = raw.strip()
         if m:

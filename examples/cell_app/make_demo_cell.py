@@ -2,7 +2,7 @@
 import sys
 from pathlib import Path
 
-from graspxfer import demo, sim, io
+from graspxfer import demo, io, sim
 from graspxfer.planner import config_yaml
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "build/demo_cell")

@@ -8,7 +8,21 @@ data sets, and grasp execution in physics, the optional [sim] extra; imported on
 """
 from __future__ import annotations
 
-from . import _core
+from . import (
+    _core,
+    collision,
+    completion,
+    cpd,
+    io,
+    kinematics,
+    perception,
+    planner,
+    quality,
+    recognition,
+    refinement,
+    templates,
+    transfer,
+)
 from ._core import (
     AffineWarp,
     ComposedWarp,
@@ -23,8 +37,6 @@ from ._core import (
     compose,
 )
 from ._deps import MissingDependencyError
-from . import collision, completion, cpd, io, kinematics, perception, planner, quality, recognition, refinement
-from . import templates, transfer
 from .collision import CollisionScene, CollisionSceneOptions, GripperModel, GripperPart, Obstacle
 from .completion import (
     CompletedObject,

@@ -7,8 +7,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import Optional
 
 import numpy as np
 
@@ -651,7 +652,7 @@ def _eval_trial(state: _EvalState, task) -> dict:
     """run_task of eval's batch: one object at one yaw, planned (and its grasp executed in physics
     with a simulator). {"trial": the trial's record, "picture": PNG bytes or None}, or {"error": why
     the file cannot be read}."""
-    from . import sim, io, report
+    from . import io, report, sim
 
     _, path, truth, trial, a, seed, picture = task
     obj = state.object(path)

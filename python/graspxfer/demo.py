@@ -183,7 +183,7 @@ class PlanSummary:
         return self.status == "ok"
 
     @staticmethod
-    def of(plan) -> "PlanSummary":
+    def of(plan) -> PlanSummary:
         def grasp(g):
             return SimpleNamespace(name=g.name, pose=np.array(g.pose), width=float(g.width))
 

@@ -64,7 +64,8 @@ import os as _os
 import pickle as _pickle
 from dataclasses import dataclass as _dataclass
 from pathlib import Path as _Path
-from typing import Any as _Any, Optional as _Optional
+from typing import Any as _Any
+from typing import Optional as _Optional
 
 import numpy as _np
 

@@ -38,7 +38,7 @@ def field_doc(struct: str, key: str) -> str:
     return ""
 
 
-def config_yaml(config: "PlannerConfig | None" = None, header: str = "") -> str:
+def config_yaml(config: PlannerConfig | None = None, header: str = "") -> str:
     """Every field of a config as YAML, each with its documentation (the C++ header comment) as
     a comment above it; PlannerConfig.load reads it back unchanged. examples/cell.yaml is one."""
     import textwrap

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from graspxfer import cli, demo, sim, io
+from graspxfer import cli, demo, io, sim
 
 
 @pytest.fixture(scope="module")
@@ -126,7 +126,7 @@ def test_on_result_sees_every_result_once_as_it_arrives():
     for executor in ("serial", "process"):
         seen, ticks = [], []
         out = batch.run_batch(dict, (state,), operator.getitem, tasks, executor=executor, workers=2,
-                              on_result=lambda k, r: seen.append((k, r)), progress=lambda d, n: ticks.append(d))
+                              on_result=lambda k, r: seen.append((k, r)), progress=lambda d, n: ticks.append(d))  # noqa: B023
         assert sorted(seen) == sorted(enumerate(out)) and out == [state[t] for t in tasks]
         assert ticks == list(range(1, len(tasks) + 1))
 

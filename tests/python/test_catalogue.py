@@ -2,14 +2,11 @@
 shortlist before full alignment, and batch evaluation on processes and Ray (the serial results)."""
 from __future__ import annotations
 
-import json
-
 import numpy as np
 import pytest
 
 import graspxfer
 from graspxfer import batch, demo, sim
-from graspxfer.cli import main as cli_main
 
 
 def same(a: graspxfer.RecognitionResult, b: graspxfer.RecognitionResult) -> None:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import graspxfer
-from graspxfer import cli, demo, sim, io, report
+from graspxfer import cli, demo, io, report, sim
 
 T_CT = sim.default_T_camera_table()
 T_BC = demo.T_BASE_TABLE @ np.linalg.inv(T_CT)

@@ -9,9 +9,8 @@ import numpy as np
 import pytest
 
 from graspxfer import io, perception
-
-from graspxfer.sim import tabletop
 from graspxfer.perception import SegmentationConfig, SegmentationStatus
+from graspxfer.sim import tabletop
 
 REAL = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "real"
 needs_real = pytest.mark.skipif(not REAL.is_dir(), reason=f"shared data not found at {REAL}")

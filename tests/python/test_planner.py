@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import graspxfer
-from graspxfer import Planner, PlannerConfig, Robot, demo, sim, io
+from graspxfer import Planner, PlannerConfig, Robot, demo, io, sim
 from graspxfer.cli import main as cli_main
 
 

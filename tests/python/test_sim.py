@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 import graspxfer
-from graspxfer import sim
 
 sim = pytest.importorskip("graspxfer.sim", reason="graspxfer.sim (the [sim] extra) could not be imported")
 pytest.importorskip("mujoco", reason="graspxfer.sim needs mujoco: pip install 'graspxfer[sim]'")
@@ -30,7 +29,7 @@ CYLINDER = sim.meshes._cylinder(0.03, 0.0, 0.12, np.eye(4), k=32)           # 6 
 
 
 @pytest.fixture()
-def options(tmp_path) -> "sim.SimOptions":
+def options(tmp_path) -> sim.SimOptions:
     return sim.SimOptions(cache_dir=str(tmp_path / "cache"))
 
 

@@ -8,8 +8,9 @@ from __future__ import annotations
 import math
 import numbers
 import os
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Optional, Sequence, Union
+from typing import TYPE_CHECKING, Any, Optional, Union
 
 import numpy as np
 
@@ -117,14 +118,14 @@ def _matplotlib():
     return Figure, FigureCanvasAgg
 
 
-def _figure(figsize: tuple[float, float], dpi: float) -> "Figure":
+def _figure(figsize: tuple[float, float], dpi: float) -> Figure:
     Figure, FigureCanvasAgg = _matplotlib()
     fig = Figure(figsize=figsize, dpi=dpi, layout="constrained", facecolor="white")
     FigureCanvasAgg(fig)
     return fig
 
 
-def _save(fig: "Figure", path: Path) -> Path:
+def _save(fig: Figure, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     try:
         # A fixed canvas (no bbox_inches="tight") so the file has exactly figsize * dpi pixels.

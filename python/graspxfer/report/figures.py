@@ -6,9 +6,10 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Optional, Sequence
+from typing import TYPE_CHECKING, Any, Optional
 
 import numpy as np
 
@@ -138,14 +139,14 @@ def _style_2d(ax: Any, view: str, centre: np.ndarray, half: np.ndarray) -> None:
         s.set_color("0.7")
 
 
-def _add_views(fig: "Figure", views: Sequence[str]) -> list[Any]:
+def _add_views(fig: Figure, views: Sequence[str]) -> list[Any]:
     if "iso" in views and len(views) > 1:
         # Constrained layout does not see a 3-D axes' tick labels, so leave room for them.
         fig.get_layout_engine().set(wspace=0.08)
     return [_add_view(fig, len(views), k, v) for k, v in enumerate(views)]
 
 
-def _add_view(fig: "Figure", n: int, k: int, view: str) -> Any:
+def _add_view(fig: Figure, n: int, k: int, view: str) -> Any:
     if view == "iso":
         ax = fig.add_subplot(1, n, k + 1, projection="3d")
         ax.view_init(elev=28, azim=-58)
@@ -187,8 +188,8 @@ def _draw_points(ax: Any, view: str, p: np.ndarray, colours: Any, size: float,
 
 def _draw_segments(ax: Any, view: str, segments: list[np.ndarray], colour: Any, width: float,
                    outline: bool, zorder: float) -> None:
-    from mpl_toolkits.mplot3d.art3d import Line3DCollection
     from matplotlib.collections import LineCollection
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
     segs = np.asarray(segments)
     layers = [("black", width + 2.2, zorder)] if outline else []
@@ -204,7 +205,7 @@ def _draw_segments(ax: Any, view: str, segments: list[np.ndarray], colour: Any, 
                                              capstyle="round", zorder=z + 2))
 
 
-def _declutter(fig: "Figure", placements: list[tuple[Any, list[Any]]]) -> None:
+def _declutter(fig: Figure, placements: list[tuple[Any, list[Any]]]) -> None:
     """Moves 2-D labels up or down, in steps of their height, until no two overlap.
 
     placements: (axes, its texts in priority order). Layout runs first so the shifts are in

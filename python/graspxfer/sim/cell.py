@@ -111,7 +111,7 @@ class CellModel:
     n_parts: int
 
 
-def build_cell(parts: list[np.ndarray], volume: float, gripper, options: "SimOptions") -> CellModel:
+def build_cell(parts: list[np.ndarray], volume: float, gripper, options: SimOptions) -> CellModel:
     """Compiles the cell for an object made of convex `parts` (object frame) and a GripperModel."""
     import mujoco
 
@@ -152,7 +152,7 @@ def build_cell(parts: list[np.ndarray], volume: float, gripper, options: "SimOpt
     if o.table:
         table = (f'    <geom name="table" type="box" size="1 1 0.025" pos="0 0 -0.025" contype="{_TABLE_BITS[0]}" '
                  f'conaffinity="{_TABLE_BITS[1]}" condim="4" friction="{fr}" rgba="0.6 0.6 0.55 1"/>')
-    I = inertia
+    I = inertia  # noqa: E741 (the inertia tensor's usual name)
     xml = f"""<mujoco model="graspxfer_cell">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{o.timestep!r}" cone="elliptic" impratio="10" integrator="implicitfast" gravity="0 0 {-o.gravity!r}"/>

@@ -387,8 +387,9 @@ def decompose(vertices: np.ndarray, faces: np.ndarray, options: Optional[Decompo
     settings["version"] = _CACHE_VERSION
     if opts.method == "coacd":
         try:
-            import coacd  # noqa: F401
             from importlib.metadata import version
+
+            import coacd  # noqa: F401
 
             settings["coacd"] = version("coacd")
         except Exception:

@@ -5,8 +5,9 @@ a stack of closed rings with a fan cap at each end, so it is watertight with con
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Optional, Sequence, Union
+from typing import Optional, Union
 
 import numpy as np
 
@@ -22,7 +23,7 @@ class Mesh:
     vertices: np.ndarray  # (V, 3) float64, metres
     faces: np.ndarray  # (F, 3) int64 indices into vertices
 
-    def transformed(self, T: np.ndarray) -> "Mesh":
+    def transformed(self, T: np.ndarray) -> Mesh:
         """The mesh with every vertex mapped by the 4x4 pose T."""
         T = np.asarray(T, dtype=float)
         return Mesh(self.vertices @ T[:3, :3].T + T[:3, 3], self.faces)

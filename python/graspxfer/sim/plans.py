@@ -11,7 +11,8 @@ and a candidate's transferred pose ``candidate.grasp.pose`` is also T_camera_gra
 """
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from collections.abc import Sequence
+from typing import Optional
 
 import numpy as np
 
