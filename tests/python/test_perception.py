@@ -241,9 +241,9 @@ def test_a_container_joins_only_what_encloses_it_across_the_view():
     # Demo scenes of a toy manipulator, a toy humanoid and a cup, one 5 mm cell apart. The container
     # test scores the whole cup (0.14) and the manipulator's links (0.18) as seen from inside; before
     # the across-the-view test each joined its neighbour 18-19 mm away (seeds 3 and 4).
-    from graspxfer import demo_data
+    from graspxfer import sim
     for seed in (3, 4):
-        sc = demo_data.scene_cloud(["toy_manipulator", "toy_humanoid", "cup"], seed=seed)
+        sc = sim.scene_cloud(["toy_manipulator", "toy_humanoid", "cup"], seed=seed)
         labels = np.asarray(sc.labels)
         result = perception.segment(sc.cloud, LCCP, sc.background)
         found = _objects_found(result, labels, [0, 1, 2])
