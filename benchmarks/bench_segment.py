@@ -1,7 +1,7 @@
 """Times graspxfer.perception.segment on 640x480 organised scenes, pinned to one core.
 
-Scenes: a rendered tabletop (synthetic_scenes.tabletop: 307200 valid points, four objects) and,
-when ../shared is present, the PCL stereo table scene with a mug (307200 pixels, 209280 valid).
+Scenes: a rendered tabletop (tabletop.tabletop: 307200 valid points, four objects) and,
+when ../shared is present, the PCL stereo table scene with a mug (307200 pixels, 209280 valid)
 and a few mOSD scenes (with colours). Times our chain with LCCP (the default) and with DBSCAN, and
 the same chain written with Open3D (voxel grid, statistical outliers, RANSAC planes, DBSCAN) when
 open3d is installed, interleaved run by run in one process; prints the medians, each step's median,
@@ -22,7 +22,8 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from graspxfer import io, perception, synthetic_scenes  # noqa: E402
+from graspxfer import io, perception  # noqa: E402
+from graspxfer.sim import tabletop  # noqa: E402
 
 REAL = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "real"
 
@@ -95,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
         o3d = None
         print("peer: open3d is not installed (pip install open3d); ours only")
     print("settings:", perception.SegmentationConfig())
-    scene = synthetic_scenes.tabletop()
+    scene = tabletop.tabletop()
     bench("synthetic tabletop 640x480", scene.points, None, args.repeats, o3d)
     stereo = REAL / "scenes" / "pcl_table_scene_mug_stereo_textured.pcd"
     if stereo.exists():

@@ -2,27 +2,41 @@
 
 The pipeline lives in the C++ core (graspxfer._core); this package is a thin, typed front end.
 Submodules: cpd, completion, io, perception, templates, recognition, transfer, quality, collision,
-refinement, kinematics, planner, demo_data, demo, report, cli; sim (grasp execution in physics, the
-optional [sim] extra, imported on its own: ``from graspxfer import sim``).
+refinement, kinematics, planner, demo, report, cli; sim (the demo's synthetic objects, sensor and
+data sets, and grasp execution in physics, the optional [sim] extra; imported on its own:
+``from graspxfer import sim``).
 """
 from __future__ import annotations
 
-from . import _core
+from . import (
+    _core,
+    collision,
+    completion,
+    cpd,
+    io,
+    kinematics,
+    perception,
+    planner,
+    quality,
+    recognition,
+    refinement,
+    templates,
+    transfer,
+)
 from ._core import (
     AffineWarp,
     ComposedWarp,
     ConfigError,
     Error,
+    FileFormatError,
     Grasp,
-    IOError,
     NonrigidWarp,
     RigidWarp,
     Robot,
     Warp,
     compose,
 )
-from . import collision, completion, cpd, demo_data, io, kinematics, perception, planner, quality, recognition, refinement
-from . import templates, transfer
+from ._deps import MissingDependencyError
 from .collision import CollisionScene, CollisionSceneOptions, GripperModel, GripperPart, Obstacle
 from .completion import (
     CompletedObject,
@@ -92,16 +106,28 @@ def _document_fields() -> None:
 
 _document_fields()
 
+
+def __getattr__(name: str):
+    # graspxfer.IOError: the old name of FileFormatError, kept as a deprecated alias outside __all__
+    # (it shadowed the builtin IOError on ``from graspxfer import *``).
+    if name == "IOError":
+        import warnings
+
+        warnings.warn("graspxfer.IOError is deprecated: use graspxfer.FileFormatError (an OSError)",
+                      DeprecationWarning, stacklevel=2)
+        return FileFormatError
+    raise AttributeError(f"module 'graspxfer' has no attribute {name!r}")
+
 __all__ = [
     "AffineWarp", "AlignOptions", "AlignResult", "CandidateGrasp", "CollisionScene", "CollisionSceneOptions",
     "CompletedObject", "CompletionOptions", "PoseRefinement", "PoseRefinementOptions", "VisibilityOptions",
     "cloud_diameter", "complete_object", "completion", "is_single_view", "refine_grasp_pose", "visible_points",
     "ComposedWarp", "ConfigError", "Criterion", "Error", "Grasp", "GraspEvaluator", "GraspPlan", "GraspQuality",
-    "GripperModel", "GripperPart", "IOError", "NonrigidWarp", "Obstacle", "Planner", "PlannerConfig",
+    "GripperModel", "GripperPart", "FileFormatError", "MissingDependencyError", "NonrigidWarp", "Obstacle", "Planner", "PlannerConfig",
     "QualityOptions", "QualityStatus", "RecognitionOptions", "RecognitionResult", "Recognizer", "RefinementOptions",
     "RefinementResult", "RefinementStatus", "RigidWarp", "Robot", "ScenePlan", "ShapeSignature", "TEMPLATE_SCHEMA_VERSION",
     "Template", "TemplateDatabase", "TemplateScore", "TransferredGrasp", "Warp", "align", "canonical_form", "collision", "compose",
-    "cpd", "demo_data", "dissimilarity", "evaluate_grasp", "evaluate_grasps", "geodesic_distances", "io", "kinematics", "perception",
+    "cpd", "dissimilarity", "evaluate_grasp", "evaluate_grasps", "geodesic_distances", "io", "kinematics", "perception",
     "planner", "quality", "recognition", "recognize", "refine_orientation", "refinement", "shape_distance",
     "shape_signature", "teach_template",
     "templates", "transfer", "transfer_grasps", "__version__",

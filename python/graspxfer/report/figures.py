@@ -1,57 +1,35 @@
-"""Report pictures and pages: grippers on objects, confusion matrices, stage timings, scenes.
+"""Pictures of objects, scenes and plans: point clouds with gripper wireframes, in 3-D and 2-D views.
 
-Pure functions over numpy arrays and plain Python values, independent of the planner's types, so
-``graspxfer demo``, ``graspxfer plan --picture`` and user scripts share them. matplotlib (the
-optional extra ``graspxfer[report]``) is imported inside the plotting functions, so
-``import graspxfer`` stays fast and works without it. Every figure is drawn on its own Agg canvas
-without pyplot, so there is no global figure registry, no window and nothing shared between calls
-or threads; each figure is cleared once its PNG is written.
-
->>> from graspxfer import report                                               # doctest: +SKIP
->>> report.plot_object_grasps("out/cup.png", cloud, [(T, 0.04, "handle", 0.8)])  # doctest: +SKIP
->>> report.write_report("out", "Demo", [report.Section("Cup", images=["cup.png"])])
-...                                                                            # doctest: +SKIP
+Every figure is drawn on its own Agg canvas (graspxfer.report._common), never through pyplot.
 """
 from __future__ import annotations
 
-import html
 import math
 import numbers
-import os
-import re
-import urllib.parse
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Mapping, Optional, Sequence, Union
+from typing import TYPE_CHECKING, Any, Optional
 
 import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
 
-PathLike = Union[str, "os.PathLike[str]"]
-Colour = Union[str, Sequence[float]]
-#: (T_frame_grasp (4, 4), width m, label, score or matplotlib colour)
-GraspDrawing = tuple[Any, float, str, Union[float, Colour]]
-
-VIEWS: tuple[str, ...] = ("iso", "top", "front", "side")
-DPI = 150  # px per inch of every picture unless a call says otherwise
-
-__all__ = [
-    "DPI",
-    "VIEWS",
-    "Section",
-    "confusion_annotations",
-    "format_cell",
-    "gripper_wireframe",
-    "markdown_table",
-    "plot_confusion",
-    "plot_object_grasps",
-    "plot_scene",
-    "plot_timings",
-    "row_percentages",
-    "write_report",
-]
+from ._common import (
+    DPI,
+    GraspDrawing,
+    PathLike,
+    _check_dpi_figsize,
+    _check_views,
+    _figure,
+    _length,
+    _png_path,
+    _points,
+    _pose,
+    _save,
+    _transform,
+)
 
 _VIEW_TITLES = {"iso": "iso view", "top": "top view (down -z)", "front": "front view (along +y)",
                 "side": "side view (along -x)"}
@@ -60,80 +38,6 @@ _DEPTH_AXIS = {"top": 2, "front": 1, "side": 0}  # larger value = nearer the vie
 _DEPTH_SIGN = {"top": 1.0, "front": -1.0, "side": 1.0}
 _HIGHLIGHT = "#d62728"  # the chosen grasp in scene pictures
 _NO_SCORE = "#8c8c8c"  # a grasp whose score is nan
-
-
-# ----------------------------------------------------------------------------------------------
-# Input checks (ValueError naming the argument, as everywhere in graspxfer)
-
-
-def _points(name: str, a: Any, allow_empty: bool = False) -> np.ndarray:
-    try:
-        p = np.asarray(a, dtype=float)
-    except (TypeError, ValueError) as e:
-        raise ValueError(f"{name}: expected an (N, 3) array of float, got {type(a).__name__}") \
-            from e
-    if p.ndim != 2 or p.shape[1] != 3:
-        raise ValueError(f"{name}: expected shape (N, 3), got {p.shape}")
-    if not allow_empty and len(p) == 0:
-        raise ValueError(f"{name}: expected at least one point, got shape {p.shape}")
-    if not np.all(np.isfinite(p)):
-        raise ValueError(f"{name}: contains nan or inf")
-    return p
-
-
-def _pose(name: str, T: Any) -> np.ndarray:
-    try:
-        M = np.asarray(T, dtype=float)
-    except (TypeError, ValueError) as e:
-        raise ValueError(f"{name}: expected a (4, 4) pose, got {type(T).__name__}") from e
-    if M.shape != (4, 4):
-        raise ValueError(f"{name}: expected shape (4, 4), got {M.shape}")
-    if not np.all(np.isfinite(M)):
-        raise ValueError(f"{name}: contains nan or inf")
-    R = M[:3, :3]
-    # Transferred grasps come out of an SVD, so anything not a rotation is a caller's mistake.
-    if np.abs(R @ R.T - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
-        raise ValueError(f"{name}: rotation part is not a proper rotation")
-    if np.abs(M[3] - [0, 0, 0, 1]).max() > 1e-9:
-        raise ValueError(f"{name}: last row must be [0, 0, 0, 1], got {M[3].tolist()}")
-    return M
-
-
-def _length(name: str, v: Any, positive: bool = False) -> float:
-    if isinstance(v, bool) or not isinstance(v, numbers.Real):
-        raise ValueError(f"{name}: expected a number, got {v!r}")
-    f = float(v)
-    if not math.isfinite(f) or f < 0 or (positive and f == 0):
-        need = "positive" if positive else "non-negative"
-        raise ValueError(f"{name}: expected a finite {need} length in metres, got {v!r}")
-    return f
-
-
-def _png_path(path: PathLike) -> Path:
-    p = Path(path)
-    if p.suffix.lower() != ".png":
-        raise ValueError(f"path: expected a file name ending in .png, got {str(path)!r}")
-    return p
-
-
-def _check_views(views: Sequence[str]) -> tuple[str, ...]:
-    v = (views,) if isinstance(views, str) else tuple(views)
-    if not v or any(x not in VIEWS for x in v) or len(set(v)) != len(v):
-        raise ValueError(f"views: expected distinct names from {VIEWS}, got {views!r}")
-    return v
-
-
-def _check_dpi_figsize(dpi: Any, figsize: Any) -> None:
-    if isinstance(dpi, bool) or not isinstance(dpi, numbers.Real) or not 10 <= dpi <= 1200:
-        raise ValueError(f"dpi: expected a number in [10, 1200], got {dpi!r}")
-    if figsize is not None:
-        fs = np.asarray(figsize, dtype=float) if np.ndim(figsize) == 1 else None
-        if fs is None or fs.shape != (2,) or not np.all(np.isfinite(fs)) or np.any(fs <= 0):
-            raise ValueError(f"figsize: expected (width, height) in inches, got {figsize!r}")
-
-
-def _transform(T: Optional[np.ndarray], p: np.ndarray) -> np.ndarray:
-    return p if T is None else p @ T[:3, :3].T + T[:3, 3]
 
 
 # ----------------------------------------------------------------------------------------------
@@ -173,36 +77,6 @@ def gripper_wireframe(T_frame_grasp: Any, width: float, finger_length: float = 0
     return [seg.copy() for seg in world]
 
 
-# ----------------------------------------------------------------------------------------------
-# Figure plumbing: one Agg canvas per figure, no pyplot
-
-
-def _matplotlib():
-    try:
-        import matplotlib  # noqa: F401
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
-    except ImportError as e:  # pragma: no cover - exercised only without matplotlib
-        raise ImportError("graspxfer.report needs matplotlib: pip install 'graspxfer[report]'") \
-            from e
-    return Figure, FigureCanvasAgg
-
-
-def _figure(figsize: tuple[float, float], dpi: float) -> "Figure":
-    Figure, FigureCanvasAgg = _matplotlib()
-    fig = Figure(figsize=figsize, dpi=dpi, layout="constrained", facecolor="white")
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def _save(fig: "Figure", path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    try:
-        # A fixed canvas (no bbox_inches="tight") so the file has exactly figsize * dpi pixels.
-        fig.savefig(path, format="png", dpi=fig.dpi, facecolor="white")
-    finally:
-        fig.clear()
-    return path
 
 
 def _subsample(p: np.ndarray, max_points: int, name: str = "max_points") -> np.ndarray:
@@ -265,14 +139,14 @@ def _style_2d(ax: Any, view: str, centre: np.ndarray, half: np.ndarray) -> None:
         s.set_color("0.7")
 
 
-def _add_views(fig: "Figure", views: Sequence[str]) -> list[Any]:
+def _add_views(fig: Figure, views: Sequence[str]) -> list[Any]:
     if "iso" in views and len(views) > 1:
         # Constrained layout does not see a 3-D axes' tick labels, so leave room for them.
         fig.get_layout_engine().set(wspace=0.08)
     return [_add_view(fig, len(views), k, v) for k, v in enumerate(views)]
 
 
-def _add_view(fig: "Figure", n: int, k: int, view: str) -> Any:
+def _add_view(fig: Figure, n: int, k: int, view: str) -> Any:
     if view == "iso":
         ax = fig.add_subplot(1, n, k + 1, projection="3d")
         ax.view_init(elev=28, azim=-58)
@@ -314,8 +188,8 @@ def _draw_points(ax: Any, view: str, p: np.ndarray, colours: Any, size: float,
 
 def _draw_segments(ax: Any, view: str, segments: list[np.ndarray], colour: Any, width: float,
                    outline: bool, zorder: float) -> None:
-    from mpl_toolkits.mplot3d.art3d import Line3DCollection
     from matplotlib.collections import LineCollection
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
     segs = np.asarray(segments)
     layers = [("black", width + 2.2, zorder)] if outline else []
@@ -331,7 +205,7 @@ def _draw_segments(ax: Any, view: str, segments: list[np.ndarray], colour: Any, 
                                              capstyle="round", zorder=z + 2))
 
 
-def _declutter(fig: "Figure", placements: list[tuple[Any, list[Any]]]) -> None:
+def _declutter(fig: Figure, placements: list[tuple[Any, list[Any]]]) -> None:
     """Moves 2-D labels up or down, in steps of their height, until no two overlap.
 
     placements: (axes, its texts in priority order). Layout runs first so the shifts are in
@@ -728,425 +602,3 @@ def plot_plan(path: PathLike, plan: Any, scene_cloud: Any = None, object_cloud: 
         scene = scene[keep]
     return plot_scene(path, scene, pic.clusters, pic.labels, pic.chosen, title=pic.title, **kwargs)
 
-
-# ----------------------------------------------------------------------------------------------
-# Confusion matrix
-
-
-def _counts(matrix: Any) -> np.ndarray:
-    try:
-        m = np.asarray(matrix, dtype=float)
-    except (TypeError, ValueError) as e:
-        raise ValueError(f"matrix: expected a 2-D array of counts, got {type(matrix).__name__}") \
-            from e
-    if m.ndim != 2 or m.shape[0] == 0:
-        raise ValueError(f"matrix: expected shape (K, K) or (K, K + 1) with K >= 1, got {m.shape}")
-    if m.shape[1] not in (m.shape[0], m.shape[0] + 1):
-        raise ValueError(f"matrix: expected K or K + 1 (unknown) columns for K = {m.shape[0]} "
-                         f"rows, got shape {m.shape}")
-    if not np.all(np.isfinite(m)) or np.any(m < 0) or np.any(m != np.round(m)):
-        raise ValueError("matrix: expected non-negative whole counts")
-    return m.astype(np.int64)
-
-
-def row_percentages(matrix: Any, decimals: int = 1) -> np.ndarray:
-    """Row-normalised percentages rounded to `decimals` places so that every non-empty row sums
-    to exactly 100 (largest-remainder rounding); empty rows are all zero. Shape of matrix."""
-    m = _counts(matrix)
-    if isinstance(decimals, bool) or not isinstance(decimals, numbers.Integral) \
-            or not 0 <= decimals <= 6:
-        raise ValueError(f"decimals: expected an integer in [0, 6], got {decimals!r}")
-    units = 100 * 10 ** int(decimals)  # a row's total in the smallest displayed step
-    out = np.zeros(m.shape, dtype=np.int64)
-    for r, row in enumerate(m):
-        total = int(row.sum())
-        if total == 0:
-            continue
-        num = row * units
-        base = num // total
-        # Integer arithmetic: the remainders are exact, so ties break the same way every time.
-        rest = num - base * total
-        missing = units - int(base.sum())
-        take = np.argsort(-rest, kind="stable")[:missing]
-        base[take] += 1
-        out[r] = base
-    return out / 10 ** int(decimals)
-
-
-def confusion_annotations(matrix: Any, decimals: int = 1) -> list[list[str]]:
-    """The text drawn in each cell of plot_confusion: "count\\npercent%" for non-zero cells
-    (percent of the row, see row_percentages) and "0" for empty cells."""
-    m = _counts(matrix)
-    pct = row_percentages(m, decimals)
-    return [[f"{c}\n{p:.{decimals}f}%" if c else "0" for c, p in zip(row, prow)]
-            for row, prow in zip(m.tolist(), pct)]
-
-
-def plot_confusion(path: PathLike, matrix: Any, labels: Sequence[str],
-                   title: str = "Classification", *, unknown_label: str = "unknown",
-                   dpi: float = DPI, figsize: Optional[tuple[float, float]] = None) -> Path:
-    """An annotated confusion heat map (rows true, columns predicted); a PNG.
-
-    Cells show the count and its share of the row (see confusion_annotations) and are shaded by
-    that share. matrix is (K, K), or (K, K + 1) when the last column counts objects classified as
-    unknown (labelled `unknown_label`). The title gets the accuracy: the diagonal over all
-    objects, unknowns counting as errors. labels name the K categories in row order.
-
-    Returns the path of the PNG.
-    """
-    out = _png_path(path)
-    m = _counts(matrix)
-    K, C = m.shape
-    if isinstance(labels, str) or not isinstance(labels, Sequence) or len(labels) != K:
-        raise ValueError(f"labels: expected {K} category names (one per matrix row), got "
-                         f"{labels!r:.80}")
-    if any(not str(lab) for lab in labels):
-        raise ValueError(f"labels: every label must be a non-empty string, got {labels!r:.80}")
-    _check_dpi_figsize(dpi, figsize)
-    text = confusion_annotations(m)
-    pct = row_percentages(m)
-    totals = m.sum(axis=1)
-    n = int(totals.sum())
-    correct = int(np.trace(m[:, :K]))
-    acc = f"accuracy {100.0 * correct / n:.2f}% ({correct}/{n})" if n else "no objects"
-
-    if figsize is None:
-        longest = max(len(str(s)) for s in list(labels) + [unknown_label])
-        figsize = (1.6 + 0.075 * longest + 0.82 * C + 0.9, 1.4 + 0.06 * longest + 0.62 * K)
-    fig = _figure(tuple(figsize), dpi)
-    ax = fig.add_subplot(1, 1, 1)
-    im = ax.imshow(pct, cmap="Blues", vmin=0, vmax=100, aspect="auto", interpolation="nearest")
-    for r in range(K):
-        for c in range(C):
-            if m[r, c] == 0:
-                ax.text(c, r, "0", ha="center", va="center", fontsize=7, color="0.72")
-            else:
-                ax.text(c, r, text[r][c], ha="center", va="center", fontsize=7.5,
-                        color="white" if pct[r, c] > 55 else "0.1",
-                        fontweight="bold" if r == c else "normal", linespacing=1.15)
-    cols = [str(s) for s in labels] + ([unknown_label] if C > K else [])
-    ax.set_xticks(range(C), cols, rotation=35, ha="right", rotation_mode="anchor", fontsize=8)
-    ax.set_yticks(range(K), [f"{lab} ({t})" for lab, t in zip(labels, totals)], fontsize=8)
-    if C > K:
-        ax.get_xticklabels()[-1].set_fontstyle("italic")
-        ax.axvline(K - 0.5, color="0.35", linewidth=1.2)
-    ax.set_xticks(np.arange(-0.5, C, 1), minor=True)
-    ax.set_yticks(np.arange(-0.5, K, 1), minor=True)
-    ax.grid(which="minor", color="white", linewidth=1.5)
-    ax.tick_params(which="minor", length=0)
-    ax.tick_params(which="major", length=0)
-    for s in ax.spines.values():
-        s.set_visible(False)
-    ax.set_xlabel("predicted category", fontsize=9)
-    ax.set_ylabel("true category (objects)", fontsize=9)
-    ax.set_title(f"{title}\n{acc}" if title else acc, fontsize=10)
-    cb = fig.colorbar(im, ax=ax, shrink=0.85, aspect=25, pad=0.02)
-    cb.set_label("share of row [%]", fontsize=8)
-    cb.ax.tick_params(labelsize=7)
-    return _save(fig, out)
-
-
-# ----------------------------------------------------------------------------------------------
-# Timings
-
-
-def plot_timings(path: PathLike, stages: Mapping[str, Sequence[float]],
-                 title: str = "Time per stage", *, log: Optional[bool] = None,
-                 dpi: float = DPI, figsize: Optional[tuple[float, float]] = None) -> Path:
-    """Median time per stage as horizontal bars with p10-p90 whiskers, in milliseconds; a PNG.
-
-    stages maps a stage name to its measured durations in seconds (first stage drawn at the
-    top). log=None picks a log scale when the largest p90 is over 100 times the smallest non-zero
-    median. Default figsize is 8 inches wide by 0.9 + 0.42 per stage (at least 3) high.
-
-    Returns the path of the PNG.
-    """
-    out = _png_path(path)
-    if not isinstance(stages, Mapping) or not stages:
-        raise ValueError(f"stages: expected a non-empty dict of stage name -> seconds, got "
-                         f"{stages!r:.80}")
-    names, med, p10, p90, counts = [], [], [], [], []
-    for name, values in stages.items():
-        try:
-            v = np.asarray(values, dtype=float).reshape(-1) * 1e3
-        except (TypeError, ValueError) as e:
-            raise ValueError(f"stages[{name!r}]: expected a list of seconds, got "
-                             f"{values!r:.80}") from e
-        if len(v) == 0 or not np.all(np.isfinite(v)) or np.any(v < 0):
-            raise ValueError(f"stages[{name!r}]: expected at least one finite non-negative "
-                             f"duration in seconds, got {values!r:.80}")
-        lo, mid, hi = np.percentile(v, [10, 50, 90])
-        names.append(str(name))
-        med.append(mid)
-        p10.append(lo)
-        p90.append(hi)
-        counts.append(len(v))
-    med_a, lo_a, hi_a = np.array(med), np.array(p10), np.array(p90)
-    _check_dpi_figsize(dpi, figsize)
-    positive = med_a[med_a > 0]
-    if log is None:
-        log = bool(len(positive) and hi_a.max() > 100 * positive.min())
-
-    from matplotlib.ticker import FuncFormatter
-
-    S = len(names)
-    fig = _figure(tuple(figsize) if figsize is not None else (8.0, max(3.0, 0.9 + 0.42 * S)), dpi)
-    ax = fig.add_subplot(1, 1, 1)
-    y = np.arange(S)
-    if log:
-        floor = 10 ** math.floor(math.log10(max(min(lo_a[lo_a > 0].min() if np.any(lo_a > 0)
-                                                    else 1e-3, positive.min()
-                                                    if len(positive) else 1e-3), 1e-6)))
-        left = floor
-        ax.set_xscale("log")
-    else:
-        floor, left = 0.0, 0.0
-    shown = np.maximum(med_a, floor if log else 0.0)
-    ax.barh(y, shown - left, left=left, height=0.6, color="#4c78a8", zorder=2)
-    ax.errorbar(shown, y, xerr=[shown - np.maximum(lo_a, floor if log else 0.0),
-                                np.maximum(hi_a, floor if log else 0.0) - shown],
-                fmt="none", ecolor="0.2", elinewidth=1.0, capsize=3, zorder=3)
-    right = float(np.maximum(hi_a, shown).max())
-    for k in range(S):
-        ax.annotate(f"{_fmt_ms(med_a[k])} ms", (max(hi_a[k], shown[k]), y[k]),
-                    xytext=(5, 0), textcoords="offset points", va="center", fontsize=7.5)
-    ax.set_yticks(y, [f"{s}  (n={c})" for s, c in zip(names, counts)], fontsize=8)
-    ax.invert_yaxis()
-    if log:
-        ax.set_xlim(floor, right * 3.0)
-        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-    else:
-        ax.set_xlim(0, right * 1.18 if right > 0 else 1.0)
-    ax.set_xlabel("time [ms] (bar: median, whiskers: p10-p90)", fontsize=8)
-    ax.tick_params(axis="x", labelsize=7)
-    ax.tick_params(axis="y", length=0)
-    ax.grid(True, axis="x", color="0.9", linewidth=0.6, which="both" if log else "major")
-    ax.set_axisbelow(True)
-    for side in ("top", "right"):
-        ax.spines[side].set_visible(False)
-    ax.set_title(title, fontsize=10)
-    return _save(fig, out)
-
-
-def _fmt_ms(v: float) -> str:
-    if v >= 100:
-        return f"{v:.0f}"
-    if v >= 10:
-        return f"{v:.1f}"
-    return f"{v:.2f}"
-
-
-# ----------------------------------------------------------------------------------------------
-# Markdown and HTML pages
-
-
-def _fmt_float(x: float) -> str:
-    if math.isnan(x):
-        return "nan"
-    if math.isinf(x):
-        return "inf" if x > 0 else "-inf"
-    if x == 0:
-        return "0"
-    a = abs(x)
-    if a >= 1e4:
-        return f"{x:.0f}"
-    if a >= 1e-3:
-        return f"{x:.4g}"
-    return f"{x:.3g}"
-
-
-def format_cell(value: Any) -> str:
-    """A table cell as text: integers as they are, floats to 4 significant digits (no exponent
-    from 1e-3 to 1e4, no decimals above), bools as yes/no, None as an empty cell; line breaks
-    become spaces."""
-    if value is None:
-        return ""
-    if isinstance(value, (bool, np.bool_)):
-        return "yes" if value else "no"
-    if isinstance(value, numbers.Integral):
-        return str(int(value))
-    if isinstance(value, numbers.Real):
-        return _fmt_float(float(value))
-    return str(value).replace("\r\n", " ").replace("\n", " ")
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
-
-
-def _table_parts(headers: Sequence[Any], rows: Sequence[Sequence[Any]], align: Any,
-                 where: str = "") -> tuple[list[str], list[list[str]], list[str]]:
-    if isinstance(headers, str) or not isinstance(headers, Sequence) or not headers:
-        raise ValueError(f"{where}headers: expected a non-empty list of column names, got "
-                         f"{headers!r:.80}")
-    ncol = len(headers)
-    if isinstance(rows, str) or not isinstance(rows, Sequence):
-        raise ValueError(f"{where}rows: expected a list of rows, got {type(rows).__name__}")
-    for i, r in enumerate(rows):
-        if isinstance(r, str) or not isinstance(r, Sequence) or len(r) != ncol:
-            raise ValueError(f"{where}rows[{i}]: expected {ncol} cells (one per header), got "
-                             f"{r!r:.80}")
-    if align is None:
-        # Numbers line up on the right; a column counts as numeric when all its filled cells are.
-        al = []
-        for c in range(ncol):
-            filled = [r[c] for r in rows if r[c] is not None]
-            al.append("r" if filled and all(_is_number(v) for v in filled) else "l")
-    else:
-        al = list(align)
-        if len(al) != ncol or any(a not in ("l", "r", "c") for a in al):
-            raise ValueError(f"{where}align: expected {ncol} of 'l', 'r', 'c', got {align!r}")
-    head = [format_cell(h) for h in headers]
-    body = [[format_cell(v) for v in r] for r in rows]
-    return head, body, al
-
-
-def markdown_table(headers: Sequence[Any], rows: Sequence[Sequence[Any]],
-                   align: Optional[Union[str, Sequence[str]]] = None) -> str:
-    """A GitHub-flavoured markdown table with padded columns, cells formatted by format_cell.
-
-    align gives 'l', 'r' or 'c' per column (a string like "lrr" or a list); None right-aligns the
-    columns whose cells are all numbers. Ends with a newline.
-    """
-    head, body, al = _table_parts(headers, rows, align)
-    # A pipe inside a cell would end it.
-    head = [h.replace("|", "\\|") for h in head]
-    body = [[v.replace("|", "\\|") for v in r] for r in body]
-    width = [max(3, len(head[c]), *(len(r[c]) for r in body)) for c in range(len(head))]
-
-    def line(cells: Sequence[str]) -> str:
-        return "| " + " | ".join(s.rjust(w) if a == "r" else s.center(w) if a == "c" else
-                                 s.ljust(w) for s, w, a in zip(cells, width, al)) + " |"
-
-    rule = {"l": lambda w: ":" + "-" * (w - 1), "r": lambda w: "-" * (w - 1) + ":",
-            "c": lambda w: ":" + "-" * (w - 2) + ":"}
-    lines = [line(head), "| " + " | ".join(rule[a](w) for a, w in zip(al, width)) + " |"]
-    lines += [line(r) for r in body]
-    return "\n".join(lines) + "\n"
-
-
-@dataclass(frozen=True)
-class Section:
-    """One section of a report page: a heading, then text, a table and pictures, in that order.
-
-    text is markdown (paragraphs, "- " lists, ``` fenced blocks, `code`, **bold**); table is
-    (headers, rows) as for markdown_table; images are PNG paths, relative to the report folder
-    or absolute.
-    """
-
-    title: str
-    text: str = ""
-    table: Optional[tuple[Sequence[Any], Sequence[Sequence[Any]]]] = None
-    images: Sequence[PathLike] = ()
-
-
-def _inline_html(s: str) -> str:
-    s = html.escape(s, quote=False)
-    s = re.sub(r"`([^`]+)`", r"<code>\1</code>", s)
-    return re.sub(r"\*\*(.+?)\*\*", r"<strong>\1</strong>", s)
-
-
-_BULLET = re.compile(r"^\s*[-*] ")
-
-
-def _text_html(text: str) -> list[str]:
-    out: list[str] = []
-    lines = text.strip("\n").splitlines()
-    i = 0
-    while i < len(lines):
-        line = lines[i]
-        if line.strip().startswith("```"):
-            j = i + 1
-            while j < len(lines) and not lines[j].strip().startswith("```"):
-                j += 1
-            out.append("<pre>" + html.escape("\n".join(lines[i + 1:j]), quote=False) + "</pre>")
-            i = j + 1
-        elif _BULLET.match(line):
-            items = []
-            while i < len(lines) and _BULLET.match(lines[i]):
-                items.append("<li>" + _inline_html(_BULLET.sub("", lines[i])) + "</li>")
-                i += 1
-            out.append("<ul>" + "".join(items) + "</ul>")
-        elif not line.strip():
-            i += 1
-        else:
-            para = []
-            while i < len(lines) and lines[i].strip() and not lines[i].strip().startswith("```") \
-                    and not _BULLET.match(lines[i]):
-                para.append(lines[i].strip())
-                i += 1
-            out.append("<p>" + _inline_html(" ".join(para)) + "</p>")
-    return out
-
-
-def _table_html(head: list[str], body: list[list[str]], al: list[str]) -> str:
-    side = {"l": "left", "r": "right", "c": "center"}
-
-    def cell(tag: str, s: str, a: str) -> str:
-        return f'<{tag} style="text-align:{side[a]}">{html.escape(s)}</{tag}>'
-
-    rows = ["<tr>" + "".join(cell("th", s, a) for s, a in zip(head, al)) + "</tr>"]
-    rows += ["<tr>" + "".join(cell("td", s, a) for s, a in zip(r, al)) + "</tr>" for r in body]
-    return "<table>\n" + "\n".join(rows) + "\n</table>"
-
-
-_CSS = ("body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;max-width:1200px;"
-        "margin:2em auto;padding:0 1em;color:#222;line-height:1.45}"
-        "table{border-collapse:collapse;margin:1em 0;font-size:0.92em}"
-        "th,td{border:1px solid #d0d0d0;padding:0.3em 0.7em}th{background:#f3f3f3}"
-        "img{max-width:100%;height:auto;display:block;margin:0.8em 0}"
-        "pre{background:#f6f6f6;padding:0.7em;overflow-x:auto}code{background:#f3f3f3}"
-        "h2{border-bottom:1px solid #e3e3e3;padding-bottom:0.2em;margin-top:1.6em}")
-
-
-def write_report(folder: PathLike, title: str, sections: Sequence[Section]) -> Path:
-    """Writes folder/index.md and folder/index.html (the same content) and returns index.md.
-
-    Pictures are referenced relative to the folder (absolute paths are rewritten relative to it)
-    and must exist when the page is written. The folder is created if missing; the pages are a
-    pure function of the arguments (no dates), so the same run gives the same files.
-    """
-    if not isinstance(title, str) or not title.strip():
-        raise ValueError(f"title: expected a non-empty string, got {title!r}")
-    if isinstance(sections, Section) or not isinstance(sections, Sequence):
-        raise ValueError(f"sections: expected a list of Section, got {type(sections).__name__}")
-    root = Path(folder)
-    md = [f"# {title.strip()}", ""]
-    body = [f"<h1>{html.escape(title.strip())}</h1>"]
-    for i, s in enumerate(sections):
-        if not isinstance(s, Section):
-            raise ValueError(f"sections[{i}]: expected a Section, got {type(s).__name__}")
-        if not isinstance(s.title, str) or not s.title.strip():
-            raise ValueError(f"sections[{i}].title: expected a non-empty string, got "
-                             f"{s.title!r}")
-        md += [f"## {s.title.strip()}", ""]
-        body.append(f"<h2>{html.escape(s.title.strip())}</h2>")
-        if s.text.strip():
-            md += [s.text.strip("\n"), ""]
-            body += _text_html(s.text)
-        if s.table is not None:
-            if not isinstance(s.table, Sequence) or len(s.table) != 2:
-                raise ValueError(f"sections[{i}].table: expected (headers, rows), got "
-                                 f"{s.table!r:.80}")
-            head, rows, al = _table_parts(s.table[0], s.table[1], None, f"sections[{i}].table ")
-            md += [markdown_table(s.table[0], s.table[1]), ""]
-            body.append(_table_html(head, rows, al))
-        images = (s.images,) if isinstance(s.images, (str, os.PathLike)) else s.images
-        for j, img in enumerate(images):
-            p = Path(img)
-            full = p if p.is_absolute() else root / p
-            if not full.is_file():
-                raise ValueError(f"sections[{i}].images[{j}]: no file at {str(full)!r}")
-            rel = Path(os.path.relpath(full.resolve(), root.resolve())).as_posix()
-            url = urllib.parse.quote(rel)
-            alt = full.stem.replace("_", " ")
-            md += [f"![{alt}]({url})", ""]
-            body.append(f'<img src="{html.escape(url)}" alt="{html.escape(alt)}">')
-    root.mkdir(parents=True, exist_ok=True)
-    index = root / "index.md"
-    index.write_text("\n".join(md).rstrip("\n") + "\n", encoding="utf-8")
-    page = ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
-            f"<title>{html.escape(title.strip())}</title>", f"<style>{_CSS}</style>", "</head>",
-            "<body>", *body, "</body>", "</html>"]
-    (root / "index.html").write_text("\n".join(page) + "\n", encoding="utf-8")
-    return index
