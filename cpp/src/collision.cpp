@@ -1,5 +1,6 @@
 // Gripper boxes against an FCL octree of the object cloud, and against a table half-space.
 #include "graspxfer/collision.hpp"
+#include "enum_names.hpp"
 
 #include <fcl/geometry/octree/octree.h>
 #include <fcl/geometry/shape/box.h>
@@ -17,16 +18,9 @@
 
 namespace graspxfer {
 
-const char* to_string(GripperPart part) {
-  switch (part) {
-    case GripperPart::Palm: return "palm";
-    case GripperPart::FingerNegative: return "finger_negative";
-    case GripperPart::FingerPositive: return "finger_positive";
-  }
-  return "unknown";
-}
+const char* to_string(GripperPart part) { return enums::name_of(part); }
 
-const char* to_string(Obstacle obstacle) { return obstacle == Obstacle::Object ? "object" : "table"; }
+const char* to_string(Obstacle obstacle) { return enums::name_of(obstacle); }
 
 void check_gripper(const GripperModel& g, const char* name) {
   auto positive = [&](double v, const char* field) {

@@ -1,4 +1,5 @@
 #include "graspxfer/kinematics.hpp"
+#include "enum_names.hpp"
 
 #include <console_bridge/console.h>
 #include <kdl/chain.hpp>
@@ -662,25 +663,9 @@ std::vector<Eigen::VectorXd> closed_form(const Robot::Impl& m, const Eigen::Isom
 
 // ------------------------------------------------------------------ Robot
 
-const char* to_string(IkStatus status) {
-  switch (status) {
-    case IkStatus::Solved: return "Solved";
-    case IkStatus::Unreachable: return "Unreachable";
-    case IkStatus::JointLimits: return "JointLimits";
-    case IkStatus::NotConverged: return "NotConverged";
-  }
-  return "?";
-}
+const char* to_string(IkStatus status) { return enums::name_of(status, "?"); }
 
-const char* to_string(IkMethod method) {
-  switch (method) {
-    case IkMethod::Auto: return "Auto";
-    case IkMethod::Analytic: return "Analytic";
-    case IkMethod::Dls: return "Dls";
-    case IkMethod::KdlNr: return "KdlNr";
-  }
-  return "?";
-}
+const char* to_string(IkMethod method) { return enums::name_of(method, "?"); }
 
 Robot::Robot(std::shared_ptr<const Impl> impl) : impl_(std::move(impl)) {}
 

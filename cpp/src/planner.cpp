@@ -1,6 +1,7 @@
 #include "graspxfer/planner.hpp"
 
 #include "point_search.hpp"
+#include "enum_names.hpp"
 
 #include <nlohmann/json.hpp>
 #include <omp.h>
@@ -34,26 +35,9 @@ void check_positive(T v, const char* name) {
 
 }  // namespace
 
-const char* to_string(RankBy rank) {
-  switch (rank) {
-    case RankBy::Isotropy: return "isotropy";
-    case RankBy::Epsilon: return "epsilon";
-    case RankBy::Antipodal: return "antipodal";
-  }
-  return "?";
-}
+const char* to_string(RankBy rank) { return enums::name_of(rank, "?"); }
 
-const char* to_string(PlanStatus status) {
-  switch (status) {
-    case PlanStatus::Ok: return "ok";
-    case PlanStatus::NoObject: return "no_object";
-    case PlanStatus::TooFewPoints: return "too_few_points";
-    case PlanStatus::UnknownCategory: return "unknown_category";
-    case PlanStatus::NoValidGrasp: return "no_valid_grasp";
-    case PlanStatus::NoFeasibleGrasp: return "no_feasible_grasp";
-  }
-  return "?";
-}
+const char* to_string(PlanStatus status) { return enums::name_of(status, "?"); }
 
 namespace detail {
 void check_config_values(const PlannerConfig& c);  // planner_config.cpp

@@ -1,10 +1,12 @@
-// PlannerConfig <-> JSON / YAML. One visitor per struct lists its fields once; the same list
-// writes, reads (strictly: unknown keys are errors) and documents the file format.
+// PlannerConfig <-> JSON / YAML. The field list of each struct (fields.hpp) writes and reads
+// (strictly: unknown keys are errors) the file format; enum values are their names (enum_names.hpp).
 #include <graspxfer/planner.hpp>
 #include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
 
 #include "config_tree.hpp"
+#include "enum_names.hpp"
+#include "fields.hpp"
 
 #include <sys/stat.h>
 
@@ -54,37 +56,6 @@ bool valid_utf8(const std::string& s) {
   return true;
 }
 
-// ------------------------------------------------------------------ enums as strings
-template <class E>
-struct EnumNames;
-template <>
-struct EnumNames<perception::Frame> {
-  static constexpr std::pair<perception::Frame, const char*> values[] = {{perception::Frame::Camera, "camera"},
-                                                                         {perception::Frame::Base, "base"}};
-};
-template <>
-struct EnumNames<perception::ClusterMethod> {
-  static constexpr std::pair<perception::ClusterMethod, const char*> values[] = {
-      {perception::ClusterMethod::Dbscan, "dbscan"}, {perception::ClusterMethod::Lccp, "lccp"}};
-};
-template <>
-struct EnumNames<Criterion> {
-  static constexpr std::pair<Criterion, const char*> values[] = {
-      {Criterion::Deformation, "deformation"}, {Criterion::Rigid, "rigid"}, {Criterion::Nonrigid, "nonrigid"}};
-};
-template <>
-struct EnumNames<IkMethod> {
-  static constexpr std::pair<IkMethod, const char*> values[] = {{IkMethod::Auto, "auto"},
-                                                                {IkMethod::Analytic, "analytic"},
-                                                                {IkMethod::Dls, "dls"},
-                                                                {IkMethod::KdlNr, "kdl_nr"}};
-};
-template <>
-struct EnumNames<RankBy> {
-  static constexpr std::pair<RankBy, const char*> values[] = {
-      {RankBy::Isotropy, "isotropy"}, {RankBy::Epsilon, "epsilon"}, {RankBy::Antipodal, "antipodal"}};
-};
-
 // ------------------------------------------------------------------ values
 json to_j(bool v) { return v; }
 json to_j(int v) { return v; }
@@ -113,9 +84,8 @@ json to_j(const std::optional<T>& v) {
 }
 template <class E, class = std::enable_if_t<std::is_enum_v<E>>>
 json to_j(E e) {
-  for (const auto& [v, n] : EnumNames<E>::values)
-    if (v == e) return n;
-  return nullptr;
+  const char* n = enums::name_of(e, nullptr);
+  return n ? json(n) : json(nullptr);
 }
 
 double number(const json& j, const std::string& where) {
@@ -198,245 +168,73 @@ void from_j(const json& j, std::optional<T>& v, const std::string& where) {
 }
 template <class E, class = std::enable_if_t<std::is_enum_v<E>>>
 void from_j(const json& j, E& e, const std::string& where) {
-  std::string allowed;
-  if (j.is_string())
-    for (const auto& [v, n] : EnumNames<E>::values)
-      if (j.get<std::string>() == n) {
-        e = v;
-        return;
-      }
-  for (const auto& [v, n] : EnumNames<E>::values) allowed += std::string(allowed.empty() ? "" : ", ") + n;
-  config_error(where, "expected one of " + allowed + ", got " + brief(j));
+  if (j.is_string() && enums::parse(j.get<std::string>(), e)) return;
+  config_error(where, "expected one of " + enums::choices<E>() + ", got " + brief(j));
 }
 
-// ------------------------------------------------------------------ struct field lists
-template <class F>
-void visit(F& f, perception::OrientedBox& b) {
-  f("center", b.center);
-  f("rotation", b.rotation);
-  f("extents", b.extents);
-}
-template <class F>
-void visit(F& f, perception::SegmentationConfig& c) {
-  f("crop", c.crop);
-  f("roi", c.roi);
-  f("roi_frame", c.roi_frame);
-  f("background_distance", c.background_distance);
-  f("max_planes", c.max_planes);
-  f("plane_distance", c.plane_distance);
-  f("plane_noise_sigmas", c.plane_noise_sigmas);
-  f("plane_iterations", c.plane_iterations);
-  f("plane_min_fraction", c.plane_min_fraction);
-  f("remove_below_plane", c.remove_below_plane);
-  f("plane_axis", c.plane_axis);
-  f("plane_angle", c.plane_angle);
-  f("voxel_size", c.voxel_size);
-  f("outlier_neighbours", c.outlier_neighbours);
-  f("outlier_std_ratio", c.outlier_std_ratio);
-  f("cluster_eps", c.cluster_eps);
-  f("cluster_min_points", c.cluster_min_points);
-  f("crease_angle", c.crease_angle);
-  f("crease_fraction", c.crease_fraction);
-  f("method", c.method);
-  f("supervoxel_seed", c.supervoxel_seed);
-  f("color_importance", c.color_importance);
-  f("spatial_importance", c.spatial_importance);
-  f("normal_importance", c.normal_importance);
-  f("concavity_tolerance", c.concavity_tolerance);
-  f("min_segment_supervoxels", c.min_segment_supervoxels);
-  f("join_smooth_seams", c.join_smooth_seams);
-  f("merge_containers", c.merge_containers);
-  f("container_score", c.container_score);
-  f("container_distance", c.container_distance);
-  f("min_cluster_points", c.min_cluster_points);
-  f("max_cluster_points", c.max_cluster_points);
-  f("normal_radius", c.normal_radius);
-  f("viewpoint", c.viewpoint);
-}
-template <class F>
-void visit(F& f, AlignOptions& o) {
-  f("yaw_steps", o.yaw_steps);
-  f("flips", o.flips);
-  f("match_all_axes", o.match_all_axes);
-  f("coarse_points", o.coarse_points);
-  f("coarse_iterations", o.coarse_iterations);
-  f("coarse_sigma2", o.coarse_sigma2);
-  f("keep", o.keep);
-  f("fine_points", o.fine_points);
-  f("fine_iterations", o.fine_iterations);
-  f("scale", o.scale);
-  f("nonrigid", o.nonrigid);
-  f("beta", o.beta);
-  f("lambda", o.lambda);
-  f("nonrigid_points", o.nonrigid_points);
-  f("nonrigid_target_points", o.nonrigid_target_points);
-  f("nonrigid_iterations", o.nonrigid_iterations);
-  f("nonrigid_starts", o.nonrigid_starts);
-  f("strain_weight", o.strain_weight);
-  f("w", o.w);
-  f("tol", o.tol);
-}
-template <class F>
-void visit(F& f, RecognitionOptions& o) {
-  f("align", o.align);
-  f("criterion", o.criterion);
-  f("unknown_threshold", o.unknown_threshold);
-  f("shape_weight", o.shape_weight);
-  f("shape_radius", o.shape_radius);
-  f("intrinsic_weight", o.intrinsic_weight);
-  f("intrinsic_points", o.intrinsic_points);
-  f("visible_only", o.visible_only);
-  f("viewpoint", o.viewpoint);
-  f("max_size_ratio", o.max_size_ratio);
-  f("shortlist", o.shortlist);
-  f("shortlist_min", o.shortlist_min);
-  f("shortlist_margin", o.shortlist_margin);
-}
-template <class F>
-void visit(F& f, CompletionOptions& o) {
-  f("enabled", o.enabled);
-  f("viewpoint", o.viewpoint);
-  f("sensor_noise", o.sensor_noise);
-  f("duplicate_radius", o.duplicate_radius);
-  f("normal_radius", o.normal_radius);
-  f("max_distortion", o.max_distortion);
-}
-template <class F>
-void visit(F& f, PoseRefinementOptions& o) {
-  f("enabled", o.enabled);
-  f("max_closing_shift", o.max_closing_shift);
-  f("max_approach_shift", o.max_approach_shift);
-  f("max_rotation", o.max_rotation);
-  f("max_tilt", o.max_tilt);
-  f("closing_steps", o.closing_steps);
-  f("approach_steps", o.approach_steps);
-  f("rotation_steps", o.rotation_steps);
-  f("tilt_steps", o.tilt_steps);
-  f("robust_steps", o.robust_steps);
-  f("antipodal_weight", o.antipodal_weight);
-  f("displacement_weight", o.displacement_weight);
-  f("part_radius", o.part_radius);
-}
-template <class F>
-void visit(F& f, QualityOptions& o) {
-  f("search_radius", o.search_radius);
-  f("contact_depth", o.contact_depth);
-  f("axis_tolerance", o.axis_tolerance);
-  f("friction", o.friction);
-  f("torsional_friction", o.torsional_friction);
-  f("friction_cone_edges", o.friction_cone_edges);
-  f("oriented_normals", o.oriented_normals);
-  f("ignore_approach_tilt", o.ignore_approach_tilt);
-  f("characteristic_length", o.characteristic_length);
-  f("centre_of_mass", o.centre_of_mass);
-}
-template <class F>
-void visit(F& f, GripperModel& g) {
-  f("max_opening", g.max_opening);
-  f("clearance", g.clearance);
-  f("finger_width", g.finger_width);
-  f("finger_thickness", g.finger_thickness);
-  f("finger_length", g.finger_length);
-  f("finger_tip", g.finger_tip);
-  f("palm_size", g.palm_size);
-}
-template <class F>
-void visit(F& f, CollisionSceneOptions& o) {
-  f("resolution", o.resolution);
-}
-template <class F>
-void visit(F& f, RefinementOptions& o) {
-  f("num_rotations", o.num_rotations);
-  f("include_flipped", o.include_flipped);
-  f("infeasible_cost", o.infeasible_cost);
-  f("skip_negative_quality", o.skip_negative_quality);
-  f("max_candidates", o.max_candidates);
-  f("exhaustive", o.exhaustive);
-  f("backoff_step", o.backoff_step);
-  f("min_tip_reach", o.min_tip_reach);
-  f("min_pad_cover", o.min_pad_cover);
-  f("approach_distance", o.approach_distance);
-}
-template <class F>
-void visit(F& f, IkOptions& o) {
-  f("method", o.method);
-  f("position_tolerance", o.position_tolerance);
-  f("orientation_tolerance", o.orientation_tolerance);
-  f("timeout", o.timeout);
-  f("max_iterations", o.max_iterations);
-  f("random_seed", o.random_seed);
-}
-template <class F>
-void visit(F& f, PlannerConfig& c) {
-  f("T_base_camera", c.T_base_camera);
-  f("T_flange_grasp", c.T_flange_grasp);
-  f("ik_seed", c.ik_seed);
-  f("rank_by", c.rank_by);
-  f("max_distortion", c.max_distortion);
-  f("level_near_table", c.level_near_table);
-  f("table_plane", c.table_plane);
-  f("plan_all_objects", c.plan_all_objects);
-  f("template_fallbacks", c.template_fallbacks);
-  f("min_object_points", c.min_object_points);
-  f("num_threads", c.num_threads);
-  f("segmentation", c.segmentation);
-  f("recognition", c.recognition);
-  f("quality", c.quality);
-  f("gripper", c.gripper);
-  f("collision", c.collision);
-  f("completion", c.completion);
-  f("pose_refinement", c.pose_refinement);
-  f("refinement", c.refinement);
-  f("ik", c.ik);
-}
+// ------------------------------------------------------------------ structs
+// Every struct with a field list (fields.hpp) is a mapping of its config fields; kPython fields
+// (thread counts, values the planner fills in) are not in the file.
+using fields::Field;
+using fields::has_fields_v;
 
-// Fields that are option structs (visited recursively) rather than values.
 template <class S>
-constexpr bool is_struct_v = std::is_class_v<S> && !std::is_same_v<S, Eigen::Vector3d> &&
-                             !std::is_same_v<S, Eigen::Vector4d> && !std::is_same_v<S, Eigen::VectorXd> &&
-                             !std::is_same_v<S, Eigen::Matrix3d> && !std::is_same_v<S, Eigen::Isometry3d> &&
-                             !std::is_same_v<S, std::optional<Eigen::Vector3d>> &&
-                             !std::is_same_v<S, std::optional<Eigen::Vector4d>>;
+json write_struct(const S& s);
 
+template <class S>
 struct Writer {
+  const S& in;
   json& out;
   template <class T>
-  void operator()(const char* key, T& v) {
-    if constexpr (is_struct_v<T>) {
-      json sub = json::object();
-      Writer w{sub};
-      visit(w, v);
-      out[key] = sub;
+  void operator()(const Field& field, T S::*member) {
+    if (!field.in_config()) return;
+    const T& v = in.*member;
+    if constexpr (has_fields_v<T>) {
+      out[field.key] = write_struct(v);
     } else {
-      out[key] = to_j(v);
+      out[field.key] = to_j(v);
     }
   }
 };
 
+template <class S>
+json write_struct(const S& s) {
+  json j = json::object();
+  fields::Fields<S>::visit(Writer<S>{s, j});
+  return j;
+}
+
+template <class S>
+void read_struct(const json& j, S& s, const std::string& where);
+
+template <class S>
 struct Reader {
   const json& in;
-  std::string where;
-  std::set<std::string> known;
+  S& out;
+  const std::string& where;
+  std::set<std::string>& known;
   template <class T>
-  void operator()(const char* key, T& v) {
-    known.insert(key);
-    if (!in.contains(key)) return;
-    const std::string here = where + "." + key;
-    if constexpr (is_struct_v<T>) {
-      read_struct(in[key], v, here);
+  void operator()(const Field& field, T S::*member) {
+    if (!field.in_config()) return;
+    known.insert(field.key);
+    if (!in.contains(field.key)) return;
+    const std::string here = where + "." + field.key;
+    if constexpr (has_fields_v<T>) {
+      read_struct(in[field.key], out.*member, here);
     } else {
-      from_j(in[key], v, here);
+      from_j(in[field.key], out.*member, here);
     }
   }
-  template <class S>
-  static void read_struct(const json& j, S& s, const std::string& where) {
-    if (!j.is_object()) config_error(where, "expected a mapping of fields");
-    Reader r{j, where, {}};
-    visit(r, s);
-    for (const auto& item : j.items())
-      if (!r.known.count(item.key())) config_error(where, "unknown field '" + item.key() + "'");
-  }
 };
+
+template <class S>
+void read_struct(const json& j, S& s, const std::string& where) {
+  if (!j.is_object()) config_error(where, "expected a mapping of fields");
+  std::set<std::string> known;
+  fields::Fields<S>::visit(Reader<S>{j, s, where, known});
+  for (const auto& item : j.items())
+    if (!known.count(item.key())) config_error(where, "unknown field '" + item.key() + "'");
+}
 
 // ------------------------------------------------------------------ YAML <-> JSON
 // Depth and node count are bounded: an alias cycle (a: &a {b: *a}) would otherwise recurse
@@ -587,7 +385,7 @@ bool is_yaml(const std::string& path) {
 
 PlannerConfig from_tree(const json& j, const std::string& source) {
   PlannerConfig c;
-  Reader::read_struct(j, c, source);
+  read_struct(j, c, source);
   try {
     c.validate();
   } catch (const std::invalid_argument& e) {
@@ -596,12 +394,7 @@ PlannerConfig from_tree(const json& j, const std::string& source) {
   return c;
 }
 
-json to_tree(const PlannerConfig& c) {
-  json j = json::object();
-  Writer w{j};
-  visit(w, const_cast<PlannerConfig&>(c));  // the writer only reads
-  return j;
-}
+json to_tree(const PlannerConfig& c) { return write_struct(c); }
 
 }  // namespace
 

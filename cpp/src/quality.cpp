@@ -1,6 +1,7 @@
 // Grasp quality: contacts by a line search along the closing axis, the soft-finger grasp map and
 // its isotropy (eq. 20), the Ferrari-Canny L1 epsilon and an antipodal score.
 #include "graspxfer/quality.hpp"
+#include "enum_names.hpp"
 
 #include <Eigen/QR>
 #include <Eigen/SVD>
@@ -179,16 +180,7 @@ double epsilon_of(const Wrenches& W, int k) {
 
 }  // namespace
 
-const char* to_string(QualityStatus status) {
-  switch (status) {
-    case QualityStatus::Ok: return "ok";
-    case QualityStatus::NoContact: return "no_contact";
-    case QualityStatus::TooWide: return "too_wide";
-    case QualityStatus::OffAxis: return "off_axis";
-    case QualityStatus::OutsideFrictionCone: return "outside_friction_cone";
-  }
-  return "unknown";
-}
+const char* to_string(QualityStatus status) { return enums::name_of(status); }
 
 Eigen::Matrix<double, 6, 8> grasp_map(const ContactPair& contacts, const ContactPair& normals,
                                       const Eigen::Vector3d& reference, double characteristic_length) {

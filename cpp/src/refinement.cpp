@@ -1,5 +1,6 @@
 // Orientation search of eq. 21 about the grasp axis, with IK as a callback.
 #include "graspxfer/refinement.hpp"
+#include "enum_names.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -222,14 +223,7 @@ RefinementResult search(const std::vector<Grasp>& candidates, const std::vector<
 
 }  // namespace
 
-const char* to_string(RefinementStatus status) {
-  switch (status) {
-    case RefinementStatus::Ok: return "ok";
-    case RefinementStatus::NoCandidates: return "no_candidates";
-    case RefinementStatus::NoneFeasible: return "none_feasible";
-  }
-  return "unknown";
-}
+const char* to_string(RefinementStatus status) { return enums::name_of(status); }
 
 std::vector<OrientationSample> orientation_samples(const Grasp& grasp, const RefinementOptions& options) {
   check_options(options);

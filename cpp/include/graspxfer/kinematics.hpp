@@ -67,9 +67,9 @@ struct IkResult {
   bool ok() const { return status == IkStatus::Solved; }
 };
 
-/// "Solved", "Unreachable", "JointLimits" or "NotConverged".
+/// "solved", "unreachable", "joint_limits" or "not_converged".
 const char* to_string(IkStatus status);
-/// "Auto", "Analytic", "Dls" or "KdlNr".
+/// "auto", "analytic", "dls" or "kdl_nr" (the config file's spelling).
 const char* to_string(IkMethod method);
 
 /// A serial chain between a base and a tip link, plus a tool centre point offset.
