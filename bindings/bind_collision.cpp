@@ -1,6 +1,6 @@
 #include <graspxfer/collision.hpp>
 
-#include "common.hpp"
+#include "bind_fields.hpp"
 
 namespace graspxfer::bindings {
 namespace {
@@ -30,76 +30,28 @@ std::string hit_repr(const CollisionHit& h) {
 }  // namespace
 
 void bind_collision(py::module_& m) {
-  py::enum_<GripperPart>(m, "GripperPart", "A box of the gripper model.")
-      .value("Palm", GripperPart::Palm)
-      .value("FingerNegative", GripperPart::FingerNegative, "the finger on the -y side")
-      .value("FingerPositive", GripperPart::FingerPositive, "the finger on the +y side");
-  py::enum_<Obstacle>(m, "Obstacle", "What a gripper part hit.")
-      .value("Object", Obstacle::Object)
-      .value("Table", Obstacle::Table);
+  bind_enum<GripperPart>(m, "GripperPart", "A box of the gripper model.");
+  bind_enum<Obstacle>(m, "Obstacle", "What a gripper part hit.");
 
   py::class_<GripperBox>(m, "GripperBox", "One box of the gripper at a given opening.")
       .def_readonly("part", &GripperBox::part)
       .def_property_readonly("T_grasp_box", [](const GripperBox& b) { return Eigen::Matrix4d(b.T_grasp_box.matrix()); })
       .def_readonly("size", &GripperBox::size, "Edge lengths along the box axes, m.");
 
-  const GripperModel d;
-  py::class_<GripperModel>(m, "GripperModel",
+  py::class_<GripperModel> gm(m, "GripperModel",
                            R"doc(A parallel-jaw gripper as three boxes (palm, two fingers); metres.
 
 Defaults approximate a Robotiq 2F-85: 85 mm stroke, fingers 22 x 10 x 50 mm (x, y, z) reaching
-10 mm beyond the grasp centre, palm 60 x 130 x 70 mm behind them, 5 mm clearance per side.)doc")
-      .def(py::init([](double max_opening, double clearance, double finger_width, double finger_thickness,
-                       double finger_length, double finger_tip, const Eigen::Vector3d& palm_size) {
-             GripperModel g;
-             g.max_opening = max_opening;
-             g.clearance = clearance;
-             g.finger_width = finger_width;
-             g.finger_thickness = finger_thickness;
-             g.finger_length = finger_length;
-             g.finger_tip = finger_tip;
-             g.palm_size = palm_size;
-             check_gripper(g, "gripper");
-             return g;
-           }),
-           py::arg("max_opening") = d.max_opening, py::arg("clearance") = d.clearance,
-           py::arg("finger_width") = d.finger_width, py::arg("finger_thickness") = d.finger_thickness,
-           py::arg("finger_length") = d.finger_length, py::arg("finger_tip") = d.finger_tip,
-           py::arg("palm_size") = d.palm_size)
-      .def_readwrite("max_opening", &GripperModel::max_opening)
-      .def_readwrite("clearance", &GripperModel::clearance)
-      .def_readwrite("finger_width", &GripperModel::finger_width)
-      .def_readwrite("finger_thickness", &GripperModel::finger_thickness)
-      .def_readwrite("finger_length", &GripperModel::finger_length)
-      .def_readwrite("finger_tip", &GripperModel::finger_tip)
-      .def_readwrite("palm_size", &GripperModel::palm_size)
+10 mm beyond the grasp centre, palm 60 x 130 x 70 mm behind them, 5 mm clearance per side.)doc");
+  bind_fields(gm, [](const GripperModel& g) { check_gripper(g, "gripper"); });
+  gm
       .def("opening", &GripperModel::opening, py::arg("width"), "min(width + 2 clearance, max_opening).")
       .def("boxes", &GripperModel::boxes, py::arg("width"), py::arg("approach_sweep") = 0.0,
            "Palm and fingers opened for `width`, gripper frame; with approach_sweep > 0 each box is "
            "lengthened by it towards -z (the volume swept by a straight approach from that far behind).");
 
-  const CollisionSceneOptions od;
-  py::class_<CollisionSceneOptions>(m, "CollisionSceneOptions", "Options of a CollisionScene.")
-      .def(py::init([](double resolution, std::optional<Eigen::Vector4d> table_plane, int num_threads) {
-             CollisionSceneOptions o;
-             o.resolution = resolution;
-             o.table_plane = table_plane;
-             o.num_threads = num_threads;
-             return o;
-           }),
-           py::arg("resolution") = od.resolution, py::arg("table_plane") = py::none(),
-           py::arg("num_threads") = od.num_threads,
-           R"doc(Parameters
-----------
-    resolution : float
-        Octree voxel edge, m (the object is inflated by up to one voxel).
-    table_plane : (4,) array or None
-        (a, b, c, d) with a x + b y + c z + d = 0 in the cloud's frame, (a, b, c) pointing away from the table.
-    num_threads : int
-        Batch threads; 0 = OpenMP's default.)doc")
-      .def_readwrite("resolution", &CollisionSceneOptions::resolution)
-      .def_readwrite("table_plane", &CollisionSceneOptions::table_plane)
-      .def_readwrite("num_threads", &CollisionSceneOptions::num_threads);
+  py::class_<CollisionSceneOptions> cso(m, "CollisionSceneOptions", "Options of a CollisionScene.");
+  bind_fields(cso);
 
   py::class_<CollisionHit>(m, "CollisionHit", "A gripper part touching an obstacle.")
       .def_readonly("part", &CollisionHit::part)

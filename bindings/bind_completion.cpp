@@ -3,22 +3,15 @@
 #include <graspxfer/pose_refinement.hpp>
 #include <graspxfer/visibility.hpp>
 
-#include "common.hpp"
+#include "bind_fields.hpp"
 
 #include <optional>
 
 namespace graspxfer::bindings {
 
 void bind_completion(py::module_& m) {
-  py::class_<VisibilityOptions>(m, "VisibilityOptions", "Options of visible_points(); keyword arguments set fields.")
-      .def(keyword_init<VisibilityOptions>("VisibilityOptions"))
-      .def_readwrite("viewpoint", &VisibilityOptions::viewpoint, "The camera in the cloud's frame, (3,), m.")
-      .def_readwrite("angle", &VisibilityOptions::angle,
-                     "Half-angle of a ray, rad; 0 = 2.5 point spacings over the median range.")
-      .def_readwrite("depth_tolerance", &VisibilityOptions::depth_tolerance,
-                     "A point nearer by more than this on the same ray hides another, m; 0 = 2 point spacings.")
-      .def_readwrite("backface_cosine", &VisibilityOptions::backface_cosine,
-                     "With normals: n . v < -backface_cosine (v towards the camera) is a hidden back face.");
+  py::class_<VisibilityOptions> vo(m, "VisibilityOptions", "Options of visible_points(); keyword arguments set fields.");
+  bind_fields(vo);
   m.def(
       "visible_points",
       [](const py::object& points, const py::object& normals, const VisibilityOptions& o) {
@@ -39,20 +32,9 @@ void bind_completion(py::module_& m) {
       py::arg("points"), py::arg("viewpoint") = Eigen::Vector3d::Zero(), py::arg("min_visible") = 0.85,
       "Whether the cloud looks like one camera view from viewpoint (outside it, >= min_visible of it visible).");
 
-  py::class_<CompletionOptions>(m, "CompletionOptions",
-                                "Shape completion by the warped template; keyword arguments set fields.")
-      .def(keyword_init<CompletionOptions>("CompletionOptions"))
-      .def_readwrite("enabled", &CompletionOptions::enabled,
-                     "Planner: evaluate grasps on the completed model (False: the observed cloud alone, as the paper).")
-      .def_readwrite("viewpoint", &CompletionOptions::viewpoint, "The camera in the cloud's frame, (3,), m.")
-      .def_readwrite("sensor_noise", &CompletionOptions::sensor_noise,
-                     "Carving margin along a ray (depth noise plus the warp's residual), m.")
-      .def_readwrite("duplicate_radius", &CompletionOptions::duplicate_radius,
-                     "Predicted points this close to an observed point are dropped, m; 0 = 1.5 observed spacings.")
-      .def_readwrite("normal_radius", &CompletionOptions::normal_radius,
-                     "Observed points take template normals from this far, m; 0 = 2 x the larger point spacing.")
-      .def_readwrite("max_distortion", &CompletionOptions::max_distortion,
-                     "Predictions where the warp stretches more than this (s_max / s_min) are dropped.");
+  py::class_<CompletionOptions> co(m, "CompletionOptions",
+                                "Shape completion by the warped template; keyword arguments set fields.");
+  bind_fields(co);
 
   py::class_<CompletedObject>(m, "CompletedObject", "The observed cloud plus the template's prediction of the rest.")
       .def_readonly("points", &CompletedObject::points, "(N, 3): observed rows first, then predicted ones, m.")
@@ -99,27 +81,9 @@ normals : (N, 3) array, optional
     Estimated normals of the observation (estimated within 15 mm towards the camera when absent).
 options : CompletionOptions, optional)doc");
 
-  py::class_<PoseRefinementOptions>(m, "PoseRefinementOptions",
-                                    "Bounds of the local search about a transferred grasp; keyword arguments set fields.")
-      .def(keyword_init<PoseRefinementOptions>("PoseRefinementOptions"))
-      .def_readwrite("enabled", &PoseRefinementOptions::enabled, "Planner: refine every transferred grasp (default False: in physics it lowered grasp success).")
-      .def_readwrite("max_closing_shift", &PoseRefinementOptions::max_closing_shift, "+- shift along the closing axis, m.")
-      .def_readwrite("max_approach_shift", &PoseRefinementOptions::max_approach_shift, "+- shift along the approach axis, m.")
-      .def_readwrite("max_rotation", &PoseRefinementOptions::max_rotation, "+- rotation about the approach axis, rad.")
-      .def_readwrite("max_tilt", &PoseRefinementOptions::max_tilt,
-                     "+- tilt of the closing axis towards the approach, rad.")
-      .def_readwrite("closing_steps", &PoseRefinementOptions::closing_steps, "Grid values along the closing axis (odd).")
-      .def_readwrite("approach_steps", &PoseRefinementOptions::approach_steps, "Grid values along the approach (odd).")
-      .def_readwrite("rotation_steps", &PoseRefinementOptions::rotation_steps, "Grid values of the rotation (odd).")
-      .def_readwrite("tilt_steps", &PoseRefinementOptions::tilt_steps, "Grid values of the tilt (odd).")
-      .def_readwrite("robust_steps", &PoseRefinementOptions::robust_steps,
-                     "Margin in grid steps at which a pose counts as fully robust along an axis.")
-      .def_readwrite("antipodal_weight", &PoseRefinementOptions::antipodal_weight,
-                     "Weight of the antipodal score in the pose score.")
-      .def_readwrite("displacement_weight", &PoseRefinementOptions::displacement_weight,
-                     "Weight of the normalised distance from the transferred pose.")
-      .def_readwrite("part_radius", &PoseRefinementOptions::part_radius,
-                     "Planner: refined contacts stay within this of the taught contacts on the template, m; 0 = off.");
+  py::class_<PoseRefinementOptions> po(m, "PoseRefinementOptions",
+                                    "Bounds of the local search about a transferred grasp; keyword arguments set fields.");
+  bind_fields(po);
 
   py::class_<PoseRefinement>(m, "PoseRefinement", "The refined pose of one grasp.")
       .def_readonly("grasp", &PoseRefinement::grasp, "The refined grasp (the given one when nothing valid was found).")

@@ -3,7 +3,7 @@
 #include <random>
 #include <sstream>
 
-#include "common.hpp"
+#include "bind_fields.hpp"
 
 namespace graspxfer::bindings {
 namespace {
@@ -44,14 +44,12 @@ Eigen::Isometry3d pose_arg(const py::handle& obj, const char* name) {
 
 IkMethod parse_method(const py::handle& obj) {
   if (py::isinstance<IkMethod>(obj)) return obj.cast<IkMethod>();
-  if (!py::isinstance<py::str>(obj))
-    throw std::invalid_argument("method: expected 'auto', 'analytic', 'dls' or 'kdl_nr'");
+  const std::string expected = "method: expected " + enums::choices<IkMethod>("'", ", ", " or ");
+  if (!py::isinstance<py::str>(obj)) throw std::invalid_argument(expected);
   const std::string s = obj.cast<std::string>();
-  if (s == "auto") return IkMethod::Auto;
-  if (s == "analytic") return IkMethod::Analytic;
-  if (s == "dls") return IkMethod::Dls;
-  if (s == "kdl_nr") return IkMethod::KdlNr;
-  throw std::invalid_argument("method: expected 'auto', 'analytic', 'dls' or 'kdl_nr', got '" + s + "'");
+  IkMethod method{};
+  if (enums::parse(s, method)) return method;
+  throw std::invalid_argument(expected + ", got '" + s + "'");
 }
 
 IkOptions make_options(const py::handle& method, double position_tolerance, double orientation_tolerance,
@@ -102,16 +100,10 @@ random_seed : int
 }  // namespace
 
 void bind_kinematics(py::module_& m) {
-  py::enum_<IkStatus>(m, "IkStatus", "Outcome of an IK query.")
-      .value("Solved", IkStatus::Solved, "reaches the pose within tolerance and the joint limits")
-      .value("Unreachable", IkStatus::Unreachable, "(analytic) no configuration reaches the pose")
-      .value("JointLimits", IkStatus::JointLimits, "(analytic) reachable, but only outside the joint limits")
-      .value("NotConverged", IkStatus::NotConverged, "(numeric) no solution within the budget");
-  py::enum_<IkMethod>(m, "IkMethod", "IK solver.")
-      .value("Auto", IkMethod::Auto)
-      .value("Analytic", IkMethod::Analytic)
-      .value("Dls", IkMethod::Dls)
-      .value("KdlNr", IkMethod::KdlNr);
+  bind_enum<IkStatus>(m, "IkStatus", "Outcome of an IK query.");
+  bind_enum<IkMethod>(m, "IkMethod", "IK solver.");
+  py::class_<IkOptions> iko(m, "IkOptions", "Options of Robot.ik / Robot.solve_ik (PlannerConfig.ik); keyword arguments set fields.");
+  bind_fields(iko);
 
   py::class_<IkResult>(m, "IkResult", "Result of Robot.solve_ik.")
       .def_readonly("status", &IkResult::status)
@@ -126,7 +118,8 @@ void bind_kinematics(py::module_& m) {
       .def_property_readonly("ok", &IkResult::ok, "True when status is Solved.")
       .def("__repr__", [](const IkResult& r) {
         std::ostringstream s;
-        s << "IkResult(status=" << to_string(r.status) << ", method=" << to_string(r.method)
+        s << "IkResult(status=" << enums::pascal_case(to_string(r.status))
+          << ", method=" << enums::pascal_case(to_string(r.method))
           << ", iterations=" << r.iterations << ", position_error=" << r.position_error
           << ", orientation_error=" << r.orientation_error << ")";
         return s.str();

@@ -1,6 +1,6 @@
 #include <graspxfer/perception.hpp>
 
-#include "common.hpp"
+#include "bind_fields.hpp"
 
 #include <cstring>
 #include <sstream>
@@ -27,31 +27,13 @@ void bind_perception(py::module_& root) {
   using namespace perception;
   py::module_ m = root.def_submodule("perception", "From a scene cloud to one clean cloud per object.");
 
-  py::enum_<Frame>(m, "Frame", "The frame a workspace box is given in.")
-      .value("Camera", Frame::Camera)
-      .value("Base", Frame::Base);
-  py::enum_<ClusterMethod>(m, "ClusterMethod", "How segment() splits the foreground into objects.")
-      .value("Dbscan", ClusterMethod::Dbscan, "Density clusters cut at sharp concave creases (crease_angle).")
-      .value("Lccp", ClusterMethod::Lccp,
-             "Supervoxels joined across convex connections (LCCP), container insides joined to their outsides.");
-  py::enum_<SegmentationStatus>(m, "SegmentationStatus")
-      .value("Ok", SegmentationStatus::Ok)
-      .value("NoPoints", SegmentationStatus::NoPoints)
-      .value("NoObjects", SegmentationStatus::NoObjects);
+  bind_enum<Frame>(m, "Frame", "The frame a workspace box is given in.");
+  bind_enum<ClusterMethod>(m, "ClusterMethod", "How segment() splits the foreground into objects.");
+  bind_enum<SegmentationStatus>(m, "SegmentationStatus", "Outcome of segment().");
 
-  py::class_<OrientedBox>(m, "OrientedBox", "An oriented box: centre, axes (columns of rotation), full side lengths.")
-      .def(py::init([](const Eigen::Vector3d& center, const Eigen::Matrix3d& rotation, const Eigen::Vector3d& extents) {
-             OrientedBox b;
-             b.center = center;
-             b.rotation = rotation;
-             b.extents = extents;
-             return b;
-           }),
-           py::arg("center") = Eigen::Vector3d::Zero().eval(), py::arg("rotation") = Eigen::Matrix3d::Identity().eval(),
-           py::arg("extents") = Eigen::Vector3d::Zero().eval())
-      .def_readwrite("center", &OrientedBox::center, "Centre, m.")
-      .def_readwrite("rotation", &OrientedBox::rotation, "3x3; columns are the box axes.")
-      .def_readwrite("extents", &OrientedBox::extents, "Full side lengths along the axes, m.")
+  py::class_<OrientedBox> box(m, "OrientedBox", "An oriented box: centre, axes (columns of rotation), full side lengths.");
+  bind_fields(box);
+  box
       .def("contains", &OrientedBox::contains, py::arg("point"), "True when the point lies inside or on the box.")
       .def_property_readonly("pose", &OrientedBox::pose, "T_frame_box as a 4x4 matrix.")
       .def("__repr__", [](const OrientedBox& b) {
@@ -62,74 +44,8 @@ void bind_perception(py::module_& root) {
 
   py::class_<SegmentationConfig> cfg(m, "SegmentationConfig",
                                      "Settings of segment(); metres and radians. Keyword arguments set fields.");
-  cfg.def(py::init([](const py::kwargs& kwargs) {
-       py::object self = py::cast(SegmentationConfig());
-       for (const auto& item : kwargs) {
-         const std::string key = py::str(item.first);
-         if (!py::hasattr(self, key.c_str())) throw py::type_error("SegmentationConfig: unknown field '" + key + "'");
-         self.attr(key.c_str()) = item.second;
-       }
-       return self.cast<SegmentationConfig>();
-     }))
-      .def_readwrite("crop", &SegmentationConfig::crop, "Keep only points inside roi.")
-      .def_readwrite("roi", &SegmentationConfig::roi, "The workspace OrientedBox, in roi_frame.")
-      .def_readwrite("roi_frame", &SegmentationConfig::roi_frame,
-                     "Frame.Camera or Frame.Base (placed by T_base_camera).")
-      .def_property(
-          "T_base_camera", [](const SegmentationConfig& c) { return Eigen::Matrix4d(c.T_base_camera.matrix()); },
-          [](SegmentationConfig& c, const Eigen::Matrix4d& T) { c.T_base_camera = isometry(T, "T_base_camera"); },
-          "4x4 camera pose in the robot base frame.")
-      .def_readwrite("background_distance", &SegmentationConfig::background_distance,
-                     "m; scene points this close to the snapshot are background.")
-      .def_readwrite("max_planes", &SegmentationConfig::max_planes,
-                     "Without a snapshot, remove up to this many dominant planes (table, floor, wall); 0 = none.")
-      .def_readwrite("plane_distance", &SegmentationConfig::plane_distance,
-                     "m; RANSAC inlier threshold and the widest removal band.")
-      .def_readwrite("plane_noise_sigmas", &SegmentationConfig::plane_noise_sigmas,
-                     "Removal band = this many robust sigmas of the plane inliers, within [plane_distance/4, "
-                     "plane_distance]; 0 = plane_distance.")
-      .def_readwrite("plane_iterations", &SegmentationConfig::plane_iterations)
-      .def_readwrite("plane_min_fraction", &SegmentationConfig::plane_min_fraction,
-                     "A plane needs this fraction of the points to count as the support.")
-      .def_readwrite("remove_below_plane", &SegmentationConfig::remove_below_plane,
-                     "Also drop what lies behind the plane as seen from the sensor.")
-      .def_readwrite("plane_axis", &SegmentationConfig::plane_axis, "Expected plane normal (scene frame); zero = any.")
-      .def_readwrite("plane_angle", &SegmentationConfig::plane_angle, "rad; allowed deviation from plane_axis.")
-      .def_readwrite("voxel_size", &SegmentationConfig::voxel_size, "m; 0 keeps every point.")
-      .def_readwrite("outlier_neighbours", &SegmentationConfig::outlier_neighbours,
-                     "k of statistical outlier removal; 0 = off.")
-      .def_readwrite("outlier_std_ratio", &SegmentationConfig::outlier_std_ratio)
-      .def_readwrite("cluster_eps", &SegmentationConfig::cluster_eps, "m; DBSCAN neighbourhood radius.")
-      .def_readwrite("cluster_min_points", &SegmentationConfig::cluster_min_points,
-                     "DBSCAN: points (itself included) within eps that make a point core.")
-      .def_readwrite("crease_angle", &SegmentationConfig::crease_angle,
-                     "rad; points meeting in a concave crease sharper than this are not DBSCAN neighbours; 0 = off.")
-      .def_readwrite("crease_fraction", &SegmentationConfig::crease_fraction,
-                     "A point whose eps-neighbourhood has this share of sharp concave pairs is on a crease, not core.")
-      .def_readwrite("method", &SegmentationConfig::method, "ClusterMethod.Dbscan (default) or ClusterMethod.Lccp.")
-      .def_readwrite("supervoxel_seed", &SegmentationConfig::supervoxel_seed, "m; spacing of the supervoxel seeds (Lccp).")
-      .def_readwrite("color_importance", &SegmentationConfig::color_importance,
-                     "Weight of colour in supervoxel growth; used when colours are given (Lccp).")
-      .def_readwrite("spatial_importance", &SegmentationConfig::spatial_importance,
-                     "Weight of distance in supervoxel growth (Lccp).")
-      .def_readwrite("normal_importance", &SegmentationConfig::normal_importance,
-                     "Weight of normal difference in supervoxel growth (Lccp).")
-      .def_readwrite("concavity_tolerance", &SegmentationConfig::concavity_tolerance,
-                     "rad; adjacent supervoxels meeting concavely at more than this are not joined (Lccp).")
-      .def_readwrite("min_segment_supervoxels", &SegmentationConfig::min_segment_supervoxels,
-                     "A segment of fewer supervoxels joins its largest neighbour (Lccp).")
-      .def_readwrite("join_smooth_seams", &SegmentationConfig::join_smooth_seams,
-                     "Rejoin LCCP segments whose seam has fewer sharp concave pairs than crease_fraction (Lccp).")
-      .def_readwrite("merge_containers", &SegmentationConfig::merge_containers,
-                     "Join segments seen from inside (a cup's inside) to the segments that close them (Lccp).")
-      .def_readwrite("container_score", &SegmentationConfig::container_score,
-                     "A segment with mean((c - p).n) / rms|c - p| above this is seen from inside.")
-      .def_readwrite("container_distance", &SegmentationConfig::container_distance,
-                     "m; a container inside joins what is within cluster_eps, else the nearest segment within this.")
-      .def_readwrite("min_cluster_points", &SegmentationConfig::min_cluster_points, "In voxelised points.")
-      .def_readwrite("max_cluster_points", &SegmentationConfig::max_cluster_points, "In voxelised points.")
-      .def_readwrite("normal_radius", &SegmentationConfig::normal_radius, "m; PCL normal estimation radius.")
-      .def_readwrite("viewpoint", &SegmentationConfig::viewpoint, "Sensor position in the scene frame.")
+  bind_fields(cfg);
+  cfg
       .def("check", &check_config, "Raises ValueError naming the first unusable field.")
       .def("__repr__", [](const SegmentationConfig& c) {
         std::ostringstream s;

@@ -1,21 +1,9 @@
 #include <graspxfer/planner.hpp>
 
-#include "common.hpp"
+#include "bind_fields.hpp"
 
 namespace graspxfer::bindings {
 namespace {
-
-RankBy parse_rank(const std::string& s) {
-  if (s == "isotropy") return RankBy::Isotropy;
-  if (s == "epsilon") return RankBy::Epsilon;
-  if (s == "antipodal") return RankBy::Antipodal;
-  throw std::invalid_argument("rank_by: expected 'isotropy', 'epsilon' or 'antipodal', got '" + s + "'");
-}
-
-Eigen::Isometry3d pose_arg(const Eigen::Matrix4d& T, const char* name) {
-  check_pose(T, name);
-  return Eigen::Isometry3d(T);
-}
 
 py::list timings_of(const std::vector<std::pair<std::string, double>>& t) {
   py::list out;
@@ -26,44 +14,16 @@ py::list timings_of(const std::vector<std::pair<std::string, double>>& t) {
 }  // namespace
 
 void bind_planner(py::module_& m) {
-  py::class_<PlannerConfig>(m, "PlannerConfig", R"doc(Every setting of the planner (metres, radians, seconds).
+  m.attr("UnknownOptionError") = unknown_option_error();
+  bind_str_enum<RankBy>(m, "RankBy", "Metric ordering the candidates (PlannerConfig.rank_by).");
+  bind_str_enum<PlanStatus>(m, "PlanStatus", "Why plan() produced no executable grasp (Ok when it did); GraspPlan.status.");
+  py::class_<PlannerConfig> pc(m, "PlannerConfig", R"doc(Every setting of the planner (metres, radians, seconds).
 
 Sub-configs are the stages' own option types (edit them in place, e.g.
 ``config.quality.friction = 0.4``). ``load``/``save`` read and write .json, .yaml or .yml with
-every field optional and unknown keys rejected.)doc")
-      .def(py::init<>())
-      .def_readwrite("segmentation", &PlannerConfig::segmentation)
-      .def_readwrite("recognition", &PlannerConfig::recognition)
-      .def_readwrite("quality", &PlannerConfig::quality)
-      .def_readwrite("gripper", &PlannerConfig::gripper)
-      .def_readwrite("collision", &PlannerConfig::collision)
-      .def_readwrite("completion", &PlannerConfig::completion,
-                     "Shape completion by the warped template (CompletionOptions; enabled by default).")
-      .def_readwrite("pose_refinement", &PlannerConfig::pose_refinement,
-                     "Local search about each transferred pose (PoseRefinementOptions; off by default).")
-      .def_readwrite("refinement", &PlannerConfig::refinement)
-      .def_property(
-          "T_base_camera", [](const PlannerConfig& c) -> Eigen::Matrix4d { return c.T_base_camera.matrix(); },
-          [](PlannerConfig& c, const Eigen::Matrix4d& T) { c.T_base_camera = pose_arg(T, "T_base_camera"); },
-          "The camera in the robot base frame, (4, 4).")
-      .def_property(
-          "T_flange_grasp", [](const PlannerConfig& c) -> Eigen::Matrix4d { return c.T_flange_grasp.matrix(); },
-          [](PlannerConfig& c, const Eigen::Matrix4d& T) { c.T_flange_grasp = pose_arg(T, "T_flange_grasp"); },
-          "The grasp centre in the robot's tip frame (gripper length along the tool z), (4, 4).")
-      .def_readwrite("ik_seed", &PlannerConfig::ik_seed, "Preferred joint configuration (empty: zero).")
-      .def_property(
-          "rank_by", [](const PlannerConfig& c) { return std::string(to_string(c.rank_by)); },
-          [](PlannerConfig& c, const std::string& s) { c.rank_by = parse_rank(s); },
-          "'antipodal' (default: best predictor of holding in physics), 'isotropy' (eq. 20) or 'epsilon'.")
-      .def_readwrite("max_distortion", &PlannerConfig::max_distortion)
-      .def_readwrite("level_near_table", &PlannerConfig::level_near_table)
-      .def_readwrite("table_plane", &PlannerConfig::table_plane, "(a, b, c, d) in the camera frame, or None.")
-      .def_readwrite("plan_all_objects", &PlannerConfig::plan_all_objects)
-      .def_readwrite("template_fallbacks", &PlannerConfig::template_fallbacks,
-                     "Runner-up templates (within the unknown threshold) tried when the recognised one gives no executable grasp.")
-      .def_readwrite("min_object_points", &PlannerConfig::min_object_points,
-                     "Objects with fewer points are not planned (status 'too_few_points').")
-      .def_readwrite("num_threads", &PlannerConfig::num_threads)
+every field optional and unknown keys rejected.)doc");
+  bind_fields(pc);
+  pc
       .def_property(
           "ik_timeout", [](const PlannerConfig& c) { return c.ik.timeout; },
           [](PlannerConfig& c, double t) { c.ik.timeout = t; }, "Numeric IK time budget, s.")
@@ -90,7 +50,8 @@ every field optional and unknown keys rejected.)doc")
                     "The local pose search (offsets, robustness, the transferred pose's quality).");
 
   py::class_<GraspPlan>(m, "GraspPlan", "The outcome of planning one object.")
-      .def_property_readonly("status", [](const GraspPlan& p) { return std::string(to_string(p.status)); })
+      .def_property_readonly("status", [](const GraspPlan& p) { return str_enum_value(p.status); },
+                             "PlanStatus (a str: 'ok', 'no_object', ...).")
       .def_readonly("message", &GraspPlan::message)
       .def_readonly("category", &GraspPlan::category)
       .def_readonly("template_index", &GraspPlan::template_index,
@@ -118,7 +79,8 @@ every field optional and unknown keys rejected.)doc")
       });
 
   py::class_<ScenePlan>(m, "ScenePlan", "The outcome of planning a scene.")
-      .def_property_readonly("status", [](const ScenePlan& p) { return std::string(to_string(p.status)); })
+      .def_property_readonly("status", [](const ScenePlan& p) { return str_enum_value(p.status); },
+                             "PlanStatus (a str: 'ok', 'no_object', ...).")
       .def_readonly("message", &ScenePlan::message)
       .def_readonly("segmentation", &ScenePlan::segmentation)
       .def_readonly("objects", &ScenePlan::objects)

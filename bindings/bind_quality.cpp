@@ -1,6 +1,6 @@
 #include <graspxfer/quality.hpp>
 
-#include "common.hpp"
+#include "bind_fields.hpp"
 
 namespace graspxfer::bindings {
 namespace {
@@ -52,52 +52,10 @@ Parameters
 }  // namespace
 
 void bind_quality(py::module_& m) {
-  py::enum_<QualityStatus>(m, "QualityStatus", "Why a grasp was rejected (Ok when it was not).")
-      .value("Ok", QualityStatus::Ok)
-      .value("NoContact", QualityStatus::NoContact, "a side has no object point near the axis")
-      .value("TooWide", QualityStatus::TooWide, "contacts farther apart than the maximum opening")
-      .value("OffAxis", QualityStatus::OffAxis, "a contact lies too far from the closing axis")
-      .value("OutsideFrictionCone", QualityStatus::OutsideFrictionCone, "a contact normal is farther than atan(friction) from the closing axis");
+  bind_enum<QualityStatus>(m, "QualityStatus", "Why a grasp was rejected (Ok when it was not).");
 
-  const QualityOptions d;
-  py::class_<QualityOptions>(m, "QualityOptions", kOptionsDoc)
-      .def(py::init([](double search_radius, double contact_depth, double axis_tolerance, double max_opening,
-                       double friction, double torsional_friction, int friction_cone_edges, bool oriented_normals,
-                       bool ignore_approach_tilt, double characteristic_length, std::optional<Eigen::Vector3d> centre_of_mass, int num_threads) {
-             QualityOptions o;
-             o.search_radius = search_radius;
-             o.contact_depth = contact_depth;
-             o.axis_tolerance = axis_tolerance;
-             o.max_opening = max_opening;
-             o.friction = friction;
-             o.torsional_friction = torsional_friction;
-             o.friction_cone_edges = friction_cone_edges;
-             o.oriented_normals = oriented_normals;
-             o.ignore_approach_tilt = ignore_approach_tilt;
-             o.characteristic_length = characteristic_length;
-             o.centre_of_mass = centre_of_mass;
-             o.num_threads = num_threads;
-             return o;
-           }),
-           py::arg("search_radius") = d.search_radius, py::arg("contact_depth") = d.contact_depth,
-           py::arg("axis_tolerance") = d.axis_tolerance, py::arg("max_opening") = d.max_opening,
-           py::arg("friction") = d.friction, py::arg("torsional_friction") = d.torsional_friction,
-           py::arg("friction_cone_edges") = d.friction_cone_edges, py::arg("oriented_normals") = d.oriented_normals,
-           py::arg("ignore_approach_tilt") = d.ignore_approach_tilt,
-           py::arg("characteristic_length") = d.characteristic_length, py::arg("centre_of_mass") = py::none(),
-           py::arg("num_threads") = d.num_threads)
-      .def_readwrite("search_radius", &QualityOptions::search_radius)
-      .def_readwrite("contact_depth", &QualityOptions::contact_depth)
-      .def_readwrite("axis_tolerance", &QualityOptions::axis_tolerance)
-      .def_readwrite("max_opening", &QualityOptions::max_opening)
-      .def_readwrite("friction", &QualityOptions::friction)
-      .def_readwrite("torsional_friction", &QualityOptions::torsional_friction)
-      .def_readwrite("friction_cone_edges", &QualityOptions::friction_cone_edges)
-      .def_readwrite("oriented_normals", &QualityOptions::oriented_normals)
-      .def_readwrite("ignore_approach_tilt", &QualityOptions::ignore_approach_tilt)
-      .def_readwrite("characteristic_length", &QualityOptions::characteristic_length)
-      .def_readwrite("centre_of_mass", &QualityOptions::centre_of_mass)
-      .def_readwrite("num_threads", &QualityOptions::num_threads);
+  py::class_<QualityOptions> qo(m, "QualityOptions", kOptionsDoc);
+  bind_fields(qo);
 
   py::class_<GraspQuality>(m, "GraspQuality", "The evaluation of one grasp; metrics are -1 unless status is Ok.")
       .def_readonly("status", &GraspQuality::status)

@@ -1,7 +1,7 @@
 #include <graspxfer/canonical_form.hpp>
 #include <graspxfer/recognition.hpp>
 
-#include "common.hpp"
+#include "bind_fields.hpp"
 
 namespace graspxfer::bindings {
 namespace {
@@ -12,77 +12,16 @@ std::shared_ptr<Warp> mutable_warp(const WarpPtr& w) { return std::const_pointer
 
 void bind_recognition(py::module_& m) {
   py::class_<AlignOptions> ao(m, "AlignOptions", "Options of align(); keyword arguments set fields.");
-  ao.def(py::init([](const py::kwargs& kw) {
-    py::object self = py::cast(AlignOptions{});
-    set_fields<AlignOptions>(self, kw, "AlignOptions");
-    return self.cast<AlignOptions>();
-  }));
-#define GX_RW(name, doc) ao.def_readwrite(#name, &AlignOptions::name, doc)
-  GX_RW(yaw_steps, "Turns about the matched principal axis (360/yaw_steps degrees apart).");
-  GX_RW(flips, "Also try every hypothesis upside down.");
-  GX_RW(match_all_axes, "Try all three object principal axes, not only the one of matching rank.");
-  GX_RW(coarse_points, "Points per cloud when scoring hypotheses.");
-  GX_RW(coarse_iterations, "Rigid CPD iterations per hypothesis.");
-  GX_RW(coarse_sigma2, "Initial sigma^2 of a hypothesis, in units of the object's squared RMS radius.");
-  GX_RW(keep, "Distinct hypotheses refined further.");
-  GX_RW(fine_points, "Points per cloud of the rigid refinement.");
-  GX_RW(fine_iterations, "Rigid CPD iterations of the refinement.");
-  GX_RW(scale, "Estimate a uniform scale.");
-  GX_RW(nonrigid, "Run the non-rigid stage.");
-  GX_RW(beta, "Non-rigid kernel width (normalised units).");
-  GX_RW(lambda, "Non-rigid smoothness.");
-  GX_RW(nonrigid_points, "Template points carrying the displacement field.");
-  GX_RW(nonrigid_target_points, "Object points the field is fitted to.");
-  GX_RW(nonrigid_iterations, "Non-rigid CPD iterations.");
-  GX_RW(nonrigid_starts, "Best rigid fits the non-rigid stage starts from; the lowest D + strain penalty wins.");
-  GX_RW(strain_weight, "Weight of the non-rigid RMS Hencky strain against D / rms_radius(object).");
-  GX_RW(w, "CPD outlier weight.");
-  GX_RW(tol, "CPD relative objective tolerance.");
-  GX_RW(num_threads, "E-step threads of each CPD.");
-#undef GX_RW
+  bind_fields(ao);
 
-  py::enum_<Criterion>(m, "Criterion", "Which residual ranks the templates.")
-      .value("deformation", Criterion::Deformation,
-             "D of the full warp + strain_weight * strain * rms_radius(object) (default).")
-      .value("rigid", Criterion::Rigid, "D after the rigid (similarity) stage.")
-      .value("nonrigid", Criterion::Nonrigid, "D after the composed rigid + non-rigid warp (eq. 19 literally).");
+  bind_enum<Criterion>(m, "Criterion", "Which residual ranks the templates.")
+      // the lower-case names of earlier releases, kept as aliases
+      .value("deformation", Criterion::Deformation)
+      .value("rigid", Criterion::Rigid)
+      .value("nonrigid", Criterion::Nonrigid);
 
-  py::class_<RecognitionOptions>(m, "RecognitionOptions", "Options of recognize(); keyword arguments set fields.")
-      .def(py::init([](const py::kwargs& kw) {
-        py::object self = py::cast(RecognitionOptions{});
-        set_fields<RecognitionOptions>(self, kw, "RecognitionOptions");
-        return self.cast<RecognitionOptions>();
-      }))
-      .def_readwrite("align", &RecognitionOptions::align, "Per-template alignment options.")
-      .def_readwrite("criterion", &RecognitionOptions::criterion, "Which score ranks the templates (Criterion).")
-      .def_readwrite("unknown_threshold", &RecognitionOptions::unknown_threshold,
-                     "'unknown' when every template's normalized_score and intrinsic_weight * intrinsic_score exceed this.")
-      .def_readwrite("shape_weight", &RecognitionOptions::shape_weight,
-                     "Weight of the shape-signature distance in the ranking (0 = registration alone).")
-      .def_readwrite("shape_radius", &RecognitionOptions::shape_radius,
-                     "Neighbourhood radius of the shape signatures, metres.")
-      .def_readwrite("intrinsic_weight", &RecognitionOptions::intrinsic_weight,
-                     "Weight w of the intrinsic (canonical-form) score: templates rank by min(extrinsic, w * intrinsic); "
-                     "0 = the warp's residual alone.")
-      .def_readwrite("intrinsic_points", &RecognitionOptions::intrinsic_points,
-                     "Farthest-point subsample size of the canonical forms.")
-      .def_readwrite("visible_only", &RecognitionOptions::visible_only,
-                     "One camera view (is_single_view from viewpoint): D's template-to-object term counts only the "
-                     "warped template points that camera could see. False: the full D always.")
-      .def_readwrite("viewpoint", &RecognitionOptions::viewpoint, "The camera in the cloud's frame, (3,), metres.")
-      .def_readwrite("max_size_ratio", &RecognitionOptions::max_size_ratio,
-                     "A template whose diameter differs from the object's by more than this factor cannot explain "
-                     "it (fragments are unknown); 0 = no size check.")
-      .def_readwrite("shortlist", &RecognitionOptions::shortlist,
-                     "Align in full only the templates nearest the object by a cheap pose-invariant descriptor "
-                     "(the shortlist_min nearest, and every one within shortlist_margin of the nearest); a database "
-                     "of at most shortlist_min templates is aligned exhaustively. False: align every template.")
-      .def_readwrite("shortlist_min", &RecognitionOptions::shortlist_min,
-                     "Fewest templates the shortlist keeps (>= 1), nearest descriptor first.")
-      .def_readwrite("shortlist_margin", &RecognitionOptions::shortlist_margin,
-                     "The shortlist also keeps every template whose descriptor distance is at most this much "
-                     "(>= 0, dimensionless) above the nearest template's.")
-      .def_readwrite("num_threads", &RecognitionOptions::num_threads, "Templates aligned in parallel; 0 = all cores.");
+  py::class_<RecognitionOptions> ro(m, "RecognitionOptions", "Options of recognize(); keyword arguments set fields.");
+  bind_fields(ro);
 
   py::class_<AlignResult>(m, "AlignResult", "The alignment of one template onto an object.")
       .def_property_readonly("warp", [](const AlignResult& r) { return mutable_warp(r.warp); },

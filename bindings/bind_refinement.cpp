@@ -1,6 +1,6 @@
 #include <graspxfer/refinement.hpp>
 
-#include "common.hpp"
+#include "bind_fields.hpp"
 
 namespace graspxfer::bindings {
 namespace {
@@ -26,13 +26,9 @@ IkFunction ik_of(const py::object& ik) {
 }  // namespace
 
 void bind_refinement(py::module_& m) {
-  py::enum_<RefinementStatus>(m, "RefinementStatus", "Outcome of the orientation search.")
-      .value("Ok", RefinementStatus::Ok)
-      .value("NoCandidates", RefinementStatus::NoCandidates, "nothing to search (empty, or all skipped)")
-      .value("NoneFeasible", RefinementStatus::NoneFeasible, "no searched candidate has a feasible orientation");
+  bind_enum<RefinementStatus>(m, "RefinementStatus", "Outcome of the orientation search.");
 
-  const RefinementOptions d;
-  py::class_<RefinementOptions>(m, "RefinementOptions", R"doc(Parameters of the orientation search (eq. 21).
+  py::class_<RefinementOptions> rfo(m, "RefinementOptions", R"doc(Parameters of the orientation search (eq. 21).
 
 Parameters
 ----------
@@ -60,47 +56,8 @@ Parameters
         m; the straight approach starts this far behind the grasp along -z, and the gripper swept
         over it must be free (0 = only the grasp pose is checked).
     T_grasp_tcp : (4, 4) array
-        The robot's TCP frame in the gripper frame; IK gets T_base_object @ T_object_grasp @ T_grasp_tcp.)doc")
-      .def(py::init([](int num_rotations, bool include_flipped, double infeasible_cost, bool skip_negative_quality,
-                       int max_candidates, bool exhaustive, double backoff_step, double min_tip_reach,
-                       double min_pad_cover, double approach_distance, const Eigen::Matrix4d& T_grasp_tcp) {
-             RefinementOptions o;
-             o.num_rotations = num_rotations;
-             o.include_flipped = include_flipped;
-             o.infeasible_cost = infeasible_cost;
-             o.skip_negative_quality = skip_negative_quality;
-             o.max_candidates = max_candidates;
-             o.exhaustive = exhaustive;
-             o.backoff_step = backoff_step;
-             o.min_tip_reach = min_tip_reach;
-             o.min_pad_cover = min_pad_cover;
-             o.approach_distance = approach_distance;
-             check_pose(T_grasp_tcp, "T_grasp_tcp");
-             o.T_grasp_tcp = Eigen::Isometry3d(T_grasp_tcp);
-             return o;
-           }),
-           py::arg("num_rotations") = d.num_rotations, py::arg("include_flipped") = d.include_flipped,
-           py::arg("infeasible_cost") = d.infeasible_cost, py::arg("skip_negative_quality") = d.skip_negative_quality,
-           py::arg("max_candidates") = d.max_candidates, py::arg("exhaustive") = d.exhaustive,
-           py::arg("backoff_step") = d.backoff_step, py::arg("min_tip_reach") = d.min_tip_reach,
-           py::arg("min_pad_cover") = d.min_pad_cover, py::arg("approach_distance") = d.approach_distance,
-           py::arg("T_grasp_tcp") = Eigen::Matrix4d::Identity().eval())
-      .def_readwrite("num_rotations", &RefinementOptions::num_rotations)
-      .def_readwrite("include_flipped", &RefinementOptions::include_flipped)
-      .def_readwrite("infeasible_cost", &RefinementOptions::infeasible_cost)
-      .def_readwrite("skip_negative_quality", &RefinementOptions::skip_negative_quality)
-      .def_readwrite("max_candidates", &RefinementOptions::max_candidates)
-      .def_readwrite("exhaustive", &RefinementOptions::exhaustive)
-      .def_readwrite("backoff_step", &RefinementOptions::backoff_step)
-      .def_readwrite("min_tip_reach", &RefinementOptions::min_tip_reach)
-      .def_readwrite("min_pad_cover", &RefinementOptions::min_pad_cover)
-      .def_readwrite("approach_distance", &RefinementOptions::approach_distance)
-      .def_property(
-          "T_grasp_tcp", [](const RefinementOptions& o) { return mat(o.T_grasp_tcp); },
-          [](RefinementOptions& o, const Eigen::Matrix4d& T) {
-            check_pose(T, "T_grasp_tcp");
-            o.T_grasp_tcp = Eigen::Isometry3d(T);
-          });
+        The robot's TCP frame in the gripper frame; IK gets T_base_object @ T_object_grasp @ T_grasp_tcp.)doc");
+  bind_fields(rfo);
 
   py::class_<OrientationSample>(m, "OrientationSample", "One sampled orientation of a candidate.")
       .def_readonly("angle", &OrientationSample::angle, "Rotation about the grasp axis, rad, in (-pi, pi].")

@@ -80,27 +80,6 @@ inline std::optional<Colors> optional_colors(const py::object& obj, const char* 
   return c;
 }
 
-/// Options classes take their fields as keyword arguments; unknown names raise ValueError.
-template <class T>
-void set_fields(py::object& self, const py::kwargs& kw, const char* type) {
-  for (const auto& item : kw) {
-    const std::string key = py::str(item.first);
-    if (key.empty() || key[0] == '_' || !py::hasattr(self, key.c_str()))
-      throw std::invalid_argument(std::string(type) + ": unknown option '" + key + "'");
-    self.attr(key.c_str()) = item.second;
-  }
-}
-
-/// A py::init for an options struct whose fields are set by keyword arguments.
-template <class T>
-auto keyword_init(const char* type) {
-  return py::init([type](const py::kwargs& kw) {
-    py::object self = py::cast(T{});
-    set_fields<T>(self, kw, type);
-    return self.cast<T>();
-  });
-}
-
 /// A file or folder argument (str, bytes or os.PathLike) as the bytes the OS sees: a str that is
 /// not valid UTF-8 (surrogate escapes of a non-UTF-8 name) still names its file.
 inline std::string path_arg(const py::object& path, const char* name = "path") {

@@ -35,7 +35,7 @@ from .completion import (
     refine_grasp_pose,
     visible_points,
 )
-from .planner import CandidateGrasp, GraspPlan, Planner, PlannerConfig, ScenePlan
+from .planner import CandidateGrasp, GraspPlan, PlanStatus, Planner, PlannerConfig, RankBy, ScenePlan
 from .quality import GraspEvaluator, GraspQuality, QualityOptions, QualityStatus, evaluate_grasp, evaluate_grasps
 from .recognition import (
     AlignOptions,
@@ -79,8 +79,15 @@ def _document_fields() -> None:
                 visit(obj)
             elif inspect.isclass(obj) and obj not in seen and obj.__name__ in DOCS:
                 seen.add(obj)
-                for field, doc in DOCS[obj.__name__].items():
+                docs = DOCS[obj.__name__]
+                # attribute -> C++ field name; the bindings list theirs (AlignOptions.lam -> lambda)
+                keys = dict(getattr(obj, "_field_keys", None) or {})
+                aliases = {k for a, k in keys.items() if a != k}  # deprecated spellings keep their own doc
+                for field, key in {**{f: f for f in docs if f not in aliases}, **keys}.items():
+                    doc = docs.get(key)
                     prop = vars(obj).get(field)
+                    if not doc:
+                        continue
                     if isinstance(prop, property):
                         try:
                             prop.__doc__ = doc
@@ -97,8 +104,8 @@ __all__ = [
     "CompletedObject", "CompletionOptions", "PoseRefinement", "PoseRefinementOptions", "VisibilityOptions",
     "cloud_diameter", "complete_object", "completion", "is_single_view", "refine_grasp_pose", "visible_points",
     "ComposedWarp", "ConfigError", "Criterion", "Error", "Grasp", "GraspEvaluator", "GraspPlan", "GraspQuality",
-    "GripperModel", "GripperPart", "IOError", "NonrigidWarp", "Obstacle", "Planner", "PlannerConfig",
-    "QualityOptions", "QualityStatus", "RecognitionOptions", "RecognitionResult", "Recognizer", "RefinementOptions",
+    "GripperModel", "GripperPart", "IOError", "NonrigidWarp", "Obstacle", "PlanStatus", "Planner", "PlannerConfig",
+    "QualityOptions", "QualityStatus", "RankBy", "RecognitionOptions", "RecognitionResult", "Recognizer", "RefinementOptions",
     "RefinementResult", "RefinementStatus", "RigidWarp", "Robot", "ScenePlan", "ShapeSignature", "TEMPLATE_SCHEMA_VERSION",
     "Template", "TemplateDatabase", "TemplateScore", "TransferredGrasp", "Warp", "align", "canonical_form", "collision", "compose",
     "cpd", "demo_data", "dissimilarity", "evaluate_grasp", "evaluate_grasps", "geodesic_distances", "io", "kinematics", "perception",

@@ -10,11 +10,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ._core import IkMethod, IkResult, IkStatus, Robot
+from ._core import IkMethod, IkOptions, IkResult, IkStatus, Robot
 
 #: Folder of the URDFs shipped with graspxfer.
 ROBOTS_DIR: Path = Path(__file__).resolve().parent / "data" / "robots"
 #: The FANUC LR Mate 200iD/7L (base_link -> tool0); the same text is compiled into the C++ library.
 FANUC_LR_MATE_200ID_7L_URDF: Path = ROBOTS_DIR / "fanuc_lrmate200id7l.urdf"
 
-__all__ = ["FANUC_LR_MATE_200ID_7L_URDF", "IkMethod", "IkResult", "IkStatus", "ROBOTS_DIR", "Robot"]
+__all__ = ["FANUC_LR_MATE_200ID_7L_URDF", "IkMethod", "IkOptions", "IkResult", "IkStatus", "ROBOTS_DIR", "Robot"]

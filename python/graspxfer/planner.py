@@ -7,10 +7,10 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from ._core import CandidateGrasp, GraspPlan, Planner, PlannerConfig, ScenePlan
+from ._core import CandidateGrasp, GraspPlan, PlanStatus, Planner, PlannerConfig, RankBy, ScenePlan
 
-__all__ = ["CandidateGrasp", "GraspPlan", "Planner", "PlannerConfig", "ScenePlan", "config_to_dict", "config_from_dict",
-           "config_yaml", "field_doc"]
+__all__ = ["CandidateGrasp", "GraspPlan", "PlanStatus", "Planner", "PlannerConfig", "RankBy", "ScenePlan",
+           "config_to_dict", "config_from_dict", "config_yaml", "field_doc"]
 
 
 def config_to_dict(config: PlannerConfig) -> dict[str, Any]:

@@ -136,7 +136,7 @@ def test_dbscan_core_border_noise():
 def test_config_kwargs_and_errors(scene):
     c = SegmentationConfig(voxel_size=0.004, cluster_eps=0.012, crop=False)
     assert c.voxel_size == 0.004 and c.cluster_eps == 0.012
-    with pytest.raises(TypeError, match="unknown field 'voxel'"):
+    with pytest.raises(TypeError, match="unknown option 'voxel'"):
         SegmentationConfig(voxel=0.01)
     with pytest.raises(ValueError, match="cluster_eps"):
         perception.segment(scene.points, SegmentationConfig(cluster_eps=-1.0))
