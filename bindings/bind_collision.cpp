@@ -39,7 +39,7 @@ void bind_collision(py::module_& m) {
       .def_readonly("size", &GripperBox::size, "Edge lengths along the box axes, m.");
 
   py::class_<GripperModel> gm(m, "GripperModel",
-                           R"doc(A parallel-jaw gripper as three boxes (palm, two fingers); metres.
+                              R"doc(A parallel-jaw gripper as three boxes (palm, two fingers); metres.
 
 Defaults approximate a Robotiq 2F-85: 85 mm stroke, fingers 22 x 10 x 50 mm (x, y, z) reaching
 10 mm beyond the grasp centre, palm 60 x 130 x 70 mm behind them, 5 mm clearance per side.)doc");

@@ -33,7 +33,7 @@ void bind_completion(py::module_& m) {
       "Whether the cloud looks like one camera view from viewpoint (outside it, >= min_visible of it visible).");
 
   py::class_<CompletionOptions> co(m, "CompletionOptions",
-                                "Shape completion by the warped template; keyword arguments set fields.");
+                                   "Shape completion by the warped template; keyword arguments set fields.");
   bind_fields(co);
 
   py::class_<CompletedObject>(m, "CompletedObject", "The observed cloud plus the template's prediction of the rest.")
@@ -82,7 +82,7 @@ normals : (N, 3) array, optional
 options : CompletionOptions, optional)doc");
 
   py::class_<PoseRefinementOptions> po(m, "PoseRefinementOptions",
-                                    "Bounds of the local search about a transferred grasp; keyword arguments set fields.");
+                                       "Bounds of the local search about a transferred grasp; keyword arguments set fields.");
   bind_fields(po);
 
   py::class_<PoseRefinement>(m, "PoseRefinement", "The refined pose of one grasp.")

@@ -185,6 +185,16 @@ Parameters
         Sensor position; the returned normal points towards it.
     axis, angle : (3,) array, float
         When axis is non-zero, only planes whose normal is within angle (rad) of it.)doc");
+  py::class_<PlaneOptions> plo(m, "PlaneOptions", "Parameters of remove_plane(); keyword arguments set fields.");
+  bind_fields(plo);
+  m.def(
+      "remove_plane",
+      [](const py::object& points, const PlaneOptions& options) {
+        const CloudArray a = cloud_array(points, "points");
+        py::gil_scoped_release nogil;
+        return remove_plane(view(a), options);
+      },
+      py::arg("points"), py::arg("options"), "remove_plane(points, PlaneOptions(...)): the same with the parameters in one object.");
   m.def(
       "voxel_grid",
       [](const py::object& points, double voxel_size) {
@@ -229,6 +239,23 @@ With normals and crease_angle > 0 (rad), two points meeting in a concave crease 
 crease_angle are not neighbours, and a point for which such pairs make up at least crease_fraction
 of its neighbourhood is on a crease and not core (a GDBSCAN neighbourhood): objects that touch are
 cut apart where they meet.)doc");
+  py::class_<DbscanOptions> dbo(m, "DbscanOptions", "Parameters of dbscan(); keyword arguments set fields.");
+  bind_fields(dbo);
+  m.def(
+      "dbscan",
+      [](const py::object& points, const DbscanOptions& options, const py::object& normals) {
+        const CloudArray a = cloud_array(points, "points");
+        const bool has_normals = !normals.is_none();
+        Cloud n;
+        if (has_normals) {
+          const CloudArray b = cloud_array(normals, "normals");
+          n = view(b);
+        }
+        py::gil_scoped_release nogil;
+        return dbscan(view(a), options, has_normals ? &n : nullptr);
+      },
+      py::arg("points"), py::arg("options"), py::arg("normals") = py::none(),
+      "dbscan(points, DbscanOptions(...), normals=None): the same with the parameters in one object.");
   m.def(
       "estimate_normals",
       [](const py::object& points, double radius, const Eigen::Vector3d& viewpoint) {

@@ -113,6 +113,36 @@ struct Fields<perception::SegmentationConfig> {
 };
 
 template <>
+struct Fields<perception::PlaneOptions> {
+  using S = perception::PlaneOptions;
+  static constexpr const char* name = "PlaneOptions";
+  template <class F>
+  static void visit(F&& f) {
+    GX_FIELD_AS(distance, nullptr, kPython);
+    GX_FIELD_AS(noise_sigmas, nullptr, kPython);
+    GX_FIELD_AS(max_iterations, nullptr, kPython);
+    GX_FIELD_AS(min_fraction, nullptr, kPython);
+    GX_FIELD_AS(remove_below, nullptr, kPython);
+    GX_FIELD_AS(viewpoint, nullptr, kPython);
+    GX_FIELD_AS(axis, nullptr, kPython);
+    GX_FIELD_AS(angle, nullptr, kPython);
+  }
+};
+
+template <>
+struct Fields<perception::DbscanOptions> {
+  using S = perception::DbscanOptions;
+  static constexpr const char* name = "DbscanOptions";
+  template <class F>
+  static void visit(F&& f) {
+    GX_FIELD_AS(eps, nullptr, kPython);
+    GX_FIELD_AS(min_points, nullptr, kPython);
+    GX_FIELD_AS(crease_angle, nullptr, kPython);
+    GX_FIELD_AS(crease_fraction, nullptr, kPython);
+  }
+};
+
+template <>
 struct Fields<AlignOptions> {
   using S = AlignOptions;
   static constexpr const char* name = "AlignOptions";

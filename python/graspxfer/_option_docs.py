@@ -108,6 +108,12 @@ DOCS: dict[str, dict[str, str]] = {
         'sensor_noise': "carving margin along a ray: depth noise of the sensor plus the warp's residual",
         'viewpoint': "the camera in the cloud's frame (clouds are in the camera frame)",
     },
+    'DbscanOptions': {
+        'crease_angle': "rad; with normals, points meeting in a concave crease sharper than this are not neighbours (0 = the paper's plain DBSCAN)",
+        'crease_fraction': 'share of sharp concave pairs in its neighbourhood that puts a point on a crease (not core)',
+        'eps': 'm; neighbourhood radius',
+        'min_points': 'a point is core when its eps-neighbourhood (itself included) has this many',
+    },
     'DbscanResult': {
         'core': '1 for core points',
         'labels': 'cluster of each row, 0..num_clusters-1, or -1 for noise',
@@ -232,6 +238,16 @@ DOCS: dict[str, dict[str, str]] = {
         'center': 'm',
         'extents': 'full side lengths along the axes, m',
         'rotation': 'columns = box axes (right-handed)',
+    },
+    'PlaneOptions': {
+        'angle': 'rad; allowed deviation of the normal from `axis`',
+        'axis': 'expected plane normal; zero = any',
+        'distance': 'm; RANSAC inlier threshold and the widest removal band',
+        'max_iterations': 'RANSAC iteration cap',
+        'min_fraction': 'a plane with fewer inliers than this fraction of the points is not found',
+        'noise_sigmas': "The removal band is this many robust standard deviations of the inliers' distances, within [distance / 4, distance]; 0 = always distance.",
+        'remove_below': 'also remove the points on the far side of the plane from `viewpoint`',
+        'viewpoint': "the sensor, in the points' frame",
     },
     'PlaneResult': {
         'band': 'm; points this close to the plane were removed',

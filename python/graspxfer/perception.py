@@ -16,9 +16,11 @@ from __future__ import annotations
 
 from ._core.perception import (
     ClusterMethod,
+    DbscanOptions,
     DbscanResult,
     Frame,
     OrientedBox,
+    PlaneOptions,
     PlaneResult,
     SegmentationConfig,
     SegmentationResult,
@@ -41,9 +43,11 @@ from ._core.perception import (
 
 __all__ = [
     "ClusterMethod",
+    "DbscanOptions",
     "DbscanResult",
     "Frame",
     "OrientedBox",
+    "PlaneOptions",
     "PlaneResult",
     "SegmentationConfig",
     "SegmentationResult",

@@ -186,6 +186,26 @@ PlaneResult remove_plane(const CloudRef& points, double distance = 0.01, double 
                          const Eigen::Vector3d& viewpoint = Eigen::Vector3d::Zero(),
                          const Eigen::Vector3d& axis = Eigen::Vector3d::Zero(), double angle = 0.35);
 
+/// The parameters of remove_plane() as one struct (the defaults are those of the positional form).
+struct PlaneOptions {
+  double distance = 0.01;  ///< m; RANSAC inlier threshold and the widest removal band
+  /// The removal band is this many robust standard deviations of the inliers' distances, within
+  /// [distance / 4, distance]; 0 = always distance.
+  double noise_sigmas = 4.0;
+  int max_iterations = 1000;   ///< RANSAC iteration cap
+  double min_fraction = 0.1;   ///< a plane with fewer inliers than this fraction of the points is not found
+  bool remove_below = true;    ///< also remove the points on the far side of the plane from `viewpoint`
+  Eigen::Vector3d viewpoint = Eigen::Vector3d::Zero();  ///< the sensor, in the points' frame
+  Eigen::Vector3d axis = Eigen::Vector3d::Zero();       ///< expected plane normal; zero = any
+  double angle = 0.35;                                  ///< rad; allowed deviation of the normal from `axis`
+};
+
+/// remove_plane() with its parameters in a struct.
+inline PlaneResult remove_plane(const CloudRef& points, const PlaneOptions& o) {
+  return remove_plane(points, o.distance, o.noise_sigmas, o.max_iterations, o.min_fraction, o.remove_below, o.viewpoint,
+                      o.axis, o.angle);
+}
+
 /// Result of voxel_grid().
 struct VoxelGridResult {
   Cloud points;               ///< one point per occupied voxel: the centroid of its points
@@ -221,6 +241,21 @@ struct DbscanResult {
 /// `normals` mark an unknown orientation and never make a crease.
 DbscanResult dbscan(const CloudRef& points, double eps, int min_points, const Cloud* normals = nullptr,
                     double crease_angle = 0.0, double crease_fraction = 0.3);
+
+/// The parameters of dbscan() as one struct (eps and min_points default to SegmentationConfig's).
+struct DbscanOptions {
+  double eps = 0.01;   ///< m; neighbourhood radius
+  int min_points = 6;  ///< a point is core when its eps-neighbourhood (itself included) has this many
+  /// rad; with normals, points meeting in a concave crease sharper than this are not neighbours
+  /// (0 = the paper's plain DBSCAN)
+  double crease_angle = 0.0;
+  double crease_fraction = 0.3;  ///< share of sharp concave pairs in its neighbourhood that puts a point on a crease (not core)
+};
+
+/// dbscan() with its parameters in a struct.
+inline DbscanResult dbscan(const CloudRef& points, const DbscanOptions& o, const Cloud* normals = nullptr) {
+  return dbscan(points, o.eps, o.min_points, normals, o.crease_angle, o.crease_fraction);
+}
 
 /// Unit normals by PCL normal estimation within `radius`, flipped towards `viewpoint`. Points with
 /// fewer than three neighbours use their nearest neighbours instead.
