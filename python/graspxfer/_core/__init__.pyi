@@ -3,14 +3,16 @@
 graspxfer C++ core
 """
 from __future__ import annotations
+import builtins
 import collections.abc
+import enum
 import numpy
 import numpy.typing
 import typing
 from . import cpd
 from . import io
 from . import perception
-__all__: list[str] = ['AffineWarp', 'AlignOptions', 'AlignResult', 'CandidateGrasp', 'CandidateReport', 'CollisionHit', 'CollisionResult', 'CollisionScene', 'CollisionSceneOptions', 'CompletedObject', 'CompletionOptions', 'ComposedWarp', 'ConfigError', 'Criterion', 'Error', 'FileFormatError', 'Grasp', 'GraspEvaluator', 'GraspPlan', 'GraspQuality', 'GripperBox', 'GripperModel', 'GripperPart', 'IkMethod', 'IkResult', 'IkStatus', 'NonrigidWarp', 'Obstacle', 'OrientationSample', 'Planner', 'PlannerConfig', 'PoseRefinement', 'PoseRefinementOptions', 'QualityOptions', 'QualityStatus', 'RecognitionOptions', 'RecognitionResult', 'Recognizer', 'RefinementOptions', 'RefinementResult', 'RefinementStatus', 'RigidWarp', 'Robot', 'ScenePlan', 'ShapeSignature', 'TEMPLATE_SCHEMA_VERSION', 'Template', 'TemplateDatabase', 'TemplateScore', 'TransferredGrasp', 'VisibilityOptions', 'Warp', 'align', 'canonical_form', 'cloud_diameter', 'complete_object', 'compose', 'cpd', 'dissimilarity', 'evaluate_grasp', 'evaluate_grasps', 'ferrari_canny_l1', 'geodesic_distances', 'grasp_map', 'io', 'is_single_view', 'orientation_samples', 'perception', 'primitive_wrenches', 'recognize', 'refine_grasp_pose', 'refine_orientation', 'shape_distance', 'shape_signature', 'teach_template', 'transfer_grasps', 'visible_points']
+__all__: list[str] = ['AffineWarp', 'AlignOptions', 'AlignResult', 'CandidateGrasp', 'CandidateReport', 'CollisionHit', 'CollisionResult', 'CollisionScene', 'CollisionSceneOptions', 'CompletedObject', 'CompletionOptions', 'ComposedWarp', 'ConfigError', 'Criterion', 'Error', 'FileFormatError', 'Grasp', 'GraspEvaluator', 'GraspPlan', 'GraspQuality', 'GripperBox', 'GripperModel', 'GripperPart', 'IkMethod', 'IkOptions', 'IkResult', 'IkStatus', 'NonrigidWarp', 'Obstacle', 'OrientationSample', 'PlanStatus', 'Planner', 'PlannerConfig', 'PoseRefinement', 'PoseRefinementOptions', 'QualityOptions', 'QualityStatus', 'RankBy', 'RecognitionOptions', 'RecognitionResult', 'Recognizer', 'RefinementOptions', 'RefinementResult', 'RefinementStatus', 'RigidWarp', 'Robot', 'ScenePlan', 'ShapeSignature', 'TEMPLATE_SCHEMA_VERSION', 'Template', 'TemplateDatabase', 'TemplateScore', 'TransferredGrasp', 'UnknownOptionError', 'VisibilityOptions', 'Warp', 'align', 'canonical_form', 'cloud_diameter', 'complete_object', 'compose', 'cpd', 'dissimilarity', 'evaluate_grasp', 'evaluate_grasps', 'ferrari_canny_l1', 'geodesic_distances', 'grasp_map', 'io', 'is_single_view', 'orientation_samples', 'perception', 'primitive_wrenches', 'recognize', 'refine_grasp_pose', 'refine_orientation', 'shape_distance', 'shape_signature', 'teach_template', 'transfer_grasps', 'visible_points']
 class Error(RuntimeError):
     pass
 class FileFormatError(Error, OSError):
@@ -187,6 +189,61 @@ class IkMethod:
         ...
     @property
     def value(self) -> int:
+        ...
+class IkOptions:
+    """
+    Options of Robot.ik / Robot.solve_ik (PlannerConfig.ik); keyword arguments set fields.
+    """
+    _field_keys: typing.ClassVar[dict] = {'method': 'method', 'position_tolerance': 'position_tolerance', 'orientation_tolerance': 'orientation_tolerance', 'timeout': 'timeout', 'max_iterations': 'max_iterations', 'random_seed': 'random_seed'}
+    def __init__(self, **kwargs) -> None:
+        ...
+    @property
+    def max_iterations(self) -> int:
+        """
+        iterations per numeric attempt (Dls, KdlNr)
+        """
+    @max_iterations.setter
+    def max_iterations(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def method(self) -> IkMethod:
+        """
+        solver
+        """
+    @method.setter
+    def method(self, arg0: IkMethod) -> None:
+        ...
+    @property
+    def orientation_tolerance(self) -> float:
+        """
+        rad, angle of R_target R^T
+        """
+    @orientation_tolerance.setter
+    def orientation_tolerance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def position_tolerance(self) -> float:
+        """
+        m, at the TCP
+        """
+    @position_tolerance.setter
+    def position_tolerance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def random_seed(self) -> int:
+        """
+        seed of the restart configurations (Dls)
+        """
+    @random_seed.setter
+    def random_seed(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def timeout(self) -> float:
+        """
+        s, numeric solvers: no restart begins after it (the first attempt always runs)
+        """
+    @timeout.setter
+    def timeout(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
 class IkResult:
     """
@@ -527,7 +584,8 @@ class QualityOptions:
         num_threads : int
             Batch threads; 0 = OpenMP's default.
     """
-    def __init__(self, search_radius: typing.SupportsFloat | typing.SupportsIndex = 0.005, contact_depth: typing.SupportsFloat | typing.SupportsIndex = 0.002, axis_tolerance: typing.SupportsFloat | typing.SupportsIndex = 0.004, max_opening: typing.SupportsFloat | typing.SupportsIndex = 0.085, friction: typing.SupportsFloat | typing.SupportsIndex = 0.5, torsional_friction: typing.SupportsFloat | typing.SupportsIndex = 0.005, friction_cone_edges: typing.SupportsInt | typing.SupportsIndex = 8, oriented_normals: bool = False, ignore_approach_tilt: bool = True, characteristic_length: typing.SupportsFloat | typing.SupportsIndex = 0.0, centre_of_mass: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] | None = None, num_threads: typing.SupportsInt | typing.SupportsIndex = 0) -> None:
+    _field_keys: typing.ClassVar[dict] = {'search_radius': 'search_radius', 'contact_depth': 'contact_depth', 'axis_tolerance': 'axis_tolerance', 'max_opening': 'max_opening', 'friction': 'friction', 'torsional_friction': 'torsional_friction', 'friction_cone_edges': 'friction_cone_edges', 'oriented_normals': 'oriented_normals', 'ignore_approach_tilt': 'ignore_approach_tilt', 'characteristic_length': 'characteristic_length', 'centre_of_mass': 'centre_of_mass', 'num_threads': 'num_threads'}
+    def __init__(self, **kwargs) -> None:
         ...
     @property
     def axis_tolerance(self) -> float:
@@ -853,7 +911,8 @@ class GripperModel:
     Defaults approximate a Robotiq 2F-85: 85 mm stroke, fingers 22 x 10 x 50 mm (x, y, z) reaching
     10 mm beyond the grasp centre, palm 60 x 130 x 70 mm behind them, 5 mm clearance per side.
     """
-    def __init__(self, max_opening: typing.SupportsFloat | typing.SupportsIndex = 0.085, clearance: typing.SupportsFloat | typing.SupportsIndex = 0.005, finger_width: typing.SupportsFloat | typing.SupportsIndex = 0.022, finger_thickness: typing.SupportsFloat | typing.SupportsIndex = 0.01, finger_length: typing.SupportsFloat | typing.SupportsIndex = 0.05, finger_tip: typing.SupportsFloat | typing.SupportsIndex = 0.01, palm_size: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ...) -> None:
+    _field_keys: typing.ClassVar[dict] = {'max_opening': 'max_opening', 'clearance': 'clearance', 'finger_width': 'finger_width', 'finger_thickness': 'finger_thickness', 'finger_length': 'finger_length', 'finger_tip': 'finger_tip', 'palm_size': 'palm_size'}
+    def __init__(self, **kwargs) -> None:
         ...
     def boxes(self, width: typing.SupportsFloat | typing.SupportsIndex, approach_sweep: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> list[GripperBox]:
         """
@@ -923,17 +982,9 @@ class CollisionSceneOptions:
     """
     Options of a CollisionScene.
     """
-    def __init__(self, resolution: typing.SupportsFloat | typing.SupportsIndex = 0.003, table_plane: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 1]"] | None = None, num_threads: typing.SupportsInt | typing.SupportsIndex = 0) -> None:
-        """
-        Parameters
-        ----------
-            resolution : float
-                Octree voxel edge, m (the object is inflated by up to one voxel).
-            table_plane : (4,) array or None
-                (a, b, c, d) with a x + b y + c z + d = 0 in the cloud's frame, (a, b, c) pointing away from the table.
-            num_threads : int
-                Batch threads; 0 = OpenMP's default.
-        """
+    _field_keys: typing.ClassVar[dict] = {'resolution': 'resolution', 'table_plane': 'table_plane', 'num_threads': 'num_threads'}
+    def __init__(self, **kwargs) -> None:
+        ...
     @property
     def num_threads(self) -> int:
         """
@@ -1128,7 +1179,8 @@ class RefinementOptions:
         T_grasp_tcp : (4, 4) array
             The robot's TCP frame in the gripper frame; IK gets T_base_object @ T_object_grasp @ T_grasp_tcp.
     """
-    def __init__(self, num_rotations: typing.SupportsInt | typing.SupportsIndex = 36, include_flipped: bool = True, infeasible_cost: typing.SupportsFloat | typing.SupportsIndex = 10.0, skip_negative_quality: bool = True, max_candidates: typing.SupportsInt | typing.SupportsIndex = 0, exhaustive: bool = False, backoff_step: typing.SupportsFloat | typing.SupportsIndex = 0.001, min_tip_reach: typing.SupportsFloat | typing.SupportsIndex = 0.0, min_pad_cover: typing.SupportsFloat | typing.SupportsIndex = 0.5, approach_distance: typing.SupportsFloat | typing.SupportsIndex = 0.05, T_grasp_tcp: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"] = ...) -> None:
+    _field_keys: typing.ClassVar[dict] = {'num_rotations': 'num_rotations', 'include_flipped': 'include_flipped', 'infeasible_cost': 'infeasible_cost', 'skip_negative_quality': 'skip_negative_quality', 'max_candidates': 'max_candidates', 'exhaustive': 'exhaustive', 'backoff_step': 'backoff_step', 'min_tip_reach': 'min_tip_reach', 'min_pad_cover': 'min_pad_cover', 'approach_distance': 'approach_distance', 'T_grasp_tcp': 'T_grasp_tcp'}
+    def __init__(self, **kwargs) -> None:
         ...
     @property
     def T_grasp_tcp(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 4]"]:
@@ -1409,6 +1461,7 @@ class VisibilityOptions:
     """
     Options of visible_points(); keyword arguments set fields.
     """
+    _field_keys: typing.ClassVar[dict] = {'viewpoint': 'viewpoint', 'angle': 'angle', 'depth_tolerance': 'depth_tolerance', 'backface_cosine': 'backface_cosine'}
     def __init__(self, **kwargs) -> None:
         ...
     @property
@@ -1447,6 +1500,7 @@ class CompletionOptions:
     """
     Shape completion by the warped template; keyword arguments set fields.
     """
+    _field_keys: typing.ClassVar[dict] = {'enabled': 'enabled', 'viewpoint': 'viewpoint', 'sensor_noise': 'sensor_noise', 'duplicate_radius': 'duplicate_radius', 'normal_radius': 'normal_radius', 'max_distortion': 'max_distortion'}
     def __init__(self, **kwargs) -> None:
         ...
     @property
@@ -1562,6 +1616,7 @@ class PoseRefinementOptions:
     """
     Bounds of the local search about a transferred grasp; keyword arguments set fields.
     """
+    _field_keys: typing.ClassVar[dict] = {'enabled': 'enabled', 'max_closing_shift': 'max_closing_shift', 'max_approach_shift': 'max_approach_shift', 'max_rotation': 'max_rotation', 'max_tilt': 'max_tilt', 'closing_steps': 'closing_steps', 'approach_steps': 'approach_steps', 'rotation_steps': 'rotation_steps', 'tilt_steps': 'tilt_steps', 'robust_steps': 'robust_steps', 'antipodal_weight': 'antipodal_weight', 'displacement_weight': 'displacement_weight', 'part_radius': 'part_radius'}
     def __init__(self, **kwargs) -> None:
         ...
     @property
@@ -1846,6 +1901,7 @@ class AlignOptions:
     """
     Options of align(); keyword arguments set fields.
     """
+    _field_keys: typing.ClassVar[dict] = {'yaw_steps': 'yaw_steps', 'flips': 'flips', 'match_all_axes': 'match_all_axes', 'coarse_points': 'coarse_points', 'coarse_iterations': 'coarse_iterations', 'coarse_sigma2': 'coarse_sigma2', 'keep': 'keep', 'fine_points': 'fine_points', 'fine_iterations': 'fine_iterations', 'scale': 'scale', 'nonrigid': 'nonrigid', 'beta': 'beta', 'lam': 'lambda', 'nonrigid_points': 'nonrigid_points', 'nonrigid_target_points': 'nonrigid_target_points', 'nonrigid_iterations': 'nonrigid_iterations', 'nonrigid_starts': 'nonrigid_starts', 'strain_weight': 'strain_weight', 'w': 'w', 'tol': 'tol', 'num_threads': 'num_threads'}
     def __init__(self, **kwargs) -> None:
         ...
     @property
@@ -1913,12 +1969,20 @@ class AlignOptions:
     def keep(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
     @property
-    def lambda(self) -> float:
+    def lam(self) -> float:
         """
         smoothness; paper default
         """
+    @lam.setter
+    def lam(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def lambda(self) -> ...:
+        """
+        Deprecated alias of lam.
+        """
     @lambda.setter
-    def lambda(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def lambda(self, arg1: typing.Any) -> None:
         ...
     @property
     def match_all_axes(self) -> bool:
@@ -2022,12 +2086,21 @@ class Criterion:
     
     Members:
     
-      deformation : D of the full warp + strain_weight * strain * rms_radius(object) (default).
+      Deformation : D of the full warp + strain_weight * strain * rms_radius(object) (default).
     
-      rigid : D after the rigid (similarity) stage.
+      Rigid : D after the rigid (similarity) stage.
     
-      nonrigid : D after the composed rigid + non-rigid warp (eq. 19 literally).
+      Nonrigid : D after the composed rigid + non-rigid warp (eq. 19 literally).
+    
+      deformation
+    
+      rigid
+    
+      nonrigid
     """
+    Deformation: typing.ClassVar[Criterion]
+    Nonrigid: typing.ClassVar[Criterion]
+    Rigid: typing.ClassVar[Criterion]
     __members__: typing.ClassVar[dict[str, Criterion]]
     deformation: typing.ClassVar[Criterion]
     nonrigid: typing.ClassVar[Criterion]
@@ -2070,6 +2143,7 @@ class RecognitionOptions:
     """
     Options of recognize(); keyword arguments set fields.
     """
+    _field_keys: typing.ClassVar[dict] = {'align': 'align', 'criterion': 'criterion', 'unknown_threshold': 'unknown_threshold', 'shape_weight': 'shape_weight', 'shape_radius': 'shape_radius', 'intrinsic_weight': 'intrinsic_weight', 'intrinsic_points': 'intrinsic_points', 'visible_only': 'visible_only', 'viewpoint': 'viewpoint', 'max_size_ratio': 'max_size_ratio', 'shortlist': 'shortlist', 'shortlist_min': 'shortlist_min', 'shortlist_margin': 'shortlist_margin', 'num_threads': 'num_threads'}
     def __init__(self, **kwargs) -> None:
         ...
     @property
@@ -2577,6 +2651,126 @@ class TransferredGrasp:
         """
         |dT(t) y| for the closing axis y: the factor applied to the width
         """
+class UnknownOptionError(TypeError, ValueError):
+    """
+    An options constructor got a keyword that names no field.
+    """
+class RankBy(str, enum.Enum):
+    """
+    Metric ordering the candidates (PlannerConfig.rank_by).
+    
+    Members are str, equal to their value:
+      Isotropy = 'isotropy': eq. 20, the paper's choice
+      Epsilon = 'epsilon': Ferrari-Canny L1
+      Antipodal = 'antipodal': how far inside the friction cones the contact normals lie (default)
+    """
+    Antipodal: typing.ClassVar[RankBy]
+    Epsilon: typing.ClassVar[RankBy]
+    Isotropy: typing.ClassVar[RankBy]
+    _member_map_: typing.ClassVar[dict]
+    _member_names_: typing.ClassVar[list] = ['Isotropy', 'Epsilon', 'Antipodal']
+    _unhashable_values_: typing.ClassVar[list] = list()
+    _use_args_: typing.ClassVar[bool] = True
+    _value2member_map_: typing.ClassVar[dict]
+    _member_type_ = builtins.str
+    @staticmethod
+    def _generate_next_value_(name, start, count, last_values):
+        """
+                Generate the next value when not given.
+        
+                name: the name of the member
+                start: the initial start value or None
+                count: the number of existing members
+                last_values: the list of values assigned
+                
+        """
+    @staticmethod
+    def _new_member_(type, *args, **kwargs):
+        """
+        Create and return a new object.  See help(type) for accurate signature.
+        """
+    @classmethod
+    def __new__(cls, value):
+        ...
+    def __format__(self, format_spec):
+        """
+        Return a formatted version of the string as described by format_spec.
+        """
+    def __hash__(self):
+        """
+        Return hash(self).
+        """
+    def __repr__(self):
+        ...
+    def __str__(self):
+        """
+        Return str(self).
+        """
+    def _value_repr_(self):
+        """
+        Return repr(self).
+        """
+class PlanStatus(str, enum.Enum):
+    """
+    Why plan() produced no executable grasp (Ok when it did); GraspPlan.status.
+    
+    Members are str, equal to their value:
+      Ok = 'ok': an executable grasp was chosen
+      NoObject = 'no_object': plan_scene(): segmentation found no object
+      TooFewPoints = 'too_few_points': the object cloud is too small to register
+      UnknownCategory = 'unknown_category': no template is close enough (RecognitionResult.known is false)
+      NoValidGrasp = 'no_valid_grasp': every transferred grasp failed the quality stage
+      NoFeasibleGrasp = 'no_feasible_grasp': no orientation of any valid grasp is reachable without collision
+    """
+    NoFeasibleGrasp: typing.ClassVar[PlanStatus]
+    NoObject: typing.ClassVar[PlanStatus]
+    NoValidGrasp: typing.ClassVar[PlanStatus]
+    Ok: typing.ClassVar[PlanStatus]
+    TooFewPoints: typing.ClassVar[PlanStatus]
+    UnknownCategory: typing.ClassVar[PlanStatus]
+    _member_map_: typing.ClassVar[dict]
+    _member_names_: typing.ClassVar[list] = ['Ok', 'NoObject', 'TooFewPoints', 'UnknownCategory', 'NoValidGrasp', 'NoFeasibleGrasp']
+    _unhashable_values_: typing.ClassVar[list] = list()
+    _use_args_: typing.ClassVar[bool] = True
+    _value2member_map_: typing.ClassVar[dict]
+    _member_type_ = builtins.str
+    @staticmethod
+    def _generate_next_value_(name, start, count, last_values):
+        """
+                Generate the next value when not given.
+        
+                name: the name of the member
+                start: the initial start value or None
+                count: the number of existing members
+                last_values: the list of values assigned
+                
+        """
+    @staticmethod
+    def _new_member_(type, *args, **kwargs):
+        """
+        Create and return a new object.  See help(type) for accurate signature.
+        """
+    @classmethod
+    def __new__(cls, value):
+        ...
+    def __format__(self, format_spec):
+        """
+        Return a formatted version of the string as described by format_spec.
+        """
+    def __hash__(self):
+        """
+        Return hash(self).
+        """
+    def __repr__(self):
+        ...
+    def __str__(self):
+        """
+        Return str(self).
+        """
+    def _value_repr_(self):
+        """
+        Return repr(self).
+        """
 class PlannerConfig:
     """
     Every setting of the planner (metres, radians, seconds).
@@ -2585,6 +2779,7 @@ class PlannerConfig:
     ``config.quality.friction = 0.4``). ``load``/``save`` read and write .json, .yaml or .yml with
     every field optional and unknown keys rejected.
     """
+    _field_keys: typing.ClassVar[dict] = {'T_base_camera': 'T_base_camera', 'T_flange_grasp': 'T_flange_grasp', 'ik_seed': 'ik_seed', 'rank_by': 'rank_by', 'max_distortion': 'max_distortion', 'level_near_table': 'level_near_table', 'table_plane': 'table_plane', 'plan_all_objects': 'plan_all_objects', 'template_fallbacks': 'template_fallbacks', 'min_object_points': 'min_object_points', 'num_threads': 'num_threads', 'segmentation': 'segmentation', 'recognition': 'recognition', 'quality': 'quality', 'gripper': 'gripper', 'collision': 'collision', 'completion': 'completion', 'pose_refinement': 'pose_refinement', 'refinement': 'refinement', 'ik': 'ik'}
     @staticmethod
     def from_json(text: str, source: str = '<json>') -> PlannerConfig:
         ...
@@ -2593,7 +2788,7 @@ class PlannerConfig:
         """
         Reads .json, .yaml or .yml.
         """
-    def __init__(self) -> None:
+    def __init__(self, **kwargs) -> None:
         ...
     def save(self, path: typing.Any) -> None:
         """
@@ -2642,6 +2837,14 @@ class PlannerConfig:
         """
     @gripper.setter
     def gripper(self, arg0: GripperModel) -> None:
+        ...
+    @property
+    def ik(self) -> IkOptions:
+        """
+        IK solver settings
+        """
+    @ik.setter
+    def ik(self, arg0: IkOptions) -> None:
         ...
     @property
     def ik_seed(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
@@ -2716,12 +2919,12 @@ class PlannerConfig:
     def quality(self, arg0: QualityOptions) -> None:
         ...
     @property
-    def rank_by(self) -> str:
+    def rank_by(self) -> typing.Any:
         """
         Metric ordering the candidates. The antipodal score by default: it predicts which grasps hold in physics best of the three (graspxfer.sim, benchmarks/sim_metric_study.py: ROC AUC 0.731 against epsilon 0.676 and the paper's isotropy 0.643 on the demo grasps that reach the close; 0.683 / 0.427 / 0.350 against ACRONYM's own labels on its mug).
         """
     @rank_by.setter
-    def rank_by(self, arg1: str) -> None:
+    def rank_by(self, arg1: typing.Any) -> None:
         ...
     @property
     def recognition(self) -> RecognitionOptions:
@@ -2881,8 +3084,10 @@ class GraspPlan:
         orientation search, per-candidate reasons
         """
     @property
-    def status(self) -> str:
-        ...
+    def status(self) -> typing.Any:
+        """
+        PlanStatus (a str: 'ok', 'no_object', ...).
+        """
     @property
     def template_index(self) -> int:
         """
@@ -2922,8 +3127,10 @@ class ScenePlan:
         the objects found, with their clouds and indices
         """
     @property
-    def status(self) -> str:
-        ...
+    def status(self) -> typing.Any:
+        """
+        PlanStatus (a str: 'ok', 'no_object', ...).
+        """
     @property
     def timings(self) -> list:
         """

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['ClusterMethod', 'DbscanResult', 'Frame', 'LccpResult', 'OrientedBox', 'PlaneResult', 'SegmentationConfig', 'SegmentationResult', 'SegmentationStatus', 'SegmentedObject', 'Step', 'VoxelGridResult', 'crop_box', 'dbscan', 'estimate_normals', 'lccp', 'oriented_bounding_box', 'remove_background', 'remove_outliers', 'remove_plane', 'segment', 'voxel_grid']
+__all__: list[str] = ['ClusterMethod', 'DbscanOptions', 'DbscanResult', 'Frame', 'LccpResult', 'OrientedBox', 'PlaneOptions', 'PlaneResult', 'SegmentationConfig', 'SegmentationResult', 'SegmentationStatus', 'SegmentedObject', 'Step', 'VoxelGridResult', 'crop_box', 'dbscan', 'estimate_normals', 'lccp', 'oriented_bounding_box', 'remove_background', 'remove_outliers', 'remove_plane', 'segment', 'voxel_grid']
 class Frame:
     """
     The frame a workspace box is given in.
@@ -103,6 +103,8 @@ class ClusterMethod:
         ...
 class SegmentationStatus:
     """
+    Outcome of segment().
+    
     Members:
     
       Ok
@@ -153,7 +155,8 @@ class OrientedBox:
     """
     An oriented box: centre, axes (columns of rotation), full side lengths.
     """
-    def __init__(self, center: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ..., rotation: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 3]"] = ..., extents: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ...) -> None:
+    _field_keys: typing.ClassVar[dict] = {'center': 'center', 'rotation': 'rotation', 'extents': 'extents'}
+    def __init__(self, **kwargs) -> None:
         ...
     def __repr__(self) -> str:
         ...
@@ -194,6 +197,7 @@ class SegmentationConfig:
     """
     Settings of segment(); metres and radians. Keyword arguments set fields.
     """
+    _field_keys: typing.ClassVar[dict] = {'crop': 'crop', 'roi': 'roi', 'roi_frame': 'roi_frame', 'T_base_camera': 'T_base_camera', 'background_distance': 'background_distance', 'max_planes': 'max_planes', 'plane_distance': 'plane_distance', 'plane_noise_sigmas': 'plane_noise_sigmas', 'plane_iterations': 'plane_iterations', 'plane_min_fraction': 'plane_min_fraction', 'low_part_sigmas': 'low_part_sigmas', 'remove_below_plane': 'remove_below_plane', 'plane_axis': 'plane_axis', 'plane_angle': 'plane_angle', 'voxel_size': 'voxel_size', 'outlier_neighbours': 'outlier_neighbours', 'outlier_std_ratio': 'outlier_std_ratio', 'cluster_eps': 'cluster_eps', 'cluster_min_points': 'cluster_min_points', 'crease_angle': 'crease_angle', 'crease_fraction': 'crease_fraction', 'method': 'method', 'supervoxel_seed': 'supervoxel_seed', 'color_importance': 'color_importance', 'spatial_importance': 'spatial_importance', 'normal_importance': 'normal_importance', 'concavity_tolerance': 'concavity_tolerance', 'min_segment_supervoxels': 'min_segment_supervoxels', 'join_smooth_seams': 'join_smooth_seams', 'merge_containers': 'merge_containers', 'container_score': 'container_score', 'container_distance': 'container_distance', 'min_cluster_points': 'min_cluster_points', 'max_cluster_points': 'max_cluster_points', 'normal_radius': 'normal_radius', 'viewpoint': 'viewpoint'}
     def __init__(self, **kwargs) -> None:
         ...
     def __repr__(self) -> str:
@@ -634,6 +638,116 @@ class DbscanResult:
     @property
     def num_clusters(self) -> int:
         ...
+class PlaneOptions:
+    """
+    Parameters of remove_plane(); keyword arguments set fields.
+    """
+    _field_keys: typing.ClassVar[dict] = {'distance': 'distance', 'noise_sigmas': 'noise_sigmas', 'max_iterations': 'max_iterations', 'min_fraction': 'min_fraction', 'remove_below': 'remove_below', 'viewpoint': 'viewpoint', 'axis': 'axis', 'angle': 'angle'}
+    def __init__(self, **kwargs) -> None:
+        ...
+    @property
+    def angle(self) -> float:
+        """
+        rad; allowed deviation of the normal from `axis`
+        """
+    @angle.setter
+    def angle(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def axis(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        expected plane normal; zero = any
+        """
+    @axis.setter
+    def axis(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> None:
+        ...
+    @property
+    def distance(self) -> float:
+        """
+        m; RANSAC inlier threshold and the widest removal band
+        """
+    @distance.setter
+    def distance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def max_iterations(self) -> int:
+        """
+        RANSAC iteration cap
+        """
+    @max_iterations.setter
+    def max_iterations(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def min_fraction(self) -> float:
+        """
+        a plane with fewer inliers than this fraction of the points is not found
+        """
+    @min_fraction.setter
+    def min_fraction(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def noise_sigmas(self) -> float:
+        """
+        The removal band is this many robust standard deviations of the inliers' distances, within [distance / 4, distance]; 0 = always distance.
+        """
+    @noise_sigmas.setter
+    def noise_sigmas(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def remove_below(self) -> bool:
+        """
+        also remove the points on the far side of the plane from `viewpoint`
+        """
+    @remove_below.setter
+    def remove_below(self, arg0: bool) -> None:
+        ...
+    @property
+    def viewpoint(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        the sensor, in the points' frame
+        """
+    @viewpoint.setter
+    def viewpoint(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> None:
+        ...
+class DbscanOptions:
+    """
+    Parameters of dbscan(); keyword arguments set fields.
+    """
+    _field_keys: typing.ClassVar[dict] = {'eps': 'eps', 'min_points': 'min_points', 'crease_angle': 'crease_angle', 'crease_fraction': 'crease_fraction'}
+    def __init__(self, **kwargs) -> None:
+        ...
+    @property
+    def crease_angle(self) -> float:
+        """
+        rad; with normals, points meeting in a concave crease sharper than this are not neighbours (0 = the paper's plain DBSCAN)
+        """
+    @crease_angle.setter
+    def crease_angle(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def crease_fraction(self) -> float:
+        """
+        share of sharp concave pairs in its neighbourhood that puts a point on a crease (not core)
+        """
+    @crease_fraction.setter
+    def crease_fraction(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def eps(self) -> float:
+        """
+        m; neighbourhood radius
+        """
+    @eps.setter
+    def eps(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def min_points(self) -> int:
+        """
+        a point is core when its eps-neighbourhood (itself included) has this many
+        """
+    @min_points.setter
+    def min_points(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
 class LccpResult:
     """
     Segments of lccp(): a label per row (-1 = none).
@@ -653,6 +767,7 @@ def crop_box(points: typing.Any, box: OrientedBox, T_frame_points: typing.Annota
     """
     Rows of points that are finite and inside box; T_frame_points maps points into the box's frame.
     """
+@typing.overload
 def dbscan(points: typing.Any, eps: typing.SupportsFloat | typing.SupportsIndex, min_points: typing.SupportsInt | typing.SupportsIndex, normals: typing.Any = None, crease_angle: typing.SupportsFloat | typing.SupportsIndex = 0.0, crease_fraction: typing.SupportsFloat | typing.SupportsIndex = 0.3) -> DbscanResult:
     """
     DBSCAN (Ester et al. 1996): core points have at least min_points points (themselves included)
@@ -662,6 +777,11 @@ def dbscan(points: typing.Any, eps: typing.SupportsFloat | typing.SupportsIndex,
     crease_angle are not neighbours, and a point for which such pairs make up at least crease_fraction
     of its neighbourhood is on a crease and not core (a GDBSCAN neighbourhood): objects that touch are
     cut apart where they meet.
+    """
+@typing.overload
+def dbscan(points: typing.Any, options: DbscanOptions, normals: typing.Any = None) -> DbscanResult:
+    """
+    dbscan(points, DbscanOptions(...), normals=None): the same with the parameters in one object.
     """
 def estimate_normals(points: typing.Any, radius: typing.SupportsFloat | typing.SupportsIndex = 0.015, viewpoint: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ...) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
     """
@@ -683,6 +803,7 @@ def remove_outliers(points: typing.Any, neighbours: typing.SupportsInt | typing.
     """
     Rows kept by statistical outlier removal (mean distance to the k nearest neighbours).
     """
+@typing.overload
 def remove_plane(points: typing.Any, distance: typing.SupportsFloat | typing.SupportsIndex = 0.01, noise_sigmas: typing.SupportsFloat | typing.SupportsIndex = 4.0, max_iterations: typing.SupportsInt | typing.SupportsIndex = 1000, min_fraction: typing.SupportsFloat | typing.SupportsIndex = 0.1, remove_below: bool = True, viewpoint: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ..., axis: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ..., angle: typing.SupportsFloat | typing.SupportsIndex = 0.35) -> PlaneResult:
     """
     Finds the dominant plane by RANSAC and removes it (and what lies behind it from the viewpoint).
@@ -704,6 +825,11 @@ def remove_plane(points: typing.Any, distance: typing.SupportsFloat | typing.Sup
             Sensor position; the returned normal points towards it.
         axis, angle : (3,) array, float
             When axis is non-zero, only planes whose normal is within angle (rad) of it.
+    """
+@typing.overload
+def remove_plane(points: typing.Any, options: PlaneOptions) -> PlaneResult:
+    """
+    remove_plane(points, PlaneOptions(...)): the same with the parameters in one object.
     """
 def segment(scene: typing.Any, config: SegmentationConfig = ..., background: typing.Any = None, colors: typing.Any = None) -> SegmentationResult:
     """
