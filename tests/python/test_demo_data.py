@@ -392,3 +392,38 @@ def test_bad_input_names_the_argument():
         sim.make_test_set("cup", 1, T_camera_table=np.eye(3))
     with pytest.raises(ValueError, match="categories"):
         sim.scene_cloud(["cup"], table_size=(0.05, 0.05))
+
+
+def test_scene_cloud_arrangements_touch_and_stack():
+    """Clutter with ground truth: "touching" slides each object against the others until their
+    footprints are within a 2 mm cell; "stacked" rests the last object on top of the first."""
+    cats = ["cup", "toy_humanoid", "pliers"]
+
+    def table_vertices(scene, k):
+        o = scene.objects[k]
+        T = np.linalg.inv(scene.T_camera_table) @ o.T_camera_object
+        return o.mesh.vertices @ T[:3, :3].T + T[:3, 3]
+
+    def footprint_gap(a, b):  # smallest horizontal distance between two vertex sets
+        return cKDTree(a[:, :2]).query(b[:, :2])[0].min()
+
+    for seed in (0, 1):
+        apart = sim.scene_cloud(cats, seed=seed)
+        touching = sim.scene_cloud(cats, seed=seed, arrangement="touching")
+        for scene in (apart, touching):
+            assert all(int((np.asarray(scene.labels) == k).sum()) > 20 for k in range(3))
+        for k in (1, 2):
+            others = np.vstack([table_vertices(touching, j) for j in range(k)])
+            # within a few mm of an object placed before it (vertices are sparser than the 2 mm grid)
+            assert footprint_gap(others, table_vertices(touching, k)) < 0.012
+        # the same categories, members and order: only the placement differs
+        assert [o.category for o in touching.objects] == cats
+        stacked = sim.scene_cloud(cats, seed=seed, arrangement="stacked")
+        bottom, top = table_vertices(stacked, 0), table_vertices(stacked, 2)
+        # the pliers rest on the cup: lifted above the table by at least most of the cup's height
+        assert top[:, 2].min() > 0.8 * bottom[:, 2].max() - 0.01
+        assert np.linalg.norm(top[:, :2].mean(axis=0) - bottom[:, :2].mean(axis=0)) < 0.05
+    with pytest.raises(ValueError, match="arrangement"):
+        sim.scene_cloud(cats, arrangement="piled")
+    with pytest.raises(ValueError, match="stacked"):
+        sim.scene_cloud(["cup"], arrangement="stacked")

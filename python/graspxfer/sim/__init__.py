@@ -29,6 +29,7 @@ from __future__ import annotations
 
 from .._deps import MissingDependencyError
 from .dataset import (
+    ARRANGEMENTS,
     DemoSet,
     Scene,
     TemplateSpec,
@@ -61,7 +62,7 @@ __all__ = [
     "OUTCOMES", "Decomposition", "DecompositionOptions", "MissingDependencyError", "SimOptions", "SimResult",
     "Simulator", "available", "cache_dir", "decompose", "mesh_hash", "simulate_grasp", "simulate_grasps",
     # demo data: objects, sensor, data sets
-    "CATEGORIES", "VIEWS", "AntipodalCheck", "DemoObject", "DemoSet", "GraspSpec", "Mesh", "Scene", "TemplateSpec",
+    "ARRANGEMENTS", "CATEGORIES", "VIEWS", "AntipodalCheck", "DemoObject", "DemoSet", "GraspSpec", "Mesh", "Scene", "TemplateSpec",
     "TestObject", "View", "check_antipodal", "default_T_camera_table", "make_demo", "make_object", "make_template",
     "make_test_object", "make_test_set", "ray_cast", "scene_cloud", "sense_mesh",
 ]

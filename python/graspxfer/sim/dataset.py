@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Optional
+from typing import Literal, Optional
 
 import numpy as np
 
@@ -27,7 +27,7 @@ from .sensor import (
 
 __all__ = [
     "DemoSet", "Scene", "TemplateSpec", "TestObject", "make_demo", "make_template", "make_test_object",
-    "make_test_set", "scene_cloud",
+    "ARRANGEMENTS", "make_test_set", "scene_cloud",
 ]
 
 
@@ -175,14 +175,85 @@ def make_demo(seed: int = 0, n_per_category: int = 20, *, view: View = "full",
 
 
 _RING = np.array([[a, b] for a in (-1, 0, 1) for b in (-1, 0, 1)])  # a grid cell and its neighbours
+ARRANGEMENTS: tuple[str, ...] = ("apart", "touching", "stacked")
+Arrangement = Literal["apart", "touching", "stacked"]
+
+
+def _place_touching(objs: Sequence[DemoObject], rng: np.random.Generator, half: np.ndarray,
+                    stacked: bool) -> list[np.ndarray]:
+    """Table poses for objects that touch (scene_cloud's "touching" and "stacked")."""
+    cell = 0.002
+    shape = tuple(int(np.ceil(2 * h / cell)) for h in half)
+    top = np.full(shape, -np.inf)  # highest surface point placed over each cell
+    samples = [_surface_samples(o.mesh, np.random.default_rng(0), cell)[0] for o in objs]
+
+    def cells(points: np.ndarray, T: np.ndarray):
+        q = points @ T[:3, :3].T + T[:3, 3]
+        ij = np.floor((q[:, :2] + half) / cell).astype(np.int64)
+        return ij, q[:, 2], np.all((ij >= 0) & (ij < shape), axis=1)
+
+    def occupy(ij: np.ndarray, z: np.ndarray) -> None:
+        np.maximum.at(top, (ij[:, 0], ij[:, 1]), z)
+
+    poses: list[np.ndarray] = []
+    n_ground = len(objs) - 1 if stacked else len(objs)
+    for k in range(n_ground):
+        o = objs[k]
+        if k == 0:
+            # The first object near the middle of the table.
+            T = _place(o, rng, (0.25 * half[0], 0.25 * half[1]))
+            ij, z, inside = cells(samples[k], T)
+            occupy(ij[inside], z[inside])
+            poses.append(T)
+            continue
+        placed_xy = np.mean([P[:2, 3] for P in poses], axis=0)
+        for _ in range(200):
+            yaw, phi = rng.uniform(0, 2 * np.pi, size=2)
+            u = np.array([np.cos(phi), np.sin(phi)])
+            base = _pose(_rot([0, 0, 1], yaw)) @ o.T_table_object
+            # From the placed objects' middle outwards, 1 mm at a time, to the first free footprint.
+            T = None
+            for d in np.arange(0.0, float(2 * half.max()), 0.001):
+                Tc = base.copy()
+                Tc[:2, 3] += placed_xy + d * u
+                ij, z, inside = cells(samples[k], Tc)
+                if inside.mean() < 0.98:
+                    break  # off the table in this direction
+                if not np.isfinite(top[ij[inside, 0], ij[inside, 1]]).any():
+                    T = Tc
+                    break
+            if T is not None:
+                occupy(ij[inside], z[inside])
+                poses.append(T)
+                break
+        else:
+            raise ValueError(f"categories: cannot place {len(objs)} touching objects on a "
+                             f"{2 * half[0]} x {2 * half[1]} m table")
+    if stacked:
+        # The last object over the first one's middle, lifted until it clears what lies below.
+        o, k = objs[-1], len(objs) - 1
+        T = _pose(_rot([0, 0, 1], rng.uniform(0, 2 * np.pi))) @ o.T_table_object
+        T[:2, 3] += poses[0][:2, 3]
+        ij, z, inside = cells(samples[k], T)
+        below = top[ij[inside, 0], ij[inside, 1]]
+        lift = np.max(np.where(np.isfinite(below), below - z[inside], 0.0), initial=0.0)
+        T[2, 3] += lift + 0.001
+        poses.append(T)
+    return poses
 
 
 def scene_cloud(categories: Sequence[str], seed: int = 0, *, view: View = "full",
                 voxel: float = 0.005, noise: float = 0.001,
                 T_camera_table: Optional[np.ndarray] = None,
                 table_size: tuple[float, float] = (0.6, 0.45),
-                baseline: float = 0.12) -> Scene:
-    """Random members of the given categories placed apart on a table, seen as one cloud.
+                baseline: float = 0.12, arrangement: Arrangement = "apart") -> Scene:
+    """Random members of the given categories on a table, seen as one cloud.
+
+    arrangement: "apart" places them with one 5 mm cell of clearance between their footprints;
+    "touching" slides each object, from a random direction, against those already placed until
+    their footprints (seen from above, on a 2 mm grid) are within one cell; "stacked" is
+    "touching" with the last object resting on top of the first (lifted until it clears the
+    surface below, 1 mm above it). Clutter for segmentation, with the ground truth in labels.
 
     The cloud includes the table top (table_size, centred at the table origin); labels say which
     object (index into categories) or the table (-1) each point comes from. background is the empty
@@ -191,11 +262,19 @@ def scene_cloud(categories: Sequence[str], seed: int = 0, *, view: View = "full"
     for c in categories:
         _check_category(c)
     _check_sensor_args(view, voxel, noise)
+    if arrangement not in ARRANGEMENTS:
+        raise ValueError(f"arrangement: expected one of {', '.join(ARRANGEMENTS)}, got {arrangement!r}")
+    if arrangement == "stacked" and len(categories) < 2:
+        raise ValueError("arrangement: 'stacked' needs at least two categories (one rests on another)")
     T_ct = _camera(T_camera_table)
     shape_rng, place_rng, sample_rng, noise_rng = _streams(int(seed), _SCENE_STREAM,
                                                            len(categories))
     objs = [make_object(c, shape_rng) for c in categories]
     half = np.array(table_size, dtype=float) / 2
+    if arrangement != "apart":
+        poses = _place_touching(objs, place_rng, half, stacked=arrangement == "stacked")
+        return _render_scene(categories, seed, objs, poses, half, view, voxel, noise, T_ct, baseline,
+                             sample_rng, noise_rng)
     # Footprints on a 5 mm grid over the table; objects keep one cell of clearance between them.
     cell = 0.005
     occupied = np.zeros((int(np.ceil(2 * half[0] / cell)), int(np.ceil(2 * half[1] / cell))), bool)
@@ -217,6 +296,13 @@ def scene_cloud(categories: Sequence[str], seed: int = 0, *, view: View = "full"
         else:
             raise ValueError(f"categories: cannot place {len(categories)} objects apart on a "
                              f"{table_size[0]} x {table_size[1]} m table")
+    return _render_scene(categories, seed, objs, poses, half, view, voxel, noise, T_ct, baseline,
+                         sample_rng, noise_rng)
+
+
+def _render_scene(categories, seed, objs, poses, half, view, voxel, noise, T_ct, baseline, sample_rng,
+                  noise_rng) -> Scene:
+    """The table and the placed objects seen by the sensor, with labels and the empty-table snapshot."""
     hx, hy = half
     table = _box([2 * hx, 2 * hy, 0.01], _pose(t=[0, 0, -0.005]))
     placed = [o.mesh.transformed(T) for o, T in zip(objs, poses)]
