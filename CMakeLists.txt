@@ -27,7 +27,7 @@ function(graspxfer_set_warnings target)
 endfunction()
 
 # ---------------------------------------------------------------- library
-file(GLOB GRASPXFER_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/cpp/src/*.cpp)
+file(GLOB_RECURSE GRASPXFER_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/cpp/src/*.cpp)
 add_library(graspxfer ${GRASPXFER_SOURCES})
 add_library(graspxfer::graspxfer ALIAS graspxfer)
 target_include_directories(graspxfer PUBLIC
@@ -35,6 +35,7 @@ target_include_directories(graspxfer PUBLIC
   $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(graspxfer PUBLIC Eigen3::Eigen PRIVATE ${GRASPXFER_PRIVATE_DEPS})
+target_include_directories(graspxfer PRIVATE ${PROJECT_SOURCE_DIR}/cpp/src)
 target_include_directories(graspxfer SYSTEM PRIVATE ${GRASPXFER_PRIVATE_INCLUDES})
 target_compile_definitions(graspxfer PRIVATE ${GRASPXFER_PRIVATE_DEFINITIONS})
 graspxfer_set_warnings(graspxfer)
@@ -113,9 +114,9 @@ endif()
 
 # The CPD kernels are written to vectorise; let the compiler fuse multiply-adds there, and treat
 # floating-point compares as non-trapping so that the clamps in their loops can be vectorised.
-set_source_files_properties(${PROJECT_SOURCE_DIR}/cpp/src/cpd_kernels_generic.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=fast;-fno-trapping-math")
+set_source_files_properties(${PROJECT_SOURCE_DIR}/cpp/src/registration/cpd_kernels_generic.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=fast;-fno-trapping-math")
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
-  set_source_files_properties(${PROJECT_SOURCE_DIR}/cpp/src/cpd_kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma;-ffp-contract=fast;-fno-trapping-math")
-  set_source_files_properties(${PROJECT_SOURCE_DIR}/cpp/src/cpd_kernels_avx512.cpp PROPERTIES
+  set_source_files_properties(${PROJECT_SOURCE_DIR}/cpp/src/registration/cpd_kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma;-ffp-contract=fast;-fno-trapping-math")
+  set_source_files_properties(${PROJECT_SOURCE_DIR}/cpp/src/registration/cpd_kernels_avx512.cpp PROPERTIES
     COMPILE_OPTIONS "-mavx512f;-mfma;-mprefer-vector-width=512;-ffp-contract=fast;-fno-trapping-math;-Wno-maybe-uninitialized")
 endif()

@@ -1,7 +1,7 @@
-#include <graspxfer/completion.hpp>
-#include <graspxfer/perception.hpp>
-#include <graspxfer/pose_refinement.hpp>
-#include <graspxfer/visibility.hpp>
+#include <graspxfer/grasping/completion.hpp>
+#include <graspxfer/perception/perception.hpp>
+#include <graspxfer/grasping/pose_refinement.hpp>
+#include <graspxfer/core/visibility.hpp>
 
 #include "common.hpp"
 

@@ -1,4 +1,4 @@
-#include <graspxfer/grasp.hpp>
+#include <graspxfer/core/grasp.hpp>
 
 #include <cmath>
 #include <sstream>

@@ -1,5 +1,5 @@
-#include <graspxfer/depth.hpp>
-#include <graspxfer/io.hpp>
+#include <graspxfer/core/depth.hpp>
+#include <graspxfer/core/io.hpp>
 
 #include "common.hpp"
 

@@ -1,4 +1,4 @@
-#include <graspxfer/perception.hpp>
+#include <graspxfer/perception/perception.hpp>
 
 #include "common.hpp"
 

@@ -1,4 +1,4 @@
-#include <graspxfer/planner.hpp>
+#include <graspxfer/planner/planner.hpp>
 
 #include "common.hpp"
 

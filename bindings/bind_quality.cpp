@@ -1,4 +1,4 @@
-#include <graspxfer/quality.hpp>
+#include <graspxfer/grasping/quality.hpp>
 
 #include "common.hpp"
 

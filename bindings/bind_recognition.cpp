@@ -1,5 +1,5 @@
-#include <graspxfer/canonical_form.hpp>
-#include <graspxfer/recognition.hpp>
+#include <graspxfer/recognition/canonical_form.hpp>
+#include <graspxfer/recognition/recognition.hpp>
 
 #include "common.hpp"
 

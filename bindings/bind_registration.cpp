@@ -1,5 +1,5 @@
-#include <graspxfer/registration.hpp>
-#include <graspxfer/warp.hpp>
+#include <graspxfer/registration/registration.hpp>
+#include <graspxfer/core/warp.hpp>
 
 #include "common.hpp"
 

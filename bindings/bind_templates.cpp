@@ -1,5 +1,5 @@
-#include <graspxfer/grasp.hpp>
-#include <graspxfer/templates.hpp>
+#include <graspxfer/core/grasp.hpp>
+#include <graspxfer/recognition/templates.hpp>
 
 #include "common.hpp"
 

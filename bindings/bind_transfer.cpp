@@ -1,4 +1,4 @@
-#include <graspxfer/transfer.hpp>
+#include <graspxfer/grasping/transfer.hpp>
 
 #include "common.hpp"
 

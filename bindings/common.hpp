@@ -1,6 +1,6 @@
 #pragma once
 // Helpers shared by the bind_<module>.cpp files.
-#include <graspxfer/types.hpp>
+#include <graspxfer/core/types.hpp>
 #include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>

@@ -1,8 +1,8 @@
 // cell_app TEMPLATES_DIR SCENE.pcd [CONFIG.yaml]
 // Loads a template database and a camera scene, plans one grasp for the FANUC LR Mate 200iD/7L
 // and prints the plan. Exit status 0 when an executable grasp was found.
-#include <graspxfer/io.hpp>
-#include <graspxfer/planner.hpp>
+#include <graspxfer/core/io.hpp>
+#include <graspxfer/planner/planner.hpp>
 
 #include <cstdio>
 #include <exception>

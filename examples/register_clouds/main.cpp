@@ -1,5 +1,5 @@
 // Registers a cup-like cloud onto a bent, scaled copy of itself and prints the result.
-#include <graspxfer/registration.hpp>
+#include <graspxfer/registration/registration.hpp>
 #include <graspxfer/version.hpp>
 
 #include <cmath>

@@ -1,7 +1,7 @@
 #pragma once
 // Test shapes shared by the shape-signature and canonical-form tests: a tube bent in its plane,
 // a thin plate, and a rigid motion.
-#include <graspxfer/types.hpp>
+#include <graspxfer/core/types.hpp>
 
 #include <Eigen/Geometry>
 

@@ -1,6 +1,6 @@
-#include <graspxfer/canonical_form.hpp>
-#include <graspxfer/recognition.hpp>
-#include <graspxfer/templates.hpp>
+#include <graspxfer/recognition/canonical_form.hpp>
+#include <graspxfer/recognition/recognition.hpp>
+#include <graspxfer/recognition/templates.hpp>
 #include <gtest/gtest.h>
 
 #include "bent_shapes.hpp"

@@ -1,4 +1,4 @@
-#include <graspxfer/collision.hpp>
+#include <graspxfer/grasping/collision.hpp>
 #include <gtest/gtest.h>
 
 #include <algorithm>

@@ -1,8 +1,8 @@
 // Shape completion, visibility and the local pose refinement.
-#include <graspxfer/completion.hpp>
-#include <graspxfer/pose_refinement.hpp>
-#include <graspxfer/quality.hpp>
-#include <graspxfer/visibility.hpp>
+#include <graspxfer/grasping/completion.hpp>
+#include <graspxfer/grasping/pose_refinement.hpp>
+#include <graspxfer/grasping/quality.hpp>
+#include <graspxfer/core/visibility.hpp>
 #include <gtest/gtest.h>
 
 #include <cmath>

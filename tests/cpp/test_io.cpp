@@ -1,5 +1,5 @@
 #include <gtest/gtest.h>
-#include <graspxfer/io.hpp>
+#include <graspxfer/core/io.hpp>
 
 #include <sys/stat.h>
 #include <cmath>

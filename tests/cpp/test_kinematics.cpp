@@ -1,4 +1,4 @@
-#include <graspxfer/kinematics.hpp>
+#include <graspxfer/robot/kinematics.hpp>
 #include <gtest/gtest.h>
 
 #include <cmath>

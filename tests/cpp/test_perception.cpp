@@ -1,5 +1,5 @@
 #include <gtest/gtest.h>
-#include <graspxfer/perception.hpp>
+#include <graspxfer/perception/perception.hpp>
 
 #include <algorithm>
 #include <cmath>

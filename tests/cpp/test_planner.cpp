@@ -1,4 +1,5 @@
-#include <graspxfer/planner.hpp>
+#include <graspxfer/graspxfer.hpp>
+#include <graspxfer/planner/planner.hpp>
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -1,4 +1,4 @@
-#include <graspxfer/quality.hpp>
+#include <graspxfer/grasping/quality.hpp>
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>

@@ -1,5 +1,5 @@
-#include <graspxfer/recognition.hpp>
-#include <graspxfer/transfer.hpp>
+#include <graspxfer/recognition/recognition.hpp>
+#include <graspxfer/grasping/transfer.hpp>
 #include <gtest/gtest.h>
 
 #include <cmath>

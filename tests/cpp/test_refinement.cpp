@@ -1,4 +1,4 @@
-#include <graspxfer/refinement.hpp>
+#include <graspxfer/grasping/refinement.hpp>
 #include <gtest/gtest.h>
 
 #include <cmath>

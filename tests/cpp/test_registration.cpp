@@ -1,4 +1,4 @@
-#include <graspxfer/registration.hpp>
+#include <graspxfer/registration/registration.hpp>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -202,7 +202,7 @@ TEST(Cpd, RejectsBadInput) {
 
 // ---- precision and instruction-set paths --------------------------------------------------------
 
-#include "../../cpp/src/cpd_kernels.hpp"
+#include "../../cpp/src/registration/cpd_kernels.hpp"
 
 namespace {
 std::vector<const cpd::detail::Kernels*> available_kernels() {

@@ -1,5 +1,5 @@
-#include <graspxfer/recognition.hpp>
-#include <graspxfer/shape_signature.hpp>
+#include <graspxfer/recognition/recognition.hpp>
+#include <graspxfer/recognition/shape_signature.hpp>
 #include <gtest/gtest.h>
 
 #include "bent_shapes.hpp"

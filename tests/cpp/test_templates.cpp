@@ -1,4 +1,4 @@
-#include <graspxfer/templates.hpp>
+#include <graspxfer/recognition/templates.hpp>
 #include <gtest/gtest.h>
 
 #include <cmath>

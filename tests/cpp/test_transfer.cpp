@@ -1,5 +1,5 @@
-#include <graspxfer/registration.hpp>
-#include <graspxfer/transfer.hpp>
+#include <graspxfer/registration/registration.hpp>
+#include <graspxfer/grasping/transfer.hpp>
 #include <gtest/gtest.h>
 
 #include <cmath>

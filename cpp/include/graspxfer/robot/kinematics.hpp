@@ -1,0 +1,144 @@
+#pragma once
+/// Serial-chain robot kinematics: a chain from a URDF (urdfdom, KDL inside), forward kinematics and
+/// dependable inverse kinematics within joint limits.
+///
+/// IK solvers:
+///  - Analytic: 6R arms whose joints 2 and 3 are parallel and whose last three axes meet in one
+///    point (spherical wrist; most industrial arms, the FANUC LR Mate 200iD/7L among them) are
+///    detected from the chain geometry and solved in closed form (product of exponentials,
+///    Paden-Kahan subproblems): every branch (up to 8) is computed, wrapped by 2 pi into the joint
+///    limits, and the one closest to the seed is polished with Newton steps and verified.
+///  - Dls: any chain. Damped least squares (Levenberg-Marquardt damping) with projection onto the
+///    joint limits, random restarts until the time budget runs out.
+///  - KdlNr: KDL's ChainIkSolverPos_NR_JL, once from the seed, for comparison.
+/// All const methods are safe to call concurrently on one shared Robot: every call builds its own
+/// solver state.
+
+#include <graspxfer/core/types.hpp>
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace graspxfer {
+
+/// Which IK solver runs.
+enum class IkMethod {
+  Auto,      ///< Analytic when the chain allows it (Dls as a fallback in degenerate cases), else Dls
+  Analytic,  ///< closed form only (throws std::invalid_argument when the chain has no closed form)
+  Dls,       ///< damped least squares with joint-limit projection and random restarts
+  KdlNr      ///< plain KDL Newton-Raphson with joint limits (ChainIkSolverPos_NR_JL), one attempt; KDL's
+             ///< rotation error resolves little below 1e-7 rad, so use tolerances >= 1e-6 with it
+};
+
+/// Outcome of an IK query. Anything but Solved is a normal outcome, not an error.
+enum class IkStatus {
+  Solved,        ///< q reaches the pose within tolerance and lies within the joint limits
+  Unreachable,   ///< (analytic) no joint configuration reaches the pose
+  JointLimits,   ///< (analytic) the pose is reachable, but only outside the joint limits
+  NotConverged   ///< (numeric) no solution found within the iteration and time budget
+};
+
+/// Options of Robot::solve_ik / Robot::ik.
+struct IkOptions {
+  IkMethod method = IkMethod::Auto;  ///< solver
+  double position_tolerance = 1e-8;  ///< m, at the TCP
+  double orientation_tolerance = 1e-8; ///< rad, angle of R_target R^T
+  double timeout = 0.005;            ///< s, numeric solvers: no restart begins after it (the first attempt always runs)
+  int max_iterations = 100;          ///< iterations per numeric attempt (Dls, KdlNr)
+  std::uint64_t random_seed = 0;     ///< seed of the restart configurations (Dls)
+};
+
+/// Result of Robot::solve_ik.
+struct IkResult {
+  IkStatus status = IkStatus::NotConverged;
+  Eigen::VectorXd q;                 ///< rad (m for prismatic); the solution when Solved, else the closest attempt (or the seed)
+  IkMethod method = IkMethod::Auto;  ///< the solver that produced q (Analytic, Dls or KdlNr)
+  int iterations = 0;                ///< Newton / DLS iterations, summed over attempts
+  int restarts = 0;                  ///< random restarts (Dls)
+  int solutions = 0;                 ///< analytic: distinct in-limit solutions found (q is the one closest to the seed)
+  double position_error = 0.0;       ///< m, |p(q) - p_target| at the TCP
+  double orientation_error = 0.0;    ///< rad, angle of R_target R(q)^T
+  double seconds = 0.0;              ///< wall time
+  /// True when status == Solved.
+  bool ok() const { return status == IkStatus::Solved; }
+};
+
+/// "Solved", "Unreachable", "JointLimits" or "NotConverged".
+const char* to_string(IkStatus status);
+/// "Auto", "Analytic", "Dls" or "KdlNr".
+const char* to_string(IkMethod method);
+
+/// A serial chain between a base and a tip link, plus a tool centre point offset.
+///
+/// Joints: revolute (limited), continuous (limits reported as -inf/+inf; IK picks the 2 pi
+/// equivalent nearest the seed) and prismatic (limited); fixed joints are folded into the links.
+/// Copies share the immutable chain; the TCP offset belongs to each copy.
+class Robot {
+ public:
+  /// Loads the chain base -> tip from a URDF file. Throws ConfigError naming the file, link or joint
+  /// when the file is missing or malformed, a link is unknown, tip is not below base, a joint type
+  /// is unsupported (planar, floating, mimic) or a limit is non-finite or inverted.
+  static Robot from_urdf(const std::string& path, const std::string& base, const std::string& tip);
+  /// Same as from_urdf, from the URDF text.
+  static Robot from_urdf_string(const std::string& xml, const std::string& base, const std::string& tip);
+  /// The built-in FANUC LR Mate 200iD/7L (base_link -> tool0), embedded in the library at build time.
+  static Robot fanuc_lr_mate_200id_7l();
+  /// The URDF text of the built-in FANUC LR Mate 200iD/7L.
+  static const std::string& fanuc_lr_mate_200id_7l_urdf();
+
+  /// Number of movable joints of the chain.
+  int dof() const;
+  /// The URDF robot name.
+  const std::string& name() const;
+  const std::string& base_link() const;
+  const std::string& tip_link() const;
+  /// Names of the movable joints, base to tip.
+  const std::vector<std::string>& joint_names() const;
+  /// Lower joint limits, rad or m (-inf for continuous joints).
+  const Eigen::VectorXd& lower_limits() const;
+  /// Upper joint limits, rad or m (+inf for continuous joints).
+  const Eigen::VectorXd& upper_limits() const;
+  /// True when the chain is solved in closed form (6R, joints 2 and 3 parallel, spherical wrist).
+  bool has_analytic_ik() const;
+
+  /// T_tip_tcp: the tool centre point in the tip link frame (identity by default).
+  const Eigen::Isometry3d& T_tip_tcp() const { return T_tip_tcp_; }
+  /// Sets T_tip_tcp; throws std::invalid_argument unless it is a rigid transform.
+  void set_T_tip_tcp(const Eigen::Isometry3d& T_tip_tcp);
+
+  /// T_base_tcp at q. q must have dof() finite entries (else std::invalid_argument); it is not
+  /// checked against the joint limits, so the geometry of any configuration can be evaluated
+  /// (use within_limits()).
+  Eigen::Isometry3d fk(const Eigen::VectorXd& q) const;
+  /// True when every entry of q lies within its limits widened by tol (q must have dof() entries).
+  bool within_limits(const Eigen::VectorXd& q, double tol = 0.0) const;
+
+  /// A joint configuration within the limits reaching T_base_tcp, preferring the one closest to the
+  /// seed (default: zero, clamped into the limits), or nullopt. Throws std::invalid_argument for a
+  /// non-rigid pose or a seed of the wrong length or with non-finite entries (a seed outside the
+  /// limits is allowed: it only expresses a preference).
+  std::optional<Eigen::VectorXd> ik(const Eigen::Isometry3d& T_base_tcp,
+                                    const std::optional<Eigen::VectorXd>& seed = std::nullopt,
+                                    const IkOptions& options = {}) const;
+  /// Same as ik, with status, iterations, errors and timing.
+  IkResult solve_ik(const Eigen::Isometry3d& T_base_tcp, const std::optional<Eigen::VectorXd>& seed = std::nullopt,
+                    const IkOptions& options = {}) const;
+
+  /// A configuration drawn uniformly within the limits (continuous joints in [-pi, pi)).
+  Eigen::VectorXd random_configuration(std::mt19937_64& rng) const;
+  /// Same, from a fresh generator seeded with `seed`.
+  Eigen::VectorXd random_configuration(std::uint64_t seed) const;
+
+  struct Impl;
+
+ private:
+  explicit Robot(std::shared_ptr<const Impl> impl);
+  std::shared_ptr<const Impl> impl_;
+  Eigen::Isometry3d T_tip_tcp_ = Eigen::Isometry3d::Identity();
+};
+
+}  // namespace graspxfer

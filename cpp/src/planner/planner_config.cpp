@@ -1,0 +1,757 @@
+// PlannerConfig <-> JSON / YAML. One visitor per struct lists its fields once; the same list
+// writes, reads (strictly: unknown keys are errors) and documents the file format.
+#include <graspxfer/planner/planner.hpp>
+#include <nlohmann/json.hpp>
+#include <yaml-cpp/yaml.h>
+
+#include "common/config_tree.hpp"
+
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <climits>
+#include <cstdint>
+#include <cstdlib>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+namespace graspxfer {
+namespace {
+
+using nlohmann::json;
+
+[[noreturn]] void config_error(const std::string& where, const std::string& what) {
+  throw ConfigError(where + ": " + what);
+}
+
+// Limits on what a config file may hold: nobody writes a config this deep or this large, and the
+// limits keep parsing, converting and quoting a hostile file bounded in time, memory and stack.
+constexpr int kMaxDepth = 64;
+constexpr std::size_t kMaxNodes = 1000000;
+constexpr std::size_t kMaxConfigBytes = 16u << 20;
+
+// A value for an error message: at most 80 characters, invalid UTF-8 replaced.
+std::string brief(const json& j) {
+  std::string s = j.dump(-1, ' ', false, json::error_handler_t::replace);
+  if (s.size() > 80) s = s.substr(0, 77) + "...";
+  return s;
+}
+
+bool valid_utf8(const std::string& s) {
+  std::size_t i = 0;
+  while (i < s.size()) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    const std::size_t n = c < 0x80 ? 0 : (c >= 0xc2 && c <= 0xdf) ? 1 : (c >> 4) == 0xe ? 2 : (c >= 0xf0 && c <= 0xf4) ? 3 : 9;
+    if (n == 9 || s.size() - i <= n) return false;
+    for (std::size_t k = 1; k <= n; ++k)
+      if ((static_cast<unsigned char>(s[i + k]) >> 6) != 2) return false;
+    i += n + 1;
+  }
+  return true;
+}
+
+// ------------------------------------------------------------------ enums as strings
+template <class E>
+struct EnumNames;
+template <>
+struct EnumNames<perception::Frame> {
+  static constexpr std::pair<perception::Frame, const char*> values[] = {{perception::Frame::Camera, "camera"},
+                                                                         {perception::Frame::Base, "base"}};
+};
+template <>
+struct EnumNames<perception::ClusterMethod> {
+  static constexpr std::pair<perception::ClusterMethod, const char*> values[] = {
+      {perception::ClusterMethod::Dbscan, "dbscan"}, {perception::ClusterMethod::Lccp, "lccp"}};
+};
+template <>
+struct EnumNames<Criterion> {
+  static constexpr std::pair<Criterion, const char*> values[] = {
+      {Criterion::Deformation, "deformation"}, {Criterion::Rigid, "rigid"}, {Criterion::Nonrigid, "nonrigid"}};
+};
+template <>
+struct EnumNames<IkMethod> {
+  static constexpr std::pair<IkMethod, const char*> values[] = {{IkMethod::Auto, "auto"},
+                                                                {IkMethod::Analytic, "analytic"},
+                                                                {IkMethod::Dls, "dls"},
+                                                                {IkMethod::KdlNr, "kdl_nr"}};
+};
+template <>
+struct EnumNames<RankBy> {
+  static constexpr std::pair<RankBy, const char*> values[] = {
+      {RankBy::Isotropy, "isotropy"}, {RankBy::Epsilon, "epsilon"}, {RankBy::Antipodal, "antipodal"}};
+};
+
+// ------------------------------------------------------------------ values
+json to_j(bool v) { return v; }
+json to_j(int v) { return v; }
+json to_j(double v) { return v; }
+json to_j(std::uint64_t v) { return v; }
+json to_j(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+json to_j(const Eigen::Vector4d& v) { return json::array({v[0], v[1], v[2], v[3]}); }
+json to_j(const Eigen::VectorXd& v) {
+  json a = json::array();
+  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v[i]);
+  return a;
+}
+json to_j(const Eigen::Matrix3d& m) {
+  json a = json::array();
+  for (int r = 0; r < 3; ++r) a.push_back(json::array({m(r, 0), m(r, 1), m(r, 2)}));
+  return a;
+}
+json to_j(const Eigen::Isometry3d& T) {
+  json a = json::array();
+  for (int r = 0; r < 4; ++r) a.push_back(json::array({T(r, 0), T(r, 1), T(r, 2), T(r, 3)}));
+  return a;
+}
+template <class T>
+json to_j(const std::optional<T>& v) {
+  return v ? to_j(*v) : json(nullptr);
+}
+template <class E, class = std::enable_if_t<std::is_enum_v<E>>>
+json to_j(E e) {
+  for (const auto& [v, n] : EnumNames<E>::values)
+    if (v == e) return n;
+  return nullptr;
+}
+
+double number(const json& j, const std::string& where) {
+  if (!j.is_number()) config_error(where, "expected a number, got " + brief(j));
+  const double v = j.get<double>();
+  if (!std::isfinite(v)) config_error(where, "must be finite");
+  return v;
+}
+
+void from_j(const json& j, bool& v, const std::string& where) {
+  if (!j.is_boolean()) config_error(where, "expected true or false, got " + brief(j));
+  v = j.get<bool>();
+}
+void from_j(const json& j, int& v, const std::string& where) {
+  if (!j.is_number_integer()) config_error(where, "expected an integer, got " + brief(j));
+  const bool fits = j.is_number_unsigned() ? j.get<std::uint64_t>() <= static_cast<std::uint64_t>(INT_MAX)
+                                           : j.get<std::int64_t>() >= INT_MIN && j.get<std::int64_t>() <= INT_MAX;
+  if (!fits) config_error(where, "integer " + brief(j) + " is out of range (at most " + std::to_string(INT_MAX) + ")");
+  v = j.get<int>();
+}
+void from_j(const json& j, std::uint64_t& v, const std::string& where) {
+  if (!j.is_number_unsigned() && !(j.is_number_integer() && j.get<std::int64_t>() >= 0))
+    config_error(where, "expected a non-negative integer, got " + brief(j));
+  v = j.get<std::uint64_t>();
+}
+void from_j(const json& j, double& v, const std::string& where) { v = number(j, where); }
+template <int N>
+void fixed_vector(const json& j, Eigen::Matrix<double, N, 1>& v, const std::string& where) {
+  if (!j.is_array() || static_cast<int>(j.size()) != N)
+    config_error(where, "expected a list of " + std::to_string(N) + " numbers, got " + brief(j));
+  for (int i = 0; i < N; ++i) v[i] = number(j[static_cast<std::size_t>(i)], where + "[" + std::to_string(i) + "]");
+}
+void from_j(const json& j, Eigen::Vector3d& v, const std::string& where) { fixed_vector<3>(j, v, where); }
+void from_j(const json& j, Eigen::Vector4d& v, const std::string& where) { fixed_vector<4>(j, v, where); }
+void from_j(const json& j, Eigen::VectorXd& v, const std::string& where) {
+  if (!j.is_array()) config_error(where, "expected a list of numbers, got " + brief(j));
+  v.resize(static_cast<Eigen::Index>(j.size()));
+  for (std::size_t i = 0; i < j.size(); ++i) v[static_cast<Eigen::Index>(i)] = number(j[i], where + "[" + std::to_string(i) + "]");
+}
+template <int R, int C>
+Eigen::Matrix<double, R, C> matrix_from(const json& j, const std::string& where) {
+  Eigen::Matrix<double, R, C> m;
+  if (!j.is_array() || static_cast<int>(j.size()) != R)
+    config_error(where, "expected " + std::to_string(R) + " rows of " + std::to_string(C) + " numbers");
+  for (int r = 0; r < R; ++r) {
+    const json& row = j[static_cast<std::size_t>(r)];
+    if (!row.is_array() || static_cast<int>(row.size()) != C)
+      config_error(where, "row " + std::to_string(r) + " must have " + std::to_string(C) + " numbers");
+    for (int c = 0; c < C; ++c)
+      m(r, c) = number(row[static_cast<std::size_t>(c)], where + "[" + std::to_string(r) + "][" + std::to_string(c) + "]");
+  }
+  return m;
+}
+void from_j(const json& j, Eigen::Matrix3d& m, const std::string& where) {
+  m = matrix_from<3, 3>(j, where);
+  try {
+    check_rotation(m, where.c_str());
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(e.what());
+  }
+}
+void from_j(const json& j, Eigen::Isometry3d& T, const std::string& where) {
+  const Eigen::Matrix4d m = matrix_from<4, 4>(j, where);
+  try {
+    check_pose(m, where.c_str());
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(e.what());
+  }
+  T = Eigen::Isometry3d(m);
+}
+template <class T>
+void from_j(const json& j, std::optional<T>& v, const std::string& where) {
+  if (j.is_null()) {
+    v.reset();
+    return;
+  }
+  T x;
+  from_j(j, x, where);
+  v = x;
+}
+template <class E, class = std::enable_if_t<std::is_enum_v<E>>>
+void from_j(const json& j, E& e, const std::string& where) {
+  std::string allowed;
+  if (j.is_string())
+    for (const auto& [v, n] : EnumNames<E>::values)
+      if (j.get<std::string>() == n) {
+        e = v;
+        return;
+      }
+  for (const auto& [v, n] : EnumNames<E>::values) allowed += std::string(allowed.empty() ? "" : ", ") + n;
+  config_error(where, "expected one of " + allowed + ", got " + brief(j));
+}
+
+// ------------------------------------------------------------------ struct field lists
+template <class F>
+void visit(F& f, perception::OrientedBox& b) {
+  f("center", b.center);
+  f("rotation", b.rotation);
+  f("extents", b.extents);
+}
+template <class F>
+void visit(F& f, perception::SegmentationConfig& c) {
+  f("crop", c.crop);
+  f("roi", c.roi);
+  f("roi_frame", c.roi_frame);
+  f("background_distance", c.background_distance);
+  f("max_planes", c.max_planes);
+  f("plane_distance", c.plane_distance);
+  f("plane_noise_sigmas", c.plane_noise_sigmas);
+  f("plane_iterations", c.plane_iterations);
+  f("plane_min_fraction", c.plane_min_fraction);
+  f("remove_below_plane", c.remove_below_plane);
+  f("plane_axis", c.plane_axis);
+  f("plane_angle", c.plane_angle);
+  f("voxel_size", c.voxel_size);
+  f("outlier_neighbours", c.outlier_neighbours);
+  f("outlier_std_ratio", c.outlier_std_ratio);
+  f("cluster_eps", c.cluster_eps);
+  f("cluster_min_points", c.cluster_min_points);
+  f("crease_angle", c.crease_angle);
+  f("crease_fraction", c.crease_fraction);
+  f("method", c.method);
+  f("supervoxel_seed", c.supervoxel_seed);
+  f("color_importance", c.color_importance);
+  f("spatial_importance", c.spatial_importance);
+  f("normal_importance", c.normal_importance);
+  f("concavity_tolerance", c.concavity_tolerance);
+  f("min_segment_supervoxels", c.min_segment_supervoxels);
+  f("join_smooth_seams", c.join_smooth_seams);
+  f("merge_containers", c.merge_containers);
+  f("container_score", c.container_score);
+  f("container_distance", c.container_distance);
+  f("min_cluster_points", c.min_cluster_points);
+  f("max_cluster_points", c.max_cluster_points);
+  f("normal_radius", c.normal_radius);
+  f("viewpoint", c.viewpoint);
+}
+template <class F>
+void visit(F& f, AlignOptions& o) {
+  f("yaw_steps", o.yaw_steps);
+  f("flips", o.flips);
+  f("match_all_axes", o.match_all_axes);
+  f("coarse_points", o.coarse_points);
+  f("coarse_iterations", o.coarse_iterations);
+  f("coarse_sigma2", o.coarse_sigma2);
+  f("keep", o.keep);
+  f("fine_points", o.fine_points);
+  f("fine_iterations", o.fine_iterations);
+  f("scale", o.scale);
+  f("nonrigid", o.nonrigid);
+  f("beta", o.beta);
+  f("lambda", o.lambda);
+  f("nonrigid_points", o.nonrigid_points);
+  f("nonrigid_target_points", o.nonrigid_target_points);
+  f("nonrigid_iterations", o.nonrigid_iterations);
+  f("nonrigid_starts", o.nonrigid_starts);
+  f("strain_weight", o.strain_weight);
+  f("w", o.w);
+  f("tol", o.tol);
+}
+template <class F>
+void visit(F& f, RecognitionOptions& o) {
+  f("align", o.align);
+  f("criterion", o.criterion);
+  f("unknown_threshold", o.unknown_threshold);
+  f("shape_weight", o.shape_weight);
+  f("shape_radius", o.shape_radius);
+  f("intrinsic_weight", o.intrinsic_weight);
+  f("intrinsic_points", o.intrinsic_points);
+  f("visible_only", o.visible_only);
+  f("viewpoint", o.viewpoint);
+  f("max_size_ratio", o.max_size_ratio);
+  f("shortlist", o.shortlist);
+  f("shortlist_min", o.shortlist_min);
+  f("shortlist_margin", o.shortlist_margin);
+}
+template <class F>
+void visit(F& f, CompletionOptions& o) {
+  f("enabled", o.enabled);
+  f("viewpoint", o.viewpoint);
+  f("sensor_noise", o.sensor_noise);
+  f("duplicate_radius", o.duplicate_radius);
+  f("normal_radius", o.normal_radius);
+  f("max_distortion", o.max_distortion);
+}
+template <class F>
+void visit(F& f, PoseRefinementOptions& o) {
+  f("enabled", o.enabled);
+  f("max_closing_shift", o.max_closing_shift);
+  f("max_approach_shift", o.max_approach_shift);
+  f("max_rotation", o.max_rotation);
+  f("max_tilt", o.max_tilt);
+  f("closing_steps", o.closing_steps);
+  f("approach_steps", o.approach_steps);
+  f("rotation_steps", o.rotation_steps);
+  f("tilt_steps", o.tilt_steps);
+  f("robust_steps", o.robust_steps);
+  f("antipodal_weight", o.antipodal_weight);
+  f("displacement_weight", o.displacement_weight);
+  f("part_radius", o.part_radius);
+}
+template <class F>
+void visit(F& f, QualityOptions& o) {
+  f("search_radius", o.search_radius);
+  f("contact_depth", o.contact_depth);
+  f("axis_tolerance", o.axis_tolerance);
+  f("friction", o.friction);
+  f("torsional_friction", o.torsional_friction);
+  f("friction_cone_edges", o.friction_cone_edges);
+  f("oriented_normals", o.oriented_normals);
+  f("ignore_approach_tilt", o.ignore_approach_tilt);
+  f("characteristic_length", o.characteristic_length);
+  f("centre_of_mass", o.centre_of_mass);
+}
+template <class F>
+void visit(F& f, GripperModel& g) {
+  f("max_opening", g.max_opening);
+  f("clearance", g.clearance);
+  f("finger_width", g.finger_width);
+  f("finger_thickness", g.finger_thickness);
+  f("finger_length", g.finger_length);
+  f("finger_tip", g.finger_tip);
+  f("palm_size", g.palm_size);
+}
+template <class F>
+void visit(F& f, CollisionSceneOptions& o) {
+  f("resolution", o.resolution);
+}
+template <class F>
+void visit(F& f, RefinementOptions& o) {
+  f("num_rotations", o.num_rotations);
+  f("include_flipped", o.include_flipped);
+  f("infeasible_cost", o.infeasible_cost);
+  f("skip_negative_quality", o.skip_negative_quality);
+  f("max_candidates", o.max_candidates);
+  f("exhaustive", o.exhaustive);
+  f("backoff_step", o.backoff_step);
+  f("min_tip_reach", o.min_tip_reach);
+  f("min_pad_cover", o.min_pad_cover);
+  f("approach_distance", o.approach_distance);
+}
+template <class F>
+void visit(F& f, IkOptions& o) {
+  f("method", o.method);
+  f("position_tolerance", o.position_tolerance);
+  f("orientation_tolerance", o.orientation_tolerance);
+  f("timeout", o.timeout);
+  f("max_iterations", o.max_iterations);
+  f("random_seed", o.random_seed);
+}
+template <class F>
+void visit(F& f, PlannerConfig& c) {
+  f("T_base_camera", c.T_base_camera);
+  f("T_flange_grasp", c.T_flange_grasp);
+  f("ik_seed", c.ik_seed);
+  f("rank_by", c.rank_by);
+  f("max_distortion", c.max_distortion);
+  f("level_near_table", c.level_near_table);
+  f("table_plane", c.table_plane);
+  f("plan_all_objects", c.plan_all_objects);
+  f("template_fallbacks", c.template_fallbacks);
+  f("min_object_points", c.min_object_points);
+  f("num_threads", c.num_threads);
+  f("segmentation", c.segmentation);
+  f("recognition", c.recognition);
+  f("quality", c.quality);
+  f("gripper", c.gripper);
+  f("collision", c.collision);
+  f("completion", c.completion);
+  f("pose_refinement", c.pose_refinement);
+  f("refinement", c.refinement);
+  f("ik", c.ik);
+}
+
+// Fields that are option structs (visited recursively) rather than values.
+template <class S>
+constexpr bool is_struct_v = std::is_class_v<S> && !std::is_same_v<S, Eigen::Vector3d> &&
+                             !std::is_same_v<S, Eigen::Vector4d> && !std::is_same_v<S, Eigen::VectorXd> &&
+                             !std::is_same_v<S, Eigen::Matrix3d> && !std::is_same_v<S, Eigen::Isometry3d> &&
+                             !std::is_same_v<S, std::optional<Eigen::Vector3d>> &&
+                             !std::is_same_v<S, std::optional<Eigen::Vector4d>>;
+
+struct Writer {
+  json& out;
+  template <class T>
+  void operator()(const char* key, T& v) {
+    if constexpr (is_struct_v<T>) {
+      json sub = json::object();
+      Writer w{sub};
+      visit(w, v);
+      out[key] = sub;
+    } else {
+      out[key] = to_j(v);
+    }
+  }
+};
+
+struct Reader {
+  const json& in;
+  std::string where;
+  std::set<std::string> known;
+  template <class T>
+  void operator()(const char* key, T& v) {
+    known.insert(key);
+    if (!in.contains(key)) return;
+    const std::string here = where + "." + key;
+    if constexpr (is_struct_v<T>) {
+      read_struct(in[key], v, here);
+    } else {
+      from_j(in[key], v, here);
+    }
+  }
+  template <class S>
+  static void read_struct(const json& j, S& s, const std::string& where) {
+    if (!j.is_object()) config_error(where, "expected a mapping of fields");
+    Reader r{j, where, {}};
+    visit(r, s);
+    for (const auto& item : j.items())
+      if (!r.known.count(item.key())) config_error(where, "unknown field '" + item.key() + "'");
+  }
+};
+
+// ------------------------------------------------------------------ YAML <-> JSON
+// Depth and node count are bounded: an alias cycle (a: &a {b: *a}) would otherwise recurse
+// forever and a "billion laughs" of nested aliases expand without limit.
+struct YamlConverter {
+  const std::string& source;
+  std::size_t nodes = 0;
+  json operator()(const YAML::Node& n, int depth) {
+    if (depth > kMaxDepth)
+      config_error(source, "YAML nested deeper than " + std::to_string(kMaxDepth) + " levels (or an alias cycle)");
+    if (++nodes > kMaxNodes)
+      config_error(source, "YAML expands to more than " + std::to_string(kMaxNodes) + " values (aliases?)");
+    switch (n.Type()) {
+      case YAML::NodeType::Null:
+      case YAML::NodeType::Undefined:
+        return nullptr;
+      case YAML::NodeType::Sequence: {
+        json a = json::array();
+        for (std::size_t i = 0; i < n.size(); ++i) a.push_back((*this)(n[i], depth + 1));
+        return a;
+      }
+      case YAML::NodeType::Map: {
+        json o = json::object();
+        for (const auto& kv : n) {
+          if (!kv.first.IsScalar()) config_error(source, "YAML keys must be plain strings (complex key found)");
+          const std::string key = kv.first.Scalar();
+          if (!valid_utf8(key)) config_error(source, "YAML key is not valid UTF-8");
+          if (o.contains(key)) config_error(source, "duplicate key '" + key + "'");
+          o[key] = (*this)(kv.second, depth + 1);
+        }
+        return o;
+      }
+      case YAML::NodeType::Scalar: {
+        const std::string s = n.Scalar();
+        if (!valid_utf8(s)) config_error(source, "YAML string is not valid UTF-8");
+        if (n.Tag() == "!") return s;  // quoted
+        if (s == "true" || s == "True") return true;
+        if (s == "false" || s == "False") return false;
+        if (s == "null" || s == "~") return nullptr;
+        // integers stay integers (out of range: an error, not a wrapped value), other numbers are
+        // doubles, everything else a string
+        if (s.empty()) return s;
+        char* end = nullptr;
+        errno = 0;
+        const long long i = std::strtoll(s.c_str(), &end, 10);
+        if (end && *end == '\0') {
+          if (errno != ERANGE) return i;
+          errno = 0;
+          const unsigned long long u = std::strtoull(s.c_str(), &end, 10);
+          if (s[0] != '-' && errno != ERANGE) return static_cast<std::uint64_t>(u);
+          config_error(source, "integer " + s.substr(0, 40) + " is out of range");
+        }
+        const double d = std::strtod(s.c_str(), &end);
+        if (end && *end == '\0') return d;
+        return s;
+      }
+    }
+    return nullptr;
+  }
+};
+
+json yaml_to_json(const YAML::Node& n, const std::string& source) {
+  YamlConverter convert{source};
+  return convert(n, 0);
+}
+
+// Parses JSON text; depth is bounded and duplicate keys are errors (the last one silently winning
+// hides a mistake).
+json parse_json_text(const std::string& text, const std::string& source) {
+  if (text.size() > kMaxConfigBytes) config_error(source, "config file is larger than 16 MiB");
+  std::vector<std::set<std::string>> keys;
+  const json::parser_callback_t check = [&](int depth, json::parse_event_t event, json& parsed) {
+    if (depth > kMaxDepth) config_error(source, "JSON nested deeper than " + std::to_string(kMaxDepth) + " levels");
+    if (event == json::parse_event_t::object_start) keys.emplace_back();
+    if (event == json::parse_event_t::object_end && !keys.empty()) keys.pop_back();
+    if (event == json::parse_event_t::key && !keys.empty() && parsed.is_string() &&
+        !keys.back().insert(parsed.get<std::string>()).second)
+      config_error(source, "duplicate key '" + parsed.get<std::string>() + "'");
+    return true;
+  };
+  try {
+    return json::parse(text, check);
+  } catch (const json::exception& e) {
+    config_error(source, std::string("not valid JSON (") + e.what() + ")");
+  }
+}
+
+void emit(YAML::Emitter& e, const json& j) {
+  if (j.is_object()) {
+    e << YAML::BeginMap;
+    for (const auto& item : j.items()) {
+      e << YAML::Key << item.key() << YAML::Value;
+      emit(e, item.value());
+    }
+    e << YAML::EndMap;
+  } else if (j.is_array()) {
+    const bool flat = std::all_of(j.begin(), j.end(), [](const json& x) { return x.is_primitive(); });
+    e << (flat ? YAML::Flow : YAML::Block) << YAML::BeginSeq;
+    for (const auto& x : j) emit(e, x);
+    e << YAML::EndSeq;
+  } else if (j.is_null()) {
+    e << YAML::Null;
+  } else if (j.is_boolean()) {
+    e << j.get<bool>();
+  } else if (j.is_number_integer()) {
+    e << j.get<long long>();
+  } else if (j.is_number()) {
+    e << YAML::Precision(17) << j.get<double>();
+  } else {
+    e << j.get<std::string>();
+  }
+}
+
+// yaml-cpp parses flow collections recursively: bound their nesting before it sees the text.
+void check_yaml_nesting(const std::string& text, const std::string& source) {
+  int depth = 0;
+  char quote = 0;
+  bool comment = false;
+  for (char ch : text) {
+    if (comment) {
+      comment = ch != '\n';
+      continue;
+    }
+    if (quote) {
+      if (ch == quote || ch == '\n') quote = 0;
+      continue;
+    }
+    if (ch == '#') comment = true;
+    else if (ch == '"' || ch == '\'') quote = ch;
+    else if (ch == '[' || ch == '{') {
+      if (++depth > kMaxDepth)
+        config_error(source, "YAML nested deeper than " + std::to_string(kMaxDepth) + " levels");
+    } else if ((ch == ']' || ch == '}') && depth > 0) {
+      --depth;
+    }
+  }
+}
+
+bool is_yaml(const std::string& path) {
+  auto ends = [&](const char* s) {
+    const std::string x(s);
+    return path.size() >= x.size() && path.compare(path.size() - x.size(), x.size(), x) == 0;
+  };
+  if (ends(".yaml") || ends(".yml")) return true;
+  if (ends(".json")) return false;
+  throw ConfigError(path + ": unknown config format (use .json, .yaml or .yml)");
+}
+
+PlannerConfig from_tree(const json& j, const std::string& source) {
+  PlannerConfig c;
+  Reader::read_struct(j, c, source);
+  try {
+    c.validate();
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(source + ": " + e.what());
+  }
+  return c;
+}
+
+json to_tree(const PlannerConfig& c) {
+  json j = json::object();
+  Writer w{j};
+  visit(w, const_cast<PlannerConfig&>(c));  // the writer only reads
+  return j;
+}
+
+}  // namespace
+
+namespace detail {
+
+// Every option whose nonsense value would only fail in the middle of the first plan() (or wrap
+// silently into a different value) is checked here, named by its key in the config file.
+void check_config_values(const PlannerConfig& c) {
+  auto fail = [](const std::string& key, const std::string& want, double v) {
+    std::ostringstream m;
+    m << key << ": must be " << want << " (got " << v << ")";
+    throw std::invalid_argument(m.str());
+  };
+  auto positive = [&](double v, const std::string& key) {
+    if (!(v > 0.0) || !std::isfinite(v)) fail(key, "positive and finite", v);
+  };
+  auto non_negative = [&](double v, const std::string& key) {
+    if (!(v >= 0.0) || !std::isfinite(v)) fail(key, ">= 0 and finite", v);
+  };
+  auto at_least = [&](int v, int lo, const std::string& key) {
+    if (v < lo) fail(key, "at least " + std::to_string(lo), v);
+  };
+  auto in_range = [&](int v, int lo, int hi, const std::string& key) {
+    if (v < lo || v > hi) fail(key, "in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]", v);
+  };
+  if (c.ik_seed.size() > 64) fail("ik_seed", "at most 64 joint values long", static_cast<double>(c.ik_seed.size()));
+  in_range(c.num_threads, 0, 4096, "num_threads");
+  in_range(c.template_fallbacks, 0, 1000000, "template_fallbacks");
+
+  const AlignOptions& a = c.recognition.align;
+  const std::string al = "recognition.align.";
+  in_range(a.yaw_steps, 1, 3600, al + "yaw_steps");
+  in_range(a.coarse_points, 10, 1000000, al + "coarse_points");
+  in_range(a.fine_points, 10, 1000000, al + "fine_points");
+  in_range(a.nonrigid_points, 10, 1000000, al + "nonrigid_points");
+  in_range(a.nonrigid_target_points, 10, 1000000, al + "nonrigid_target_points");
+  in_range(a.coarse_iterations, 1, 1000000, al + "coarse_iterations");
+  in_range(a.fine_iterations, 0, 1000000, al + "fine_iterations");
+  in_range(a.nonrigid_iterations, 1, 1000000, al + "nonrigid_iterations");
+  in_range(a.keep, 1, 10000, al + "keep");
+  in_range(a.nonrigid_starts, 1, 10000, al + "nonrigid_starts");
+  non_negative(a.strain_weight, al + "strain_weight");
+  positive(a.coarse_sigma2, al + "coarse_sigma2");
+  positive(a.beta, al + "beta");
+  positive(a.lambda, al + "lambda");
+  if (!(a.w >= 0.0 && a.w < 1.0)) fail(al + "w", "in [0, 1)", a.w);
+  positive(a.tol, al + "tol");
+
+  const RecognitionOptions& r = c.recognition;
+  positive(r.unknown_threshold, "recognition.unknown_threshold");
+  non_negative(r.shape_weight, "recognition.shape_weight");
+  positive(r.shape_radius, "recognition.shape_radius");
+  non_negative(r.intrinsic_weight, "recognition.intrinsic_weight");
+  in_range(r.intrinsic_points, 10, 1000000, "recognition.intrinsic_points");
+  in_range(r.shortlist_min, 1, 1000000, "recognition.shortlist_min");
+  non_negative(r.shortlist_margin, "recognition.shortlist_margin");
+
+  const QualityOptions& q = c.quality;
+  positive(q.search_radius, "quality.search_radius");
+  non_negative(q.contact_depth, "quality.contact_depth");
+  non_negative(q.axis_tolerance, "quality.axis_tolerance");
+  positive(q.friction, "quality.friction");
+  non_negative(q.torsional_friction, "quality.torsional_friction");
+  in_range(q.friction_cone_edges, 3, 64, "quality.friction_cone_edges");
+  non_negative(q.characteristic_length, "quality.characteristic_length");
+  if (q.centre_of_mass && !q.centre_of_mass->allFinite())
+    throw std::invalid_argument("quality.centre_of_mass: must be finite");
+
+  const RefinementOptions& f = c.refinement;
+  in_range(f.num_rotations, 1, 3600, "refinement.num_rotations");
+  if (!(f.infeasible_cost > 1.0) || !std::isfinite(f.infeasible_cost))
+    fail("refinement.infeasible_cost", "finite and above 1, the largest deviation", f.infeasible_cost);
+  at_least(f.max_candidates, 0, "refinement.max_candidates");
+  non_negative(f.backoff_step, "refinement.backoff_step");
+  if (!std::isfinite(f.min_tip_reach)) fail("refinement.min_tip_reach", "finite", f.min_tip_reach);
+  if (!(f.min_pad_cover >= 0.0 && f.min_pad_cover <= 1.0)) fail("refinement.min_pad_cover", "in [0, 1]", f.min_pad_cover);
+  non_negative(f.approach_distance, "refinement.approach_distance");
+
+  positive(c.collision.resolution, "collision.resolution");
+
+  const IkOptions& k = c.ik;
+  positive(k.position_tolerance, "ik.position_tolerance");
+  positive(k.orientation_tolerance, "ik.orientation_tolerance");
+  non_negative(k.timeout, "ik.timeout");
+  in_range(k.max_iterations, 1, 100000000, "ik.max_iterations");
+}
+
+}  // namespace detail
+
+std::string PlannerConfig::to_json() const { return to_tree(*this).dump(2); }
+
+PlannerConfig PlannerConfig::from_json(const std::string& text, const std::string& source) {
+  return from_tree(parse_json_text(text, source), source);
+}
+
+namespace detail {
+// A JSON or YAML file (by extension) as a JSON tree, with the limits of config files (size,
+// nesting, alias expansion, duplicate keys, UTF-8). A null YAML document is an empty object.
+// Throws ConfigError("<path>: ...").
+nlohmann::json read_config_tree(const std::string& path) {
+  const bool yaml = is_yaml(path);
+  struct stat st{};
+  if (::stat(path.c_str(), &st) != 0) throw ConfigError(path + ": no such config file");
+  if (!S_ISREG(st.st_mode)) throw ConfigError(path + ": not a regular file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ConfigError(path + ": cannot open the config file");
+  std::string text;
+  char chunk[65536];
+  while (in.read(chunk, sizeof chunk) || in.gcount() > 0) {
+    text.append(chunk, static_cast<std::size_t>(in.gcount()));
+    if (text.size() > kMaxConfigBytes) throw ConfigError(path + ": config file is larger than 16 MiB");
+  }
+  if (in.bad()) throw ConfigError(path + ": cannot read the config file");
+  if (!yaml) return parse_json_text(text, path);
+  check_yaml_nesting(text, path);
+  try {
+    const YAML::Node root = YAML::Load(text);
+    if (root.IsNull()) return json::object();
+    return yaml_to_json(root, path);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(path + ": not valid YAML (" + e.what() + ")");
+  }
+}
+}  // namespace detail
+
+PlannerConfig PlannerConfig::load(const std::string& path) {
+  return from_tree(detail::read_config_tree(path), path);
+}
+
+void PlannerConfig::save(const std::string& path) const {
+  const bool yaml = is_yaml(path);
+  std::string text;
+  if (yaml) {
+    YAML::Emitter e;
+    emit(e, to_tree(*this));
+    text = std::string(e.c_str()) + "\n";
+  } else {
+    text = to_json() + "\n";
+  }
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw ConfigError(path + ": cannot write the config file");
+    out << text;
+    if (!out.flush()) throw ConfigError(path + ": writing the config failed");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    throw ConfigError(path + ": cannot replace the config file");
+  }
+}
+
+}  // namespace graspxfer
