@@ -2,6 +2,7 @@
 // as binary PCD, float32 coordinates: ~10 nm at 0.1 m, and stable from the first load on).
 #include "graspxfer/recognition/templates.hpp"
 
+#include "common/pcl_bridge.hpp"
 
 #include <Eigen/SVD>
 #include <nlohmann/json.hpp>
@@ -397,10 +398,7 @@ void clean_up_killed_save(const fs::path& root) {
 // Unit normals from the k nearest neighbours, towards `viewpoint` when given, else away from the
 // centroid (right for closed, roughly convex objects).
 Cloud estimate_normals(const CloudRef& cloud, const Eigen::Vector3d* viewpoint, int k) {
-  pcl::PointCloud<pcl::PointXYZ>::Ptr pc(new pcl::PointCloud<pcl::PointXYZ>);
-  pc->resize(static_cast<std::size_t>(cloud.rows()));
-  for (Eigen::Index i = 0; i < cloud.rows(); ++i)
-    (*pc)[static_cast<std::size_t>(i)].getVector3fMap() = cloud.row(i).transpose().cast<float>();
+  pcl::PointCloud<pcl::PointXYZ>::Ptr pc = detail::to_pcl(cloud);
   const Eigen::Vector3d centroid = cloud.colwise().mean().transpose();
   pcl::NormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
   ne.setInputCloud(pc);
