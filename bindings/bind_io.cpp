@@ -1,4 +1,4 @@
-#include <graspxfer/core/depth.hpp>
+#include <graspxfer/planner/depth.hpp>
 #include <graspxfer/core/io.hpp>
 
 #include "common.hpp"

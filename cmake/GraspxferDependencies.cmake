@@ -12,11 +12,4 @@ find_package(nlohmann_json 3 REQUIRED)
 # Planner configs in YAML.
 find_package(yaml-cpp REQUIRED)
 
-set(GRASPXFER_PRIVATE_DEPS
-  OpenMP::OpenMP_CXX
-  pcl_common pcl_kdtree pcl_search pcl_filters pcl_segmentation pcl_io pcl_features pcl_sample_consensus pcl_octree
-  fcl ${orocos_kdl_LIBRARIES} urdfdom::urdfdom_model yaml-cpp
-  $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
-set(GRASPXFER_PRIVATE_INCLUDES ${PCL_INCLUDE_DIRS} ${orocos_kdl_INCLUDE_DIRS})
-# Eigen would otherwise run its own OpenMP regions inside our single-threaded sections.
-set(GRASPXFER_PRIVATE_DEFINITIONS ${PCL_DEFINITIONS} EIGEN_DONT_PARALLELIZE)
+# Each layer target in CMakeLists.txt links the ones its own files include.

@@ -4,7 +4,7 @@
 #include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
 
-#include "common/config_tree.hpp"
+#include "planner/config_tree.hpp"
 
 #include <sys/stat.h>
 

@@ -1,6 +1,6 @@
-#include "graspxfer/core/depth.hpp"
+#include "graspxfer/planner/depth.hpp"
 
-#include "common/config_tree.hpp"
+#include "planner/config_tree.hpp"
 
 #include <cmath>
 #include <limits>
