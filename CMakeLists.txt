@@ -156,7 +156,7 @@ if(NOT SKBUILD)
     INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
   install(DIRECTORY cpp/include/graspxfer ${PROJECT_BINARY_DIR}/include/graspxfer
     DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-  install(DIRECTORY python/graspxfer/data/ DESTINATION ${CMAKE_INSTALL_DATADIR}/graspxfer OPTIONAL)
+  install(DIRECTORY data/robots DESTINATION ${CMAKE_INSTALL_DATADIR}/graspxfer)
   install(EXPORT graspxferTargets NAMESPACE graspxfer::
     DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/graspxfer)
   configure_package_config_file(cmake/graspxferConfig.cmake.in
@@ -166,6 +166,9 @@ if(NOT SKBUILD)
     COMPATIBILITY SameMinorVersion)
   install(FILES ${PROJECT_BINARY_DIR}/graspxferConfig.cmake ${PROJECT_BINARY_DIR}/graspxferConfigVersion.cmake
     DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/graspxfer)
+else()
+  # The wheel ships the robot data where graspxfer.kinematics.ROBOTS_DIR looks for it.
+  install(DIRECTORY data/robots DESTINATION graspxfer/data COMPONENT python)
 endif()
 
 # ---------------------------------------------------------------- python
@@ -210,7 +213,7 @@ if(GRASPXFER_BUILD_TESTS)
     gtest_discover_tests(test_${name} DISCOVERY_TIMEOUT 60)
   endforeach()
   target_compile_definitions(test_io PRIVATE GRASPXFER_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real")
-  target_compile_definitions(test_kinematics PRIVATE GRASPXFER_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/python/graspxfer/data")
+  target_compile_definitions(test_kinematics PRIVATE GRASPXFER_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
   # No file of a layer includes a header of a layer above it (docs/design.md, "Layers").
   add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${PROJECT_SOURCE_DIR}/tests/check_layering.cmake)
 endif()

@@ -29,6 +29,7 @@ if [ "$cases" -gt 0 ]; then
   # the package from the source tree with the sanitized extension next to it
   rm -rf "$build/py" && mkdir -p "$build/py" && cp -r python/graspxfer "$build/py/"
   find "$build/py" -name '_core*.so' -delete
+  mkdir -p "$build/py/graspxfer/data" && cp -r data/robots "$build/py/graspxfer/data/"
   cp "$build"/_core*.so "$build/py/graspxfer/"
   asan=$(gcc -print-file-name=libasan.so)
   ubsan=$(gcc -print-file-name=libubsan.so)

@@ -12,8 +12,12 @@ from pathlib import Path
 
 from ._core import IkMethod, IkResult, IkStatus, Robot
 
-#: Folder of the URDFs shipped with graspxfer.
-ROBOTS_DIR: Path = Path(__file__).resolve().parent / "data" / "robots"
+_HERE = Path(__file__).resolve().parent
+#: Folder of the URDFs shipped with graspxfer: the wheel's copy of the repository's data/robots,
+#: or data/robots itself when the package runs from a source checkout (PYTHONPATH=python).
+ROBOTS_DIR: Path = _HERE / "data" / "robots"
+if not ROBOTS_DIR.is_dir() and (_HERE.parents[1] / "data" / "robots").is_dir():
+    ROBOTS_DIR = _HERE.parents[1] / "data" / "robots"
 #: The FANUC LR Mate 200iD/7L (base_link -> tool0); the same text is compiled into the C++ library.
 FANUC_LR_MATE_200ID_7L_URDF: Path = ROBOTS_DIR / "fanuc_lrmate200id7l.urdf"
 
