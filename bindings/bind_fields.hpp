@@ -9,8 +9,8 @@
 // The per-field docstrings are the C++ header comments (python/graspxfer/_option_docs.py, set at
 // import by graspxfer/__init__.py); each class's `_field_keys` maps its attributes to their C++ names (config keys).
 #include "common.hpp"
-#include "enum_names.hpp"
-#include "fields.hpp"
+#include "planner/enum_names.hpp"
+#include "planner/fields.hpp"
 
 #include <functional>
 #include <string>

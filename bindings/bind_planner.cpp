@@ -1,4 +1,4 @@
-#include <graspxfer/planner.hpp>
+#include <graspxfer/planner/planner.hpp>
 
 #include "bind_fields.hpp"
 

@@ -1,0 +1,49 @@
+#pragma once
+// Private: the name tables of the grasping layer's enums (common/enum_names.hpp).
+#include <graspxfer/grasping/collision.hpp>
+#include <graspxfer/grasping/quality.hpp>
+#include <graspxfer/grasping/refinement.hpp>
+
+#include "common/enum_names.hpp"
+
+namespace graspxfer::enums {
+
+template <>
+struct Names<QualityStatus> {
+  static constexpr Name<QualityStatus> values[] = {
+      {QualityStatus::Ok, "ok", nullptr},
+      {QualityStatus::NoContact, "no_contact", "a side has no object point near the axis"},
+      {QualityStatus::TooWide, "too_wide", "contacts farther apart than the maximum opening"},
+      {QualityStatus::OffAxis, "off_axis", "a contact lies too far from the closing axis"},
+      {QualityStatus::OutsideFrictionCone, "outside_friction_cone",
+       "a contact normal is farther than atan(friction) from the closing axis"},
+  };
+};
+
+template <>
+struct Names<RefinementStatus> {
+  static constexpr Name<RefinementStatus> values[] = {
+      {RefinementStatus::Ok, "ok", nullptr},
+      {RefinementStatus::NoCandidates, "no_candidates", "nothing to search (empty, or all skipped)"},
+      {RefinementStatus::NoneFeasible, "none_feasible", "no searched candidate has a feasible orientation"},
+  };
+};
+
+template <>
+struct Names<GripperPart> {
+  static constexpr Name<GripperPart> values[] = {
+      {GripperPart::Palm, "palm", nullptr},
+      {GripperPart::FingerNegative, "finger_negative", "the finger on the -y side"},
+      {GripperPart::FingerPositive, "finger_positive", "the finger on the +y side"},
+  };
+};
+
+template <>
+struct Names<Obstacle> {
+  static constexpr Name<Obstacle> values[] = {
+      {Obstacle::Object, "object", nullptr},
+      {Obstacle::Table, "table", nullptr},
+  };
+};
+
+}  // namespace graspxfer::enums

@@ -1,0 +1,29 @@
+#pragma once
+// Private: the name tables of the robot layer's enums (common/enum_names.hpp).
+#include <graspxfer/robot/kinematics.hpp>
+
+#include "common/enum_names.hpp"
+
+namespace graspxfer::enums {
+
+template <>
+struct Names<IkMethod> {
+  static constexpr Name<IkMethod> values[] = {
+      {IkMethod::Auto, "auto", nullptr},
+      {IkMethod::Analytic, "analytic", nullptr},
+      {IkMethod::Dls, "dls", nullptr},
+      {IkMethod::KdlNr, "kdl_nr", nullptr},
+  };
+};
+
+template <>
+struct Names<IkStatus> {
+  static constexpr Name<IkStatus> values[] = {
+      {IkStatus::Solved, "solved", "reaches the pose within tolerance and the joint limits"},
+      {IkStatus::Unreachable, "unreachable", "(analytic) no configuration reaches the pose"},
+      {IkStatus::JointLimits, "joint_limits", "(analytic) reachable, but only outside the joint limits"},
+      {IkStatus::NotConverged, "not_converged", "(numeric) no solution within the budget"},
+  };
+};
+
+}  // namespace graspxfer::enums

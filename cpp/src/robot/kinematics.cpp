@@ -1,0 +1,238 @@
+#include "graspxfer/robot/kinematics.hpp"
+
+#include "common/timer.hpp"
+#include "robot/enum_names.hpp"
+#include "robot/robot_impl.hpp"
+
+#include <kdl/chainiksolverpos_nr_jl.hpp>
+#include <kdl/chainiksolvervel_pinv.hpp>
+
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+namespace graspxfer {
+
+using namespace robot_detail;
+using detail::Clock;
+using detail::seconds_since;
+
+// ------------------------------------------------------------------ Robot
+
+const char* to_string(IkStatus status) { return enums::name_of(status, "?"); }
+
+const char* to_string(IkMethod method) { return enums::name_of(method, "?"); }
+
+Robot::Robot(std::shared_ptr<const Impl> impl) : impl_(std::move(impl)) {}
+
+Robot Robot::from_urdf(const std::string& path, const std::string& base, const std::string& tip) {
+  struct stat st{};
+  if (::stat(path.c_str(), &st) != 0) throw ConfigError("robot URDF '" + path + "': no such file");
+  if (!S_ISREG(st.st_mode)) throw ConfigError("robot URDF '" + path + "': not a regular file");
+  if (static_cast<std::uint64_t>(st.st_size) > kMaxUrdfBytes) throw ConfigError("robot URDF '" + path + "': larger than 8 MiB");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ConfigError("robot URDF '" + path + "': cannot open the file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw ConfigError("robot URDF '" + path + "': cannot read the file");
+  return Robot(build_chain(text.str(), "'" + path + "'", base, tip));
+}
+
+Robot Robot::from_urdf_string(const std::string& xml, const std::string& base, const std::string& tip) {
+  return Robot(build_chain(xml, "<string>", base, tip));
+}
+
+Robot Robot::fanuc_lr_mate_200id_7l() {
+  // Parsed once; copies share the chain.
+  static const Robot robot = from_urdf_string(fanuc_lr_mate_200id_7l_urdf(), "base_link", "tool0");
+  return robot;
+}
+
+const std::string& Robot::fanuc_lr_mate_200id_7l_urdf() { return detail::fanuc_lrmate200id7l_urdf(); }
+
+int Robot::dof() const { return impl_->dof; }
+const std::string& Robot::name() const { return impl_->name; }
+const std::string& Robot::base_link() const { return impl_->base; }
+const std::string& Robot::tip_link() const { return impl_->tip; }
+const std::vector<std::string>& Robot::joint_names() const { return impl_->joint_names; }
+const Eigen::VectorXd& Robot::lower_limits() const { return impl_->lower; }
+const Eigen::VectorXd& Robot::upper_limits() const { return impl_->upper; }
+bool Robot::has_analytic_ik() const { return impl_->analytic; }
+
+void Robot::set_T_tip_tcp(const Eigen::Isometry3d& T_tip_tcp) {
+  check_pose(T_tip_tcp.matrix(), "T_tip_tcp");
+  T_tip_tcp_ = T_tip_tcp;
+}
+
+namespace {
+
+void check_q(const Robot::Impl& m, const Eigen::VectorXd& q, const char* name) {
+  if (q.size() != m.dof) {
+    std::ostringstream msg;
+    msg << name << ": expected " << m.dof << " joint values, got " << q.size();
+    throw std::invalid_argument(msg.str());
+  }
+  for (int i = 0; i < m.dof; ++i)
+    if (!std::isfinite(q(i))) {
+      std::ostringstream msg;
+      msg << name << ": value " << i << " (" << m.joint_names[static_cast<std::size_t>(i)] << ") is not finite ("
+          << q(i) << ")";
+      throw std::invalid_argument(msg.str());
+    }
+}
+
+}  // namespace
+
+Eigen::Isometry3d Robot::fk(const Eigen::VectorXd& q) const {
+  check_q(*impl_, q, "q");
+  Kinematics kin(*impl_, T_tip_tcp_);
+  return kin.tcp(q);
+}
+
+bool Robot::within_limits(const Eigen::VectorXd& q, double tol) const {
+  if (q.size() != impl_->dof) {
+    std::ostringstream msg;
+    msg << "q: expected " << impl_->dof << " joint values, got " << q.size();
+    throw std::invalid_argument(msg.str());
+  }
+  for (int i = 0; i < impl_->dof; ++i)
+    if (!(q(i) >= impl_->lower(i) - tol && q(i) <= impl_->upper(i) + tol)) return false;
+  return true;
+}
+
+std::optional<Eigen::VectorXd> Robot::ik(const Eigen::Isometry3d& T_base_tcp,
+                                         const std::optional<Eigen::VectorXd>& seed,
+                                         const IkOptions& options) const {
+  IkResult res = solve_ik(T_base_tcp, seed, options);
+  if (!res.ok()) return std::nullopt;
+  return std::move(res.q);
+}
+
+IkResult Robot::solve_ik(const Eigen::Isometry3d& T_base_tcp, const std::optional<Eigen::VectorXd>& seed,
+                         const IkOptions& options) const {
+  const auto t0 = Clock::now();
+  const Impl& m = *impl_;
+  check_pose(T_base_tcp.matrix(), "T_base_tcp");
+  if (seed) check_q(m, *seed, "seed");
+  if (!(options.position_tolerance > 0.0) || !(options.orientation_tolerance > 0.0))
+    throw std::invalid_argument("options: position_tolerance and orientation_tolerance must be positive");
+  if (!(options.timeout >= 0.0)) throw std::invalid_argument("options.timeout: must be >= 0 s");
+  if (options.max_iterations < 1) throw std::invalid_argument("options.max_iterations: must be >= 1");
+  if (options.method == IkMethod::Analytic && !m.analytic)
+    throw std::invalid_argument("options.method: Analytic needs a 6R chain with joints 2 and 3 parallel and a "
+                                "spherical wrist; use Auto or Dls for '" + m.name + "'");
+
+  const Eigen::VectorXd s = seed ? *seed : default_seed(m);
+  const Tolerances tol{options.position_tolerance, options.orientation_tolerance};
+  const Eigen::Isometry3d T_base_tip = T_base_tcp * T_tip_tcp_.inverse();
+  const auto deadline = t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options.timeout));
+  Kinematics kin(m, T_tip_tcp_);
+
+  IkResult res;
+  res.q = s;
+  auto finish = [&](IkStatus status, const Eigen::VectorXd& q) {
+    res.status = status;
+    res.q = q;
+    const Vector6d e = pose_error(kin.tcp(q), T_base_tcp);
+    res.position_error = e.head<3>().norm();
+    res.orientation_error = e.tail<3>().norm();
+    res.seconds = seconds_since(t0);
+    return res;
+  };
+
+  bool degenerate = false;
+  Eigen::VectorXd start = s;  // where the numeric solvers begin
+  if (m.analytic && (options.method == IkMethod::Auto || options.method == IkMethod::Analytic)) {
+    res.method = IkMethod::Analytic;
+    const std::vector<Eigen::VectorXd> branches = closed_form(m, T_base_tip, s, degenerate);
+    std::vector<std::pair<double, Eigen::VectorXd>> valid;
+    for (Eigen::VectorXd q : branches)
+      if (wrap_into_limits(m, q, s)) valid.emplace_back((q - s).squaredNorm(), q);
+    std::sort(valid.begin(), valid.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    for (std::size_t i = 0; i < valid.size(); ++i) {
+      bool distinct = true;
+      for (std::size_t j = 0; j < i && distinct; ++j) distinct = (valid[i].second - valid[j].second).norm() > 1e-6;
+      res.solutions += distinct;
+    }
+    // The closed form is exact up to round-off and model rounding; a few Newton steps remove both.
+    for (auto& cand : valid) {
+      Eigen::VectorXd q = cand.second;
+      Vector6d e;
+      if (local_solve(kin, T_base_tcp, q, 10, tol, res.iterations, e) && wrap_into_limits(m, q, s))
+        return finish(IkStatus::Solved, q);
+    }
+    // Clean geometry says no: that is final. Near a singularity or a reach boundary the closed form
+    // may miss a solution, so Auto double-checks numerically.
+    if ((!degenerate && valid.empty()) || options.method == IkMethod::Analytic) {
+      res.solutions = 0;
+      return finish(branches.empty() ? IkStatus::Unreachable
+                                     : (valid.empty() ? IkStatus::JointLimits : IkStatus::NotConverged),
+                    s);
+    }
+    res.solutions = 0;
+    if (!branches.empty()) start = branches.front();
+  }
+
+  if (options.method == IkMethod::KdlNr) {
+    res.method = IkMethod::KdlNr;
+    KDL::JntArray qmin(m.dof), qmax(m.dof), qinit(m.dof), qout(m.dof);
+    qmin.data = m.lower;
+    qmax.data = m.upper;
+    qinit.data = s;
+    clamp_to_limits(m, qinit.data);
+    const KDL::Chain& chain = kin.chain();
+    KDL::ChainFkSolverPos_recursive fk(chain);
+    KDL::ChainIkSolverVel_pinv vik(chain);
+    // KDL compares each twist component with eps; the norm test below is the one that counts.
+    const double eps = std::min(tol.position, tol.orientation) / std::sqrt(3.0);
+    KDL::ChainIkSolverPos_NR_JL solver(chain, qmin, qmax, fk, vik, static_cast<unsigned>(options.max_iterations), eps);
+    solver.CartToJnt(qinit, to_kdl(T_base_tip), qout);
+    Eigen::VectorXd q = qout.data;
+    const bool reached = within(pose_error(kin.tcp(q), T_base_tcp), tol);
+    if (reached && within_limits(q, kLimitSlack)) {
+      clamp_to_limits(m, q);
+      return finish(IkStatus::Solved, q);
+    }
+    return finish(IkStatus::NotConverged, q);
+  }
+
+  // Damped least squares from the seed, then from random configurations until the budget is spent
+  // (an attempt that has begun runs to its end: at most max_iterations steps).
+  res.method = IkMethod::Dls;
+  std::mt19937_64 rng(options.random_seed);
+  Eigen::VectorXd q = start;
+  clamp_to_limits(m, q);
+  Eigen::VectorXd best = q;
+  double best_cost = kInf;
+  while (true) {
+    Vector6d e;
+    if (local_solve(kin, T_base_tcp, q, options.max_iterations, tol, res.iterations, e)) {
+      // Prefer the 2 pi equivalent nearest the seed.
+      Eigen::VectorXd wrapped = q;
+      if (wrap_into_limits(m, wrapped, s)) q = wrapped;
+      return finish(IkStatus::Solved, q);
+    }
+    const double cost = e.head<3>().squaredNorm() / (m.length_scale * m.length_scale) + e.tail<3>().squaredNorm();
+    if (cost < best_cost) {
+      best_cost = cost;
+      best = q;
+    }
+    if (Clock::now() >= deadline) break;
+    q = sample(m, rng);
+    ++res.restarts;
+  }
+  return finish(IkStatus::NotConverged, best);
+}
+
+Eigen::VectorXd Robot::random_configuration(std::mt19937_64& rng) const { return sample(*impl_, rng); }
+
+Eigen::VectorXd Robot::random_configuration(std::uint64_t seed) const {
+  std::mt19937_64 rng(seed);
+  return sample(*impl_, rng);
+}
+
+}  // namespace graspxfer
