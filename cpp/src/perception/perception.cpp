@@ -1,4 +1,6 @@
 #include "graspxfer/perception/perception.hpp"
+#include "common/pcl_bridge.hpp"
+#include "common/timer.hpp"
 
 #include <pcl/ModelCoefficients.h>
 #include <pcl/PointIndices.h>
@@ -32,16 +34,13 @@ namespace perception {
 namespace {
 
 using XYZ = pcl::PointCloud<pcl::PointXYZ>;
-using Clock = std::chrono::steady_clock;
+using detail::Clock;
 
 constexpr double kSupervoxelVoxel = 0.005;  // m; the supervoxel voxel when segment() keeps every point
 
-void quiet_pcl() {
-  static std::once_flag once;
-  std::call_once(once, [] { pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS); });
-}
-
-double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+using detail::quiet_pcl;
+using detail::to_pcl;
+const auto since = detail::seconds_since;
 
 bool finite_row(const CloudRef& p, Eigen::Index i) {
   return std::isfinite(p(i, 0)) && std::isfinite(p(i, 1)) && std::isfinite(p(i, 2));
@@ -58,23 +57,6 @@ void check_positive(double v, const char* name) {
 }
 void check_non_negative(double v, const char* name) {
   if (!(v >= 0.0) || !std::isfinite(v)) bad(name, "must be non-negative and finite", v);
-}
-
-// Rows `rows` of `points` (all rows when rows is null) as a PCL cloud of floats.
-XYZ::Ptr to_pcl(const CloudRef& points, const std::vector<int>* rows = nullptr) {
-  XYZ::Ptr c(new XYZ);
-  const std::size_t n = rows ? rows->size() : static_cast<std::size_t>(points.rows());
-  c->resize(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    const Eigen::Index i = rows ? (*rows)[k] : static_cast<Eigen::Index>(k);
-    (*c)[k].x = static_cast<float>(points(i, 0));
-    (*c)[k].y = static_cast<float>(points(i, 1));
-    (*c)[k].z = static_cast<float>(points(i, 2));
-  }
-  c->width = static_cast<std::uint32_t>(n);
-  c->height = 1;
-  c->is_dense = true;
-  return c;
 }
 
 std::vector<int> finite_rows(const CloudRef& points) {

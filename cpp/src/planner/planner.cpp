@@ -1,6 +1,7 @@
 #include "graspxfer/planner/planner.hpp"
 
 #include "common/point_search.hpp"
+#include "common/timer.hpp"
 #include "planner/enum_names.hpp"
 
 #include <nlohmann/json.hpp>
@@ -15,8 +16,8 @@
 namespace graspxfer {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+using detail::Clock;
+const auto since = detail::seconds_since;
 
 double metric(const GraspQuality& q, RankBy rank) {
   if (!q.ok()) return -1.0;

@@ -25,6 +25,7 @@
 #include "graspxfer/recognition/shape_signature.hpp"
 #include "graspxfer/core/visibility.hpp"
 #include "common/point_search.hpp"
+#include "common/timer.hpp"
 
 #include <Eigen/SVD>
 #include <omp.h>
@@ -41,8 +42,8 @@
 namespace graspxfer {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+using detail::Clock;
+const auto since = detail::seconds_since;
 
 constexpr Eigen::Index kMinObjectPoints = 10;
 
