@@ -96,10 +96,9 @@ pose_refinement:
   displacement_weight: 0.1
   # Planner: refine every transferred grasp, or keep the transferred poses (false, the default: as
   # before refinement existed). refine_grasp_pose() itself ignores it. Off by default because physics
-  # says so: on the full-view demo (seed 0, graspxfer.sim) the chosen grasps held 114/120 without it
-  # and 107/120 with it; its objective is the quality model's robustness, which does not predict
-  # holding well enough. On one-view clouds it raises the executable rate (demo partial view, seed 0,
-  # with completion: 98.3 %).
+  # says so: fewer of the chosen grasps hold in graspxfer.sim with it, since its objective (the
+  # quality model's robustness) does not predict holding well enough; on one-view clouds it raises the
+  # executable rate (numbers: benchmarks/README.md, "Numbers behind the defaults").
   enabled: false
   # +- dz, along the approach axis
   max_approach_shift: 0.009
@@ -213,11 +212,10 @@ recognition:
   # relative to the object's size, so 1 (the default) weighs them alike; 0 ranks by the extrinsic
   # score alone, as the paper does. An object either score explains is known
   # (RecognitionResult::normalized_score). The grasps are still transferred by the warp, so a template
-  # chosen for its intrinsic score alone may yield grasps that fail the quality check. On the built-in
-  # demo data, 1 lifts classification from 95.4 % to 100 % (480 objects, seeds 0-3) and on single
-  # partial views (seed 0) from 92.5 % to 95.8 %; on ../shared/data/real it changes nothing
-  # (benchmarks/eval_real_objects.py: 70/80). It costs about 0.4 x the rest of recognition
-  # (benchmarks/bench_recognition.py); a Recognizer computes the template forms once.
+  # chosen for its intrinsic score alone may yield grasps that fail the quality check. It lifts
+  # classification on the built-in demo data, full and one view, and changes nothing on the real
+  # objects; it costs about half the rest of recognition (numbers: benchmarks/README.md, "Numbers
+  # behind the defaults"). A Recognizer computes the template forms once.
   intrinsic_weight: 1.0
   # Fragments: a template whose diameter differs from the object's by more than this factor (either
   # way) cannot explain it; when no template is within it the object is unknown, with a reason.
@@ -230,12 +228,10 @@ recognition:
   # Weight of shape_distance(template, object) (dimensionless, in [0, 1]) in the ranking, against the
   # normalised score. 0 (the default) ranks by the registration alone, as the paper does. Worth
   # turning on (~1.5) where categories differ in the kind of surface (tubes, plates, boxes) and
-  # instances bend further than the warp follows: on the built-in demo data 1.5 lifts classification
-  # from 95.4 % to 99.2 % (480 objects, seeds 0-3, flat from 1 to 5). Off by default because within a
-  # category of real flat tools the local shape varies as much as between categories: on
-  # ../shared/data/real a box wrench then ranks as pliers or a clamp (benchmarks/eval_real_objects.py:
-  # 70/80 at 0, 60/80 at 0.3 to 1.5), and on single partial views of the demo data (seed 0) it lowers
-  # classification from 92.5 % to 88.3 %.
+  # instances bend further than the warp follows, as on the built-in demo data. Off by default because
+  # within a category of real flat tools the local shape varies as much as between categories (a box
+  # wrench then ranks as pliers or a clamp), and on single partial views it lowers classification
+  # (numbers: benchmarks/README.md, "Numbers behind the defaults").
   shape_weight: 0.0
   # Shortlist (a catalogue of many templates): before any alignment, every template that passes the
   # size check (max_size_ratio) is ranked by the distance between a cheap pose-invariant descriptor of

@@ -39,10 +39,9 @@ namespace graspxfer {
 struct PoseRefinementOptions {
   /// Planner: refine every transferred grasp, or keep the transferred poses (false, the default:
   /// as before refinement existed). refine_grasp_pose() itself ignores it. Off by default because
-  /// physics says so: on the full-view demo (seed 0, graspxfer.sim) the chosen grasps held 114/120
-  /// without it and 107/120 with it; its objective is the quality model's robustness, which does
-  /// not predict holding well enough. On one-view clouds it raises the executable rate (demo
-  /// partial view, seed 0, with completion: 98.3 %).
+  /// physics says so: fewer of the chosen grasps hold in graspxfer.sim with it, since its objective
+  /// (the quality model's robustness) does not predict holding well enough; on one-view clouds it
+  /// raises the executable rate (numbers: benchmarks/README.md, "Numbers behind the defaults").
   bool enabled = false;
   double max_closing_shift = 0.004;    ///< +- dy, along the closing axis
   double max_approach_shift = 0.009;   ///< +- dz, along the approach axis

@@ -124,12 +124,10 @@ struct RecognitionOptions {
   /// Weight of shape_distance(template, object) (dimensionless, in [0, 1]) in the ranking, against
   /// the normalised score. 0 (the default) ranks by the registration alone, as the paper does.
   /// Worth turning on (~1.5) where categories differ in the kind of surface (tubes, plates, boxes)
-  /// and instances bend further than the warp follows: on the built-in demo data 1.5 lifts
-  /// classification from 95.4 % to 99.2 % (480 objects, seeds 0-3, flat from 1 to 5). Off by
+  /// and instances bend further than the warp follows, as on the built-in demo data. Off by
   /// default because within a category of real flat tools the local shape varies as much as
-  /// between categories: on ../shared/data/real a box wrench then ranks as pliers or a clamp
-  /// (benchmarks/eval_real_objects.py: 70/80 at 0, 60/80 at 0.3 to 1.5), and on single partial
-  /// views of the demo data (seed 0) it lowers classification from 92.5 % to 88.3 %.
+  /// between categories (a box wrench then ranks as pliers or a clamp), and on single partial
+  /// views it lowers classification (numbers: benchmarks/README.md, "Numbers behind the defaults").
   double shape_weight = 0.0;
   /// Weight w of the intrinsic score in the ranking: a template ranks by the better (lower) of its
   /// extrinsic score, (score - D_sampling) / rms_radius(object), and w times its intrinsic score,
@@ -140,10 +138,9 @@ struct RecognitionOptions {
   /// extrinsic score alone, as the paper does. An object either score explains is known
   /// (RecognitionResult::normalized_score). The grasps are still transferred by the warp, so a
   /// template chosen for its intrinsic score alone may yield grasps that fail the quality check.
-  /// On the built-in demo data, 1 lifts classification from 95.4 % to 100 % (480 objects, seeds
-  /// 0-3) and on single partial views (seed 0) from 92.5 % to 95.8 %; on ../shared/data/real it
-  /// changes nothing (benchmarks/eval_real_objects.py: 70/80). It costs about 0.4 x the rest of
-  /// recognition (benchmarks/bench_recognition.py); a Recognizer computes the template forms once.
+  /// It lifts classification on the built-in demo data, full and one view, and changes nothing on
+  /// the real objects; it costs about half the rest of recognition (numbers: benchmarks/README.md,
+  /// "Numbers behind the defaults"). A Recognizer computes the template forms once.
   double intrinsic_weight = 1.0;
   /// Farthest-point subsample size of the canonical forms (their cost is O(points^3)).
   int intrinsic_points = 200;
