@@ -83,7 +83,11 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
 endif()
 
 # perception: scene segmentation (PCL filters, RANSAC, normals, clustering).
-add_library(graspxfer_perception ${GX_SRC}/perception/perception.cpp)
+add_library(graspxfer_perception
+  ${GX_SRC}/perception/internal.cpp
+  ${GX_SRC}/perception/steps.cpp
+  ${GX_SRC}/perception/lccp.cpp
+  ${GX_SRC}/perception/segment.cpp)
 graspxfer_layer(graspxfer_perception perception)
 target_include_directories(graspxfer_perception SYSTEM PRIVATE ${GX_PCL_INCLUDES})
 target_compile_definitions(graspxfer_perception PRIVATE ${PCL_DEFINITIONS})

@@ -1,0 +1,267 @@
+// The whole chain: segment().
+#include "perception/internal.hpp"
+
+#include <pcl/ModelCoefficients.h>
+#include <pcl/PointIndices.h>
+#include <pcl/console/print.h>
+#include <pcl/features/normal_3d.h>
+#include <pcl/filters/statistical_outlier_removal.h>
+#include <pcl/kdtree/kdtree_flann.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <pcl/sample_consensus/method_types.h>
+#include <pcl/sample_consensus/model_types.h>
+#include <pcl/search/kdtree.h>
+#include <pcl/segmentation/sac_segmentation.h>
+
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <numeric>
+#include <queue>
+#include <tuple>
+#include <sstream>
+
+
+namespace graspxfer {
+namespace perception {
+using namespace internal;
+// ------------------------------------------------------------------ the chain
+
+void check_config(const SegmentationConfig& c) {
+  if (c.crop) {
+    check_rotation(c.roi.rotation, "roi.rotation");
+    if (!c.roi.center.allFinite()) throw std::invalid_argument("roi.center: must be finite");
+    if (!c.roi.extents.allFinite() || (c.roi.extents.array() <= 0).any())
+      throw std::invalid_argument("roi.extents: every side must be positive and finite");
+    check_pose(c.T_base_camera.matrix(), "T_base_camera");
+  }
+  check_positive(c.background_distance, "background_distance");
+  check_positive(c.plane_distance, "plane_distance");
+  check_non_negative(c.plane_noise_sigmas, "plane_noise_sigmas");
+  check_non_negative(c.low_part_sigmas, "low_part_sigmas");
+  if (c.max_planes < 0) bad("max_planes", "must be non-negative", c.max_planes);
+  if (c.plane_iterations < 1) bad("plane_iterations", "must be at least 1", c.plane_iterations);
+  if (!(c.plane_min_fraction >= 0 && c.plane_min_fraction <= 1))
+    bad("plane_min_fraction", "must be in [0, 1]", c.plane_min_fraction);
+  if (!c.plane_axis.allFinite()) throw std::invalid_argument("plane_axis: must be finite");
+  check_non_negative(c.plane_angle, "plane_angle");
+  check_non_negative(c.voxel_size, "voxel_size");
+  if (c.outlier_neighbours < 0) bad("outlier_neighbours", "must be non-negative", c.outlier_neighbours);
+  check_non_negative(c.outlier_std_ratio, "outlier_std_ratio");
+  check_positive(c.cluster_eps, "cluster_eps");
+  check_non_negative(c.crease_angle, "crease_angle");
+  if (!(c.crease_fraction >= 0 && c.crease_fraction <= 1))
+    bad("crease_fraction", "must be in [0, 1]", c.crease_fraction);
+  if (c.cluster_min_points < 1) bad("cluster_min_points", "must be at least 1", c.cluster_min_points);
+  if (c.min_cluster_points < 1) bad("min_cluster_points", "must be at least 1", c.min_cluster_points);
+  if (c.max_cluster_points < c.min_cluster_points)
+    bad("max_cluster_points", "must be >= min_cluster_points", c.max_cluster_points);
+  check_positive(c.normal_radius, "normal_radius");
+  if (!c.viewpoint.allFinite()) throw std::invalid_argument("viewpoint: must be finite");
+  if (c.method != ClusterMethod::Dbscan && c.method != ClusterMethod::Lccp)
+    bad("method", "must be ClusterMethod.Dbscan or ClusterMethod.Lccp", static_cast<int>(c.method));
+  check_positive(c.supervoxel_seed, "supervoxel_seed");
+  const double resolution = c.voxel_size > 0 ? c.voxel_size : kSupervoxelVoxel;
+  if (c.method == ClusterMethod::Lccp && c.supervoxel_seed <= resolution)
+    bad("supervoxel_seed", "must be larger than the supervoxel voxel (voxel_size, or 5 mm when it is 0)",
+        c.supervoxel_seed);
+  check_non_negative(c.color_importance, "color_importance");
+  check_non_negative(c.spatial_importance, "spatial_importance");
+  check_non_negative(c.normal_importance, "normal_importance");
+  if (!(c.concavity_tolerance >= 0 && c.concavity_tolerance <= M_PI))
+    bad("concavity_tolerance", "must be in [0, pi] rad", c.concavity_tolerance);
+  if (c.min_segment_supervoxels < 0)
+    bad("min_segment_supervoxels", "must be non-negative", c.min_segment_supervoxels);
+  if (!std::isfinite(c.container_score)) bad("container_score", "must be finite", c.container_score);
+  check_non_negative(c.container_distance, "container_distance");
+}
+
+SegmentationResult segment(const CloudRef& scene, const SegmentationConfig& config, const Cloud* background,
+                           const Colors* colors) {
+  quiet_pcl();
+  check_config(config);
+  if (colors && colors->rows() != scene.rows())
+    throw std::invalid_argument("colors: expected one row per scene row (" + std::to_string(scene.rows()) +
+                                "), got " + std::to_string(colors->rows()));
+  const auto t_start = Clock::now();
+  SegmentationResult res;
+  const auto step = [&](const char* name, std::size_t points, Clock::time_point t0) {
+    res.steps.push_back({name, static_cast<int>(points), since(t0)});
+  };
+  const auto finish = [&](SegmentationStatus s, const std::string& why) {
+    res.status = s;
+    res.message = why;
+    res.seconds = since(t_start);
+    return res;
+  };
+  res.steps.push_back({"input", static_cast<int>(scene.rows()), 0.0});
+
+  // 1. finite points inside the workspace, at full resolution.
+  auto t0 = Clock::now();
+  Eigen::Isometry3d T_roi_scene = Eigen::Isometry3d::Identity();
+  if (config.crop && config.roi_frame == Frame::Base) T_roi_scene = config.T_base_camera;
+  const std::vector<int> rows = config.crop ? crop_box(scene, config.roi, T_roi_scene) : finite_rows(scene);
+  step("crop", rows.size(), t0);
+  if (rows.empty()) return finish(SegmentationStatus::NoPoints, "no finite point inside the workspace");
+
+  // 2. voxel grid: from here on the points are voxel centroids; members map them back to rows.
+  t0 = Clock::now();
+  const Voxels vox = voxelise(scene, config.voxel_size, &rows);
+  const Cloud& V = vox.centroids;
+  std::vector<int> all(static_cast<std::size_t>(V.rows()));
+  std::iota(all.begin(), all.end(), 0);
+  step("voxel", all.size(), t0);
+
+  // 3. background: the snapshot when given, else the support plane.
+  t0 = Clock::now();
+  std::vector<int> fg;
+  if (background) {
+    // The snapshot is cropped to the workspace grown by the distance, then thinned like the scene.
+    std::vector<int> bg_rows;
+    if (config.crop) {
+      OrientedBox grown = config.roi;
+      grown.extents.array() += 2.0 * config.background_distance;
+      bg_rows = crop_box(*background, grown, T_roi_scene);
+    } else {
+      bg_rows = finite_rows(*background);
+    }
+    const double size = config.voxel_size > 0 ? std::min(config.voxel_size, config.background_distance) : 0.0;
+    const Voxels bvox = voxelise(*background, size, &bg_rows);
+    if (bvox.centroids.rows() == 0) {
+      fg = all;
+    } else {
+      pcl::KdTreeFLANN<pcl::PointXYZ> tree(false);
+      tree.setInputCloud(to_pcl(bvox.centroids));
+      fg = far_from(V, all, tree, config.background_distance);
+      if (config.low_part_sigmas > 0 && fg.size() < all.size()) {
+        // Heights above the snapshot's surface (along its normal at the nearest snapshot point) of
+        // what was removed; their robust spread is the sensor's noise there.
+        const Cloud BN = normals_of(bvox.centroids, config.normal_radius, config.viewpoint);
+        std::vector<int> band;
+        std::vector<double> heights;
+        std::vector<char> is_fg(all.size(), 0);
+        for (const int i : fg) is_fg[static_cast<std::size_t>(i)] = 1;
+        pcl::Indices nn(1);
+        std::vector<float> d2(1);
+        for (const int i : all) {
+          if (is_fg[static_cast<std::size_t>(i)]) continue;
+          const pcl::PointXYZ q(static_cast<float>(V(i, 0)), static_cast<float>(V(i, 1)), static_cast<float>(V(i, 2)));
+          if (tree.nearestKSearch(q, 1, nn, d2) < 1) continue;
+          band.push_back(i);
+          heights.push_back(BN.row(nn[0]).dot(V.row(i) - bvox.centroids.row(nn[0])));
+        }
+        std::vector<double> dev = heights;
+        const auto median = [](std::vector<double>& v) {
+          std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+          return v[v.size() / 2];
+        };
+        const double mid = median(dev);
+        for (double& x : dev) x = std::abs(x - mid);
+        const double sigma = 1.4826 * median(dev);
+        fg = with_low_parts(V, fg, band, heights, sigma, config.background_distance / 8.0, config);
+      }
+    }
+    step("background", fg.size(), t0);
+  } else if (config.max_planes > 0) {
+    // Several planes may hold a large share of the workspace (floor, wall, table); the support is
+    // among them, and what lies behind each, seen from the sensor, is not on the support.
+    const auto min_inliers =
+        static_cast<std::size_t>(std::ceil(config.plane_min_fraction * static_cast<double>(all.size())));
+    fg = all;
+    PlaneResult support;
+    for (int k = 0; k < config.max_planes; ++k) {
+      PlaneResult pr =
+          plane_of(V, fg, config.plane_distance, config.plane_noise_sigmas, config.plane_iterations, min_inliers,
+                   config.remove_below_plane, config.viewpoint, config.plane_axis, config.plane_angle);
+      if (!pr.found) break;
+      res.planes.push_back(pr.coefficients);
+      res.plane_bands.push_back(pr.band);
+      fg = std::move(pr.kept);
+      if (k == 0) support = std::move(pr);
+    }
+    if (support.found && config.low_part_sigmas > 0) fg = with_low_parts(V, fg, support, config);
+    step("plane", fg.size(), t0);
+  } else {
+    fg = all;
+  }
+  if (fg.empty()) return finish(SegmentationStatus::NoPoints, "nothing left after background removal");
+
+  // 4. statistical outliers.
+  t0 = Clock::now();
+  const std::vector<int> inl =
+      config.outlier_neighbours > 0 ? sor(V, fg, config.outlier_neighbours, config.outlier_std_ratio) : fg;
+  step("outliers", inl.size(), t0);
+
+  // 5. clusters and the size limits.
+  t0 = Clock::now();
+  const Cloud P = gather(V, inl);
+  std::vector<int> labels;
+  int num_clusters = 0;
+  if (config.method == ClusterMethod::Lccp) {
+    Colors PC;
+    if (colors) {
+      const Colors VC = voxel_colors(vox, *colors);
+      PC.resize(static_cast<Eigen::Index>(inl.size()), 3);
+      for (std::size_t k = 0; k < inl.size(); ++k) PC.row(static_cast<Eigen::Index>(k)) = VC.row(inl[k]);
+    }
+    LccpResult lr = lccp(P, config.voxel_size > 0 ? config.voxel_size : kSupervoxelVoxel, config,
+                         colors ? &PC : nullptr);
+    labels = std::move(lr.labels);
+    num_clusters = config.join_smooth_seams ? join_smooth_seams(P, labels, config) : lr.num_segments;
+    if (config.merge_containers)
+      num_clusters = merge_containers(P, labels, config,
+                                      res.planes.empty() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(res.planes[0].head<3>()));
+  } else {
+    const Cloud N = config.crease_angle > 0 ? crease_normals(P, config) : Cloud();
+    DbscanResult db = dbscan(P, config.cluster_eps, config.cluster_min_points, config.crease_angle > 0 ? &N : nullptr,
+                             config.crease_angle, config.crease_fraction);
+    labels = std::move(db.labels);
+    num_clusters = db.num_clusters;
+  }
+  res.clusters = num_clusters;
+  std::vector<std::vector<int>> members(static_cast<std::size_t>(num_clusters));
+  for (std::size_t k = 0; k < labels.size(); ++k)
+    if (labels[k] >= 0) members[static_cast<std::size_t>(labels[k])].push_back(static_cast<int>(k));
+  std::vector<std::vector<int>> kept;
+  std::size_t clustered = 0;
+  for (auto& m : members)
+    if (static_cast<int>(m.size()) >= config.min_cluster_points &&
+        static_cast<int>(m.size()) <= config.max_cluster_points) {
+      clustered += m.size();
+      kept.push_back(std::move(m));
+    }
+  // Largest first; ties by first point so the order is deterministic.
+  std::stable_sort(kept.begin(), kept.end(), [](const auto& a, const auto& b) { return a.size() > b.size(); });
+  step("clusters", clustered, t0);
+
+  // 6. per object: cloud, normals, centroid, box, scene rows.
+  t0 = Clock::now();
+  for (const auto& m : kept) {
+    SegmentedObject o;
+    o.cloud = gather(P, m);
+    o.normals = normals_of(o.cloud, config.normal_radius, config.viewpoint);
+    o.centroid = o.cloud.colwise().mean().transpose();
+    o.box = oriented_bounding_box(o.cloud);
+    for (const int k : m) {
+      const auto v = static_cast<std::size_t>(inl[static_cast<std::size_t>(k)]);
+      o.indices.insert(o.indices.end(), vox.members.begin() + vox.offsets[v], vox.members.begin() + vox.offsets[v + 1]);
+    }
+    std::sort(o.indices.begin(), o.indices.end());
+    res.objects.push_back(std::move(o));
+  }
+  step("normals", clustered, t0);
+  if (res.objects.empty())
+    return finish(SegmentationStatus::NoObjects,
+                  std::to_string(num_clusters) + " clusters, none within the size limits");
+  return finish(SegmentationStatus::Ok, "");
+}
+
+}  // namespace perception
+}  // namespace graspxfer
