@@ -328,7 +328,7 @@ segmentation:
   # band) above the surface around them (the band's median within 4 cluster_eps; at least
   # plane_distance / 8, or background_distance / 8) come back when they are dense: cluster_min_points
   # of them, or of the points kept, within cluster_eps. Table noise that high is scattered. 0 = off.
-  low_part_sigmas: 2.0
+  low_part_sigmas: 2.5
   # Cluster size limits, in points of the voxelised cloud
   max_cluster_points: 25000
   # remove up to this many dominant planes (table, floor, wall); 0 = none

@@ -71,7 +71,7 @@ struct SegmentationConfig {
   /// band) above the surface around them (the band's median within 4 cluster_eps; at least
   /// plane_distance / 8, or background_distance / 8) come back when they are dense: cluster_min_points
   /// of them, or of the points kept, within cluster_eps. Table noise that high is scattered. 0 = off.
-  double low_part_sigmas = 2.0;
+  double low_part_sigmas = 2.5;
   int plane_iterations = 1000;      ///< RANSAC iteration cap
   double plane_min_fraction = 0.1;  ///< a plane needs this fraction of the (voxelised) points to be removed
   bool remove_below_plane = true;   ///< also drop what lies behind the plane as seen from the sensor
