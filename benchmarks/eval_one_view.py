@@ -217,13 +217,9 @@ def main(argv: Optional[list[str]] = None) -> int:
         files = [REAL / rel for rel in TEMPLATES.values()]
     names = NAMES
     totals = {n: [0, 0, 0] for n in names}  # right category, executable (and right), trials
-    sim = None
-    if args.physics:
-        try:
-            from graspxfer import sim  # noqa: F401
-        except Exception as e:  # the extra is optional
-            print(f"physics skipped: {e}")
-            args.physics = False
+    if args.physics and not sim.available():  # the physics extra is optional
+        print("physics skipped: MuJoCo is not installed (pip install 'graspxfer[sim]')")
+        args.physics = False
     lifts = {n: [0, 0] for n in PHYSICS}
     rows = []
     for path in files:

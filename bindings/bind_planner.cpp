@@ -62,6 +62,8 @@ every field optional and unknown keys rejected.)doc");
                     "The object model the grasps were evaluated on (observed + predicted points).")
       .def_readonly("refinement", &GraspPlan::refinement)
       .def_readonly("chosen", &GraspPlan::chosen, "Index into candidates (-1 when none).")
+      .def_readonly("refined_as_fallback", &GraspPlan::refined_as_fallback,
+                    "The local pose search refined the candidates because no transferred pose was executable.")
       .def_readonly("grasp", &GraspPlan::grasp, "The chosen grasp after refinement, pose T_camera_grasp.")
       .def_property_readonly("T_camera_grasp", [](const GraspPlan& p) -> Eigen::Matrix4d { return p.T_camera_grasp.matrix(); })
       .def_property_readonly("T_base_grasp", [](const GraspPlan& p) -> Eigen::Matrix4d { return p.T_base_grasp.matrix(); })

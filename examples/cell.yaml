@@ -100,6 +100,11 @@ pose_refinement:
   # quality model's robustness) does not predict holding well enough; on one-view clouds it raises the
   # executable rate (numbers: benchmarks/README.md, "Numbers behind the defaults").
   enabled: false
+  # Planner, when `enabled` is false: a template none of whose transferred grasps gives an executable
+  # plan has them refined and searched again (a transferred pose that misses the quality stage by a
+  # little, e.g. a contact a millimetre past the off-axis bound, is moved onto the part). Plans with
+  # an executable transferred grasp are never changed by it.
+  fallback: true
   # +- dz, along the approach axis
   max_approach_shift: 0.009
   # +- dy, along the closing axis
@@ -116,8 +121,9 @@ pose_refinement:
   robust_steps: 2
   # grid values of the rotation (odd)
   rotation_steps: 5
-  # grid values of the tilt (odd)
-  tilt_steps: 3
+  # grid values of the tilt (odd; 1, the default, keeps the closing axis's tilt as transferred: tilted
+  # axes slip in physics)
+  tilt_steps: 1
 # contacts, isotropy, epsilon, antipodal score
 quality:
   # a contact patch centroid farther than this from the axis is OffAxis; grown to the cloud's spacing

@@ -241,3 +241,45 @@ def test_the_levelled_flat_part_lifts_in_physics():
     slipped = sim_plans.simulate_plan(wrench.mesh, wrench.T_camera_object, demo_set.T_camera_table, before, config.gripper)
     assert not slipped.success
     assert slipped.lift_height < 0.05
+
+
+def test_pose_refinement_is_the_fallback_when_no_transferred_grasp_is_executable():
+    """Taught grasps turned 35 degrees about their approach axis miss the friction cone (atan 0.5 =
+    26.6 degrees) everywhere: without the fallback nothing passes the quality stage; with it (the
+    default) the local pose search turns them back by its bound (15 degrees) and the plan is
+    executable. A plan whose transferred grasps are executable is not touched by it."""
+    tmpl = demo.demo_database([sim.make_template("cup", seed=0)]).templates[0]
+    d = sim.make_demo(seed=0, n_per_category=1)
+    cup = next(o for o in d.test_objects if o.category == "cup")
+    robot = gx.Robot.fanuc_lr_mate_200id_7l()
+
+    def plan(turn_deg: float, fallback: bool):
+        a = np.deg2rad(turn_deg)
+        R = np.eye(4)
+        R[:2, :2] = [[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]
+        db = gx.TemplateDatabase()
+        db.add(gx.Template("cup", "cup", tmpl.cloud, tmpl.normals,
+                           [gx.Grasp(g.name, np.asarray(g.pose) @ R, g.width) for g in tmpl.grasps]))
+        config = demo.demo_config(d.T_camera_table)
+        assert config.pose_refinement.fallback and not config.pose_refinement.enabled
+        config.pose_refinement.fallback = fallback
+        return gx.Planner(db, robot, config).plan(cup.cloud, cup.normals), config
+
+    off, _ = plan(35.0, False)
+    assert off.status == "no_valid_grasp" and not off.refined_as_fallback
+    assert all(c.quality.status != gx.QualityStatus.Ok for c in off.candidates)
+    assert all(not c.pose_refinement.moved for c in off.candidates)
+    on, config = plan(35.0, True)
+    assert on.ok() and on.refined_as_fallback, on.message
+    assert "no transferred pose was executable" in on.message
+    chosen = on.candidates[on.chosen]
+    assert chosen.pose_refinement.moved and chosen.pose_refinement.transferred_quality.status != gx.QualityStatus.Ok
+    assert abs(chosen.pose_refinement.rotation) == pytest.approx(config.pose_refinement.max_rotation)
+    assert chosen.quality.antipodal_score > 0.2
+    assert json.loads(on.to_json())["chosen"]["refined_as_fallback"] is True
+    # Executable as taught: identical plans with and without the fallback.
+    a, _ = plan(0.0, True)
+    b, _ = plan(0.0, False)
+    assert a.ok() and b.ok() and not a.refined_as_fallback
+    np.testing.assert_array_equal(a.T_base_flange, b.T_base_flange)
+    assert all(not c.pose_refinement.moved for c in a.candidates)

@@ -231,6 +231,7 @@ struct Fields<PoseRefinementOptions> {
   template <class F>
   static void visit(F&& f) {
     GX_FIELD(enabled);
+    GX_FIELD(fallback);
     GX_FIELD(max_closing_shift);
     GX_FIELD(max_approach_shift);
     GX_FIELD(max_rotation);

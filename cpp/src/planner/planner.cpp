@@ -123,7 +123,8 @@ Planner::Planner(TemplateDatabase database, Robot robot, PlannerConfig config)
   const TemplateDatabase& db = recognizer_.database();
   // The taught contacts, found once: the pose refinement keeps transferred contacts near them.
   taught_contacts_.resize(db.size());
-  if (config_.completion.enabled && config_.pose_refinement.enabled && config_.pose_refinement.part_radius > 0.0) {
+  if (config_.completion.enabled && (config_.pose_refinement.enabled || config_.pose_refinement.fallback) &&
+      config_.pose_refinement.part_radius > 0.0) {
     QualityOptions q = config_.quality;
     q.num_threads = 1;
     for (std::size_t k = 0; k < db.size(); ++k) {
@@ -222,180 +223,215 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
 
   PlanStatus first_status = PlanStatus::NoValidGrasp;
   std::string first_message;
-  for (std::size_t attempt = 0; attempt < order.size(); ++attempt) {
-    const int index = order[attempt];
-    const Template& tmpl = recognizer_.database().at(static_cast<std::size_t>(index));
-    plan.template_index = index;
-    plan.candidates.clear();
-    plan.refinement = RefinementResult{};
+  // Pass 0 plans the transferred poses (refined when pose_refinement.enabled) of every template in
+  // `order`; only when none gives an executable grasp does pass 1 (pose_refinement.fallback) plan
+  // the refined poses, so that a plan with an executable transferred grasp never changes.
+  const PoseRefinementOptions& popt = config_.pose_refinement;
+  const int passes = !popt.enabled && popt.fallback ? 2 : 1;
+  bool found = false;
+  struct Unrefined {
+    std::vector<CandidateGrasp> candidates;
+    RefinementResult refinement;
+    CompletedObject completion;
+  };
+  std::optional<Unrefined> unrefined;  // pass 0's report, kept when pass 1 finds nothing either
+  for (int pass = 0; pass < passes && !found; ++pass) {
+    const bool refine = popt.enabled || pass == 1;
+    for (std::size_t attempt = 0; attempt < order.size(); ++attempt) {
+      const int index = order[attempt];
+      const Template& tmpl = recognizer_.database().at(static_cast<std::size_t>(index));
+      plan.template_index = index;
+      plan.candidates.clear();
+      plan.refinement = RefinementResult{};
 
-    t = Clock::now();
-    const std::vector<TransferredGrasp> transferred =
-        transfer_grasps(tmpl.grasps, plan.recognition.scores[static_cast<std::size_t>(index)].alignment.warp);
-    s_transfer += since(t);
-
-    // The object model: the observation completed by this template's warped shape.
-    std::optional<GraspEvaluator> completed_evaluator;
-    std::optional<detail::KdTree> model_tree;
-    if (complete) {
       t = Clock::now();
-      plan.completion = complete_object(cloud, normals, tmpl,
-                                        *plan.recognition.scores[static_cast<std::size_t>(index)].alignment.warp,
-                                        config_.completion);
-      completed_evaluator.emplace(plan.completion.points, plan.completion.normals, config_.quality);
-      model_tree.emplace(plan.completion.points);
-      s_complete += since(t);
-    }
-    const GraspEvaluator& evaluator = complete ? *completed_evaluator : *observed_evaluator;
+      const std::vector<TransferredGrasp> transferred =
+          transfer_grasps(tmpl.grasps, plan.recognition.scores[static_cast<std::size_t>(index)].alignment.warp);
+      s_transfer += since(t);
 
-    t = Clock::now();
-    const std::size_t n_grasps = transferred.size();
-    std::vector<PoseRefinement> refined(n_grasps);
-    const PoseRefinementOptions& popt = config_.pose_refinement;
-    // A refined grasp keeps its contacts on the taught grasp's parts of the template.
-    auto contact_check = [&](std::size_t i) -> ContactCheck {
-      const auto& taught = taught_contacts_[static_cast<std::size_t>(index)];
-      const int src = transferred[i].source_index;
-      if (!complete || !(popt.part_radius > 0.0) || src < 0 || static_cast<std::size_t>(src) >= taught.size() ||
-          !taught[static_cast<std::size_t>(src)])
-        return nullptr;
-      const ContactPair taught_pair = *taught[static_cast<std::size_t>(src)];
-      return [&, taught_pair](const GraspQuality& q) {
-        for (int k = 0; k < 2; ++k) {
-          const Eigen::Index row = model_tree->nearest_index(q.contacts.row(k));
-          const int tp = row >= 0 ? plan.completion.template_point[row] : -1;
-          if (tp < 0) continue;  // an observed point no template point explains: no part to compare
-          if ((tmpl.cloud.row(tp) - taught_pair.row(k)).norm() > popt.part_radius) return false;
-        }
-        return true;
-      };
-    };
-    const auto n_signed = static_cast<std::ptrdiff_t>(n_grasps);
-#pragma omp parallel for schedule(dynamic, 1) num_threads(threads) if (threads > 1 && n_signed > 1)
-    for (std::ptrdiff_t i = 0; i < n_signed; ++i) {
-      const auto u = static_cast<std::size_t>(i);
-      if (popt.enabled) {
-        refined[u] = refine_grasp_pose(evaluator, transferred[u].grasp, popt, contact_check(u));
-      } else {
-        refined[u].grasp = transferred[u].grasp;
-        refined[u].quality = refined[u].transferred_quality = evaluator.evaluate(transferred[u].grasp);
-        refined[u].evaluations = 1;
-      }
-    }
-    // Grasps near the table with a slightly tilted closing axis: levelled (PlannerConfig::level_near_table).
-    std::vector<double> levelled(n_grasps, 0.0);
-    if (plane && config_.level_near_table > 0.0) {
-      const double len = plane->head<3>().norm();
-      const Eigen::Vector3d n = plane->head<3>() / len;
-      const double offset = (*plane)(3) / len;
-      for (std::size_t u = 0; u < n_grasps; ++u) {
-        const Grasp& g = refined[u].grasp;
-        const double height = n.dot(g.pose.translation()) + offset;
-        if (!(height > 0.0 && height < config_.gripper.finger_tip)) continue;
-        const Eigen::Vector3d y = g.pose.linear().col(1);
-        const double s = y.dot(n);
-        const double tilt = std::asin(std::min(1.0, std::abs(s)));
-        if (!(tilt > 1e-4 && tilt <= config_.level_near_table)) continue;
-        Grasp level = g;
-        level.pose.linear() =
-            Eigen::Quaterniond::FromTwoVectors(y, (y - s * n).normalized()).toRotationMatrix() * g.pose.linear();
-        GraspQuality q = evaluator.evaluate(level);
-        if (!q.ok()) continue;
-        refined[u].grasp = level;
-        refined[u].quality = std::move(q);
-        levelled[u] = tilt;
-      }
-    }
-    std::vector<Grasp> grasps;
-    grasps.reserve(n_grasps);
-    std::vector<double> scores;
-    int valid = 0;
-    for (std::size_t i = 0; i < n_grasps; ++i) {
-      CandidateGrasp c;
-      c.transferred = transferred[i];
-      c.grasp = refined[i].grasp;
-      c.quality = refined[i].quality;
-      c.levelled = levelled[i];
-      c.pose_refinement = std::move(refined[i]);
-      grasps.push_back(c.grasp);
-      c.rank_score = metric(c.quality, config_.rank_by);
-      if (!c.quality.ok()) {
-        c.rejection = std::string(to_string(c.quality.status)) + ": " + c.quality.reason;
-      } else if (!(transferred[i].distortion <= config_.max_distortion)) {
-        std::ostringstream msg;
-        msg << "distortion: the warp stretches this region by " << transferred[i].distortion << " > "
-            << config_.max_distortion;
-        c.rejection = msg.str();
-        c.rank_score = -1.0;
-      }
-      if (c.rank_score >= 0.0) ++valid;
-      scores.push_back(c.rank_score);
-      plan.candidates.push_back(std::move(c));
-    }
-    s_quality += since(t);
-
-    PlanStatus status = PlanStatus::Ok;
-    std::string why;
-    if (valid == 0) {
-      status = PlanStatus::NoValidGrasp;
-      why = "none of the " + std::to_string(plan.candidates.size()) + " transferred grasps of '" + tmpl.name +
-            "' passed the quality stage (first: " +
-            (plan.candidates.empty() ? std::string("the template has no taught grasp") : plan.candidates.front().rejection) +
-            ")";
-    } else {
-      t = Clock::now();
-      std::optional<CollisionScene> completed_scene;
+      // The object model: the observation completed by this template's warped shape.
+      std::optional<GraspEvaluator> completed_evaluator;
+      std::optional<detail::KdTree> model_tree;
       if (complete) {
-        completed_scene.emplace(plan.completion.points, config_.gripper, copt);
-      } else if (!observed_scene) {
-        observed_scene.emplace(cloud, config_.gripper, copt);
+        t = Clock::now();
+        plan.completion = complete_object(cloud, normals, tmpl,
+                                          *plan.recognition.scores[static_cast<std::size_t>(index)].alignment.warp,
+                                          config_.completion);
+        completed_evaluator.emplace(plan.completion.points, plan.completion.normals, config_.quality);
+        model_tree.emplace(plan.completion.points);
+        s_complete += since(t);
       }
-      const CollisionScene& scene = complete ? *completed_scene : *observed_scene;
-      plan.refinement = refine_orientation(grasps, scores, config_.T_base_camera, ik, &scene, config_.refinement);
-      // The local pose refinement never costs an executable grasp: when no refined pose is
-      // reachable without collision (a tilt or shift can bring a finger into the table or a
-      // neighbouring part), the transferred poses are searched too.
-      bool any_moved = false;
-      for (const auto& c : plan.candidates) any_moved = any_moved || c.pose_refinement.moved;
-      if (!plan.refinement.ok() && any_moved) {
-        std::vector<Grasp> as_transferred;
-        std::vector<double> transferred_scores;
+      const GraspEvaluator& evaluator = complete ? *completed_evaluator : *observed_evaluator;
+
+      const std::size_t n_grasps = transferred.size();
+      // A refined grasp keeps its contacts on the taught grasp's parts of the template.
+      auto contact_check = [&](std::size_t i) -> ContactCheck {
+        const auto& taught = taught_contacts_[static_cast<std::size_t>(index)];
+        const int src = transferred[i].source_index;
+        if (!complete || !(popt.part_radius > 0.0) || src < 0 || static_cast<std::size_t>(src) >= taught.size() ||
+            !taught[static_cast<std::size_t>(src)])
+          return nullptr;
+        const ContactPair taught_pair = *taught[static_cast<std::size_t>(src)];
+        return [&, taught_pair](const GraspQuality& q) {
+          for (int k = 0; k < 2; ++k) {
+            const Eigen::Index row = model_tree->nearest_index(q.contacts.row(k));
+            const int tp = row >= 0 ? plan.completion.template_point[row] : -1;
+            if (tp < 0) continue;  // an observed point no template point explains: no part to compare
+            if ((tmpl.cloud.row(tp) - taught_pair.row(k)).norm() > popt.part_radius) return false;
+          }
+          return true;
+        };
+      };
+      // The candidates: every transferred grasp, refined by the local pose search when `refine`,
+      // levelled near the table, evaluated and scored; returns how many are valid.
+      auto build_candidates = [&](bool refine) {
+        t = Clock::now();
+        std::vector<PoseRefinement> refined(n_grasps);
+        const auto n_signed = static_cast<std::ptrdiff_t>(n_grasps);
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads) if (threads > 1 && n_signed > 1)
+        for (std::ptrdiff_t i = 0; i < n_signed; ++i) {
+          const auto u = static_cast<std::size_t>(i);
+          if (refine) {
+            refined[u] = refine_grasp_pose(evaluator, transferred[u].grasp, popt, contact_check(u));
+          } else {
+            refined[u].grasp = transferred[u].grasp;
+            refined[u].quality = refined[u].transferred_quality = evaluator.evaluate(transferred[u].grasp);
+            refined[u].evaluations = 1;
+          }
+        }
+        // Grasps near the table with a slightly tilted closing axis: levelled (PlannerConfig::level_near_table).
+        std::vector<double> levelled(n_grasps, 0.0);
+        if (plane && config_.level_near_table > 0.0) {
+          const double len = plane->head<3>().norm();
+          const Eigen::Vector3d n = plane->head<3>() / len;
+          const double offset = (*plane)(3) / len;
+          for (std::size_t u = 0; u < n_grasps; ++u) {
+            const Grasp& g = refined[u].grasp;
+            const double height = n.dot(g.pose.translation()) + offset;
+            if (!(height > 0.0 && height < config_.gripper.finger_tip)) continue;
+            const Eigen::Vector3d y = g.pose.linear().col(1);
+            const double s = y.dot(n);
+            const double tilt = std::asin(std::min(1.0, std::abs(s)));
+            if (!(tilt > 1e-4 && tilt <= config_.level_near_table)) continue;
+            Grasp level = g;
+            level.pose.linear() =
+                Eigen::Quaterniond::FromTwoVectors(y, (y - s * n).normalized()).toRotationMatrix() * g.pose.linear();
+            GraspQuality q = evaluator.evaluate(level);
+            if (!q.ok()) continue;
+            refined[u].grasp = level;
+            refined[u].quality = std::move(q);
+            levelled[u] = tilt;
+          }
+        }
+        plan.candidates.clear();
+        int valid = 0;
+        for (std::size_t i = 0; i < n_grasps; ++i) {
+          CandidateGrasp c;
+          c.transferred = transferred[i];
+          c.grasp = refined[i].grasp;
+          c.quality = refined[i].quality;
+          c.levelled = levelled[i];
+          c.pose_refinement = std::move(refined[i]);
+          c.rank_score = metric(c.quality, config_.rank_by);
+          if (!c.quality.ok()) {
+            c.rejection = std::string(to_string(c.quality.status)) + ": " + c.quality.reason;
+          } else if (!(transferred[i].distortion <= config_.max_distortion)) {
+            std::ostringstream msg;
+            msg << "distortion: the warp stretches this region by " << transferred[i].distortion << " > "
+                << config_.max_distortion;
+            c.rejection = msg.str();
+            c.rank_score = -1.0;
+          }
+          if (c.rank_score >= 0.0) ++valid;
+          plan.candidates.push_back(std::move(c));
+        }
+        s_quality += since(t);
+        return valid;
+      };
+      // The orientation search (reachability, collision) over the candidates; Ok or why not.
+      std::optional<CollisionScene> completed_scene;
+      auto search = [&](int valid, std::string& why, bool try_transferred) {
+        if (valid == 0) {
+          why = "none of the " + std::to_string(plan.candidates.size()) + " transferred grasps of '" + tmpl.name +
+                "' passed the quality stage (first: " +
+                (plan.candidates.empty() ? std::string("the template has no taught grasp")
+                                         : plan.candidates.front().rejection) +
+                ")";
+          return PlanStatus::NoValidGrasp;
+        }
+        t = Clock::now();
+        if (complete) {
+          if (!completed_scene) completed_scene.emplace(plan.completion.points, config_.gripper, copt);
+        } else if (!observed_scene) {
+          observed_scene.emplace(cloud, config_.gripper, copt);
+        }
+        const CollisionScene& scene = complete ? *completed_scene : *observed_scene;
+        std::vector<Grasp> grasps;
+        std::vector<double> scores;
         for (const auto& c : plan.candidates) {
-          as_transferred.push_back(c.transferred.grasp);
-          const GraspQuality& q0 = c.pose_refinement.transferred_quality;
-          transferred_scores.push_back(c.transferred.distortion <= config_.max_distortion ? metric(q0, config_.rank_by)
-                                                                                           : -1.0);
+          grasps.push_back(c.grasp);
+          scores.push_back(c.rank_score);
         }
-        RefinementResult r0 = refine_orientation(as_transferred, transferred_scores, config_.T_base_camera, ik, &scene,
-                                                 config_.refinement);
-        if (r0.ok()) {
-          CandidateGrasp& c = plan.candidates[static_cast<std::size_t>(r0.candidate)];
-          c.grasp = c.transferred.grasp;
-          c.quality = c.pose_refinement.transferred_quality;
-          c.rank_score = transferred_scores[static_cast<std::size_t>(r0.candidate)];
-          c.rejection.clear();
-          c.used_transferred_pose = true;
-          plan.refinement = std::move(r0);
+        plan.refinement = refine_orientation(grasps, scores, config_.T_base_camera, ik, &scene, config_.refinement);
+        // The local pose refinement never costs an executable grasp: when no refined pose is
+        // reachable without collision (a tilt or shift can bring a finger into the table or a
+        // neighbouring part), the transferred poses are searched too.
+        bool any_moved = false;
+        for (const auto& c : plan.candidates) any_moved = any_moved || c.pose_refinement.moved;
+        if (!plan.refinement.ok() && any_moved && try_transferred) {
+          std::vector<Grasp> as_transferred;
+          std::vector<double> transferred_scores;
+          for (const auto& c : plan.candidates) {
+            as_transferred.push_back(c.transferred.grasp);
+            const GraspQuality& q0 = c.pose_refinement.transferred_quality;
+            transferred_scores.push_back(c.transferred.distortion <= config_.max_distortion ? metric(q0, config_.rank_by)
+                                                                                             : -1.0);
+          }
+          RefinementResult r0 = refine_orientation(as_transferred, transferred_scores, config_.T_base_camera, ik, &scene,
+                                                   config_.refinement);
+          if (r0.ok()) {
+            CandidateGrasp& c = plan.candidates[static_cast<std::size_t>(r0.candidate)];
+            c.grasp = c.transferred.grasp;
+            c.quality = c.pose_refinement.transferred_quality;
+            c.rank_score = transferred_scores[static_cast<std::size_t>(r0.candidate)];
+            c.rejection.clear();
+            c.used_transferred_pose = true;
+            plan.refinement = std::move(r0);
+          }
         }
-      }
-      s_refine += since(t);
-      if (!plan.refinement.ok()) {
-        status = PlanStatus::NoFeasibleGrasp;
+        s_refine += since(t);
+        if (plan.refinement.ok()) return PlanStatus::Ok;
         why = plan.refinement.message;
+        return PlanStatus::NoFeasibleGrasp;
+      };
+
+      std::string why;
+      const PlanStatus status = search(build_candidates(refine), why, pass == 0);
+      if (status == PlanStatus::Ok) {
+        found = true;
+        plan.refined_as_fallback = pass == 1;
+        break;
+      }
+      if (pass == 0 && attempt == 0) {
+        first_status = status;
+        first_message = why;
       }
     }
-    if (status == PlanStatus::Ok) break;
-    if (attempt == 0) {
-      first_status = status;
-      first_message = why;
+    if (!found && pass == 0 && passes == 2)
+      unrefined = Unrefined{plan.candidates, plan.refinement, plan.completion};
+  }
+  if (!found) {
+    if (unrefined) {
+      plan.candidates = std::move(unrefined->candidates);
+      plan.refinement = std::move(unrefined->refinement);
+      plan.completion = std::move(unrefined->completion);
     }
-    if (attempt + 1 == order.size()) {
-      add_timings();
-      if (order.size() > 1)
-        first_message += "; " + std::to_string(order.size() - 1) + " runner-up template(s) gave none either";
-      plan.template_index = order.front();
-      return finish(first_status, first_message);
-    }
+    add_timings();
+    if (order.size() > 1)
+      first_message += "; " + std::to_string(order.size() - 1) + " runner-up template(s) gave none either";
+    if (unrefined) first_message += "; the local pose refinement (pose_refinement.fallback) found none either";
+    plan.template_index = order.front();
+    return finish(first_status, first_message);
   }
   add_timings();
 
@@ -416,7 +452,8 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
     if (cg.used_transferred_pose)
       msg << ", at its transferred pose (no refined pose was executable)";
     else if (pr.moved)
-      msg << ", refined by (" << pr.closing_shift * 1000.0 << ", " << pr.approach_shift * 1000.0 << ") mm, "
+      msg << (plan.refined_as_fallback ? ", refined (no transferred pose was executable) by (" : ", refined by (")
+          << pr.closing_shift * 1000.0 << ", " << pr.approach_shift * 1000.0 << ") mm, "
           << pr.rotation * 180.0 / M_PI << " deg about the approach, " << pr.tilt * 180.0 / M_PI << " deg tilt";
   }
   if (plan.template_index != plan.recognition.template_index)
@@ -548,7 +585,8 @@ json plan_json(const GraspPlan& p) {
                    {"joints_rad", joints},
                    {"rotation_about_axis_rad", p.refinement.angle},
                    {"flipped", p.refinement.flipped},
-                   {"backoff_m", p.refinement.backoff}};
+                   {"backoff_m", p.refinement.backoff},
+                   {"refined_as_fallback", p.refined_as_fallback}};
   } else {
     j["chosen"] = nullptr;
   }

@@ -1616,7 +1616,7 @@ class PoseRefinementOptions:
     """
     Bounds of the local search about a transferred grasp; keyword arguments set fields.
     """
-    _field_keys: typing.ClassVar[dict] = {'enabled': 'enabled', 'max_closing_shift': 'max_closing_shift', 'max_approach_shift': 'max_approach_shift', 'max_rotation': 'max_rotation', 'max_tilt': 'max_tilt', 'closing_steps': 'closing_steps', 'approach_steps': 'approach_steps', 'rotation_steps': 'rotation_steps', 'tilt_steps': 'tilt_steps', 'robust_steps': 'robust_steps', 'antipodal_weight': 'antipodal_weight', 'displacement_weight': 'displacement_weight', 'part_radius': 'part_radius'}
+    _field_keys: typing.ClassVar[dict] = {'enabled': 'enabled', 'fallback': 'fallback', 'max_closing_shift': 'max_closing_shift', 'max_approach_shift': 'max_approach_shift', 'max_rotation': 'max_rotation', 'max_tilt': 'max_tilt', 'closing_steps': 'closing_steps', 'approach_steps': 'approach_steps', 'rotation_steps': 'rotation_steps', 'tilt_steps': 'tilt_steps', 'robust_steps': 'robust_steps', 'antipodal_weight': 'antipodal_weight', 'displacement_weight': 'displacement_weight', 'part_radius': 'part_radius'}
     def __init__(self, **kwargs) -> None:
         ...
     @property
@@ -1658,6 +1658,14 @@ class PoseRefinementOptions:
         """
     @enabled.setter
     def enabled(self, arg0: bool) -> None:
+        ...
+    @property
+    def fallback(self) -> bool:
+        """
+        Planner, when `enabled` is false: a template none of whose transferred grasps gives an executable plan has them refined and searched again (a transferred pose that misses the quality stage by a little, e.g. a contact a millimetre past the off-axis bound, is moved onto the part). Plans with an executable transferred grasp are never changed by it.
+        """
+    @fallback.setter
+    def fallback(self, arg0: bool) -> None:
         ...
     @property
     def max_approach_shift(self) -> float:
@@ -3077,6 +3085,11 @@ class GraspPlan:
     def recognition(self) -> RecognitionResult:
         """
         every template's score, the warp, timings
+        """
+    @property
+    def refined_as_fallback(self) -> bool:
+        """
+        The candidates were refined by the local pose search because no transferred pose was executable (PoseRefinementOptions::fallback).
         """
     @property
     def refinement(self) -> RefinementResult:

@@ -43,6 +43,11 @@ struct PoseRefinementOptions {
   /// (the quality model's robustness) does not predict holding well enough; on one-view clouds it
   /// raises the executable rate (numbers: benchmarks/README.md, "Numbers behind the defaults").
   bool enabled = false;
+  /// Planner, when `enabled` is false: a template none of whose transferred grasps gives an
+  /// executable plan has them refined and searched again (a transferred pose that misses the
+  /// quality stage by a little, e.g. a contact a millimetre past the off-axis bound, is moved onto
+  /// the part). Plans with an executable transferred grasp are never changed by it.
+  bool fallback = true;
   double max_closing_shift = 0.004;    ///< +- dy, along the closing axis
   double max_approach_shift = 0.009;   ///< +- dz, along the approach axis
   double max_rotation = 0.2618;        ///< +- rotation about the approach axis (15 deg)
@@ -50,7 +55,7 @@ struct PoseRefinementOptions {
   int closing_steps = 3;               ///< grid values of dy (odd; 1 = no search along it)
   int approach_steps = 7;              ///< grid values of dz (odd)
   int rotation_steps = 5;              ///< grid values of the rotation (odd)
-  int tilt_steps = 3;                  ///< grid values of the tilt (odd)
+  int tilt_steps = 1;                  ///< grid values of the tilt (odd; 1, the default, keeps the closing axis's tilt as transferred: tilted axes slip in physics)
   int robust_steps = 2;                ///< margin (grid steps) at which a pose counts as fully robust along an axis
   double antipodal_weight = 0.25;      ///< weight of the antipodal score in the pose score
   double displacement_weight = 0.1;    ///< weight of the distance from the transferred pose

@@ -145,6 +145,9 @@ struct GraspPlan {
   CompletedObject completion;
   RefinementResult refinement;            ///< orientation search, per-candidate reasons
   int chosen = -1;                        ///< index into candidates of the executed grasp (-1 when none)
+  /// The candidates were refined by the local pose search because no transferred pose was
+  /// executable (PoseRefinementOptions::fallback).
+  bool refined_as_fallback = false;
   Grasp grasp;                            ///< the chosen grasp after refinement, pose T_camera_grasp
   Eigen::Isometry3d T_camera_grasp = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_base_grasp = Eigen::Isometry3d::Identity();
