@@ -16,12 +16,13 @@ Each object is planned with several configurations side by side, in one process:
   refinement  refinement on, completion off
   no_table_rules  the library defaults without the approach check, the pad cover and the levelling
               near the table (refinement.approach_distance, refinement.min_pad_cover, level_near_table)
-  after       the library defaults (completion on, pose refinement off)
+  no_fallback the library defaults without the pose-refinement fallback (pose_refinement.fallback)
+  after       the library defaults (completion on, pose refinement off, its fallback on)
 
     PYTHONPATH=python python benchmarks/eval_one_view.py [--poses 4] [--seed 0] [--only-templates]
         [--physics]
 
---physics replays every executable plan of the "no_table_rules" and "after" configurations in
+--physics replays every executable plan of the "no_table_rules", "no_fallback" and "after" configurations in
 graspxfer.sim (when it is installed) and prints the lift success per object ("lifted k/m": held / simulated) and overall.
 """
 from __future__ import annotations
@@ -174,9 +175,9 @@ def build_database(rng: np.random.Generator) -> tuple[gx.TemplateDatabase, dict[
     return db, meshes
 
 
-NAMES = ("before", "completion", "refinement", "no_table_rules", "after")
+NAMES = ("before", "completion", "refinement", "no_table_rules", "no_fallback", "after")
 #: configurations whose plans --physics replays
-PHYSICS = ("no_table_rules", "after")
+PHYSICS = ("no_table_rules", "no_fallback", "after")
 
 
 def configs(T_camera_table: np.ndarray) -> dict[str, gx.PlannerConfig]:
@@ -191,6 +192,8 @@ def configs(T_camera_table: np.ndarray) -> dict[str, gx.PlannerConfig]:
             c.completion.enabled = False
         if name in ("before", "completion"):
             c.pose_refinement.enabled = False
+        if name in ("before", "completion", "no_fallback"):
+            c.pose_refinement.fallback = False
         if name == "before":
             c.recognition.visible_only = False
             c.recognition.max_size_ratio = 0.0
