@@ -1726,7 +1726,7 @@ class PoseRefinementOptions:
     @property
     def tilt_steps(self) -> int:
         """
-        grid values of the tilt (odd)
+        grid values of the tilt (odd; 1, the default, keeps the closing axis's tilt as transferred: tilted axes slip in physics)
         """
     @tilt_steps.setter
     def tilt_steps(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
