@@ -9,8 +9,8 @@ executable ("rescued") are replayed in graspxfer.sim when MuJoCo is installed.
 """
 from __future__ import annotations
 
-import argparse
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -18,16 +18,12 @@ import graspxfer as gx
 from graspxfer import demo, sim
 from graspxfer.sim.plans import simulate_plan
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_one_view_demo import demo_setup  # noqa: E402  (the same demo set-up)
+
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--view", default="partial", choices=("full", "partial", "stereo"))
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--n", type=int, default=20, help="objects per category")
-    args = ap.parse_args(argv)
-    d = sim.make_demo(seed=args.seed, n_per_category=args.n, view=args.view)
-    db = demo.demo_database(d.templates)
-    robot = gx.Robot.fanuc_lr_mate_200id_7l()
+    args, d, db, robot = demo_setup(argv, __doc__, view="partial")
     configs = {}
     for fallback in (False, True):
         c = demo.demo_config(d.T_camera_table)

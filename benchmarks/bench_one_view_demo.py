@@ -29,15 +29,19 @@ def legacy(config: gx.PlannerConfig) -> gx.PlannerConfig:
     return config
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--view", default="full", choices=("full", "partial", "stereo"))
+def demo_setup(argv, doc: str, view: str = "full"):
+    """Parses --view, --seed and --n; returns (args, the demo data, its template database, the robot)."""
+    ap = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--view", default=view, choices=("full", "partial", "stereo"))
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--n", type=int, default=20, help="objects per category")
     args = ap.parse_args(argv)
     d = sim.make_demo(seed=args.seed, n_per_category=args.n, view=args.view)
-    db = demo.demo_database(d.templates)
-    robot = gx.Robot.fanuc_lr_mate_200id_7l()
+    return args, d, demo.demo_database(d.templates), gx.Robot.fanuc_lr_mate_200id_7l()
+
+
+def main(argv=None) -> int:
+    args, d, db, robot = demo_setup(argv, __doc__)
     planners = {"before": gx.Planner(db, robot, legacy(demo.demo_config(d.T_camera_table))),
                 "after": gx.Planner(db, robot, demo.demo_config(d.T_camera_table))}
     stats = {k: {"right": 0, "exec": 0, "times": [], "fail": {}} for k in planners}
