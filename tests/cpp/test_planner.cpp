@@ -219,3 +219,40 @@ TEST(Planner, FallsBackToARunnerUpTemplateThatAlsoFits) {
   strict.template_fallbacks = -1;
   EXPECT_THROW(Planner(db, Robot::fanuc_lr_mate_200id_7l(), strict), std::invalid_argument);
 }
+
+TEST(Planner, RefinesTheTransferredGraspsWhenNoneIsExecutable) {
+  // The taught grasp turned 35 degrees about its approach axis: its closing axis meets the bar's
+  // side faces outside the friction cone (atan 0.5 = 26.6 degrees), so no transferred pose passes.
+  Grasp turned = top_grasp();
+  turned.pose.linear() =
+      turned.pose.linear() * Eigen::AngleAxisd(35.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  TemplateDatabase db;
+  db.add(bar_template("bar", "bar_a", 1500, 21, {turned}));
+  const Cloud obj = bar(1500, 22);
+  const Cloud nrm = bar_normals(obj);
+
+  PlannerConfig off = cell_config();
+  ASSERT_TRUE(off.pose_refinement.fallback);
+  ASSERT_FALSE(off.pose_refinement.enabled);
+  off.pose_refinement.fallback = false;
+  const GraspPlan none = Planner(db, Robot::fanuc_lr_mate_200id_7l(), off).plan(obj, &nrm);
+  EXPECT_EQ(none.status, PlanStatus::NoValidGrasp) << none.message;
+  EXPECT_FALSE(none.refined_as_fallback);
+  ASSERT_EQ(none.candidates.size(), 1u);
+  EXPECT_EQ(none.candidates[0].quality.status, QualityStatus::OutsideFrictionCone);
+
+  // The fallback (default) turns it back by the grid's bound: 20 degrees, inside the cone.
+  const Planner planner(db, Robot::fanuc_lr_mate_200id_7l(), cell_config());
+  const GraspPlan plan = planner.plan(obj, &nrm);
+  ASSERT_TRUE(plan.ok()) << plan.message;
+  EXPECT_TRUE(plan.refined_as_fallback);
+  const CandidateGrasp& c = plan.candidates[static_cast<std::size_t>(plan.chosen)];
+  EXPECT_TRUE(c.pose_refinement.moved);
+  EXPECT_EQ(c.pose_refinement.transferred_quality.status, QualityStatus::OutsideFrictionCone);
+  EXPECT_NEAR(std::abs(c.pose_refinement.rotation), planner.config().pose_refinement.max_rotation, 1e-9);
+  EXPECT_DOUBLE_EQ(c.pose_refinement.tilt, 0.0);  // tilt_steps 1: the transferred tilt is kept
+  EXPECT_TRUE(c.quality.ok());
+  EXPECT_LT(std::max(c.quality.cone_angles(0), c.quality.cone_angles(1)), std::atan(0.5));
+  EXPECT_NE(plan.message.find("no transferred pose was executable"), std::string::npos) << plan.message;
+  EXPECT_NE(to_json(plan).find("\"refined_as_fallback\": true"), std::string::npos);
+}
