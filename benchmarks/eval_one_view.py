@@ -51,12 +51,11 @@ TEMPLATES = {
 }
 
 
-def read_mesh(path: Path) -> sim.Mesh:
-    m = gx.io.read_mesh(str(path), scale=1e-3 if path.name.endswith("_mm.ply") else 1.0)
-    return sim.Mesh(np.asarray(m.vertices, float), np.asarray(m.triangles, np.int64))
+def read_mesh(path: Path) -> gx.io.Mesh:
+    return gx.io.read_mesh(str(path), scale=1e-3 if path.name.endswith("_mm.ply") else 1.0)
 
 
-def stable_pose(mesh: sim.Mesh) -> np.ndarray:
+def stable_pose(mesh: gx.io.Mesh) -> np.ndarray:
     """T_table_mesh resting on the convex-hull face nearest the centre of mass, centred on the
     table origin (x, y) with its lowest point on the table (z = 0)."""
     from scipy.spatial import ConvexHull
@@ -104,7 +103,7 @@ def camera(elevation_deg: float, azimuth: float, target: np.ndarray, distance: f
     return np.linalg.inv(T)
 
 
-def auto_grasps(mesh: sim.Mesh, rng: np.random.Generator, count: int = 6,
+def auto_grasps(mesh: gx.io.Mesh, rng: np.random.Generator, count: int = 6,
                 max_width: float = 0.085) -> list[np.ndarray]:
     """Antipodal top-down grasps across the part (mesh resting frame: z up), spread over it."""
     tri = mesh.vertices[mesh.faces]
@@ -145,14 +144,15 @@ def auto_grasps(mesh: sim.Mesh, rng: np.random.Generator, count: int = 6,
     return chosen
 
 
-def build_database(rng: np.random.Generator) -> tuple[gx.TemplateDatabase, dict[str, sim.Mesh]]:
+def build_database(rng: np.random.Generator) -> tuple[gx.TemplateDatabase, dict[str, gx.io.Mesh]]:
     db = gx.TemplateDatabase()
     meshes = {}
     for cat, rel in TEMPLATES.items():
         path = REAL / rel
         mesh = read_mesh(path)
         T_rest = stable_pose(mesh)
-        rest = mesh.transformed(T_rest)
+        # numpy's product, as when these numbers were measured (io.Mesh.transformed differs in the last bit)
+        rest = gx.io.Mesh(mesh.vertices @ T_rest[:3, :3].T + T_rest[:3, 3], mesh.triangles)
         cloud, normals = sim.sense_mesh(rest, np.eye(4), view="full", seed=int(rng.integers(1 << 31)))
         # sense_mesh returns the camera frame of its default camera: back to the table frame.
         T_table_cam = np.linalg.inv(sim.default_T_camera_table())

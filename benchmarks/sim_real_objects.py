@@ -68,9 +68,8 @@ def main() -> int:
     rows, total, held_total, walls = [], 0, 0, []
     print(f"{len(files)} real meshes, {args.yaws} yaws each, view {args.view}, seed {args.seed}")
     for f in files:
-        m = graspxfer.io.read_mesh(str(f), 1e-3 if "_mm" in f.stem else 1.0)
-        v, faces = np.asarray(m.vertices, float), np.asarray(m.triangles, np.int64)
-        mesh = sim.Mesh(v, faces)
+        mesh = graspxfer.io.read_mesh(str(f), 1e-3 if "_mm" in f.stem else 1.0)
+        v = mesh.vertices
         flat = f.parent.name in ("wrenches", "pliers", "clamps") and f.name.startswith("workshop")
         t0 = time.perf_counter()
         simulator = sim.Simulator(mesh, config.gripper, sim.SimOptions())

@@ -29,7 +29,8 @@ std::string hit_repr(const CollisionHit& h) {
 
 }  // namespace
 
-void bind_collision(py::module_& m) {
+void bind_collision(py::module_& root) {
+  py::module_ m = root.def_submodule("collision", "The gripper's collision model and its checks against the object and the scene (FCL).");
   bind_enum<GripperPart>(m, "GripperPart", "A box of the gripper model.");
   bind_enum<Obstacle>(m, "Obstacle", "What a gripper part hit.");
 

@@ -9,7 +9,8 @@
 
 namespace graspxfer::bindings {
 
-void bind_completion(py::module_& m) {
+void bind_completion(py::module_& root) {
+  py::module_ m = root.def_submodule("completion", "Shape completion by the warped template, visibility, and local grasp-pose refinement.");
   py::class_<VisibilityOptions> vo(m, "VisibilityOptions", "Options of visible_points(); keyword arguments set fields.");
   bind_fields(vo);
   m.def(

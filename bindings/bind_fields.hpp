@@ -18,19 +18,6 @@
 
 namespace graspxfer::bindings {
 
-/// The error an unknown keyword of an options constructor raises: a ValueError (what set_fields
-/// raised) that is also a TypeError (what a Python signature raises).
-inline py::handle unknown_option_error() {
-  static py::handle cls = [] {
-    py::dict ns;
-    ns["__module__"] = "graspxfer._core";
-    ns["__doc__"] = "An options constructor got a keyword that names no field.";
-    py::tuple bases = py::make_tuple(py::handle(PyExc_TypeError), py::handle(PyExc_ValueError));
-    return py::module_::import("builtins").attr("type")("UnknownOptionError", bases, ns).release();
-  }();
-  return cls;
-}
-
 /// Options classes take their fields as keyword arguments; an unknown name raises
 /// UnknownOptionError (a ValueError and a TypeError) naming it.
 template <class T>

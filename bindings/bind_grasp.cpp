@@ -57,6 +57,14 @@ void bind_grasp(py::module_& m) {
           "rotation", [](const Grasp& g) -> Eigen::Matrix3d { return g.pose.linear(); }, "Rotation (3, 3).")
       .def_readwrite("name", &Grasp::name)
       .def_readwrite("tags", &Grasp::tags)
+      .def(py::pickle(
+          [](const Grasp& g) {
+            return py::make_tuple(g.name, Eigen::Matrix4d(g.pose.matrix()), g.width, g.tags);
+          },
+          [](const py::tuple& t) {
+            if (t.size() != 4) throw std::invalid_argument("Grasp: bad pickled state");
+            return make_grasp(t[0].cast<std::string>(), t[1].cast<Eigen::Matrix4d>(), t[2].cast<double>(), t[3]);
+          }))
       .def("__repr__", [](const Grasp& g) {
         std::ostringstream s;
         const Eigen::Vector3d t = g.pose.translation();

@@ -48,12 +48,26 @@ io::Colors colors_of(const py::object& obj) {
   return Eigen::Map<const io::Colors>(a.data(), a.shape(0), 3);
 }
 
-io::Triangles triangles_of(const py::object& obj) {
+// An (F, 3) integer array of indices into `n_vertices` vertices (checked before the cast to int32,
+// so a huge index cannot wrap into range).
+io::Triangles triangles_of(const py::object& obj, Eigen::Index n_vertices) {
   py::array arr = py::array::ensure(obj);
   if (!arr || arr.ndim() != 2 || arr.shape(1) != 3)
     throw std::invalid_argument("triangles: expected an (F, 3) integer array");
-  auto a = py::array_t<int, py::array::c_style | py::array::forcecast>::ensure(arr);
-  return Eigen::Map<const io::Triangles>(a.data(), a.shape(0), 3);
+  const char kind = arr.dtype().kind();
+  if (arr.shape(0) > 0 && kind != 'i' && kind != 'u')
+    throw std::invalid_argument(std::string("triangles: expected integer vertex indices, got dtype kind '") + kind + "'");
+  auto wide = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(arr);
+  if (!wide) throw std::invalid_argument("triangles: expected an (F, 3) integer array");
+  const std::int64_t* d = wide.data();
+  io::Triangles out(wide.shape(0), 3);
+  for (py::ssize_t i = 0; i < wide.shape(0) * 3; ++i) {
+    if (d[i] < 0 || d[i] >= static_cast<std::int64_t>(n_vertices))
+      throw std::invalid_argument("triangles: triangle " + std::to_string(i / 3) + " refers to vertex " +
+                                  std::to_string(d[i]) + " of " + std::to_string(n_vertices));
+    out.data()[i] = static_cast<int>(d[i]);
+  }
+  return out;
 }
 
 // A 2-D numeric array -> a float64 depth image (shape checked before any copy).
@@ -178,17 +192,42 @@ void bind_io(py::module_& root) {
                (d.labels.empty() ? "" : ", labels") + ">";
       });
 
-  py::class_<io::Mesh>(m, "Mesh", "A triangle mesh: vertices (V, 3) and triangles (F, 3).")
+  py::class_<io::Mesh>(m, "Mesh",
+                       "A triangle mesh: vertices (V, 3) and triangles (F, 3). `faces` is another name of "
+                       "`triangles` (trimesh's), so a Mesh goes wherever an object with .vertices and .faces does.")
       .def(py::init([](const py::object& vertices, const py::object& triangles) {
              io::Mesh mesh;
              const CloudArray v = cloud_array(vertices, "vertices");
              mesh.vertices = view(v);
-             mesh.triangles = triangles_of(triangles);
+             mesh.triangles = triangles_of(triangles, mesh.vertices.rows());
              return mesh;
            }),
            py::arg("vertices"), py::arg("triangles"))
       .def_readonly("vertices", &io::Mesh::vertices, "(V, 3) float64.")
       .def_readonly("triangles", &io::Mesh::triangles, "(F, 3) int32, zero-based.")
+      .def_readonly("faces", &io::Mesh::triangles, "The triangles (F, 3) int32 under trimesh's name.")
+      .def(
+          "transformed",
+          [](const io::Mesh& mesh, const Eigen::Matrix4d& T) {
+            check_pose(T, "T");
+            return io::transformed(mesh, Eigen::Isometry3d(T));
+          },
+          py::arg("T"), "The mesh with every vertex mapped by the rigid 4x4 pose T.")
+      .def_property_readonly("face_normals", &io::face_normals,
+                             "(F, 3) unit normals by the right-hand rule (outward for counter-clockwise winding "
+                             "seen from outside); zero rows for triangles of zero area.")
+      .def_property_readonly("face_areas", &io::face_areas, "(F,) triangle areas, m^2.")
+      .def_property_readonly("volume", &io::signed_volume,
+                             "Signed enclosed volume, m^3 (positive for outward winding; meaningful when closed).")
+      .def(py::pickle([](const io::Mesh& mesh) { return py::make_tuple(mesh.vertices, mesh.triangles); },
+                      [](const py::tuple& t) {
+                        if (t.size() != 2) throw std::invalid_argument("Mesh: bad pickled state");
+                        io::Mesh mesh;
+                        const CloudArray v = cloud_array(t[0], "vertices");
+                        mesh.vertices = view(v);
+                        mesh.triangles = triangles_of(t[1], mesh.vertices.rows());
+                        return mesh;
+                      }))
       .def("__repr__", [](const io::Mesh& mesh) {
         return "<Mesh " + std::to_string(mesh.vertices.rows()) + " vertices, " + std::to_string(mesh.triangles.rows()) +
                " triangles>";

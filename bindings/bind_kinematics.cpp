@@ -69,6 +69,15 @@ std::optional<Eigen::VectorXd> seed_arg(const py::object& seed) {
   return joint_vector(seed, "seed");
 }
 
+// Robot::ik or Robot::solve_ik on Python arguments, without the GIL while it solves.
+template <class Solve>
+auto call_ik(Solve solve, const Robot& r, const py::object& T, const py::object& seed, const IkOptions& o) {
+  const Eigen::Isometry3d target = pose_arg(T, "T_base_tcp");
+  const std::optional<Eigen::VectorXd> s = seed_arg(seed);
+  py::gil_scoped_release nogil;
+  return (r.*solve)(target, s, o);
+}
+
 #define GX_IK_ARGS                                                                                    \
   py::arg("T_base_tcp"), py::arg("seed") = py::none(), py::arg("method") = "auto",                    \
       py::arg("position_tolerance") = 1e-8, py::arg("orientation_tolerance") = 1e-8,                  \
@@ -99,7 +108,8 @@ random_seed : int
 
 }  // namespace
 
-void bind_kinematics(py::module_& m) {
+void bind_kinematics(py::module_& root) {
+  py::module_ m = root.def_submodule("kinematics", "The robot chain from a URDF, forward and inverse kinematics.");
   bind_enum<IkStatus>(m, "IkStatus", "Outcome of an IK query.");
   bind_enum<IkMethod>(m, "IkMethod", "IK solver.");
   py::class_<IkOptions> iko(m, "IkOptions", "Options of Robot.ik / Robot.solve_ik (PlannerConfig.ik); keyword arguments set fields.");
@@ -171,11 +181,7 @@ called from several threads at once; do not set T_tip_tcp while other threads us
           "ik",
           [](const Robot& r, const py::object& T, const py::object& seed, const py::object& method, double ptol,
              double rtol, double timeout, int max_iterations, std::uint64_t random_seed) {
-            const Eigen::Isometry3d target = pose_arg(T, "T_base_tcp");
-            const std::optional<Eigen::VectorXd> s = seed_arg(seed);
-            const IkOptions o = make_options(method, ptol, rtol, timeout, max_iterations, random_seed);
-            py::gil_scoped_release nogil;
-            return r.ik(target, s, o);
+            return call_ik(&Robot::ik, r, T, seed, make_options(method, ptol, rtol, timeout, max_iterations, random_seed));
           },
           GX_IK_ARGS,
           (std::string("A joint configuration (dof,) within the limits reaching T_base_tcp, or None.\n") + kIkParams)
@@ -184,11 +190,7 @@ called from several threads at once; do not set T_tip_tcp while other threads us
           "solve_ik",
           [](const Robot& r, const py::object& T, const py::object& seed, const py::object& method, double ptol,
              double rtol, double timeout, int max_iterations, std::uint64_t random_seed) {
-            const Eigen::Isometry3d target = pose_arg(T, "T_base_tcp");
-            const std::optional<Eigen::VectorXd> s = seed_arg(seed);
-            const IkOptions o = make_options(method, ptol, rtol, timeout, max_iterations, random_seed);
-            py::gil_scoped_release nogil;
-            return r.solve_ik(target, s, o);
+            return call_ik(&Robot::solve_ik, r, T, seed, make_options(method, ptol, rtol, timeout, max_iterations, random_seed));
           },
           GX_IK_ARGS, (std::string("Like ik, returning an IkResult (status, q, iterations, errors, time).\n") + kIkParams)
                           .c_str())

@@ -13,8 +13,8 @@ py::list timings_of(const std::vector<std::pair<std::string, double>>& t) {
 
 }  // namespace
 
-void bind_planner(py::module_& m) {
-  m.attr("UnknownOptionError") = unknown_option_error();
+void bind_planner(py::module_& root) {
+  py::module_ m = root.def_submodule("planner", "The planner: from an object's cloud (or a scene) to one executable grasp.");
   bind_str_enum<RankBy>(m, "RankBy", "Metric ordering the candidates (PlannerConfig.rank_by).");
   bind_str_enum<PlanStatus>(m, "PlanStatus", "Why plan() produced no executable grasp (Ok when it did); GraspPlan.status.");
   py::class_<PlannerConfig> pc(m, "PlannerConfig", R"doc(Every setting of the planner (metres, radians, seconds).

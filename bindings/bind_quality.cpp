@@ -51,7 +51,8 @@ Parameters
 
 }  // namespace
 
-void bind_quality(py::module_& m) {
+void bind_quality(py::module_& root) {
+  py::module_ m = root.def_submodule("quality", "Grasp quality (paper section IV.B): contacts, soft-finger isotropy, Ferrari-Canny epsilon, antipodal score.");
   bind_enum<QualityStatus>(m, "QualityStatus", "Why a grasp was rejected (Ok when it was not).");
 
   py::class_<QualityOptions> qo(m, "QualityOptions", kOptionsDoc);

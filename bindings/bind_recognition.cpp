@@ -10,7 +10,8 @@ std::shared_ptr<Warp> mutable_warp(const WarpPtr& w) { return std::const_pointer
 
 }  // namespace
 
-void bind_recognition(py::module_& m) {
+void bind_recognition(py::module_& root) {
+  py::module_ m = root.def_submodule("recognition", "Category recognition by the CPD registration residual, and its shape signatures.");
   py::class_<AlignOptions> ao(m, "AlignOptions", "Options of align(); keyword arguments set fields.");
   bind_fields(ao);
 

@@ -20,7 +20,8 @@ Cloud cloud_from(const py::object& obj, const char* name) {
 
 }  // namespace
 
-void bind_templates(py::module_& m) {
+void bind_templates(py::module_& root) {
+  py::module_ m = root.def_submodule("templates", "Category templates (one example object with its taught grasps) and their database.");
   py::class_<Template>(m, "Template", "One example object of a category with the grasps taught on it.")
       .def(py::init([](const std::string& category, const std::string& name, const py::object& cloud,
                        const py::object& normals, const std::vector<Grasp>& grasps) {
@@ -49,6 +50,15 @@ grasps : list of Grasp
           [](Template& t, const py::object& c) { t.normals = cloud_from(c, "normals"); }, "(N, 3) unit normals.")
       .def_readwrite("grasps", &Template::grasps,
                      "Taught grasps (a copy: assign a new list to change them).")
+      .def(py::pickle(
+          [](const Template& t) { return py::make_tuple(t.category, t.name, t.cloud, t.normals, t.grasps); },
+          [](const py::tuple& s) {
+            if (s.size() != 5) throw std::invalid_argument("Template: bad pickled state");
+            Template t{s[0].cast<std::string>(), s[1].cast<std::string>(), cloud_from(s[2], "cloud"),
+                       cloud_from(s[3], "normals"), s[4].cast<std::vector<Grasp>>()};
+            check_template(t, "unpickled template");
+            return t;
+          }))
       .def("check", [](const Template& t) { check_template(t, "template"); },
            "Raises ValueError naming the field at fault unless the template is usable.")
       .def("__repr__", [](const Template& t) {

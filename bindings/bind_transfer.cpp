@@ -4,7 +4,8 @@
 
 namespace graspxfer::bindings {
 
-void bind_transfer(py::module_& m) {
+void bind_transfer(py::module_& root) {
+  py::module_ m = root.def_submodule("transfer", "Transfer of the taught grasps through the registration's warp.");
   py::class_<TransferredGrasp>(m, "TransferredGrasp", "A taught grasp carried onto an object through a warp.")
       .def_readonly("grasp", &TransferredGrasp::grasp, "The grasp on the object (name and tags of the taught one).")
       .def_readonly("source_index", &TransferredGrasp::source_index, "Index of the taught grasp.")

@@ -104,4 +104,17 @@ inline std::string path_arg(const py::object& path, const char* name = "path") {
 /// An Eigen view of an array made by cloud_array.
 inline Eigen::Map<const Cloud> view(const CloudArray& a) { return {a.data(), a.shape(0), 3}; }
 
+/// The error an unknown keyword of an options constructor raises: a ValueError (what set_fields
+/// raised) that is also a TypeError (what a Python signature raises).
+inline py::handle unknown_option_error() {
+  static py::handle cls = [] {
+    py::dict ns;
+    ns["__module__"] = "graspxfer._core";
+    ns["__doc__"] = "An options constructor got a keyword that names no field.";
+    py::tuple bases = py::make_tuple(py::handle(PyExc_TypeError), py::handle(PyExc_ValueError));
+    return py::module_::import("builtins").attr("type")("UnknownOptionError", bases, ns).release();
+  }();
+  return cls;
+}
+
 }  // namespace graspxfer::bindings

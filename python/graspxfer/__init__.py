@@ -32,7 +32,7 @@ from ._core import (
     Grasp,
     NonrigidWarp,
     RigidWarp,
-    Robot,
+    UnknownOptionError,
     Warp,
     compose,
 )
@@ -49,6 +49,7 @@ from .completion import (
     refine_grasp_pose,
     visible_points,
 )
+from .kinematics import Robot
 from .planner import CandidateGrasp, GraspPlan, Planner, PlannerConfig, PlanStatus, RankBy, ScenePlan
 from .quality import GraspEvaluator, GraspQuality, QualityOptions, QualityStatus, evaluate_grasp, evaluate_grasps
 from .recognition import (
@@ -134,7 +135,7 @@ __all__ = [
     "Planner", "PlannerConfig", "QualityOptions", "QualityStatus", "RankBy", "RecognitionOptions", "RecognitionResult",
     "Recognizer", "RefinementOptions",
     "RefinementResult", "RefinementStatus", "RigidWarp", "Robot", "ScenePlan", "ShapeSignature", "TEMPLATE_SCHEMA_VERSION",
-    "Template", "TemplateDatabase", "TemplateScore", "TransferredGrasp", "Warp", "align", "canonical_form", "collision", "compose",
+    "Template", "TemplateDatabase", "TemplateScore", "TransferredGrasp", "UnknownOptionError", "Warp", "align", "canonical_form", "collision", "compose",
     "cpd", "dissimilarity", "evaluate_grasp", "evaluate_grasps", "geodesic_distances", "io", "kinematics", "perception",
     "planner", "quality", "recognition", "recognize", "refine_orientation", "refinement", "shape_distance",
     "shape_signature", "teach_template",

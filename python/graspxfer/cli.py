@@ -664,8 +664,7 @@ def _eval_trial(state: _EvalState, task) -> dict:
     T_tbl_obj = Rz @ T_table_object
     T_cam_obj = state.T_camera_table @ T_tbl_obj
     if mesh is not None and state.view == "partial":
-        dm = sim.Mesh(np.asarray(mesh.vertices, float), np.asarray(mesh.triangles, np.int64))
-        cloud, normals = sim.sense_mesh(dm, T_tbl_obj, view="partial", T_camera_table=state.T_camera_table)
+        cloud, normals = sim.sense_mesh(mesh, T_tbl_obj, view="partial", T_camera_table=state.T_camera_table)
     else:
         if mesh is not None:
             p_obj, n_obj = io.mesh_cloud(mesh, state.points, seed)

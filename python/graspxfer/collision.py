@@ -9,7 +9,7 @@ the object cloud and an optional table plane.
 """
 from __future__ import annotations
 
-from ._core import (
+from ._core.collision import (
     CollisionHit,
     CollisionResult,
     CollisionScene,

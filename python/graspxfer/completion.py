@@ -10,7 +10,7 @@ refinement of transferred grasps.
 """
 from __future__ import annotations
 
-from ._core import (
+from ._core.completion import (
     CompletedObject,
     CompletionOptions,
     PoseRefinement,

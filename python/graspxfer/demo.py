@@ -16,7 +16,9 @@ from typing import Any, Callable, Optional
 import numpy as np
 
 from . import sim
-from ._core import Grasp, Planner, PlannerConfig, Robot, Template, TemplateDatabase
+from .kinematics import Robot
+from .planner import Planner, PlannerConfig
+from .templates import TemplateDatabase
 
 #: Where the table's origin sits in the robot base frame for the demo cell (metres): in front of
 #: the robot, table surface level with the base.
@@ -29,8 +31,7 @@ def demo_database(templates: list[sim.TemplateSpec]) -> TemplateDatabase:
     """A TemplateDatabase from the generator's template specs (object frame)."""
     db = TemplateDatabase()
     for t in templates:
-        grasps = [Grasp(g.name, np.asarray(g.pose, float), float(g.width), list(g.tags)) for g in t.grasps]
-        db.add(Template(t.category, t.name, np.ascontiguousarray(t.cloud), np.ascontiguousarray(t.normals), grasps))
+        db.add(t.template)
     return db
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ._core import IkMethod, IkOptions, IkResult, IkStatus, Robot
+from ._core.kinematics import IkMethod, IkOptions, IkResult, IkStatus, Robot
 
 _HERE = Path(__file__).resolve().parent
 #: Folder of the URDFs shipped with graspxfer: the wheel's copy of the repository's data/robots,

@@ -7,7 +7,7 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from ._core import CandidateGrasp, GraspPlan, Planner, PlannerConfig, PlanStatus, RankBy, ScenePlan
+from ._core.planner import CandidateGrasp, GraspPlan, Planner, PlannerConfig, PlanStatus, RankBy, ScenePlan
 
 __all__ = ["CandidateGrasp", "GraspPlan", "PlanStatus", "Planner", "PlannerConfig", "RankBy", "ScenePlan",
            "config_to_dict", "config_from_dict", "config_yaml", "field_doc"]

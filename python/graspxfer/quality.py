@@ -8,7 +8,7 @@ the soft-finger grasp map's isotropy, the Ferrari-Canny L1 epsilon and an antipo
 """
 from __future__ import annotations
 
-from ._core import (
+from ._core.quality import (
     GraspEvaluator,
     GraspQuality,
     QualityOptions,

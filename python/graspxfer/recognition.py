@@ -10,7 +10,7 @@
 """
 from __future__ import annotations
 
-from ._core import (
+from ._core.recognition import (
     AlignOptions,
     AlignResult,
     Criterion,

@@ -8,7 +8,7 @@ without collision, candidates best quality first; IK is any callable (e.g. robot
 """
 from __future__ import annotations
 
-from ._core import (
+from ._core.refinement import (
     CandidateReport,
     OrientationSample,
     RefinementOptions,

@@ -10,12 +10,7 @@ and names the file and field at fault; ``save`` is atomic.
 """
 from __future__ import annotations
 
-from ._core import (
-    TEMPLATE_SCHEMA_VERSION,
-    Grasp,
-    Template,
-    TemplateDatabase,
-    teach_template,
-)
+from ._core import Grasp
+from ._core.templates import TEMPLATE_SCHEMA_VERSION, Template, TemplateDatabase, teach_template
 
 __all__ = ["TEMPLATE_SCHEMA_VERSION", "Grasp", "Template", "TemplateDatabase", "teach_template"]

@@ -5,6 +5,6 @@
 """
 from __future__ import annotations
 
-from ._core import TransferredGrasp, transfer_grasps
+from ._core.transfer import TransferredGrasp, transfer_grasps
 
 __all__ = ["TransferredGrasp", "transfer_grasps"]

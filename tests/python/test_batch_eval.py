@@ -20,9 +20,9 @@ def folder(tmp_path_factory):
     for folder, cat, seed in (("cups", "cup", 4), ("wrenches", "wrench", 5)):
         (root / folder).mkdir(parents=True)
         o = sim.make_object(cat, seed)
-        io.write_mesh(root / folder / f"{cat}_{seed}.ply", io.Mesh(o.mesh.vertices, o.mesh.faces.astype(np.int32)))
+        io.write_mesh(root / folder / f"{cat}_{seed}.ply", o.mesh)
     o = sim.make_object("cup", 9)
-    p, n = io.mesh_cloud(io.Mesh(o.mesh.vertices, o.mesh.faces.astype(np.int32)), 700, seed=3)
+    p, n = io.mesh_cloud(o.mesh, 700, seed=3)
     io.write_cloud(root / "cups" / "mug9.pcd", p, n)
     (root / "wrenches" / "broken.obj").write_text("v 0 0 0\nf 1 2 3\n")
     demo.demo_database([sim.make_template(c) for c in ("cup", "wrench")]).save(str(d / "db"))

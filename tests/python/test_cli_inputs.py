@@ -129,7 +129,7 @@ def test_teach_uses_stored_normals_and_mesh_normals(tmp_path):
 def test_plan_object_from_a_mesh(tmp_path, db_dir, capsys):
     obj = sim.make_object("cup", 2)
     placed = obj.mesh.transformed(T_CT @ obj.T_table_object)
-    io.write_mesh(tmp_path / "mug.ply", io.Mesh(placed.vertices, placed.faces.astype(np.int32)))
+    io.write_mesh(tmp_path / "mug.ply", placed)
     rc = cli.main(["plan", "--object", "--mesh", str(tmp_path / "mug.ply"), "--mesh-points", "1500",
                    "--templates", str(db_dir), "--T-base-camera", POSE, "--out", str(tmp_path / "p.json")])
     plan = json.loads((tmp_path / "p.json").read_text())
@@ -142,7 +142,7 @@ def test_eval_with_a_category_map_writes_json_and_confusion(tmp_path, db_dir, ca
     for folder, cat, seed in (("cups", "cup", 4), ("wrenches", "wrench", 5), ("clamps", "pliers", 6)):
         (root / folder).mkdir(parents=True)
         o = sim.make_object(cat, seed)
-        io.write_mesh(root / folder / f"{cat}_{seed}.ply", io.Mesh(o.mesh.vertices, o.mesh.faces.astype(np.int32)))
+        io.write_mesh(root / folder / f"{cat}_{seed}.ply", o.mesh)
     (tmp_path / "map.json").write_text(json.dumps({"cups": "cup", "wrenches": "wrench"}))
     out = tmp_path / "report"
     rc = cli.main(["eval", "--objects", str(root), "--templates", str(db_dir), "--categories", str(tmp_path / "map.json"),
@@ -177,7 +177,7 @@ def test_eval_places_objects_resting_on_the_table(tmp_path, db_dir):
     root = tmp_path / "objects" / "cups"
     root.mkdir(parents=True)
     o = sim.make_object("cup", 7)
-    io.write_mesh(root / "mug.ply", io.Mesh(o.mesh.vertices, o.mesh.faces.astype(np.int32)))
+    io.write_mesh(root / "mug.ply", o.mesh)
     cli.main(["eval", "--objects", str(root.parent), "--templates", str(db_dir), "--categories",
               str(_write(tmp_path / "m.json", {"cups": "cup"})),
               "--yaws", "1", "--out", str(tmp_path / "r"), "--no-pictures"])

@@ -2,6 +2,7 @@
 malformed files, and the real data in ../shared (skipped when absent)."""
 from __future__ import annotations
 
+import pickle
 from pathlib import Path
 
 import numpy as np
@@ -163,3 +164,48 @@ def test_real_scene_and_objects():
     cups = [io.read_mesh(p) for p in sorted((REAL / "objects" / "cups").glob("ycb_065-*_cups.obj"))]
     widths = [np.ptp(c.vertices[:, :2], axis=0).max() for c in cups]
     assert widths == sorted(widths)  # 065-a ... 065-i grow in size
+
+
+def test_mesh_type_methods_pickle_and_bad_triangles():
+    # A unit cube, wound counter-clockwise seen from outside: volume 1, outward face normals, areas 1/2.
+    v = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]], float)
+    f = np.array([[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4],
+                  [1, 2, 6], [1, 6, 5], [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7]])
+    cube = io.Mesh(v, f)
+    np.testing.assert_array_equal(cube.faces, cube.triangles)  # trimesh's name for the same array
+    assert cube.faces.dtype == np.int32
+    assert cube.volume == pytest.approx(1.0, rel=1e-12)
+    np.testing.assert_allclose(cube.face_areas, np.full(12, 0.5), rtol=1e-12)
+    np.testing.assert_allclose(cube.face_normals[:2], [[0, 0, -1], [0, 0, -1]], atol=1e-12)
+    np.testing.assert_allclose(cube.face_normals[2:4], [[0, 0, 1], [0, 0, 1]], atol=1e-12)
+    # Every normal points away from the centre: outward.
+    centres = v[f].mean(axis=1)
+    assert (np.einsum("ij,ij->i", cube.face_normals, centres - 0.5) > 0).all()
+    # Inward winding: the volume changes sign. A zero-area triangle has a zero normal.
+    assert io.Mesh(v, f[:, ::-1]).volume == pytest.approx(-1.0, rel=1e-12)
+    sliver = io.Mesh(v, [[0, 1, 1]])
+    np.testing.assert_array_equal(sliver.face_normals, [[0, 0, 0]])
+    assert sliver.face_areas[0] == 0.0
+    # transformed: a rigid pose moves the vertices (R v + t, summed in that order) and keeps the triangles.
+    c, s = np.cos(0.3), np.sin(0.3)
+    T = np.array([[c, -s, 0, 0.1], [s, c, 0, -0.2], [0, 0, 1, 0.3], [0, 0, 0, 1]])
+    moved = cube.transformed(T)
+    expected = np.stack([T[r, 0] * v[:, 0] + T[r, 1] * v[:, 1] + T[r, 2] * v[:, 2] + T[r, 3] for r in range(3)], 1)
+    np.testing.assert_array_equal(moved.vertices, expected)
+    np.testing.assert_array_equal(moved.triangles, f)
+    assert moved.volume == pytest.approx(1.0, rel=1e-12)
+    with pytest.raises(ValueError, match="T"):
+        cube.transformed(np.diag([2.0, 1, 1, 1]))  # a scaling is not a pose
+    # Pickling keeps both arrays exactly.
+    back = pickle.loads(pickle.dumps(moved))
+    np.testing.assert_array_equal(back.vertices, moved.vertices)
+    np.testing.assert_array_equal(back.triangles, moved.triangles)
+    # Bad triangles name what is wrong, also an index that int32 would wrap into range.
+    with pytest.raises(ValueError, match="refers to vertex 4294967296 of 8"):
+        io.Mesh(v, [[0, 1, 2**32]])
+    with pytest.raises(ValueError, match="refers to vertex -1 of 8"):
+        io.Mesh(v, [[0, 1, -1]])
+    with pytest.raises(ValueError, match="integer vertex indices"):
+        io.Mesh(v, [[0.0, 1.5, 2.0]])
+    with pytest.raises(ValueError, match=r"\(F, 3\)"):
+        io.Mesh(v, [[0, 1]])

@@ -64,12 +64,35 @@ class CloudData:
         """
 class Mesh:
     """
-    A triangle mesh: vertices (V, 3) and triangles (F, 3).
+    A triangle mesh: vertices (V, 3) and triangles (F, 3). `faces` is another name of `triangles` (trimesh's), so a Mesh goes wherever an object with .vertices and .faces does.
     """
+    def __getstate__(self) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"], typing.Annotated[numpy.typing.NDArray[numpy.int32], "[m, 3]"]]:
+        ...
     def __init__(self, vertices: typing.Any, triangles: typing.Any) -> None:
         ...
     def __repr__(self) -> str:
         ...
+    def __setstate__(self, arg0: tuple) -> None:
+        ...
+    def transformed(self, T: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"]) -> Mesh:
+        """
+        The mesh with every vertex mapped by the rigid 4x4 pose T.
+        """
+    @property
+    def face_areas(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        (F,) triangle areas, m^2.
+        """
+    @property
+    def face_normals(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
+        """
+        (F, 3) unit normals by the right-hand rule (outward for counter-clockwise winding seen from outside); zero rows for triangles of zero area.
+        """
+    @property
+    def faces(self) -> typing.Annotated[numpy.typing.NDArray[numpy.int32], "[m, 3]"]:
+        """
+        The triangles (F, 3) int32 under trimesh's name.
+        """
     @property
     def triangles(self) -> typing.Annotated[numpy.typing.NDArray[numpy.int32], "[m, 3]"]:
         """
@@ -79,6 +102,11 @@ class Mesh:
     def vertices(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
         """
         (V, 3)
+        """
+    @property
+    def volume(self) -> float:
+        """
+        Signed enclosed volume, m^3 (positive for outward winding; meaningful when closed).
         """
 class Intrinsics:
     """

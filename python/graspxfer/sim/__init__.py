@@ -3,7 +3,8 @@ in physics (does the planned grasp hold the part?).
 
 The generator needs only numpy: ``objects`` (the six categories as parametric meshes with taught
 grasps), ``sensor`` (the simulated stereo sensor and its views), ``dataset`` (templates, test
-objects and scenes of the demo), ``meshes`` (the closed-mesh type and primitives),
+objects and scenes of the demo), ``meshes`` (closed-mesh primitives on
+the library's graspxfer.io.Mesh),
 ``ground_truth`` (ray casting, the antipodal check) and ``tabletop`` (organised depth-camera
 scenes of primitives, for perception tests). Their public names are re-exported here:
 
@@ -44,7 +45,7 @@ from .decompose import Decomposition, DecompositionOptions, cache_dir, decompose
 from .grasp import OUTCOMES, SimOptions, SimResult, Simulator, simulate_grasp, simulate_grasps
 from .ground_truth import AntipodalCheck, check_antipodal, ray_cast
 from .meshes import Mesh
-from .objects import CATEGORIES, DemoObject, GraspSpec, make_object
+from .objects import CATEGORIES, DemoObject, make_object
 from .sensor import VIEWS, View, default_T_camera_table, sense_mesh
 
 
@@ -62,7 +63,7 @@ __all__ = [
     "OUTCOMES", "Decomposition", "DecompositionOptions", "MissingDependencyError", "SimOptions", "SimResult",
     "Simulator", "available", "cache_dir", "decompose", "mesh_hash", "simulate_grasp", "simulate_grasps",
     # demo data: objects, sensor, data sets
-    "ARRANGEMENTS", "CATEGORIES", "VIEWS", "AntipodalCheck", "DemoObject", "DemoSet", "GraspSpec", "Mesh", "Scene", "TemplateSpec",
+    "ARRANGEMENTS", "CATEGORIES", "VIEWS", "AntipodalCheck", "DemoObject", "DemoSet", "Mesh", "Scene", "TemplateSpec",
     "TestObject", "View", "check_antipodal", "default_T_camera_table", "make_demo", "make_object", "make_template",
     "make_test_object", "make_test_set", "ray_cast", "scene_cloud", "sense_mesh",
 ]

@@ -12,8 +12,10 @@ from typing import Literal, Optional
 
 import numpy as np
 
-from .meshes import Mesh, _box, _inv, _look_at, _merge, _pose, _rot
-from .objects import CATEGORIES, DemoObject, GraspSpec, _check_category, make_object
+from .._core import Grasp
+from ..templates import Template
+from .meshes import Mesh, _box, _inv, _look_at, _merge, _pose, _rot, _transform
+from .objects import CATEGORIES, DemoObject, _check_category, make_object
 from .sensor import (
     FULL_VIEW_DISTANCE,
     View,
@@ -33,14 +35,35 @@ __all__ = [
 
 @dataclass(frozen=True, eq=False)
 class TemplateSpec:
-    """A category's source object with its taught grasps; cloud and grasps in the object frame."""
+    """A category's source object: the library's Template (cloud, normals and taught grasps, object
+    frame) with the mesh it was sensed from. category, name, cloud, normals and grasps read through
+    to the template."""
 
-    category: str
-    name: str
-    cloud: np.ndarray  # (N, 3) float64, object frame
-    normals: np.ndarray  # (N, 3) unit normals
-    grasps: tuple[GraspSpec, ...]  # T_object_grasp
+    template: Template
     mesh: Mesh  # object frame
+
+    @property
+    def category(self) -> str:
+        return self.template.category
+
+    @property
+    def name(self) -> str:
+        return self.template.name
+
+    @property
+    def cloud(self) -> np.ndarray:
+        """(N, 3) float64, object frame."""
+        return self.template.cloud
+
+    @property
+    def normals(self) -> np.ndarray:
+        """(N, 3) unit normals."""
+        return self.template.normals
+
+    @property
+    def grasps(self) -> list[Grasp]:
+        """The taught grasps, T_object_grasp."""
+        return self.template.grasps
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,7 +79,7 @@ class TestObject:
     T_camera_object: np.ndarray  # (4, 4)
     T_camera_table: np.ndarray  # (4, 4)
     mesh: Mesh  # object frame (ground truth)
-    grasps: tuple[GraspSpec, ...]  # ground-truth grasps on this member, T_object_grasp
+    grasps: tuple[Grasp, ...]  # ground-truth grasps on this member, T_object_grasp
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,13 +124,14 @@ def make_template(category: str, seed: int = 0, *, view: View = "full", voxel: f
     T_ct = _camera(T_camera_table)
     _, _, sample_rng, noise_rng = _streams(int(seed), _TEMPLATE_STREAM, ci)
     obj = make_object(category, variant="template")
-    placed = obj.mesh.transformed(obj.T_table_object)
+    placed = _transform(obj.mesh, obj.T_table_object)
     pts, nrm = _surface_samples(placed, sample_rng)
     target = 0.5 * (placed.vertices.min(axis=0) + placed.vertices.max(axis=0))
     cloud, normals, _ = _sense(placed, pts, nrm, np.zeros(len(pts), dtype=np.int64),
                                _rig_views(T_ct, target, view, baseline), _inv(obj.T_table_object),
                                voxel, noise, noise_rng, _face_eye(T_ct, view, baseline))
-    return TemplateSpec(category, f"{category}_template", cloud, normals, obj.grasps, obj.mesh)
+    return TemplateSpec(Template(category, f"{category}_template", np.ascontiguousarray(cloud),
+                                 np.ascontiguousarray(normals), list(obj.grasps)), obj.mesh)
 
 
 def _place(obj: DemoObject, rng: np.random.Generator, xy_range: tuple[float, float]) -> np.ndarray:
@@ -133,7 +157,7 @@ def make_test_object(category: str, i: int, seed: int = 0, *, view: View = "full
     shape_rng, place_rng, sample_rng, noise_rng = _streams(int(seed), _TEST_STREAM, ci, int(i))
     obj = make_object(category, shape_rng)
     T_to = _place(obj, place_rng, (0.15, 0.10))
-    placed = obj.mesh.transformed(T_to)
+    placed = _transform(obj.mesh, T_to)
     pts, nrm = _surface_samples(placed, sample_rng)
     target = 0.5 * (placed.vertices.min(axis=0) + placed.vertices.max(axis=0))
     cloud, normals, _ = _sense(placed, pts, nrm, np.zeros(len(pts), dtype=np.int64),
@@ -305,7 +329,7 @@ def _render_scene(categories, seed, objs, poses, half, view, voxel, noise, T_ct,
     """The table and the placed objects seen by the sensor, with labels and the empty-table snapshot."""
     hx, hy = half
     table = _box([2 * hx, 2 * hy, 0.01], _pose(t=[0, 0, -0.005]))
-    placed = [o.mesh.transformed(T) for o, T in zip(objs, poses)]
+    placed = [_transform(o.mesh, T) for o, T in zip(objs, poses)]
     tp, tn = _surface_samples(table, sample_rng, 0.003)  # flat: sparser samples fill 5 mm voxels
     top = tn[:, 2] > 0.5  # only the table top can be seen
     samples = [(tp[top], tn[top])] + [_surface_samples(m, sample_rng) for m in placed]

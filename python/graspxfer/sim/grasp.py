@@ -145,7 +145,7 @@ def _mesh_arrays(mesh) -> tuple[np.ndarray, np.ndarray]:
     elif hasattr(mesh, "vertices") and hasattr(mesh, "faces"):
         v, f = mesh.vertices, mesh.faces
     else:
-        raise ValueError("mesh: expected an object with .vertices and .faces (graspxfer.sim.Mesh, "
+        raise ValueError("mesh: expected an object with .vertices and .faces (graspxfer.io.Mesh, "
                          "graspxfer.io.read_mesh) or a (vertices, faces) pair")
     v = np.ascontiguousarray(v, dtype=float)
     f = np.ascontiguousarray(f, dtype=np.int64)
@@ -491,7 +491,7 @@ def simulate_grasp(mesh, T_world_object, T_world_grasp, width: float, gripper=No
                    options: Optional[SimOptions] = None) -> SimResult:
     """Executes one parallel-jaw grasp in physics and says whether the part was held.
 
-    mesh : the object (``.vertices`` (N, 3) m and ``.faces`` (F, 3), e.g. graspxfer.sim.Mesh or
+    mesh : the object (``.vertices`` (N, 3) m and ``.faces`` (F, 3), e.g. graspxfer.io.Mesh or
         graspxfer.io.read_mesh, or a (vertices, faces) pair), in its own frame.
     T_world_object : (4, 4) the object's pose in the world (table frame, z up, table at z = 0).
     T_world_grasp : (4, 4) the grasp frame (docs/design.md: origin between the pads, y closing, z approach).

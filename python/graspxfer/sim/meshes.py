@@ -1,4 +1,7 @@
-"""Closed triangle meshes for the simulator: the mesh type, pose helpers and mesh primitives.
+"""Closed triangle meshes for the simulator: pose helpers and mesh primitives.
+
+The mesh type is the library's own, graspxfer.io.Mesh (``vertices`` (V, 3) float64, ``faces`` =
+``triangles`` (F, 3) int32, ``transformed(T)``, ``face_normals``, ``face_areas``, ``volume``).
 
 Frames (all metres, poses 4x4 T_<to>_<from>) are those of graspxfer.sim.objects. Every primitive is
 a stack of closed rings with a fan cap at each end, so it is watertight with consistent winding.
@@ -6,47 +9,15 @@ a stack of closed rings with a fan cap at each end, so it is watertight with con
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Optional, Union
 
 import numpy as np
 
+from ..io import Mesh
+
 RngLike = Union[np.random.Generator, int, None]
 
 __all__ = ["Mesh", "RngLike"]
-
-
-@dataclass(frozen=True, eq=False)
-class Mesh:
-    """A closed triangle mesh whose faces wind counter-clockwise seen from outside."""
-
-    vertices: np.ndarray  # (V, 3) float64, metres
-    faces: np.ndarray  # (F, 3) int64 indices into vertices
-
-    def transformed(self, T: np.ndarray) -> Mesh:
-        """The mesh with every vertex mapped by the 4x4 pose T."""
-        T = np.asarray(T, dtype=float)
-        return Mesh(self.vertices @ T[:3, :3].T + T[:3, 3], self.faces)
-
-    @property
-    def face_normals(self) -> np.ndarray:
-        """(F, 3) unit outward normals (zero for degenerate faces)."""
-        v = self.vertices[self.faces]
-        cr = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
-        norm = np.linalg.norm(cr, axis=1, keepdims=True)
-        return np.divide(cr, norm, out=np.zeros_like(cr), where=norm > 0)
-
-    @property
-    def face_areas(self) -> np.ndarray:
-        """(F,) triangle areas, m^2."""
-        v = self.vertices[self.faces]
-        return 0.5 * np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1)
-
-    @property
-    def volume(self) -> float:
-        """Signed volume, m^3 (overlapping parts count twice); positive for outward faces."""
-        v = self.vertices[self.faces]
-        return float(np.einsum("ij,ij->i", v[:, 0], np.cross(v[:, 1], v[:, 2])).sum() / 6.0)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -78,6 +49,14 @@ def _inv(T: np.ndarray) -> np.ndarray:
     Ti[:3, :3] = T[:3, :3].T
     Ti[:3, 3] = -T[:3, :3].T @ T[:3, 3]
     return Ti
+
+
+def _transform(mesh: Mesh, T: np.ndarray) -> Mesh:
+    """``mesh.transformed(T)`` in numpy's arithmetic (``v @ R.T + t``): the demo's shapes, placements
+    and clouds stay bit-identical to those of earlier releases, whose mesh type was numpy's; the C++
+    product of io.Mesh.transformed differs from it in the last bit."""
+    T = np.asarray(T, dtype=float)
+    return Mesh(mesh.vertices @ T[:3, :3].T + T[:3, 3], mesh.triangles)
 
 
 def _grasp_pose(centre: Sequence[float], y: Sequence[float], z: Sequence[float]) -> np.ndarray:
@@ -135,7 +114,7 @@ def _prism(section: np.ndarray, z0: float, z1: float, T: np.ndarray) -> Mesh:
     """A straight prism over a convex 2-D section, from z0 to z1 in the frame T."""
     ring = np.c_[section, np.zeros(len(section))]
     rings = np.stack([ring + [0, 0, z0], ring + [0, 0, z1]])
-    return _rings_mesh(rings).transformed(T)
+    return _transform(_rings_mesh(rings), T)
 
 
 def _box(size: Sequence[float], T: np.ndarray) -> Mesh:
@@ -179,7 +158,7 @@ def _revolve(profile: np.ndarray, z_start: float, z_end: float, k: int = 48) -> 
 def _sphere(radius: float, centre: Sequence[float], k: int = 20) -> Mesh:
     lat = np.linspace(-np.pi / 2, np.pi / 2, k // 2 + 1)[1:-1]
     mesh = _revolve(radius * np.c_[np.cos(lat), np.sin(lat)], -radius, radius, k)
-    return mesh.transformed(_pose(t=centre))
+    return _transform(mesh, _pose(t=centre))
 
 
 def _strip(centre: np.ndarray, half: Union[float, np.ndarray], z0: float, z1: float) -> Mesh:

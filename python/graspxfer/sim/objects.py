@@ -19,6 +19,7 @@ from typing import Literal
 
 import numpy as np
 
+from .._core import Grasp
 from .ground_truth import _check_many
 from .meshes import (
     Mesh,
@@ -50,17 +51,7 @@ CATEGORIES: tuple[str, ...] = (
 GRIPPER_CLEARANCE = 0.01  # m, opening beyond the part on each side of a taught grasp
 MAX_WIDTH = 0.085  # m, widest opening of the gripper the grasps are taught for (a 2F-85 class)
 
-__all__ = ["CATEGORIES", "DemoObject", "GraspSpec", "make_object"]
-
-
-@dataclass(frozen=True, eq=False)
-class GraspSpec:
-    """A taught parallel-jaw grasp in graspxfer's convention."""
-
-    name: str
-    pose: np.ndarray  # (4, 4) T_object_grasp
-    width: float  # opening width between the pads, m
-    tags: tuple[str, ...] = ()
+__all__ = ["CATEGORIES", "DemoObject", "make_object"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,7 +60,7 @@ class DemoObject:
 
     category: str
     mesh: Mesh  # object frame
-    grasps: tuple[GraspSpec, ...]  # T_object_grasp; only those that pass check_antipodal
+    grasps: tuple[Grasp, ...]  # T_object_grasp; only those that pass check_antipodal
     T_table_object: np.ndarray  # (4, 4) rest pose at the table origin (identity or a flip)
     params: dict[str, float] = field(default_factory=dict)  # the shape parameters drawn
 
@@ -572,7 +563,7 @@ def make_object(category: str, rng: RngLike = None,
         ok = [(next(passed), next(pose_iter)) for _ in cands]
         chosen = next((T for good, T in ok if good), None)
         if chosen is not None and width <= MAX_WIDTH:
-            grasps.append(GraspSpec(name, chosen, float(width), tuple(tags)))
+            grasps.append(Grasp(name, chosen, float(width), list(tags)))
     height = hi[2] - lo[2]
     T_rest = np.eye(4) if up > 0 else _pose(_rot([1, 0, 0], np.pi), [0, 0, height])
     return DemoObject(category, mesh, tuple(grasps), T_rest,

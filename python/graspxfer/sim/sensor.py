@@ -22,7 +22,7 @@ from typing import Literal, Optional
 
 import numpy as np
 
-from .meshes import Mesh, RngLike, _inv, _look_at, _pose, _rng
+from .meshes import Mesh, RngLike, _inv, _look_at, _pose, _rng, _transform
 
 VIEWS: tuple[str, ...] = ("full", "stereo", "partial")
 View = Literal["full", "stereo", "partial"]
@@ -262,7 +262,7 @@ def sense_mesh(mesh: Mesh, T_table_mesh: np.ndarray, *, view: View = "full", vox
     T_ct = _camera(T_camera_table)
     ss = np.random.SeedSequence(_rng(seed).integers(2**63))
     sample_rng, noise_rng = (np.random.default_rng(s) for s in ss.spawn(2))
-    placed = mesh.transformed(T_table_mesh)
+    placed = _transform(mesh, T_table_mesh)
     pts, nrm = _surface_samples(placed, sample_rng)
     target = 0.5 * (placed.vertices.min(axis=0) + placed.vertices.max(axis=0))
     cloud, normals, _ = _sense(placed, pts, nrm, np.zeros(len(pts), dtype=np.int64),

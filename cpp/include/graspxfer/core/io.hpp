@@ -71,5 +71,19 @@ void write_mesh(const std::string& path, const Mesh& mesh, bool binary = true);
 /// triangle normal (right-hand rule over the triangle's corner order).
 Cloud sample_surface(const Mesh& mesh, int n, std::uint32_t seed = 0, Cloud* normals = nullptr);
 
+/// The mesh with every vertex mapped by `T` (same triangles).
+Mesh transformed(const Mesh& mesh, const Eigen::Isometry3d& T);
+
+/// (F, 3) unit normals of the triangles by the right-hand rule over their corner order (outward for a
+/// mesh wound counter-clockwise seen from outside); zero rows for triangles of zero area.
+Cloud face_normals(const Mesh& mesh);
+
+/// (F,) triangle areas, m^2.
+Eigen::VectorXd face_areas(const Mesh& mesh);
+
+/// The signed volume enclosed by the triangles, m^3 (positive for outward winding; meaningful for a
+/// closed mesh), summed about the vertices' centroid.
+double signed_volume(const Mesh& mesh);
+
 }  // namespace io
 }  // namespace graspxfer
