@@ -33,12 +33,6 @@ std::vector<T> from_numpy(const py::object& obj, const char* name) {
   return std::vector<T>(a.data(), a.data() + a.size());
 }
 
-Cloud optional_cloud(const py::object& obj, const char* name) {
-  if (obj.is_none()) return Cloud(0, 3);
-  const CloudArray a = cloud_array(obj, name);
-  return view(a);
-}
-
 io::Colors colors_of(const py::object& obj) {
   if (obj.is_none()) return io::Colors(0, 3);
   py::array arr = py::array::ensure(obj);

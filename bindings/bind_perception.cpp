@@ -222,11 +222,7 @@ Parameters
          double crease_fraction) {
         const CloudArray a = cloud_array(points, "points");
         const bool has_normals = !normals.is_none();
-        Cloud n;
-        if (has_normals) {
-          const CloudArray b = cloud_array(normals, "normals");
-          n = view(b);
-        }
+        const Cloud n = optional_cloud(normals, "normals");
         py::gil_scoped_release nogil;
         return dbscan(view(a), eps, min_points, has_normals ? &n : nullptr, crease_angle, crease_fraction);
       },
@@ -246,11 +242,7 @@ cut apart where they meet.)doc");
       [](const py::object& points, const DbscanOptions& options, const py::object& normals) {
         const CloudArray a = cloud_array(points, "points");
         const bool has_normals = !normals.is_none();
-        Cloud n;
-        if (has_normals) {
-          const CloudArray b = cloud_array(normals, "normals");
-          n = view(b);
-        }
+        const Cloud n = optional_cloud(normals, "normals");
         py::gil_scoped_release nogil;
         return dbscan(view(a), options, has_normals ? &n : nullptr);
       },

@@ -26,7 +26,7 @@ void bind_templates(py::module_& root) {
       .def(py::init([](const std::string& category, const std::string& name, const py::object& cloud,
                        const py::object& normals, const std::vector<Grasp>& grasps) {
              const CloudArray a = cloud_array(cloud, "cloud");
-             const Cloud n = normals.is_none() ? Cloud() : cloud_from(normals, "normals");
+             const Cloud n = optional_cloud(normals, "normals");
              return make_template(category, name, view(a), grasps, n);
            }),
            py::arg("category"), py::arg("name"), py::arg("cloud"), py::arg("normals") = py::none(),
@@ -120,7 +120,7 @@ grasps : list of Grasp
       [](const std::string& category, const std::string& name, const py::object& cloud, const std::vector<Grasp>& grasps,
          const py::object& T_base_camera, const py::object& normals) {
         const CloudArray a = cloud_array(cloud, "cloud");
-        const Cloud n = normals.is_none() ? Cloud() : cloud_from(normals, "normals");
+        const Cloud n = optional_cloud(normals, "normals");
         if (T_base_camera.is_none()) {
           py::gil_scoped_release nogil;
           return teach_template(category, name, view(a), grasps, n);

@@ -104,6 +104,13 @@ inline std::string path_arg(const py::object& path, const char* name = "path") {
 /// An Eigen view of an array made by cloud_array.
 inline Eigen::Map<const Cloud> view(const CloudArray& a) { return {a.data(), a.shape(0), 3}; }
 
+/// A copy of an optional (N, 3) array argument (checked as cloud_array does); None gives 0 rows.
+inline Cloud optional_cloud(const py::object& obj, const char* name) {
+  if (obj.is_none()) return Cloud(0, 3);
+  const CloudArray a = cloud_array(obj, name);
+  return view(a);
+}
+
 /// The error an unknown keyword of an options constructor raises: a ValueError (what set_fields
 /// raised) that is also a TypeError (what a Python signature raises).
 inline py::handle unknown_option_error() {
