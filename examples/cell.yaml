@@ -171,6 +171,15 @@ recognition:
     # initial sigma^2 (units of the object's squared RMS radius): keeps each hypothesis in its own
     # basin
     coarse_sigma2: 0.05
+    # RMS Hencky strain (dimensionless) that triggers extra_starts
+    extra_start_strain: 0.5
+    # More starts for a bent instance: when the winning start needed an RMS strain above
+    # extra_start_strain, the non-rigid stage also runs from up to extra_starts further distinct rigid
+    # fits (the next hypotheses after `keep`, refined the same way); the lowest D + strain penalty
+    # still wins. An articulated part seen from one side can need a pose far down the rigid ranking; a
+    # fit that needed little bending costs nothing more (0 turns it off). recognize() tries them only
+    # for the two best-ranked templates (the only ones whose fit decides anything).
+    extra_starts: 2
     # rigid CPD iterations of the refinement
     fine_iterations: 40
     # points per cloud of the rigid refinement

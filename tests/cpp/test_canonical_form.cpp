@@ -103,6 +103,9 @@ TEST(Recognition, IntrinsicScoreFollowsABendTheWarpCannot) {
   RecognitionOptions off, on;
   off.intrinsic_weight = 0.0;
   on.intrinsic_weight = 1.0;
+  // The extra starts go to the two best-ranked templates, and the intrinsic score changes the
+  // ranking: without them the warps are the same either way.
+  off.align.extra_starts = on.align.extra_starts = 0;
   const RecognitionResult a = recognize(bent, db, off), b = recognize(bent, db, on);
   for (std::size_t k = 0; k < 3; ++k) {
     const TemplateScore& s = a.scores[k];

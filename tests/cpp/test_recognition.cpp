@@ -231,7 +231,7 @@ TEST(Recognition, RecognisesEveryCategoryTurnedAndFlipped) {
       EXPECT_NEAR(s.score, s.dissimilarity + o.align.strain_weight * s.strain * r.object_rms_radius, 1e-15);
       EXPECT_GE(s.strain, 0.0);
       EXPECT_GE(s.alignment.nonrigid_start, 0);
-      EXPECT_LT(s.alignment.nonrigid_start, o.align.nonrigid_starts);
+      EXPECT_LT(s.alignment.nonrigid_start, o.align.nonrigid_starts + o.align.extra_starts);
       EXPECT_GT(s.dissimilarity, 0.0);
       EXPECT_GT(s.sampling_dissimilarity, 0.0);
       EXPECT_GT(s.alignment.seconds, 0.0);

@@ -195,3 +195,36 @@ def test_canonical_form_and_the_intrinsic_score(db):
         graspxfer.canonical_form(np.full((20, 3), np.nan))
     with pytest.raises(ValueError, match="neighbours"):
         graspxfer.geodesic_distances(arc, neighbours=0)
+
+
+def test_extra_starts_recognise_a_bent_one_view_manipulator():
+    # The demo's toy manipulator 3 seen from one side (partial view, seed 0): its own template's three
+    # best rigid fits all need a strongly bending warp (RMS strain 0.84) and lose to the wrench. The
+    # extra starts (AlignOptions.extra_starts) try the next distinct rigid fits; one of them fits
+    # with little bending and the manipulator wins. Fits that needed little bending are untouched.
+    from graspxfer import demo, sim
+
+    T_ct = sim.default_T_camera_table()
+    db = demo.demo_database(sim.make_demo(seed=0, n_per_category=0).templates)
+    obj = sim.make_test_object("toy_manipulator", 3, 0, view="partial", T_camera_table=T_ct)
+    plans = {}
+    for extra, trigger in ((0, 0.5), (2, 0.5), (2, 1e9)):
+        c = demo.demo_config(T_ct)
+        c.recognition.align.extra_starts, c.recognition.align.extra_start_strain = extra, trigger
+        planner = graspxfer.Planner(db, graspxfer.Robot.fanuc_lr_mate_200id_7l(), c)
+        plans[extra, trigger] = planner.plan(obj.cloud, obj.normals)
+    off, on, never = plans[0, 0.5], plans[2, 0.5], plans[2, 1e9]
+    assert off.category == "wrench" and on.category == "toy_manipulator"
+    by = {k: {s.category: s for s in p.recognition.scores} for k, p in (("off", off), ("on", on), ("never", never))}
+    before, after = by["off"]["toy_manipulator"], by["on"]["toy_manipulator"]
+    assert before.alignment.nonrigid_start < 3 <= after.alignment.nonrigid_start < 5
+    assert before.strain > 0.5 > after.strain
+    assert after.score < 0.75 * before.score  # D 13.6 -> 9.2 mm
+    for cat, s in by["off"].items():
+        assert by["never"][cat].score == s.score  # a trigger never reached changes nothing
+        if s.strain <= 0.5:
+            assert by["on"][cat].score == s.score and by["on"][cat].alignment.nonrigid_start < 3
+    with pytest.raises(ValueError, match="extra_starts"):
+        graspxfer.align(db[0], obj.cloud, graspxfer.AlignOptions(extra_starts=-1))
+    with pytest.raises(ValueError, match="extra_start_strain"):
+        graspxfer.align(db[0], obj.cloud, graspxfer.AlignOptions(extra_start_strain=float("nan")))

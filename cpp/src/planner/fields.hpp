@@ -166,6 +166,8 @@ struct Fields<AlignOptions> {
     GX_FIELD(nonrigid_target_points);
     GX_FIELD(nonrigid_iterations);
     GX_FIELD(nonrigid_starts);
+    GX_FIELD(extra_starts);
+    GX_FIELD(extra_start_strain);
     GX_FIELD(strain_weight);
     GX_FIELD(w);
     GX_FIELD(tol);

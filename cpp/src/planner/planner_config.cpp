@@ -436,6 +436,8 @@ void check_config_values(const PlannerConfig& c) {
   in_range(a.nonrigid_iterations, 1, 1000000, al + "nonrigid_iterations");
   in_range(a.keep, 1, 10000, al + "keep");
   in_range(a.nonrigid_starts, 1, 10000, al + "nonrigid_starts");
+  in_range(a.extra_starts, 0, 10000, al + "extra_starts");
+  non_negative(a.extra_start_strain, al + "extra_start_strain");
   non_negative(a.strain_weight, al + "strain_weight");
   positive(a.coarse_sigma2, al + "coarse_sigma2");
   positive(a.beta, al + "beta");

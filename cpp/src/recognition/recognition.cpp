@@ -133,6 +133,9 @@ void check_options(const AlignOptions& o) {
   if (o.nonrigid_iterations < 1) fail("nonrigid_iterations: must be at least 1", o.nonrigid_iterations);
   if (o.keep < 1) fail("keep: must be at least 1", o.keep);
   if (o.nonrigid_starts < 1) fail("nonrigid_starts: must be at least 1", o.nonrigid_starts);
+  if (o.extra_starts < 0) fail("extra_starts: must be >= 0", o.extra_starts);
+  if (!(o.extra_start_strain >= 0.0) || !std::isfinite(o.extra_start_strain))
+    fail("extra_start_strain: must be >= 0", o.extra_start_strain);
   if (!(o.strain_weight >= 0.0) || !std::isfinite(o.strain_weight)) fail("strain_weight: must be >= 0", o.strain_weight);
   if (!(o.coarse_sigma2 > 0.0) || !std::isfinite(o.coarse_sigma2)) fail("coarse_sigma2: must be positive", o.coarse_sigma2);
   if (!(o.beta > 0.0) || !std::isfinite(o.beta)) fail("beta: must be positive", o.beta);
@@ -282,30 +285,37 @@ AlignResult align_prepared(const TemplateData& td, const ObjectData& obj, const 
   }
   // Best first; ties keep the generation order, so the result is deterministic.
   std::stable_sort(coarse.begin(), coarse.end(), [](const Candidate& a, const Candidate& b) { return a.score < b.score; });
-  // Hypotheses that converged to the same pose are one: keep `keep` distinct ones.
-  std::vector<Candidate> kept;
+  // Hypotheses that converged to the same pose are one: keep `keep` distinct ones, and up to
+  // extra_starts more distinct ones in reserve for a bent instance.
+  std::vector<Candidate> kept, spare;
   const double same_t = 0.1 * obj.rms_coarse, same_R = 10.0 * M_PI / 180.0;
+  const int reserve = o.nonrigid ? o.extra_starts : 0;
   for (const Candidate& c : coarse) {
     bool dup = false;
-    for (const Candidate& k : kept)
-      dup = dup || (rotation_angle(k.pose.R.transpose() * c.pose.R) < same_R && (k.pose.t - c.pose.t).norm() < same_t);
-    if (!dup) kept.push_back(c);
-    if (static_cast<int>(kept.size()) >= o.keep) break;
+    for (const std::vector<Candidate>* list : {&kept, &spare})
+      for (const Candidate& k : *list)
+        dup = dup || (rotation_angle(k.pose.R.transpose() * c.pose.R) < same_R && (k.pose.t - c.pose.t).norm() < same_t);
+    if (dup) continue;
+    (static_cast<int>(kept.size()) < o.keep ? kept : spare).push_back(c);
+    if (static_cast<int>(spare.size()) >= reserve && static_cast<int>(kept.size()) >= o.keep) break;
   }
   res.seconds_coarse = since(t0);
 
-  const auto t1 = Clock::now();
-  std::vector<Candidate> fits = kept;  // refined rigid fits, best first
-  if (o.fine_iterations > 0) {
+  // Rigid refinement of a group of fits, best first within the group.
+  const auto refine_fits = [&](std::vector<Candidate>& group) {
+    if (o.fine_iterations <= 0) return;
     const Cloud& Xf = td.fine;
-    for (Candidate& k : fits) {
+    for (Candidate& k : group) {
       const double s2 = std::max(k.sigma2 / (obj.rms_fine * obj.rms_fine), 1e-6);
       const int h = k.hypothesis;
       k = refine(Xf, k.pose, obj.fine, *obj.tree_fine, o.fine_iterations, s2, o);
       k.hypothesis = h;
     }
-    std::stable_sort(fits.begin(), fits.end(), [](const Candidate& a, const Candidate& b) { return a.score < b.score; });
-  }
+    std::stable_sort(group.begin(), group.end(), [](const Candidate& a, const Candidate& b) { return a.score < b.score; });
+  };
+  const auto t1 = Clock::now();
+  std::vector<Candidate> fits = kept;  // refined rigid fits, best first
+  refine_fits(fits);
   const int starts = std::min<int>(o.nonrigid_starts, static_cast<int>(fits.size()));
   res.seconds_fine = since(t1);
 
@@ -320,7 +330,7 @@ AlignResult align_prepared(const TemplateData& td, const ObjectData& obj, const 
   if (o.nonrigid) {
     const Cloud& Xsub = td.nonrigid;
     const double rms_t = rms_radius(obj.nonrigid_target);
-    for (int i = 0; i < starts; ++i) {
+    const auto run_start = [&](int i) {
       const Candidate& c = fits[static_cast<std::size_t>(i)];
       const auto t2 = Clock::now();
       const Cloud Xn = c.pose.apply(Xsub);
@@ -350,6 +360,18 @@ AlignResult align_prepared(const TemplateData& td, const ObjectData& obj, const 
       st.score = d + o.strain_weight * st.strain * rms_t;
       res.seconds_score += since(t3);
       if (i == 0 || st.score < best.score) best = std::move(st);
+    };
+    for (int i = 0; i < starts; ++i) run_start(i);
+    // A winner that had to bend a lot: try the fits not started yet, then those in reserve.
+    if (o.extra_starts > 0 && best.strain > o.extra_start_strain) {
+      const int end = starts + o.extra_starts;
+      if (static_cast<int>(fits.size()) < end && !spare.empty()) {
+        const auto t4 = Clock::now();
+        refine_fits(spare);
+        fits.insert(fits.end(), spare.begin(), spare.end());
+        res.seconds_fine += since(t4);
+      }
+      for (int i = starts; i < std::min<int>(end, static_cast<int>(fits.size())); ++i) run_start(i);
     }
   }
 
@@ -694,6 +716,32 @@ RecognitionResult Recognizer::recognize(const CloudRef& cloud) const {
   const int m = static_cast<int>(shortlisted.size());
   res.aligned = m;
   res.threads = std::max(1, std::min(m, options.num_threads > 0 ? options.num_threads : omp_get_max_threads()));
+  // A template's alignment and the scores that follow from it (intrinsic_score and shape_distance
+  // set before: they do not depend on the alignment).
+  const auto set_alignment = [&](TemplateScore& s, AlignResult a) {
+    s.alignment = std::move(a);
+    s.dissimilarity = s.alignment.dissimilarity;
+    s.rigid_dissimilarity = s.alignment.rigid_dissimilarity;
+    s.sampling_dissimilarity = s.alignment.sampling_dissimilarity;
+    s.strain = s.alignment.strain;
+    switch (options.criterion) {
+      case Criterion::Rigid: s.score = s.rigid_dissimilarity; break;
+      case Criterion::Nonrigid: s.score = s.dissimilarity; break;
+      case Criterion::Deformation:
+        s.score = s.dissimilarity + options.align.strain_weight * s.strain * obj->rms;
+        break;
+    }
+    s.normalized_score = std::max(0.0, s.score - s.sampling_dissimilarity) / obj->rms;
+    double ranking = (s.score - s.sampling_dissimilarity) / obj->rms;
+    if (use_intrinsic) ranking = std::min(ranking, options.intrinsic_weight * s.intrinsic_score);
+    s.ranking = ranking + options.shape_weight * s.shape_distance;
+    s.rigid_sigma2 = s.alignment.rigid_sigma2;
+    s.nonrigid_sigma2 = s.alignment.nonrigid_sigma2;
+    s.seconds = s.alignment.seconds;
+  };
+  // The extra starts (AlignOptions::extra_starts) only for the templates that rank first and second.
+  AlignOptions first_pass = options.align;
+  first_pass.extra_starts = 0;
   std::vector<std::exception_ptr> errors(static_cast<std::size_t>(m));
 #pragma omp parallel for schedule(dynamic, 1) num_threads(res.threads) if (res.threads > 1)
   for (int i = 0; i < m; ++i) {
@@ -701,23 +749,9 @@ RecognitionResult Recognizer::recognize(const CloudRef& cloud) const {
       const int k = shortlisted[static_cast<std::size_t>(i)];
       const PreparedTemplate& p = impl.templates[static_cast<std::size_t>(k)];
       TemplateScore& s = res.scores[static_cast<std::size_t>(k)];
-      s.alignment = align_prepared(p.data, *obj, options.align);
-      s.dissimilarity = s.alignment.dissimilarity;
-      s.rigid_dissimilarity = s.alignment.rigid_dissimilarity;
-      s.sampling_dissimilarity = s.alignment.sampling_dissimilarity;
-      s.strain = s.alignment.strain;
-      switch (options.criterion) {
-        case Criterion::Rigid: s.score = s.rigid_dissimilarity; break;
-        case Criterion::Nonrigid: s.score = s.dissimilarity; break;
-        case Criterion::Deformation:
-          s.score = s.dissimilarity + options.align.strain_weight * s.strain * obj->rms;
-          break;
-      }
-      s.normalized_score = std::max(0.0, s.score - s.sampling_dissimilarity) / obj->rms;
       // At the metric radius on both sides, not at the scale the rigid stage found: the scale of a
       // wrong template is not a size to trust, and the kind of surface at a jaw's scale is metric.
       if (use_shape) s.shape_distance = shape_distance(p.shape, object_shape);
-      double ranking = (s.score - s.sampling_dissimilarity) / obj->rms;
       if (use_intrinsic) {
         double best_form = std::numeric_limits<double>::infinity();
         for (int mirror = 0; mirror < 2; ++mirror) {
@@ -725,18 +759,44 @@ RecognitionResult Recognizer::recognize(const CloudRef& cloud) const {
           best_form = std::min(best_form, (a.rigid_dissimilarity - a.sampling_dissimilarity) / object_form->rms);
         }
         s.intrinsic_score = best_form;
-        ranking = std::min(ranking, options.intrinsic_weight * s.intrinsic_score);
       }
-      s.ranking = ranking + options.shape_weight * s.shape_distance;
-      s.rigid_sigma2 = s.alignment.rigid_sigma2;
-      s.nonrigid_sigma2 = s.alignment.nonrigid_sigma2;
-      s.seconds = s.alignment.seconds;
+      set_alignment(s, align_prepared(p.data, *obj, first_pass));
     } catch (...) {
       errors[static_cast<std::size_t>(i)] = std::current_exception();
     }
   }
   for (const auto& e : errors)
     if (e) std::rethrow_exception(e);
+
+  auto eligible = [&](const TemplateScore& s) { return s.aligned && (!any_size || fits_size(s)); };
+  if (options.align.nonrigid && options.align.extra_starts > 0) {
+    std::vector<int> order;
+    for (int k = 0; k < n; ++k)
+      if (eligible(res.scores[static_cast<std::size_t>(k)])) order.push_back(k);
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+      return res.scores[static_cast<std::size_t>(a)].ranking < res.scores[static_cast<std::size_t>(b)].ranking;
+    });
+    std::vector<int> redo;
+    for (std::size_t j = 0; j < std::min<std::size_t>(2, order.size()); ++j)
+      if (res.scores[static_cast<std::size_t>(order[j])].strain > options.align.extra_start_strain) redo.push_back(order[j]);
+    const int r = static_cast<int>(redo.size());
+    std::vector<std::exception_ptr> errors2(static_cast<std::size_t>(r));
+#pragma omp parallel for schedule(dynamic, 1) num_threads(std::min(r, res.threads)) if (r > 1 && res.threads > 1)
+    for (int i = 0; i < r; ++i) {
+      try {
+        const int k = redo[static_cast<std::size_t>(i)];
+        TemplateScore& s = res.scores[static_cast<std::size_t>(k)];
+        const double before = s.seconds;
+        // The same alignment with the extra starts: its first starts repeat the first pass exactly.
+        set_alignment(s, align_prepared(impl.templates[static_cast<std::size_t>(k)].data, *obj, options.align));
+        s.seconds += before;
+      } catch (...) {
+        errors2[static_cast<std::size_t>(i)] = std::current_exception();
+      }
+    }
+    for (const auto& e : errors2)
+      if (e) std::rethrow_exception(e);
+  }
 
   // Ranked by the part of the score sampling does not explain (a template scanned denser than
   // another would otherwise win on its finer spacing alone) plus the shape term.

@@ -13,7 +13,7 @@ class AlignOptions:
     """
     Options of align(); keyword arguments set fields.
     """
-    _field_keys: typing.ClassVar[dict] = {'yaw_steps': 'yaw_steps', 'flips': 'flips', 'match_all_axes': 'match_all_axes', 'coarse_points': 'coarse_points', 'coarse_iterations': 'coarse_iterations', 'coarse_sigma2': 'coarse_sigma2', 'keep': 'keep', 'fine_points': 'fine_points', 'fine_iterations': 'fine_iterations', 'scale': 'scale', 'nonrigid': 'nonrigid', 'beta': 'beta', 'lam': 'lambda', 'nonrigid_points': 'nonrigid_points', 'nonrigid_target_points': 'nonrigid_target_points', 'nonrigid_iterations': 'nonrigid_iterations', 'nonrigid_starts': 'nonrigid_starts', 'strain_weight': 'strain_weight', 'w': 'w', 'tol': 'tol', 'num_threads': 'num_threads'}
+    _field_keys: typing.ClassVar[dict] = {'yaw_steps': 'yaw_steps', 'flips': 'flips', 'match_all_axes': 'match_all_axes', 'coarse_points': 'coarse_points', 'coarse_iterations': 'coarse_iterations', 'coarse_sigma2': 'coarse_sigma2', 'keep': 'keep', 'fine_points': 'fine_points', 'fine_iterations': 'fine_iterations', 'scale': 'scale', 'nonrigid': 'nonrigid', 'beta': 'beta', 'lam': 'lambda', 'nonrigid_points': 'nonrigid_points', 'nonrigid_target_points': 'nonrigid_target_points', 'nonrigid_iterations': 'nonrigid_iterations', 'nonrigid_starts': 'nonrigid_starts', 'extra_starts': 'extra_starts', 'extra_start_strain': 'extra_start_strain', 'strain_weight': 'strain_weight', 'w': 'w', 'tol': 'tol', 'num_threads': 'num_threads'}
     def __init__(self, **kwargs) -> None:
         ...
     @property
@@ -47,6 +47,22 @@ class AlignOptions:
         """
     @coarse_sigma2.setter
     def coarse_sigma2(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def extra_start_strain(self) -> float:
+        """
+        RMS Hencky strain (dimensionless) that triggers extra_starts
+        """
+    @extra_start_strain.setter
+    def extra_start_strain(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def extra_starts(self) -> int:
+        """
+        More starts for a bent instance: when the winning start needed an RMS strain above extra_start_strain, the non-rigid stage also runs from up to extra_starts further distinct rigid fits (the next hypotheses after `keep`, refined the same way); the lowest D + strain penalty still wins. An articulated part seen from one side can need a pose far down the rigid ranking; a fit that needed little bending costs nothing more (0 turns it off). recognize() tries them only for the two best-ranked templates (the only ones whose fit decides anything).
+        """
+    @extra_starts.setter
+    def extra_starts(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
     @property
     def fine_iterations(self) -> int:

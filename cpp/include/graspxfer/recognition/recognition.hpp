@@ -53,6 +53,14 @@ struct AlignOptions {
   /// D + strain_weight * strain * rms_radius(object) wins. An articulated or bent instance often
   /// fits the template best rigidly in a pose the warp cannot bend out of; a runner-up pose it can.
   int nonrigid_starts = 3;
+  /// More starts for a bent instance: when the winning start needed an RMS strain above
+  /// extra_start_strain, the non-rigid stage also runs from up to extra_starts further distinct
+  /// rigid fits (the next hypotheses after `keep`, refined the same way); the lowest D + strain
+  /// penalty still wins. An articulated part seen from one side can need a pose far down the rigid
+  /// ranking; a fit that needed little bending costs nothing more (0 turns it off). recognize()
+  /// tries them only for the two best-ranked templates (the only ones whose fit decides anything).
+  int extra_starts = 2;
+  double extra_start_strain = 0.5;  ///< RMS Hencky strain (dimensionless) that triggers extra_starts
   /// Weight of the non-rigid stage's RMS Hencky strain (dimensionless) against D / rms_radius(object)
   /// in the start selection and in Criterion::Deformation.
   double strain_weight = 0.1;
