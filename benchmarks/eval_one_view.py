@@ -17,13 +17,15 @@ Each object is planned with several configurations side by side, in one process:
   no_table_rules  the library defaults without the approach check, the pad cover and the levelling
               near the table (refinement.approach_distance, refinement.min_pad_cover, level_near_table)
   no_fallback the library defaults without the pose-refinement fallback (pose_refinement.fallback)
+  no_extra_starts  the library defaults without the extra non-rigid starts for bent instances
+              (recognition.align.extra_starts 0)
   after       the library defaults (completion on, pose refinement off, its fallback on)
 
     PYTHONPATH=python python benchmarks/eval_one_view.py [--poses 4] [--seed 0] [--only-templates]
         [--physics]
 
---physics replays every executable plan of the "no_table_rules", "no_fallback" and "after" configurations in
-graspxfer.sim (when it is installed) and prints the lift success per object ("lifted k/m": held / simulated) and overall.
+--physics replays every executable plan of the "no_table_rules", "no_fallback", "no_extra_starts" and "after"
+configurations in graspxfer.sim (when it is installed) and prints the lift success per object ("lifted k/m": held / simulated) and overall.
 """
 from __future__ import annotations
 
@@ -175,9 +177,9 @@ def build_database(rng: np.random.Generator) -> tuple[gx.TemplateDatabase, dict[
     return db, meshes
 
 
-NAMES = ("before", "completion", "refinement", "no_table_rules", "no_fallback", "after")
+NAMES = ("before", "completion", "refinement", "no_table_rules", "no_fallback", "no_extra_starts", "after")
 #: configurations whose plans --physics replays
-PHYSICS = ("no_table_rules", "no_fallback", "after")
+PHYSICS = ("no_table_rules", "no_fallback", "no_extra_starts", "after")
 
 
 def configs(T_camera_table: np.ndarray) -> dict[str, gx.PlannerConfig]:
@@ -192,6 +194,8 @@ def configs(T_camera_table: np.ndarray) -> dict[str, gx.PlannerConfig]:
             c.completion.enabled = False
         if name in ("before", "completion"):
             c.pose_refinement.enabled = False
+        if name in ("before", "no_extra_starts"):
+            c.recognition.align.extra_starts = 0
         if name in ("before", "completion", "no_fallback"):
             c.pose_refinement.fallback = False
         if name == "before":
