@@ -296,6 +296,24 @@ def test_the_graspnet_mug_gets_an_executable_grasp_with_lccp(tmp_path, monkeypat
     assert mug["candidates"][chosen["index"]]["antipodal_score"] > 0.8
 
 
+@pytest.mark.skipif(not (REAL / "scenes" / "pcl_table_scene_mug_stereo_textured.pcd").exists(),
+                    reason="../shared/data/real is absent (a fresh clone)")
+def test_the_pcl_stereo_mug_gets_an_executable_grasp(tmp_path, monkeypatch):
+    """PCL's real stereo scan of a mug on a table (one camera), with the library defaults: the mug is
+    a cup and gets an executable grasp with a good antipodal score; the 22-voxel fluff beside it is
+    too small to be anything."""
+    monkeypatch.chdir(tmp_path)
+    rc = cli.main(["plan", "--scene", str(REAL / "scenes" / "pcl_table_scene_mug_stereo_textured.pcd"),
+                   "--templates", "builtin", "--T-base-camera", "table", "--out", "plan.json"])
+    plan = json.loads((tmp_path / "plan.json").read_text())
+    assert rc == 0 and plan["status"] == "ok"
+    cups = [o for o in plan["objects"] if o["category"] == "cup"]
+    assert len(cups) == 1 and cups[0]["status"] == "ok"
+    assert all(o["status"] == "too_few_points" for o in plan["objects"] if o is not cups[0])
+    chosen = cups[0]["chosen"]
+    assert cups[0]["candidates"][chosen["index"]]["antipodal_score"] > 0.8
+
+
 # ------------------------------------------------------------------------------------ --roi
 
 def test_plan_roi_crops_the_scene(tmp_path, db_dir, capsys):
