@@ -424,14 +424,9 @@ def mesh_cloud(mesh: _Any, n: int = 2000, seed: int = 0, scale: _Optional[float]
 
 
 def mesh_signed_volume(mesh: Mesh) -> float:
-    """Signed volume of a mesh (m^3; > 0 when its triangles wind counter-clockwise seen from outside)."""
-    v = _np.asarray(mesh.vertices)
-    t = _np.asarray(mesh.triangles)
-    if len(t) == 0:
-        return 0.0
-    a, b, c = v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]
-    centre = v.mean(axis=0)
-    return float(_np.einsum("ij,ij->i", a - centre, _np.cross(b - centre, c - centre)).sum() / 6.0)
+    """Signed volume of a mesh (m^3; > 0 when its triangles wind counter-clockwise seen from outside):
+    ``mesh.volume``."""
+    return float(mesh.volume)
 
 
 def _most_probable_face(v: _np.ndarray, com: _np.ndarray, up: _Optional[_np.ndarray] = None,

@@ -36,13 +36,7 @@ double length(const Eigen::Vector3d& v) { return std::sqrt(v(0) * v(0) + v(1) * 
 
 Mesh transformed(const Mesh& mesh, const Eigen::Isometry3d& T) {
   Mesh out;
-  out.vertices.resize(mesh.vertices.rows(), 3);
-  const Eigen::Matrix3d R = T.linear();
-  const Eigen::Vector3d t = T.translation();
-  for (Eigen::Index i = 0; i < mesh.vertices.rows(); ++i)
-    for (int r = 0; r < 3; ++r)
-      out.vertices(i, r) =
-          (R(r, 0) * mesh.vertices(i, 0) + R(r, 1) * mesh.vertices(i, 1) + R(r, 2) * mesh.vertices(i, 2)) + t(r);
+  out.vertices = (mesh.vertices * T.linear().transpose()).rowwise() + T.translation().transpose();
   out.triangles = mesh.triangles;
   return out;
 }
