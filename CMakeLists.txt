@@ -52,6 +52,7 @@ add_library(graspxfer_core
   ${GX_SRC}/core/io/ply.cpp
   ${GX_SRC}/core/io/pcl_blob.cpp
   ${GX_SRC}/core/io/obj.cpp
+  ${GX_SRC}/core/io/stl.cpp
   ${GX_SRC}/core/io/mesh.cpp
   ${GX_SRC}/core/io/io.cpp
   ${GX_SRC}/core/mesh_sampling.cpp
@@ -130,6 +131,7 @@ add_library(graspxfer_robot
   ${GX_SRC}/robot/urdf_chain.cpp
   ${GX_SRC}/robot/ik_analytic.cpp
   ${GX_SRC}/robot/ik_numeric.cpp
+  ${GX_SRC}/robot/link_geometry.cpp
   ${GX_SRC}/robot/kinematics.cpp)
 graspxfer_layer(graspxfer_robot robot)
 target_include_directories(graspxfer_robot SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS})
@@ -139,6 +141,7 @@ target_link_libraries(graspxfer_robot PUBLIC graspxfer_core PRIVATE ${orocos_kdl
 # config reader of planner_config.cpp), on top of every layer.
 add_library(graspxfer
   ${GX_SRC}/planner/planner.cpp
+  ${GX_SRC}/planner/arm.cpp
   ${GX_SRC}/planner/stages.cpp
   ${GX_SRC}/planner/plan_json.cpp
   ${GX_SRC}/planner/planner_config.cpp
@@ -150,7 +153,7 @@ target_compile_definitions(graspxfer PRIVATE EIGEN_DONT_PARALLELIZE)
 graspxfer_set_warnings(graspxfer)
 target_link_libraries(graspxfer
   PUBLIC graspxfer_core graspxfer_registration graspxfer_perception graspxfer_recognition graspxfer_grasping graspxfer_robot
-  PRIVATE OpenMP::OpenMP_CXX yaml-cpp $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
+  PRIVATE OpenMP::OpenMP_CXX yaml-cpp fcl $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 set(GRASPXFER_TARGETS graspxfer_core graspxfer_registration graspxfer_perception graspxfer_recognition
   graspxfer_grasping graspxfer_robot graspxfer)
 
@@ -213,7 +216,7 @@ if(GRASPXFER_BUILD_TESTS)
   find_package(GTest REQUIRED)
   include(GoogleTest)
   set(GRASPXFER_CPP_TESTS
-    canonical_form collision completion depth io kinematics parallel perception planner quality recognition
+    arm canonical_form collision completion depth io kinematics parallel perception planner quality recognition
     pose_refinement refinement registration sampling shape_signature templates transfer)
   # `cmake --build <dir> --target graspxfer_tests` builds all of them (scripts/sanitize.sh).
   add_custom_target(graspxfer_tests)

@@ -8,6 +8,10 @@ hashed. Run it before and after a change and compare the files:
     PYTHONPATH=python python benchmarks/plan_digest.py --out /tmp/before.txt
     PYTHONPATH=python python benchmarks/plan_digest.py --out /tmp/after.txt
     diff /tmp/before.txt /tmp/after.txt && echo identical
+
+With --no-arm every config has arm.enabled false and the JSON keys the arm added (trajectory,
+arm_checked, arm_collisions, arm_reason) and the message's note that the arm was not checked are
+left out: the plans of the gripper-only planner, to compare with digests from before issue 27.
 """
 from __future__ import annotations
 
@@ -22,14 +26,21 @@ import graspxfer as gx
 from graspxfer import demo, sim
 
 
+SKIP = {"timings_s", "seconds"}
+ARM_KEYS = {"trajectory", "arm_checked", "arm_collisions", "arm_reason"}
+NOT_CHECKED = "; the arm's links were not checked (arm.enabled is false)"
+
+
 def _strip(j):
-    """The plan JSON without what depends on the clock."""
+    """The plan JSON without what depends on the clock (and, with --no-arm, without the arm's keys)."""
     if isinstance(j, dict):
-        return {k: _strip(v) for k, v in j.items() if k not in ("timings_s", "seconds")}
+        return {k: _strip(v) for k, v in j.items() if k not in SKIP}
     if isinstance(j, list):
         return [_strip(v) for v in j]
     if isinstance(j, float):
         return float(f"{j:.12g}")  # the last bits of a float may differ between builds' FMA choices
+    if isinstance(j, str) and "trajectory" in SKIP:
+        return j.replace(NOT_CHECKED, "")
     return j
 
 
@@ -47,9 +58,11 @@ def line(view, config, i, obj, plan) -> str:
             f"{path or '-':30s} {digest(plan)}")
 
 
-def configs(T_camera_table):
+def configs(T_camera_table, arm=True):
     def base():
-        return demo.demo_config(T_camera_table)
+        c = demo.demo_config(T_camera_table)
+        c.arm.enabled = arm
+        return c
 
     out = {"default": base()}
     c = base()
@@ -74,7 +87,10 @@ def main(argv=None) -> int:
     ap.add_argument("--n", type=int, default=3, help="objects per category and view")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default="-")
+    ap.add_argument("--no-arm", action="store_true", help="the gripper-only planner, without the arm's JSON keys")
     args = ap.parse_args(argv)
+    if args.no_arm:
+        SKIP.update(ARM_KEYS)
     robot = gx.Robot.fanuc_lr_mate_200id_7l()
     lines = []
     for view in ("full", "partial"):
@@ -84,12 +100,12 @@ def main(argv=None) -> int:
         half = gx.TemplateDatabase()
         for t in d.templates[: len(d.templates) // 2]:
             half.add(t.template)
-        for name, config in configs(d.T_camera_table).items():
+        for name, config in configs(d.T_camera_table, arm=not args.no_arm).items():
             planner = gx.Planner(db, robot, config)
             for i, obj in enumerate(d.test_objects):
                 plan = planner.plan(np.ascontiguousarray(obj.cloud), np.ascontiguousarray(obj.normals))
                 lines.append(line(view, name, i, obj, plan))
-        planner = gx.Planner(half, robot, demo.demo_config(d.T_camera_table))
+        planner = gx.Planner(half, robot, configs(d.T_camera_table, arm=not args.no_arm)["default"])
         for i, obj in enumerate(d.test_objects):
             plan = planner.plan(np.ascontiguousarray(obj.cloud), np.ascontiguousarray(obj.normals))
             lines.append(line(view, "half_templates", i, obj, plan))

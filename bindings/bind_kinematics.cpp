@@ -1,5 +1,6 @@
 #include <graspxfer/robot/kinematics.hpp>
 
+#include <map>
 #include <random>
 #include <sstream>
 
@@ -106,12 +107,48 @@ max_iterations : int
 random_seed : int
     Seed of the restart configurations ("dls").)doc";
 
+LinkGeometryOptions geometry_options(bool load, const py::object& simplification,
+                                     const std::map<std::string, std::string>& package_dirs, const std::string& base_dir,
+                                     bool skip_missing) {
+  LinkGeometryOptions o;
+  o.load = load;
+  if (py::isinstance<LinkSimplification>(simplification)) {
+    o.simplification = simplification.cast<LinkSimplification>();
+  } else {
+    const std::string expected = "simplification: expected " + enums::choices<LinkSimplification>("'", ", ", " or ");
+    if (!py::isinstance<py::str>(simplification) || !enums::parse(simplification.cast<std::string>(), o.simplification))
+      throw std::invalid_argument(expected);
+  }
+  o.package_dirs = package_dirs;
+  o.base_dir = base_dir;
+  o.skip_missing = skip_missing;
+  return o;
+}
+
 }  // namespace
 
 void bind_kinematics(py::module_& root) {
   py::module_ m = root.def_submodule("kinematics", "The robot chain from a URDF, forward and inverse kinematics.");
   bind_enum<IkStatus>(m, "IkStatus", "Outcome of an IK query.");
   bind_enum<IkMethod>(m, "IkMethod", "IK solver.");
+  bind_enum<LinkShape>(m, "LinkShape", "The shape of a link's collision geometry.");
+  bind_enum<LinkSimplification>(m, "LinkSimplification", "How a link mesh is simplified for collision checks.");
+  py::class_<LinkGeometry>(m, "LinkGeometry", "One collision element of a link (a URDF <collision>), in the link's frame; metres.")
+      .def_readonly("link", &LinkGeometry::link, "URDF link name.")
+      .def_readonly("frame", &LinkGeometry::frame, "Index into Robot.link_names and Robot.link_frames.")
+      .def_readonly("shape", &LinkGeometry::shape)
+      .def_property_readonly(
+          "T_link_geometry", [](const LinkGeometry& g) { return Eigen::Matrix4d(g.T_link_geometry.matrix()); },
+          "The <collision> origin (4, 4) (for a capsule, also its axis along z).")
+      .def_readonly("size", &LinkGeometry::size,
+                    "box: edge lengths; cylinder, capsule: (radius, length, 0) along z; sphere: (radius, 0, 0).")
+      .def_readonly("vertices", &LinkGeometry::vertices, "Mesh vertices (V, 3) in the geometry frame.")
+      .def_readonly("triangles", &LinkGeometry::triangles, "Mesh triangles (F, 3).")
+      .def_readonly("source", &LinkGeometry::source, "The mesh file as resolved ('embedded:...' for the built-in robot).")
+      .def("__repr__", [](const LinkGeometry& g) {
+        return "LinkGeometry('" + g.link + "', " + to_string(g.shape) +
+               (g.shape == LinkShape::Mesh ? ", " + std::to_string(g.triangles.rows()) + " triangles" : std::string()) + ")";
+      });
   py::class_<IkOptions> iko(m, "IkOptions", "Options of Robot.ik / Robot.solve_ik (PlannerConfig.ik); keyword arguments set fields.");
   bind_fields(iko);
 
@@ -143,14 +180,37 @@ wrist (the FANUC LR Mate 200iD/7L among them), by damped least squares otherwise
 called from several threads at once; do not set T_tip_tcp while other threads use the robot.)doc")
       .def_static(
           "from_urdf",
-          [](const py::object& path, const std::string& base, const std::string& tip) {
+          [](const py::object& path, const std::string& base, const std::string& tip, bool link_geometry,
+             const py::object& simplification, const std::map<std::string, std::string>& package_dirs,
+             bool skip_missing) {
             const std::string p = path_arg(path, "path");
-            return Robot::from_urdf(p, base, tip);
+            return Robot::from_urdf(p, base, tip, geometry_options(link_geometry, simplification, package_dirs, "", skip_missing));
           },
-          py::arg("path"), py::arg("base"), py::arg("tip"),
-          "Loads the chain base -> tip from a URDF file; raises ConfigError naming the file, link or joint.")
-      .def_static("from_urdf_string", &Robot::from_urdf_string, py::arg("xml"), py::arg("base"), py::arg("tip"),
-                  "Loads the chain base -> tip from URDF text; raises ConfigError naming the link or joint.")
+          py::arg("path"), py::arg("base"), py::arg("tip"), py::kw_only(), py::arg("link_geometry") = true,
+          py::arg("simplification") = "none", py::arg("package_dirs") = std::map<std::string, std::string>{},
+          py::arg("skip_missing") = false,
+          R"doc(Loads the chain base -> tip from a URDF file; raises ConfigError naming the file, link or joint.
+
+The chain's links keep their <collision> geometry (link_geometry=False: kinematics only): meshes
+(binary or ASCII STL, OBJ, PLY) named by a path relative to the URDF, file:// or
+package://<name>/... (folders from `package_dirs` {name: folder}, then ROS_PACKAGE_PATH), boxes,
+cylinders and spheres. simplification="capsule" replaces each mesh by the capsule about its
+principal axis that contains it. A mesh that cannot be read raises ConfigError naming the link and
+the path; skip_missing=True leaves the link without it (Robot.geometry_warnings says which).)doc")
+      .def_static(
+          "from_urdf_string",
+          [](const std::string& xml, const std::string& base, const std::string& tip, bool link_geometry,
+             const py::object& simplification, const std::map<std::string, std::string>& package_dirs,
+             const py::object& base_dir, bool skip_missing) {
+            const std::string dir = base_dir.is_none() ? std::string() : path_arg(base_dir, "base_dir");
+            return Robot::from_urdf_string(xml, base, tip,
+                                           geometry_options(link_geometry, simplification, package_dirs, dir, skip_missing));
+          },
+          py::arg("xml"), py::arg("base"), py::arg("tip"), py::kw_only(), py::arg("link_geometry") = true,
+          py::arg("simplification") = "none", py::arg("package_dirs") = std::map<std::string, std::string>{},
+          py::arg("base_dir") = py::none(), py::arg("skip_missing") = false,
+          "Loads the chain base -> tip from URDF text (as from_urdf; relative mesh paths resolve against base_dir, "
+          "default the working folder); raises ConfigError naming the link or joint.")
       .def_static("fanuc_lr_mate_200id_7l", &Robot::fanuc_lr_mate_200id_7l,
                   "The built-in FANUC LR Mate 200iD/7L, base_link -> tool0.")
       .def_static("fanuc_lr_mate_200id_7l_urdf", &Robot::fanuc_lr_mate_200id_7l_urdf,
@@ -163,6 +223,26 @@ called from several threads at once; do not set T_tip_tcp while other threads us
       .def_property_readonly("lower_limits", &Robot::lower_limits, "rad (m for prismatic); -inf for continuous joints.")
       .def_property_readonly("upper_limits", &Robot::upper_limits, "rad (m for prismatic); +inf for continuous joints.")
       .def_property_readonly("has_analytic_ik", &Robot::has_analytic_ik, "True when IK is solved in closed form.")
+      .def_property_readonly("link_names", &Robot::link_names,
+                             "The chain's links, base to tip (fixed-joint children included): the frames of link_frames.")
+      .def_property_readonly("link_bodies", &Robot::link_bodies,
+                             "Per link of link_names, the movable joints between the base and it (equal: one rigid body).")
+      .def(
+          "link_frames",
+          [](const Robot& r, const py::object& q) {
+            std::vector<Eigen::Matrix4d> out;
+            for (const auto& T : r.link_frames(joint_vector(q, "q"))) out.push_back(T.matrix());
+            return out;
+          },
+          py::arg("q"), "T_base_link (4, 4) of every link of link_names at q (dof,).")
+      .def_property_readonly("link_geometry", &Robot::link_geometry,
+                             "The collision geometry of the chain's links (LinkGeometry list; empty without any).")
+      .def_property_readonly("has_link_geometry", &Robot::has_link_geometry, "True when some link has collision geometry.")
+      .def_property_readonly("disabled_collisions", &Robot::disabled_collisions,
+                             "Pairs of links the robot description declares may touch (SRDF-style <disable_collisions> "
+                             "elements in the URDF).")
+      .def_property_readonly("geometry_warnings", &Robot::geometry_warnings,
+                             "Meshes left out under skip_missing=True, one line each.")
       .def_property(
           "T_tip_tcp", [](const Robot& r) { return Eigen::Matrix4d(r.T_tip_tcp().matrix()); },
           [](Robot& r, const py::object& T) { r.set_T_tip_tcp(pose_arg(T, "T_tip_tcp")); },

@@ -13,7 +13,99 @@ py::list timings_of(const std::vector<std::pair<std::string, double>>& t) {
 
 }  // namespace
 
+void bind_arm(py::module_& root) {
+  py::module_ m = root.def_submodule("arm", "The whole arm: link collision against the cell and itself, the pick path.");
+  py::class_<LinkPair> lp(m, "LinkPair", "Two links whose contact is not a collision (URDF names, or 'gripper').");
+  bind_fields(lp);
+  py::class_<ArmOptions> ao(m, "ArmOptions", "The arm check and the pick path (PlannerConfig.arm); keyword arguments set fields.");
+  bind_fields(ao, [](const ArmOptions& o) { check_arm_options(o, "ArmOptions"); });
+  py::class_<ArmCheck>(m, "ArmCheck", "What an arm query found.")
+      .def_readonly("collides", &ArmCheck::collides)
+      .def_readonly("link", &ArmCheck::link, "The link in contact ('gripper' for the attached gripper).")
+      .def_readonly("obstacle", &ArmCheck::obstacle, "'table', 'keep_out[i]', 'scene' or another link (self-collision).")
+      .def("describe", &ArmCheck::describe)
+      .def("__bool__", [](const ArmCheck& c) { return c.collides; })
+      .def("__repr__", [](const ArmCheck& c) {
+        return c.collides ? "ArmCheck(" + c.describe() + ")" : std::string("ArmCheck(free)");
+      });
+  py::class_<ArmModel>(m, "ArmModel", R"doc(A robot's link collision geometry (FCL), with the gripper's boxes on the tip.
+
+Parameters
+----------
+robot : Robot
+    With link geometry (Robot.has_link_geometry), e.g. the built-in FANUC.
+gripper : GripperModel
+T_tip_grasp : (4, 4) array
+    The grasp centre in the tip frame (PlannerConfig.T_flange_grasp).
+options : ArmOptions, optional)doc")
+      .def(py::init([](const Robot& r, const GripperModel& g, const Eigen::Matrix4d& T, const ArmOptions& o) {
+             check_pose(T, "T_tip_grasp");
+             return ArmModel(r, g, Eigen::Isometry3d(T), o);
+           }),
+           py::arg("robot"), py::arg("gripper") = GripperModel(),
+           py::arg("T_tip_grasp") = Eigen::Matrix4d(PlannerConfig().T_flange_grasp.matrix()), py::arg("options") = ArmOptions())
+      .def_property_readonly("links", &ArmModel::links, "Links with geometry ('gripper' last).")
+      .def_property_readonly("allowed_pairs", &ArmModel::allowed_pairs,
+                             "Pairs never checked: neighbouring bodies, contact at the zero configuration, the allowed list.")
+      .def_property_readonly("has_geometry", &ArmModel::has_geometry);
+  py::class_<ArmScene>(m, "ArmScene", R"doc(An ArmModel among the cell's obstacles (robot base frame).
+
+Parameters
+----------
+model : ArmModel
+table_plane : (4,) array, optional
+    (a, b, c, d), (a, b, c) away from the table.
+keep_out : list of KeepOutBox, optional
+points : (N, 3) array, optional
+    Scene points (other parts) as an octree of options.obstacle_resolution.
+options : ArmOptions, optional)doc")
+      .def(py::init([](const ArmModel& model, const std::optional<Eigen::Vector4d>& plane, const std::vector<KeepOutBox>& keep_out,
+                       const py::object& points, const ArmOptions& o) {
+             ArmObstacles obstacles;
+             obstacles.table_plane = plane;
+             obstacles.keep_out = keep_out;
+             if (!points.is_none()) obstacles.points = Cloud(view(cloud_array(points, "points")));
+             return ArmScene(model, obstacles, o);
+           }),
+           py::arg("model"), py::arg("table_plane") = py::none(), py::arg("keep_out") = std::vector<KeepOutBox>{},
+           py::arg("points") = py::none(), py::arg("options") = ArmOptions())
+      .def(
+          "check",
+          [](const ArmScene& s, const Eigen::VectorXd& q) {
+            if (q.size() != s.model().robot().dof() || !q.allFinite())
+              throw std::invalid_argument("q: expected " + std::to_string(s.model().robot().dof()) + " finite joint values");
+            py::gil_scoped_release nogil;
+            return s.check(q);
+          },
+          py::arg("q"), "The first contact of the arm at q, or ArmCheck(free) (falsy).");
+  py::class_<ArmTrajectory>(m, "ArmTrajectory", "The joint path of a pick.")
+      .def_readonly("joint_names", &ArmTrajectory::joint_names)
+      .def_readonly("positions", &ArmTrajectory::positions, "(K, dof) rad: pre-grasp first, then approach, grasp, lift.")
+      .def_property_readonly("T_base_tcp", [](const ArmTrajectory& t) { return to_array(t.T_base_tcp); },
+                             "(K, 4, 4) the TCP pose each row reaches.")
+      .def_readonly("grasp_index", &ArmTrajectory::grasp_index, "The row of the grasp.")
+      .def("__len__", [](const ArmTrajectory& t) { return static_cast<std::size_t>(t.positions.rows()); })
+      .def_property_readonly("empty", &ArmTrajectory::empty);
+  py::class_<ArmPathResult>(m, "ArmPathResult", "The outcome of arm_path().")
+      .def_readonly("ok", &ArmPathResult::ok)
+      .def_readonly("reason", &ArmPathResult::reason)
+      .def_readonly("trajectory", &ArmPathResult::trajectory);
+  m.def(
+      "arm_path",
+      [](const Robot& robot, const ArmScene* scene, const Eigen::Matrix4d& T, const Eigen::VectorXd& q,
+         const Eigen::Vector3d& approach, double approach_distance, const ArmOptions& o, const IkOptions& ik) {
+        check_pose(T, "T_base_tcp");
+        py::gil_scoped_release nogil;
+        return arm_path(robot, scene, Eigen::Isometry3d(T), q, approach, approach_distance, o, ik);
+      },
+      py::arg("robot"), py::arg("scene"), py::arg("T_base_tcp"), py::arg("q_grasp"), py::arg("approach"),
+      py::arg("approach_distance") = 0.05, py::arg("options") = ArmOptions(), py::arg("ik") = IkOptions(),
+      "The pick path (pre-grasp -> grasp -> lift) for the TCP at T_base_tcp reached by q_grasp; `approach` is the "
+      "gripper's approach direction (base frame, unit); scene None: reachability and continuity only.");
+}
+
 void bind_planner(py::module_& root) {
+  bind_arm(root);
   py::module_ m = root.def_submodule("planner", "The planner: from an object's cloud (or a scene) to one executable grasp.");
   bind_str_enum<RankBy>(m, "RankBy", "Metric ordering the candidates (PlannerConfig.rank_by).");
   bind_str_enum<PlanStatus>(m, "PlanStatus", "Why plan() produced no executable grasp (Ok when it did); GraspPlan.status.");
@@ -75,6 +167,10 @@ every field optional and unknown keys rejected.)doc");
       .def_property_readonly("T_base_grasp", [](const GraspPlan& p) -> Eigen::Matrix4d { return p.T_base_grasp.matrix(); })
       .def_property_readonly("T_base_flange", [](const GraspPlan& p) -> Eigen::Matrix4d { return p.T_base_flange.matrix(); })
       .def_readonly("joints", &GraspPlan::joints)
+      .def_readonly("trajectory", &GraspPlan::trajectory,
+                    "The pick as a joint path (ArmTrajectory: pre-grasp, approach, grasp, lift); empty when none.")
+      .def_readonly("arm_checked", &GraspPlan::arm_checked,
+                    "True when the arm's links were checked (the robot has link geometry and config.arm.enabled).")
       .def_readonly("object_points", &GraspPlan::object_points)
       .def_property_readonly("timings", [](const GraspPlan& p) { return timings_of(p.timings); },
                              "[(stage, seconds), ...] in pipeline order.")
@@ -109,15 +205,17 @@ config : PlannerConfig, optional)doc")
            py::arg("config") = PlannerConfig())
       .def(
           "plan",
-          [](const Planner& p, const py::object& cloud, const py::object& normals) {
+          [](const Planner& p, const py::object& cloud, const py::object& normals, const py::object& obstacles) {
             const CloudArray c = cloud_array(cloud, "object_cloud");
-            std::optional<Cloud> n;
+            std::optional<Cloud> n, o;
             if (!normals.is_none()) n = Cloud(view(cloud_array(normals, "normals")));
+            if (!obstacles.is_none()) o = Cloud(view(cloud_array(obstacles, "obstacles")));
             py::gil_scoped_release nogil;
-            return p.plan(view(c), n ? &*n : nullptr);
+            return p.plan(view(c), n ? &*n : nullptr, o ? &*o : nullptr);
           },
-          py::arg("object_cloud"), py::arg("normals") = py::none(),
-          "Plans one object cloud (camera frame, metres); normals are estimated when absent.")
+          py::arg("object_cloud"), py::arg("normals") = py::none(), py::arg("obstacles") = py::none(),
+          "Plans one object cloud (camera frame, metres); normals are estimated when absent. `obstacles` (camera "
+          "frame): the rest of the scene, which the arm's links must not touch.")
       .def(
           "plan_scene",
           [](const Planner& p, const py::object& scene, const py::object& background, const py::object& colors) {

@@ -74,6 +74,7 @@ Parameters
                     "Its approach is outside approach_cone_axis / angle or below min_approach_elevation.")
       .def_readonly("ik_tried", &OrientationSample::ik_tried)
       .def_readonly("ik_ok", &OrientationSample::ik_ok)
+      .def_readonly("arm_blocked", &OrientationSample::arm_blocked, "Reachable, but the arm check refused it.")
       .def_readonly("cost", &OrientationSample::cost, "Eq. 21; inf when not evaluated.");
   py::class_<CandidateReport>(m, "CandidateReport", "What the search did with one candidate.")
       .def_readonly("index", &CandidateReport::index, "Position in the input list.")
@@ -88,6 +89,8 @@ Parameters
                     "Evaluated samples whose approach is outside the approach limits.")
       .def_readonly("backed_off", &CandidateReport::backed_off, "Evaluated samples freed by backing off.")
       .def_readonly("ik_failures", &CandidateReport::ik_failures)
+      .def_readonly("arm_collisions", &CandidateReport::arm_collisions, "Reachable samples the arm check refused.")
+      .def_readonly("arm_reason", &CandidateReport::arm_reason, "The arm check's reason for the first of them.")
       .def_readonly("best_sample", &CandidateReport::best_sample)
       .def_readonly("reason", &CandidateReport::reason)
       .def_readonly("samples", &CandidateReport::samples);

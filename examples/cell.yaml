@@ -13,6 +13,29 @@ T_base_camera: [[1.0, 0.0, 0.0, 0.45], [0.0, -0.894427190999916, 0.4472135954999
 # The grasp centre (gripper frame) in the robot's tip frame (tool0 for the FANUC): gripper length
 # along the tool z. Default: 0.15 m in front of the flange, axes aligned.
 T_flange_grasp: [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.15], [0.0, 0.0, 0.0, 1.0]]
+# The whole arm (arm.hpp): an orientation is executable only when the robot's links are free of the
+# table, the keep-out boxes, the scene's other objects and each other at the grasp and along the
+# approach and the lift; the plan carries that joint path (GraspPlan::trajectory).
+arm:
+  # Pairs of links that may touch, besides neighbouring bodies, those in contact at the zero
+  # configuration and those the URDF declares (<disable_collisions>), e.g. [{"a": "link_3", "b":
+  # "gripper"}]. At most 1000.
+  allowed_collisions: []
+  # Check the arm's links at the grasp and along the path when the robot has link geometry (the built-
+  # in FANUC has). A robot without any keeps the gripper-only check; the plan says so.
+  enabled: true
+  # m, the lift after the grasp, along the base's +z; 0 = no lift
+  lift_height: 0.1
+  # m, the most the TCP may leave the straight line between neighbouring samples
+  max_deviation: 0.005
+  # rad (m for prismatic joints), the most any joint moves between neighbouring samples
+  max_joint_step: 0.3
+  # m, voxel edge of the scene points the links are checked against
+  obstacle_resolution: 0.01
+  # m, Cartesian spacing of the path's IK samples
+  path_step: 0.01
+  # also links against links (and the gripper against the arm)
+  self_collision: true
 # octree resolution (the table plane is set per scene)
 collision:
   # octree voxel edge, m

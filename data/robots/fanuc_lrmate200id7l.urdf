@@ -1,7 +1,10 @@
 <?xml version="1.0"?>
 <!--
-  FANUC LR Mate 200iD/7L, kinematics only (no meshes, no inertia), written from the published
-  kinematic data: link offsets in metres, joint limits converted from degrees to radians.
+  FANUC LR Mate 200iD/7L, kinematics and link collision meshes (no inertia), written from the
+  published kinematic data: link offsets in metres, joint limits converted from degrees to radians.
+  The collision meshes (binary STL, each in its link frame) are ROS-Industrial's
+  (fanuc_lrmate200id_support, BSD licence: fanuc_lrmate200id7l/LICENSE), named by paths relative
+  to this file.
   All joints are revolute with zero origin rpy, so every joint frame is parallel to base_link
   at the zero configuration. Axes 4, 5 and 6 meet at the origin of joint_5 (spherical wrist).
 
@@ -18,16 +21,60 @@
   The URDF format requires effort and velocity on every limit; this file models kinematics only,
   so they are 0 (not specified) and must not be used for time parameterisation.
 
-  graspxfer embeds this file in the C++ library at build time (Robot::fanuc_lr_mate_200id_7l()).
+  graspxfer embeds this file and the meshes in the C++ library at build time
+  (Robot::fanuc_lr_mate_200id_7l()).
 -->
 <robot name="fanuc_lrmate200id7l">
-  <link name="base_link"/>
-  <link name="link_1"/>
-  <link name="link_2"/>
-  <link name="link_3"/>
-  <link name="link_4"/>
-  <link name="link_5"/>
-  <link name="link_6"/>
+  <!--
+    The collision meshes are convex hulls. link_2's hull fills the yoke at the top of the upper arm
+    (y +-0.113 m from z 0.2 m up) in which the forearm (link_4, y +-0.05 m) folds, so the two hulls
+    meet at elbow angles the arm reaches (joint_3 near -50 deg, within its -70 deg limit); the
+    joint_3 limit bounds that fold instead. An SRDF-style element, read by graspxfer
+    (Robot::disabled_collisions) and ignored by urdfdom.
+  -->
+  <disable_collisions link1="link_2" link2="link_4" reason="convex hull fills the elbow yoke"/>
+  <link name="base_link">
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="fanuc_lrmate200id7l/collision/base_link.stl"/></geometry>
+    </collision>
+  </link>
+  <link name="link_1">
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="fanuc_lrmate200id7l/collision/link_1.stl"/></geometry>
+    </collision>
+  </link>
+  <link name="link_2">
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="fanuc_lrmate200id7l/collision/link_2.stl"/></geometry>
+    </collision>
+  </link>
+  <link name="link_3">
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="fanuc_lrmate200id7l/collision/link_3.stl"/></geometry>
+    </collision>
+  </link>
+  <link name="link_4">
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="fanuc_lrmate200id7l/collision/link_4.stl"/></geometry>
+    </collision>
+  </link>
+  <link name="link_5">
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="fanuc_lrmate200id7l/collision/link_5.stl"/></geometry>
+    </collision>
+  </link>
+  <link name="link_6">
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="fanuc_lrmate200id7l/collision/link_6.stl"/></geometry>
+    </collision>
+  </link>
   <link name="flange"/>
   <link name="tool0"/>
 

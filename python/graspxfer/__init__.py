@@ -2,7 +2,7 @@
 
 The pipeline lives in the C++ core (graspxfer._core); this package is a thin, typed front end.
 Submodules: cpd, completion, io, perception, templates, recognition, transfer, quality, collision,
-refinement, kinematics, planner, demo, report, cli; sim (the demo's synthetic objects, sensor and
+refinement, kinematics, arm (the whole arm: link collision and the pick path), planner, demo, report, cli; sim (the demo's synthetic objects, sensor and
 data sets, and grasp execution in physics, the optional [sim] extra; imported on its own:
 ``from graspxfer import sim``).
 """
@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from . import (
     _core,
+    arm,
     cell,
     collision,
     completion,
@@ -154,7 +155,7 @@ __all__ = [
     "Recognizer", "RefinementOptions",
     "RefinementResult", "RefinementStatus", "RigidWarp", "Robot", "ScenePlan", "ShapeSignature", "TEMPLATE_SCHEMA_VERSION",
     "Template", "TemplateDatabase", "TemplateScore", "TransferredGrasp", "UnknownOptionError", "Warp", "align", "canonical_form", "collision", "compose",
-    "cell", "cpd", "dissimilarity", "evaluate_grasp", "evaluate_grasps", "geodesic_distances", "io", "kinematics", "perception",
+    "arm", "cell", "cpd", "dissimilarity", "evaluate_grasp", "evaluate_grasps", "geodesic_distances", "io", "kinematics", "perception",
     "planner", "quality", "recognition", "recognize", "refine_orientation", "refinement", "shape_distance",
     "shape_signature", "teach_template",
     "templates", "transfer", "transfer_grasps", "__version__",

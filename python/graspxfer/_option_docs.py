@@ -51,6 +51,33 @@ DOCS: dict[str, dict[str, str]] = {
         'strain': 'RMS Hencky strain of the non-rigid stage: sqrt(mean over template points and the 3 principal stretches s of (log s)^2), from its Jacobian. 0 for a rigid motion; ~0.1 is a 10 % stretch or squeeze everywhere. 0 when the non-rigid stage is disabled.',
         'warp': 'template frame -> object frame: compose(rigid, nonrigid)',
     },
+    'ArmCheck': {
+        'link': 'the link in contact ("gripper" for the attached gripper)',
+        'obstacle': '"table", "keep_out[i]", "scene" or another link\'s name (self-collision)',
+    },
+    'ArmObstacles': {
+        'points': '(N, 3) scene points (other objects)',
+        'table_plane': '(a, b, c, d), (a, b, c) away from the table',
+    },
+    'ArmOptions': {
+        'allowed_collisions': 'Pairs of links that may touch, besides neighbouring bodies, those in contact at the zero configuration and those the URDF declares (<disable_collisions>), e.g. [{"a": "link_3", "b": "gripper"}]. At most 1000.',
+        'enabled': "Check the arm's links at the grasp and along the path when the robot has link geometry (the built-in FANUC has). A robot without any keeps the gripper-only check; the plan says so.",
+        'lift_height': "m, the lift after the grasp, along the base's +z; 0 = no lift",
+        'max_deviation': 'm, the most the TCP may leave the straight line between neighbouring samples',
+        'max_joint_step': 'rad (m for prismatic joints), the most any joint moves between neighbouring samples',
+        'obstacle_resolution': 'm, voxel edge of the scene points the links are checked against',
+        'path_step': "m, Cartesian spacing of the path's IK samples",
+        'self_collision': 'also links against links (and the gripper against the arm)',
+    },
+    'ArmPathResult': {
+        'reason': 'why not: "approach sample 3 of 5: link_4 against keep_out[0]", ...',
+        'trajectory': 'when ok',
+    },
+    'ArmTrajectory': {
+        'T_base_tcp': 'K TCP poses (the Cartesian waypoints the samples reach)',
+        'grasp_index': "the row of the grasp (pre-grasp is row 0, the lift's end the last)",
+        'positions': '(K, dof) rad, pre-grasp first, then the approach, the grasp, the lift',
+    },
     'CandidateGrasp': {
         'grasp': 'The refined grasp (T_camera_grasp) the later stages use: the transferred one moved by the local pose search (pose_refinement.hpp), or the transferred one when that is off or found nothing.',
         'levelled': 'Rad the closing axis was turned into the table plane (PlannerConfig::level_near_table); 0 = not levelled.',
@@ -63,6 +90,8 @@ DOCS: dict[str, dict[str, str]] = {
     },
     'CandidateReport': {
         'approach_collisions': 'of those, free at the grasp but not on the approach',
+        'arm_collisions': 'reachable samples the arm check refused',
+        'arm_reason': "the arm check's reason for the first of them",
         'backed_off': 'evaluated samples made collision-free by backing off',
         'best_sample': 'index into `samples` of the least-cost sample (-1 when none evaluated)',
         'collisions': 'evaluated samples in collision at every backoff tried, or on the approach',
@@ -134,6 +163,7 @@ DOCS: dict[str, dict[str, str]] = {
     },
     'GraspPlan': {
         'T_base_flange': 'the pose IK solved',
+        'arm_checked': "True when the arm's links were checked (PlannerConfig::arm.enabled and the robot has link geometry); false: only the gripper was (the message says so).",
         'candidates': 'every transferred grasp of template_index',
         'category': 'recognised category ("unknown" when none fits)',
         'chosen': 'index into candidates of the executed grasp (-1 when none)',
@@ -149,6 +179,7 @@ DOCS: dict[str, dict[str, str]] = {
         'source': 'Where the candidates came from: transferred from template_index, or sampled on the object (sampling.hpp; then candidates are the sampled grasps and completion is empty).',
         'template_index': 'Database index of the template whose grasps were planned: the recognised one, or the runner-up that gave the executable grasp (PlannerConfig::template_fallbacks); -1 when none was (unknown category).',
         'timings': 'Wall time per stage, in order: "segmentation" (plan_scene only), "recognition", "transfer", "completion", "quality" (pose refinement included), "refinement", "total".',
+        'trajectory': "The pick as a joint path (pre-grasp, approach, grasp, lift; arm.hpp), every sample checked with the arm's links when the robot has link geometry; empty when no grasp is executable.",
     },
     'GraspQuality': {
         'antipodal_score': "1 - max(cone_angles) / atan(friction): 1 antipodal, 0 at the cone's edge; -1 unless Ok",
@@ -214,6 +245,21 @@ DOCS: dict[str, dict[str, str]] = {
         'quality': 'its evaluation (Ok)',
         'tilt': 'rad the closing axis was turned',
     },
+    'LinkGeometry': {
+        'T_link_geometry': 'the <collision> <origin> (and, for a capsule, its axis)',
+        'frame': 'index into Robot::link_names() and Robot::link_frames()',
+        'link': 'URDF link name',
+        'size': 'per shape, see LinkShape',
+        'source': 'the mesh file as resolved ("embedded:<path>" for the built-in robot); empty for primitives',
+        'triangles': 'Mesh: (F, 3)',
+        'vertices': 'Mesh: (V, 3) in the geometry frame, URDF scale applied',
+    },
+    'LinkGeometryOptions': {
+        'base_dir': "from_urdf_string: relative mesh paths resolve against this folder (from_urdf: the file's own).",
+        'load': "read the <collision> elements of the chain's links (false: kinematics only)",
+        'package_dirs': 'package name -> folder, for package://<name>/... mesh paths; a package not listed is looked for in the folders of ROS_PACKAGE_PATH (<folder>/<name>).',
+        'skip_missing': 'A mesh that cannot be resolved or read: an error naming the link and the path (false, the default), or the link is left without that geometry and the reason is kept in Robot::geometry_warnings() (true).',
+    },
     'Mesh': {
         'triangles': '(F, 3) zero-based vertex indices',
         'vertices': '(V, 3)',
@@ -246,6 +292,7 @@ DOCS: dict[str, dict[str, str]] = {
         'T_object_grasp': 'the gripper, backed off by `backoff` when evaluated',
         'angle': 'rotation about the grasp axis, rad, in (-pi, pi]',
         'approach_blocked': 'free at the grasp (after any backoff) but not on the straight approach to it',
+        'arm_blocked': 'reachable, but the arm check failed (see CandidateReport::arm_reason)',
         'backoff': 'm, how far the gripper was drawn back along its approach axis (-z)',
         'collides': 'gripper in collision (evaluated samples with a scene), at the grasp or on its approach',
         'cost': 'eq. 21; infinity when not evaluated',
@@ -281,6 +328,7 @@ DOCS: dict[str, dict[str, str]] = {
     'PlannerConfig': {
         'T_base_camera': 'The camera in the robot base frame.',
         'T_flange_grasp': "The grasp centre (gripper frame) in the robot's tip frame (tool0 for the FANUC): gripper length along the tool z. Default: 0.15 m in front of the flange, axes aligned.",
+        'arm': "The whole arm (arm.hpp): an orientation is executable only when the robot's links are free of the table, the keep-out boxes, the scene's other objects and each other at the grasp and along the approach and the lift; the plan carries that joint path (GraspPlan::trajectory).",
         'collision': 'octree resolution (the table plane is set per scene)',
         'completion': 'The object model grasps are evaluated and collision-checked on: the observed cloud completed by the warped template (completion.hpp; on by default), or the observed cloud alone.',
         'gripper': 'parallel-jaw gripper geometry (collision, max opening)',
@@ -579,10 +627,11 @@ DOCS: dict[str, dict[str, str]] = {
 
 # struct -> field -> the struct type of that field
 NESTED: dict[str, dict[str, str]] = {
+    'ArmPathResult': {'trajectory': 'ArmTrajectory'},
     'CandidateGrasp': {'grasp': 'Grasp', 'pose_refinement': 'PoseRefinement', 'quality': 'GraspQuality', 'transferred': 'TransferredGrasp'},
-    'GraspPlan': {'completion': 'CompletedObject', 'grasp': 'Grasp', 'recognition': 'RecognitionResult', 'refinement': 'RefinementResult', 'sampled_model': 'SupportModel'},
+    'GraspPlan': {'completion': 'CompletedObject', 'grasp': 'Grasp', 'recognition': 'RecognitionResult', 'refinement': 'RefinementResult', 'sampled_model': 'SupportModel', 'trajectory': 'ArmTrajectory'},
     'LevelledGrasp': {'grasp': 'Grasp', 'quality': 'GraspQuality'},
-    'PlannerConfig': {'collision': 'CollisionSceneOptions', 'completion': 'CompletionOptions', 'gripper': 'GripperModel', 'ik': 'IkOptions', 'pose_refinement': 'PoseRefinementOptions', 'quality': 'QualityOptions', 'recognition': 'RecognitionOptions', 'refinement': 'RefinementOptions', 'sampling': 'SamplingOptions', 'segmentation': 'SegmentationConfig'},
+    'PlannerConfig': {'arm': 'ArmOptions', 'collision': 'CollisionSceneOptions', 'completion': 'CompletionOptions', 'gripper': 'GripperModel', 'ik': 'IkOptions', 'pose_refinement': 'PoseRefinementOptions', 'quality': 'QualityOptions', 'recognition': 'RecognitionOptions', 'refinement': 'RefinementOptions', 'sampling': 'SamplingOptions', 'segmentation': 'SegmentationConfig'},
     'PoseRefinement': {'grasp': 'Grasp', 'quality': 'GraspQuality', 'transferred_quality': 'GraspQuality'},
     'RecognitionOptions': {'align': 'AlignOptions'},
     'RefinementResult': {'grasp': 'Grasp'},

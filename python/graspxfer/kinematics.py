@@ -5,12 +5,24 @@
 >>> T = robot.fk(np.zeros(robot.dof))                           # (4, 4) T_base_tcp
 >>> q = robot.ik(T, seed=np.zeros(robot.dof))                   # (dof,) within limits, or None
 >>> res = robot.solve_ik(T, method="kdl_nr")                    # status, iterations, errors, time
+>>> frames = robot.link_frames(np.zeros(robot.dof))             # T_base_link per robot.link_names
+>>> len(robot.link_geometry)                                    # the links' collision meshes
+7
 """
 from __future__ import annotations
 
 from pathlib import Path
 
-from ._core.kinematics import IkMethod, IkOptions, IkResult, IkStatus, Robot
+from ._core.kinematics import (
+    IkMethod,
+    IkOptions,
+    IkResult,
+    IkStatus,
+    LinkGeometry,
+    LinkShape,
+    LinkSimplification,
+    Robot,
+)
 
 _HERE = Path(__file__).resolve().parent
 #: Folder of the URDFs shipped with graspxfer: the wheel's copy of the repository's data/robots,
@@ -21,4 +33,5 @@ if not ROBOTS_DIR.is_dir() and (_HERE.parents[1] / "data" / "robots").is_dir():
 #: The FANUC LR Mate 200iD/7L (base_link -> tool0); the same text is compiled into the C++ library.
 FANUC_LR_MATE_200ID_7L_URDF: Path = ROBOTS_DIR / "fanuc_lrmate200id7l.urdf"
 
-__all__ = ["FANUC_LR_MATE_200ID_7L_URDF", "IkMethod", "IkOptions", "IkResult", "IkStatus", "ROBOTS_DIR", "Robot"]
+__all__ = ["FANUC_LR_MATE_200ID_7L_URDF", "IkMethod", "IkOptions", "IkResult", "IkStatus", "LinkGeometry", "LinkShape",
+           "LinkSimplification", "ROBOTS_DIR", "Robot"]

@@ -13,7 +13,7 @@ import graspxfer
 from graspxfer import _core
 
 STAGES = ("cpd", "io", "perception", "templates", "recognition", "transfer", "completion", "quality",
-          "collision", "refinement", "kinematics", "planner")
+          "collision", "refinement", "kinematics", "arm", "planner")
 ROOT = {"AffineWarp", "ComposedWarp", "ConfigError", "Error", "FileFormatError", "Grasp", "NonrigidWarp",
         "RigidWarp", "UnknownOptionError", "Warp", "compose"}
 

@@ -76,12 +76,14 @@ std::string infeasible_reason(const CandidateReport& c, bool with_scene) {
     msg << ", " << c.backed_off << " freed by backing off, ";
   }
   msg << c.ik_failures << " unreachable (IK failed)";
+  if (c.arm_collisions) msg << ", " << c.arm_collisions << " blocked for the arm (first: " << c.arm_reason << ")";
   return msg.str();
 }
 
 RefinementResult search(const std::vector<Grasp>& candidates, const std::vector<double>& qualities,
                         const std::vector<std::string>& skip_reasons, const Eigen::Isometry3d& T_base_object,
-                        const IkFunction& ik, const CollisionScene* scene, const RefinementOptions& o) {
+                        const IkFunction& ik, const CollisionScene* scene, const RefinementOptions& o,
+                        const ArmCheckFunction& arm) {
   const auto t0 = std::chrono::steady_clock::now();
   check_options(o);
   if (!ik) throw std::invalid_argument("ik: no IK function given");
@@ -199,11 +201,19 @@ RefinementResult search(const std::vector<Grasp>& candidates, const std::vector<
         smp.ik_tried = true;
         smp.ik_ok = q.has_value();
         rep.ik_failures += !smp.ik_ok;
+        if (smp.ik_ok && !smp.collides && arm) {
+          std::string why = arm(*q, T_base_tcp);
+          if (!why.empty()) {
+            smp.arm_blocked = true;
+            if (!rep.arm_collisions++) rep.arm_reason = std::move(why);
+          }
+        }
       }
       // An untried IK (the sample collides) is not counted against it: C is already added once.
+      // A sample the arm cannot execute costs as one whose IK failed.
       smp.cost = smp.deviation + o.infeasible_cost * (smp.collides ? 1.0 : 0.0) +
-                 o.infeasible_cost * ((smp.ik_tried && !smp.ik_ok) ? 1.0 : 0.0);
-      const bool feasible = !smp.collides && smp.ik_ok;
+                 o.infeasible_cost * ((smp.ik_tried && (!smp.ik_ok || smp.arm_blocked)) ? 1.0 : 0.0);
+      const bool feasible = !smp.collides && smp.ik_ok && !smp.arm_blocked;
       if (smp.cost < best_cost) {
         best_cost = smp.cost;
         rep.best_sample = static_cast<int>(s);
@@ -289,20 +299,22 @@ std::vector<OrientationSample> orientation_samples(const Grasp& grasp, const Ref
 
 RefinementResult refine_orientation(const std::vector<Grasp>& candidates, const std::vector<double>& qualities,
                                     const Eigen::Isometry3d& T_base_object, const IkFunction& ik,
-                                    const CollisionScene* scene, const RefinementOptions& options) {
-  return search(candidates, qualities, {}, T_base_object, ik, scene, options);
+                                    const CollisionScene* scene, const RefinementOptions& options,
+                                    const ArmCheckFunction& arm) {
+  return search(candidates, qualities, {}, T_base_object, ik, scene, options, arm);
 }
 
 RefinementResult refine_orientation(const std::vector<Grasp>& candidates, const std::vector<GraspQuality>& qualities,
                                     const Eigen::Isometry3d& T_base_object, const IkFunction& ik,
-                                    const CollisionScene* scene, const RefinementOptions& options) {
+                                    const CollisionScene* scene, const RefinementOptions& options,
+                                    const ArmCheckFunction& arm) {
   std::vector<double> q;
   std::vector<std::string> why;
   for (const GraspQuality& g : qualities) {
     q.push_back(g.isotropy);
     why.push_back(g.ok() ? std::string() : std::string(to_string(g.status)) + ": " + g.reason);
   }
-  return search(candidates, q, why, T_base_object, ik, scene, options);
+  return search(candidates, q, why, T_base_object, ik, scene, options, arm);
 }
 
 }  // namespace graspxfer

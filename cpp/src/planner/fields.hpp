@@ -14,6 +14,7 @@
 #include <graspxfer/grasping/completion.hpp>
 #include <graspxfer/robot/kinematics.hpp>
 #include <graspxfer/perception/perception.hpp>
+#include <graspxfer/planner/arm.hpp>
 #include <graspxfer/planner/planner.hpp>
 #include <graspxfer/grasping/pose_refinement.hpp>
 #include <graspxfer/grasping/quality.hpp>
@@ -300,6 +301,34 @@ struct Fields<KeepOutBox> {
 };
 
 template <>
+struct Fields<LinkPair> {
+  using S = LinkPair;
+  static constexpr const char* name = "LinkPair";
+  template <class F>
+  static void visit(F&& f) {
+    GX_FIELD(a);
+    GX_FIELD(b);
+  }
+};
+
+template <>
+struct Fields<ArmOptions> {
+  using S = ArmOptions;
+  static constexpr const char* name = "ArmOptions";
+  template <class F>
+  static void visit(F&& f) {
+    GX_FIELD(enabled);
+    GX_FIELD(self_collision);
+    GX_FIELD(lift_height);
+    GX_FIELD(path_step);
+    GX_FIELD(max_joint_step);
+    GX_FIELD(max_deviation);
+    GX_FIELD(obstacle_resolution);
+    GX_FIELD(allowed_collisions);
+  }
+};
+
+template <>
 struct Fields<CollisionSceneOptions> {
   using S = CollisionSceneOptions;
   static constexpr const char* name = "CollisionSceneOptions";
@@ -398,6 +427,7 @@ struct Fields<PlannerConfig> {
     GX_FIELD(completion);
     GX_FIELD(pose_refinement);
     GX_FIELD(refinement);
+    GX_FIELD(arm);
     GX_FIELD(sampling);
     GX_FIELD(ik);
   }

@@ -99,10 +99,28 @@ json plan_json(const GraspPlan& p) {
   } else {
     j["chosen"] = nullptr;
   }
+  j["arm_checked"] = p.arm_checked;
+  if (!p.trajectory.empty()) {
+    const ArmTrajectory& t = p.trajectory;
+    json rows = json::array(), poses = json::array();
+    for (Eigen::Index r = 0; r < t.positions.rows(); ++r) {
+      json row = json::array();
+      for (Eigen::Index c = 0; c < t.positions.cols(); ++c) row.push_back(t.positions(r, c));
+      rows.push_back(std::move(row));
+      poses.push_back(pose_json(t.T_base_tcp[static_cast<std::size_t>(r)]));
+    }
+    j["trajectory"] = {{"joint_names", t.joint_names},
+                       {"positions_rad", rows},
+                       {"T_base_flange", poses},
+                       {"grasp_index", t.grasp_index}};
+  } else {
+    j["trajectory"] = nullptr;
+  }
   json reasons = json::array();
   for (const auto& c : p.refinement.candidates)
     reasons.push_back({{"index", c.index}, {"feasible", c.feasible}, {"collisions", c.collisions}, {"backed_off", c.backed_off},
-                       {"ik_failures", c.ik_failures}, {"reason", c.reason}});
+                       {"ik_failures", c.ik_failures}, {"arm_collisions", c.arm_collisions}, {"arm_reason", c.arm_reason},
+                       {"reason", c.reason}});
   j["refinement"] = {{"status", to_string(p.refinement.status)}, {"message", p.refinement.message}, {"candidates", reasons}};
   json timings = json::object();
   for (const auto& [k, v] : p.timings) timings[k] = v;

@@ -71,6 +71,8 @@ void PlannerConfig::validate() const {
   check_completion_options(completion, "completion");
   check_pose_refinement_options(pose_refinement, "pose_refinement");
   check_sampling_options(sampling, "sampling");
+  check_arm_options(arm, "arm");
+  if (refinement.approach_distance > 2.0) throw std::invalid_argument("refinement.approach_distance: must be at most 2 m");
   if (min_object_points < static_cast<int>(kMinTemplatePoints))
     throw std::invalid_argument("min_object_points: must be at least " + std::to_string(kMinTemplatePoints) + " (got " +
                                 std::to_string(min_object_points) + ")");
@@ -115,6 +117,8 @@ Planner::Planner(TemplateDatabase database, Robot robot, PlannerConfig config)
     : robot_(std::move(robot)),
       config_(effective_config(database, robot_, std::move(config))),
       recognizer_(std::move(database), config_.recognition) {
+  if (config_.arm.enabled && robot_.has_link_geometry())
+    arm_model_.emplace(robot_, config_.gripper, config_.T_flange_grasp, config_.arm);
   const TemplateDatabase& db = recognizer_.database();
   // The taught contacts, found once: the pose refinement keeps transferred contacts near them.
   taught_contacts_.resize(db.size());
@@ -135,7 +139,8 @@ Planner::Planner(TemplateDatabase database, Robot robot, PlannerConfig config)
   }
 }
 
-GraspPlan Planner::plan(const CloudRef& object_cloud, const Cloud* normals) const {
+GraspPlan Planner::plan(const CloudRef& object_cloud, const Cloud* normals, const Cloud* obstacles) const {
+  if (obstacles) check_cloud(*obstacles, "obstacles", 0);
   check_cloud(object_cloud, "object_cloud", 0);
   if (normals && normals->rows() != object_cloud.rows())
     throw std::invalid_argument("normals: " + std::to_string(normals->rows()) + " rows for " +
@@ -144,20 +149,23 @@ GraspPlan Planner::plan(const CloudRef& object_cloud, const Cloud* normals) cons
   if (object_cloud.rows() > kMaxObjectPoints)
     throw std::invalid_argument("object_cloud: " + std::to_string(object_cloud.rows()) + " points; plan() takes at most " +
                                 std::to_string(kMaxObjectPoints) + " (downsample first, e.g. a 2-5 mm voxel grid)");
-  return plan_object(object_cloud, normals, config_.table_plane);
+  return plan_object(object_cloud, normals, config_.table_plane, obstacles);
 }
 
 // One named call per stage (planner/stages.hpp): recognise, then the transferred grasps of the
 // recognised template and its runner-ups, or, for an object no template explains, grasps sampled
 // on its own cloud.
 GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
-                               const std::optional<Eigen::Vector4d>& plane) const {
+                               const std::optional<Eigen::Vector4d>& plane, const Cloud* obstacles) const {
   const auto t_total = Clock::now();
   GraspPlan plan;
   plan.object_points = static_cast<int>(cloud.rows());
   auto finish = [&](PlanStatus status, std::string message) {
     plan.status = status;
     plan.message = std::move(message);
+    if (status == PlanStatus::Ok && !plan.arm_checked)
+      plan.message += config_.arm.enabled ? "; the arm's links were not checked (the robot has no link geometry)"
+                                          : "; the arm's links were not checked (arm.enabled is false)";
     plan.timings.emplace_back("total", since(t_total));
     return plan;
   };
@@ -179,10 +187,19 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
     collision.keep_out.push_back(c);
   }
   collision.num_threads = 1;
-  const detail::PlanContext ctx{config_,        recognizer_.database(), taught_contacts_,
-                                cloud,          normals,                plane,
-                                detail::planner_ik(robot_, config_),    collision,
-                                config_.num_threads > 0 ? config_.num_threads : omp_get_max_threads()};
+  std::optional<ArmScene> arm;
+  if (arm_model_) arm.emplace(*arm_model_, arm_obstacles(plane, obstacles), config_.arm);
+  const detail::PlanContext ctx{config_,
+                                recognizer_.database(),
+                                taught_contacts_,
+                                cloud,
+                                normals,
+                                plane,
+                                detail::planner_ik(robot_, config_),
+                                collision,
+                                config_.num_threads > 0 ? config_.num_threads : omp_get_max_threads(),
+                                robot_,
+                                arm ? &*arm : nullptr};
 
   const auto t = Clock::now();
   plan.recognition = recognizer_.recognize(cloud);
@@ -199,7 +216,7 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
       detail::template_order(plan.recognition, config_.recognition.unknown_threshold, config_.template_fallbacks);
   detail::TransferOutcome transferred = detail::plan_transferred(ctx, order, plan);
   if (transferred.status == PlanStatus::Ok) {
-    detail::set_chosen(plan);
+    detail::set_chosen(ctx, plan);
     return finish(PlanStatus::Ok, detail::describe_transferred(ctx, plan));
   }
   if (config_.sample_on_failure) {
@@ -214,6 +231,20 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
   return finish(transferred.status, transferred.message);
 }
 
+ArmObstacles Planner::arm_obstacles(const std::optional<Eigen::Vector4d>& plane, const Cloud* obstacles) const {
+  // Camera frame -> base frame: n_b = R n_c, d_b = d_c - n_b . t.
+  const Eigen::Isometry3d& T = config_.T_base_camera;
+  ArmObstacles o;
+  if (plane) {
+    const Eigen::Vector3d n = T.linear() * plane->head<3>();
+    o.table_plane = Eigen::Vector4d(n.x(), n.y(), n.z(), (*plane)(3) - n.dot(T.translation()));
+  }
+  o.keep_out = config_.keep_out;
+  if (obstacles && obstacles->rows() > 0)
+    o.points = ((obstacles->leftCols<3>() * T.linear().transpose()).rowwise() + T.translation().transpose());
+  return o;
+}
+
 ScenePlan Planner::plan_scene(const CloudRef& scene_cloud, const Cloud* background, const Colors* colors) const {
   const auto t_total = Clock::now();
   ScenePlan out;
@@ -224,8 +255,23 @@ ScenePlan Planner::plan_scene(const CloudRef& scene_cloud, const Cloud* backgrou
   if (!out.segmentation.planes.empty()) plane = out.segmentation.planes.front();
   const auto t_plan = Clock::now();
   double best = -1.0;
-  for (const auto& obj : out.segmentation.objects) {
-    GraspPlan p = plan_object(obj.cloud, &obj.normals, plane);
+  const auto& objects = out.segmentation.objects;
+  for (std::size_t k = 0; k < objects.size(); ++k) {
+    const auto& obj = objects[k];
+    // The other objects are obstacles for the arm.
+    Cloud others;
+    if (arm_model_) {
+      Eigen::Index rows = 0;
+      for (std::size_t j = 0; j < objects.size(); ++j) rows += j == k ? 0 : objects[j].cloud.rows();
+      others.resize(rows, 3);
+      rows = 0;
+      for (std::size_t j = 0; j < objects.size(); ++j)
+        if (j != k) {
+          others.middleRows(rows, objects[j].cloud.rows()) = objects[j].cloud;
+          rows += objects[j].cloud.rows();
+        }
+    }
+    GraspPlan p = plan_object(obj.cloud, &obj.normals, plane, &others);
     p.timings.insert(p.timings.begin(), {"segmentation", t_seg});
     if (p.ok()) {
       // With prefer_known, any transferred grasp outranks every sampled one.

@@ -79,6 +79,7 @@ json to_j(const Eigen::Isometry3d& T) {
   for (int r = 0; r < 4; ++r) a.push_back(json::array({T(r, 0), T(r, 1), T(r, 2), T(r, 3)}));
   return a;
 }
+json to_j(const std::string& v) { return json(v); }
 template <class T>
 json to_j(const std::optional<T>& v) {
   return v ? to_j(*v) : json(nullptr);
@@ -113,6 +114,11 @@ void from_j(const json& j, std::uint64_t& v, const std::string& where) {
   v = j.get<std::uint64_t>();
 }
 void from_j(const json& j, double& v, const std::string& where) { v = number(j, where); }
+void from_j(const json& j, std::string& v, const std::string& where) {
+  if (!j.is_string()) config_error(where, "expected a string, got " + brief(j));
+  v = j.get<std::string>();
+  if (v.size() > 256) config_error(where, "longer than 256 characters");
+}
 template <int N>
 void fixed_vector(const json& j, Eigen::Matrix<double, N, 1>& v, const std::string& where) {
   if (!j.is_array() || static_cast<int>(j.size()) != N)

@@ -35,6 +35,40 @@ IkFunction planner_ik(const Robot& robot, const PlannerConfig& config) {
   return [&robot, &config, seed](const Eigen::Isometry3d& T_base_flange) { return robot.ik(T_base_flange, seed, config.ik); };
 }
 
+namespace {
+
+// The gripper's approach (its +z) in the base frame, for the flange pose IK solves.
+Eigen::Vector3d approach_of(const PlanContext& ctx, const Eigen::Isometry3d& T_base_flange) {
+  return (T_base_flange.linear() * ctx.config.T_flange_grasp.linear()).col(2).normalized();
+}
+
+ArmPathResult pick_path(const PlanContext& ctx, const Eigen::VectorXd& q, const Eigen::Isometry3d& T_base_flange) {
+  return arm_path(ctx.robot, ctx.arm, T_base_flange, q, approach_of(ctx, T_base_flange),
+                  ctx.config.refinement.approach_distance, ctx.config.arm, ctx.config.ik);
+}
+
+}  // namespace
+
+ArmCheckFunction arm_check(const PlanContext& ctx) {
+  if (!ctx.arm) return {};
+  // The IK branch nearest the seed first; when its arm is blocked, the other branches of the same
+  // pose (an elbow up instead of down, the wrist turned the other way) in order of nearness.
+  return [&ctx](Eigen::VectorXd& q, const Eigen::Isometry3d& T_base_flange) {
+    const ArmPathResult first = pick_path(ctx, q, T_base_flange);
+    if (first.ok) return std::string();
+    const std::optional<Eigen::VectorXd> seed =
+        ctx.config.ik_seed.size() ? std::optional<Eigen::VectorXd>(ctx.config.ik_seed) : std::nullopt;
+    for (const Eigen::VectorXd& other : ctx.robot.ik_solutions(T_base_flange, seed, ctx.config.ik)) {
+      if ((other - q).norm() <= 1e-6) continue;
+      if (pick_path(ctx, other, T_base_flange).ok) {
+        q = other;
+        return std::string();
+      }
+    }
+    return first.reason;
+  };
+}
+
 void StageTimes::append_to(std::vector<std::pair<std::string, double>>& timings) const {
   timings.emplace_back("transfer", transfer);
   timings.emplace_back("completion", completion);
@@ -159,7 +193,7 @@ PlanStatus search_orientations(const PlanContext& ctx, GraspPlan& plan, const Co
     grasps.push_back(c.grasp);
     scores.push_back(c.rank_score);
   }
-  plan.refinement = refine_orientation(grasps, scores, config.T_base_camera, ctx.ik, &scene, config.refinement);
+  plan.refinement = refine_orientation(grasps, scores, config.T_base_camera, ctx.ik, &scene, config.refinement, arm_check(ctx));
   // The local pose refinement never costs an executable grasp: when no refined pose is
   // reachable without collision (a tilt or shift can bring a finger into the table or a
   // neighbouring part), the transferred poses are searched too.
@@ -174,7 +208,8 @@ PlanStatus search_orientations(const PlanContext& ctx, GraspPlan& plan, const Co
       transferred_scores.push_back(c.transferred.distortion <= config.max_distortion ? metric(q0, config.rank_by) : -1.0);
     }
     RefinementResult r0 =
-        refine_orientation(as_transferred, transferred_scores, config.T_base_camera, ctx.ik, &scene, config.refinement);
+        refine_orientation(as_transferred, transferred_scores, config.T_base_camera, ctx.ik, &scene, config.refinement,
+                           arm_check(ctx));
     if (r0.ok()) {
       CandidateGrasp& c = plan.candidates[static_cast<std::size_t>(r0.candidate)];
       c.grasp = c.transferred.grasp;
@@ -269,13 +304,18 @@ TransferOutcome plan_transferred(const PlanContext& ctx, const std::vector<int>&
   return first;
 }
 
-void set_chosen(GraspPlan& plan) {
+void set_chosen(const PlanContext& ctx, GraspPlan& plan) {
   plan.chosen = plan.refinement.candidate;
   plan.grasp = plan.refinement.grasp;
   plan.T_camera_grasp = plan.refinement.grasp.pose;
   plan.T_base_grasp = plan.refinement.T_base_grasp;
   plan.T_base_flange = plan.refinement.T_base_tcp;
   plan.joints = plan.refinement.joints;
+  plan.arm_checked = ctx.arm != nullptr;
+  // With the arm checked the search already found this path; without, it is reachability only
+  // and may fail (then the trajectory stays empty).
+  ArmPathResult path = pick_path(ctx, plan.joints, plan.T_base_flange);
+  if (path.ok) plan.trajectory = std::move(path.trajectory);
 }
 
 std::string describe_transferred(const PlanContext& ctx, const GraspPlan& plan) {
@@ -340,13 +380,13 @@ bool plan_sampled(const PlanContext& ctx, GraspPlan& plan) {
   const CollisionScene scene(plan.sampled_model.points, config.gripper, ctx.collision);
   std::vector<Grasp> grasps;
   for (const auto& c : plan.candidates) grasps.push_back(c.grasp);
-  plan.refinement = refine_orientation(grasps, scores, config.T_base_camera, ctx.ik, &scene, config.refinement);
+  plan.refinement = refine_orientation(grasps, scores, config.T_base_camera, ctx.ik, &scene, config.refinement, arm_check(ctx));
   plan.timings.emplace_back("refinement", since(t));
   if (!plan.refinement.ok()) {
     plan.message = std::to_string(sampled.grasps.size()) + " sampled grasps, none executable: " + plan.refinement.message;
     return false;
   }
-  set_chosen(plan);
+  set_chosen(ctx, plan);
   std::ostringstream msg;
   const CandidateGrasp& c = plan.candidates[static_cast<std::size_t>(plan.chosen)];
   msg << "sampled grasp '" << plan.grasp.name << "' (" << to_string(config.rank_by) << " " << c.rank_score << ", of "

@@ -30,7 +30,13 @@ struct PlanContext {
   IkFunction ik;           ///< the robot's IK with the configured seed and options
   CollisionSceneOptions collision;  ///< config.collision with the table plane, one thread
   int threads = 1;         ///< for the per-candidate loop
+  const Robot& robot;      ///< for the pick path
+  const ArmScene* arm = nullptr;  ///< the arm's links in this cell; null: the arm is not checked
 };
+
+/// The orientation search's arm check: the pick path (arm_path) of a reachable sample, with the
+/// links checked; empty when ctx.arm is null.
+ArmCheckFunction arm_check(const PlanContext& ctx);
 
 /// The IK function of `robot` with the config's seed and options.
 IkFunction planner_ik(const Robot& robot, const PlannerConfig& config);
@@ -104,8 +110,8 @@ struct TransferOutcome {
 /// refinement, template_index, source and the stage timings; on Ok the caller sets the chosen grasp.
 TransferOutcome plan_transferred(const PlanContext& ctx, const std::vector<int>& order, GraspPlan& plan);
 
-/// Sets the plan's chosen grasp, poses and joints from plan.refinement (which must be ok).
-void set_chosen(GraspPlan& plan);
+/// Sets the plan's chosen grasp, poses, joints and joint path from plan.refinement (which must be ok).
+void set_chosen(const PlanContext& ctx, GraspPlan& plan);
 
 /// The one-line message of a plan with an executable transferred grasp.
 std::string describe_transferred(const PlanContext& ctx, const GraspPlan& plan);

@@ -26,4 +26,23 @@ struct Names<IkStatus> {
   };
 };
 
+template <>
+struct Names<LinkShape> {
+  static constexpr Name<LinkShape> values[] = {
+      {LinkShape::Mesh, "mesh", "triangles"},
+      {LinkShape::Box, "box", "size = edge lengths"},
+      {LinkShape::Cylinder, "cylinder", "size = (radius, length, 0), axis z"},
+      {LinkShape::Sphere, "sphere", "size = (radius, 0, 0)"},
+      {LinkShape::Capsule, "capsule", "size = (radius, segment length, 0), axis z"},
+  };
+};
+
+template <>
+struct Names<LinkSimplification> {
+  static constexpr Name<LinkSimplification> values[] = {
+      {LinkSimplification::None, "none", "the mesh as given"},
+      {LinkSimplification::Capsule, "capsule", "the capsule about the principal axis that contains the mesh"},
+  };
+};
+
 }  // namespace graspxfer::enums

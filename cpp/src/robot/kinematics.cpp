@@ -29,7 +29,12 @@ const char* to_string(IkMethod method) { return enums::name_of(method, "?"); }
 
 Robot::Robot(std::shared_ptr<const Impl> impl) : impl_(std::move(impl)) {}
 
-Robot Robot::from_urdf(const std::string& path, const std::string& base, const std::string& tip) {
+const char* to_string(LinkShape shape) { return enums::name_of(shape, "?"); }
+
+const char* to_string(LinkSimplification simplification) { return enums::name_of(simplification, "?"); }
+
+Robot Robot::from_urdf(const std::string& path, const std::string& base, const std::string& tip,
+                       const LinkGeometryOptions& geometry) {
   struct stat st{};
   if (::stat(path.c_str(), &st) != 0) throw ConfigError("robot URDF '" + path + "': no such file");
   if (!S_ISREG(st.st_mode)) throw ConfigError("robot URDF '" + path + "': not a regular file");
@@ -39,16 +44,21 @@ Robot Robot::from_urdf(const std::string& path, const std::string& base, const s
   std::ostringstream text;
   text << in.rdbuf();
   if (in.bad()) throw ConfigError("robot URDF '" + path + "': cannot read the file");
-  return Robot(build_chain(text.str(), "'" + path + "'", base, tip));
+  const auto slash = path.rfind('/');
+  const std::string dir = slash == std::string::npos ? std::string(".") : path.substr(0, slash + (slash == 0));
+  return Robot(build_chain(text.str(), "'" + path + "'", base, tip, geometry, file_mesh_loader(dir, geometry)));
 }
 
-Robot Robot::from_urdf_string(const std::string& xml, const std::string& base, const std::string& tip) {
-  return Robot(build_chain(xml, "<string>", base, tip));
+Robot Robot::from_urdf_string(const std::string& xml, const std::string& base, const std::string& tip,
+                              const LinkGeometryOptions& geometry) {
+  return Robot(build_chain(xml, "<string>", base, tip, geometry,
+                           file_mesh_loader(geometry.base_dir.empty() ? "." : geometry.base_dir, geometry)));
 }
 
 Robot Robot::fanuc_lr_mate_200id_7l() {
-  // Parsed once; copies share the chain.
-  static const Robot robot = from_urdf_string(fanuc_lr_mate_200id_7l_urdf(), "base_link", "tool0");
+  // Parsed once, the meshes read from the library's embedded copies; copies share the chain.
+  static const Robot robot(build_chain(fanuc_lr_mate_200id_7l_urdf(), "<built-in fanuc_lrmate200id7l>", "base_link",
+                                       "tool0", LinkGeometryOptions{}, embedded_mesh_loader("")));
   return robot;
 }
 
@@ -62,6 +72,13 @@ const std::vector<std::string>& Robot::joint_names() const { return impl_->joint
 const Eigen::VectorXd& Robot::lower_limits() const { return impl_->lower; }
 const Eigen::VectorXd& Robot::upper_limits() const { return impl_->upper; }
 bool Robot::has_analytic_ik() const { return impl_->analytic; }
+const std::vector<std::string>& Robot::link_names() const { return impl_->link_names; }
+const std::vector<int>& Robot::link_bodies() const { return impl_->link_bodies; }
+const std::vector<LinkGeometry>& Robot::link_geometry() const { return impl_->geometry; }
+const std::vector<std::string>& Robot::geometry_warnings() const { return impl_->geometry_warnings; }
+const std::vector<std::pair<std::string, std::string>>& Robot::disabled_collisions() const {
+  return impl_->disabled_collisions;
+}
 
 void Robot::set_T_tip_tcp(const Eigen::Isometry3d& T_tip_tcp) {
   check_pose(T_tip_tcp.matrix(), "T_tip_tcp");
@@ -93,6 +110,24 @@ Eigen::Isometry3d Robot::fk(const Eigen::VectorXd& q) const {
   return kin.tcp(q);
 }
 
+std::vector<Eigen::Isometry3d> Robot::link_frames(const Eigen::VectorXd& q) const {
+  check_q(*impl_, q, "q");
+  // A copy of the chain per call: KDL joints cache their last pose (see Kinematics).
+  const KDL::Chain chain = impl_->chain;
+  std::vector<Eigen::Isometry3d> out;
+  out.reserve(chain.getNrOfSegments() + 1);
+  out.push_back(Eigen::Isometry3d::Identity());
+  KDL::Frame F = KDL::Frame::Identity();
+  for (unsigned s = 0, j = 0; s < chain.getNrOfSegments(); ++s) {
+    const KDL::Segment& seg = chain.getSegment(s);
+    const bool moves = seg.getJoint().getType() != KDL::Joint::Fixed;
+    F = F * seg.pose(moves ? q(static_cast<Eigen::Index>(j)) : 0.0);
+    j += moves;
+    out.push_back(to_eigen(F));
+  }
+  return out;
+}
+
 bool Robot::within_limits(const Eigen::VectorXd& q, double tol) const {
   if (q.size() != impl_->dof) {
     std::ostringstream msg;
@@ -110,6 +145,38 @@ std::optional<Eigen::VectorXd> Robot::ik(const Eigen::Isometry3d& T_base_tcp,
   IkResult res = solve_ik(T_base_tcp, seed, options);
   if (!res.ok()) return std::nullopt;
   return std::move(res.q);
+}
+
+std::vector<Eigen::VectorXd> Robot::ik_solutions(const Eigen::Isometry3d& T_base_tcp,
+                                                 const std::optional<Eigen::VectorXd>& seed,
+                                                 const IkOptions& options) const {
+  IkResult first = solve_ik(T_base_tcp, seed, options);  // validates the arguments
+  std::vector<Eigen::VectorXd> out;
+  if (!first.ok()) return out;
+  out.push_back(first.q);
+  const Impl& m = *impl_;
+  if (!(m.analytic && first.method == IkMethod::Analytic)) return out;
+  const Eigen::VectorXd s = seed ? *seed : default_seed(m);
+  const Tolerances tol{options.position_tolerance, options.orientation_tolerance};
+  Kinematics kin(m, T_tip_tcp_);
+  bool degenerate = false;
+  std::vector<std::pair<double, Eigen::VectorXd>> valid;
+  for (Eigen::VectorXd q : closed_form(m, T_base_tcp * T_tip_tcp_.inverse(), s, degenerate))
+    if (wrap_into_limits(m, q, s)) valid.emplace_back((q - s).squaredNorm(), q);
+  std::sort(valid.begin(), valid.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (auto& cand : valid) {
+    Eigen::VectorXd q = cand.second;
+    Vector6d e;
+    int iterations = 0;
+    if (!local_solve(kin, T_base_tcp, q, 10, tol, iterations, e) || !wrap_into_limits(m, q, s)) continue;
+    const Vector6d err = pose_error(kin.tcp(q), T_base_tcp);
+    if (!(err.head<3>().norm() <= options.position_tolerance && err.tail<3>().norm() <= options.orientation_tolerance))
+      continue;
+    const bool distinct =
+        std::none_of(out.begin(), out.end(), [&](const Eigen::VectorXd& o) { return (o - q).norm() <= 1e-6; });
+    if (distinct) out.push_back(q);
+  }
+  return out;
 }
 
 IkResult Robot::solve_ik(const Eigen::Isometry3d& T_base_tcp, const std::optional<Eigen::VectorXd>& seed,

@@ -14,6 +14,7 @@
 #include <kdl/jntarray.hpp>
 
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <random>
@@ -73,6 +74,13 @@ struct Robot::Impl {
   bool analytic = false;
   Eigen::Vector3d wrist_centre = Eigen::Vector3d::Zero();  // base frame, zero configuration
   Eigen::Vector3d wrist_in_tip = Eigen::Vector3d::Zero();  // the wrist centre in the tip frame (constant)
+
+  // The chain's links (base first, then each segment's child) and their collision geometry.
+  std::vector<std::string> link_names;
+  std::vector<int> link_bodies;  // movable joints between the base and each link
+  std::vector<LinkGeometry> geometry;
+  std::vector<std::string> geometry_warnings;
+  std::vector<std::pair<std::string, std::string>> disabled_collisions;
 
   void detect_closed_form();
 };
@@ -144,9 +152,23 @@ class Kinematics {
 
 // ------------------------------------------------------------------ shared functions
 
-// urdf_chain.cpp: the chain from base to tip of a URDF (source names it in errors).
+// Reads the mesh a URDF names (its filename attribute as written): the mesh, and where it came
+// from in `source`. Throws (IOError, ConfigError) when it cannot.
+using MeshLoader = std::function<io::Mesh(const std::string& filename, std::string& source)>;
+
+// urdf_chain.cpp: the chain from base to tip of a URDF (source names it in errors), with the
+// links' collision geometry read through `load_mesh` when options.load.
 std::shared_ptr<Robot::Impl> build_chain(const std::string& xml, const std::string& source, const std::string& base,
-                                         const std::string& tip);
+                                         const std::string& tip, const LinkGeometryOptions& options,
+                                         const MeshLoader& load_mesh);
+
+// link_geometry.cpp: the mesh loader of a URDF file or text (relative paths against `dir`;
+// package:// through options.package_dirs and ROS_PACKAGE_PATH), and of the built-in robots
+// (paths relative to data/robots, read from the library's embedded copies).
+MeshLoader file_mesh_loader(const std::string& dir, const LinkGeometryOptions& options);
+MeshLoader embedded_mesh_loader(const std::string& dir);
+// The capsule about the principal axis of `g`'s vertices that contains them all (g a mesh).
+LinkGeometry fit_capsule(const LinkGeometry& g);
 
 // ik_numeric.cpp
 Vector6d pose_error(const Eigen::Isometry3d& T, const Eigen::Isometry3d& target);

@@ -118,8 +118,131 @@ KDL::Frame to_kdl(const urdf::Pose& p) {
 
 }  // namespace
 
+namespace {
+
+// The <collision> elements of the chain's links as LinkGeometry (meshes read by `load_mesh`).
+void read_link_geometry(const urdf::ModelInterface& model, const std::string& where, const LinkGeometryOptions& options,
+                        const MeshLoader& load_mesh, Robot::Impl& impl) {
+  constexpr double kMaxSize = 100.0;  // m: a link is not larger than a building
+  for (std::size_t f = 0; f < impl.link_names.size(); ++f) {
+    const urdf::LinkConstSharedPtr link = model.getLink(impl.link_names[f]);
+    if (!link) continue;
+    std::vector<urdf::CollisionSharedPtr> elements = link->collision_array;
+    if (elements.empty() && link->collision) elements.push_back(link->collision);
+    for (std::size_t e = 0; e < elements.size(); ++e) {
+      const urdf::CollisionSharedPtr& c = elements[e];
+      if (!c || !c->geometry) continue;
+      const std::string lw = where + ": link '" + link->name + "' collision " + std::to_string(e);
+      if (!finite(c->origin)) throw ConfigError(lw + " has a non-finite origin");
+      LinkGeometry g;
+      g.link = link->name;
+      g.frame = static_cast<int>(f);
+      g.T_link_geometry = to_eigen(to_kdl(c->origin));
+      auto positive = [&](double v, const char* what) {
+        if (!(v > 0.0) || !(v <= kMaxSize))
+          throw ConfigError(lw + ": " + what + " must be positive and at most 100 m (got " + std::to_string(v) + ")");
+      };
+      switch (c->geometry->type) {
+        case urdf::Geometry::BOX: {
+          const auto& b = static_cast<const urdf::Box&>(*c->geometry);
+          positive(b.dim.x, "box size x");
+          positive(b.dim.y, "box size y");
+          positive(b.dim.z, "box size z");
+          g.shape = LinkShape::Box;
+          g.size = Eigen::Vector3d(b.dim.x, b.dim.y, b.dim.z);
+          break;
+        }
+        case urdf::Geometry::CYLINDER: {
+          const auto& y = static_cast<const urdf::Cylinder&>(*c->geometry);
+          positive(y.radius, "cylinder radius");
+          positive(y.length, "cylinder length");
+          g.shape = LinkShape::Cylinder;
+          g.size = Eigen::Vector3d(y.radius, y.length, 0.0);
+          break;
+        }
+        case urdf::Geometry::SPHERE: {
+          const auto& s = static_cast<const urdf::Sphere&>(*c->geometry);
+          positive(s.radius, "sphere radius");
+          g.shape = LinkShape::Sphere;
+          g.size = Eigen::Vector3d(s.radius, 0.0, 0.0);
+          break;
+        }
+        case urdf::Geometry::MESH: {
+          const auto& m = static_cast<const urdf::Mesh&>(*c->geometry);
+          const Eigen::Vector3d scale(m.scale.x, m.scale.y, m.scale.z);
+          if (!scale.allFinite() || !(scale.minCoeff() > 0.0))
+            throw ConfigError(lw + ": mesh scale must be positive and finite");
+          io::Mesh mesh;
+          try {
+            mesh = load_mesh(m.filename, g.source);
+          } catch (const Error& err) {
+            const std::string why = lw + ": mesh '" + m.filename + "' could not be read (" + err.what() + ")";
+            if (!options.skip_missing) throw ConfigError(why + "; LinkGeometryOptions.skip_missing leaves the link without it");
+            impl.geometry_warnings.push_back(why);
+            continue;
+          }
+          g.shape = LinkShape::Mesh;
+          g.vertices = mesh.vertices * scale.asDiagonal();
+          g.triangles = mesh.triangles;
+          if (g.triangles.rows() == 0) throw ConfigError(lw + ": mesh '" + m.filename + "' has no triangle");
+          if (!(g.vertices.cwiseAbs().maxCoeff() <= kMaxSize))
+            throw ConfigError(lw + ": mesh '" + m.filename + "' reaches beyond 100 m (is it in millimetres? scale it)");
+          if (options.simplification == LinkSimplification::Capsule) g = fit_capsule(g);
+          break;
+        }
+        default:
+          throw ConfigError(lw + ": unsupported geometry type");
+      }
+      impl.geometry.push_back(std::move(g));
+    }
+  }
+}
+
+// SRDF-style <disable_collisions link1="a" link2="b" .../> elements in the URDF text (urdfdom
+// ignores them): pairs of links whose contact is not a collision. Comments are skipped.
+std::vector<std::pair<std::string, std::string>> disabled_collisions(const std::string& xml, const std::string& where,
+                                                                     const urdf::ModelInterface& model) {
+  std::vector<std::pair<std::string, std::string>> out;
+  const std::string tag = "<disable_collisions";
+  for (std::size_t i = 0; (i = xml.find('<', i)) != std::string::npos;) {
+    if (xml.compare(i, 4, "<!--") == 0) {
+      const auto e = xml.find("-->", i + 4);
+      if (e == std::string::npos) break;
+      i = e + 3;
+      continue;
+    }
+    if (xml.compare(i, tag.size(), tag) != 0) {
+      ++i;
+      continue;
+    }
+    const auto end = xml.find('>', i);
+    if (end == std::string::npos) break;
+    const std::string element = xml.substr(i, end - i);
+    auto attribute = [&](const std::string& name) {
+      for (const char quote : {'"', '\''}) {
+        const std::string key = " " + name + "=" + quote;
+        const auto a = element.find(key);
+        if (a == std::string::npos) continue;
+        const auto b = element.find(quote, a + key.size());
+        if (b != std::string::npos) return element.substr(a + key.size(), b - a - key.size());
+      }
+      throw ConfigError(where + ": <disable_collisions> without a " + name + " attribute");
+    };
+    const std::string a = attribute("link1"), b = attribute("link2");
+    for (const std::string& l : {a, b})
+      if (!model.getLink(l)) throw ConfigError(where + ": <disable_collisions> names an unknown link '" + l + "'");
+    out.emplace_back(a, b);
+    if (out.size() > 10000) throw ConfigError(where + ": more than 10000 <disable_collisions> elements");
+    i = end + 1;
+  }
+  return out;
+}
+
+}  // namespace
+
 std::shared_ptr<Robot::Impl> build_chain(const std::string& xml, const std::string& source, const std::string& base,
-                                         const std::string& tip) {
+                                         const std::string& tip, const LinkGeometryOptions& options,
+                                         const MeshLoader& load_mesh) {
   const urdf::ModelInterfaceSharedPtr model = parse_urdf(xml, source);
   const std::string where = "robot URDF " + source;
   if (!model->getLink(base))
@@ -218,6 +341,16 @@ std::shared_ptr<Robot::Impl> build_chain(const std::string& xml, const std::stri
     F = F * seg.pose(0.0);
   }
   impl->T_base_tip0 = to_eigen(F);
+  impl->link_names.push_back(base);
+  impl->link_bodies.push_back(0);
+  for (unsigned s = 0, body = 0; s < impl->chain.getNrOfSegments(); ++s) {
+    const KDL::Segment& seg = impl->chain.getSegment(s);
+    body += seg.getJoint().getType() != KDL::Joint::Fixed;
+    impl->link_names.push_back(seg.getName());
+    impl->link_bodies.push_back(static_cast<int>(body));
+  }
+  if (options.load) read_link_geometry(*model, where, options, load_mesh, *impl);
+  impl->disabled_collisions = disabled_collisions(xml, where, *model);
   length += (impl->T_base_tip0.translation() - prev).norm();
   impl->length_scale = std::max(length, 1e-3);
   impl->detect_closed_form();

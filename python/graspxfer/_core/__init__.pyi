@@ -18,8 +18,9 @@ from . import completion
 from . import templates
 from . import recognition
 from . import transfer
+from . import arm
 from . import planner
-__all__: list[str] = ['AffineWarp', 'ComposedWarp', 'ConfigError', 'Error', 'FileFormatError', 'Grasp', 'NonrigidWarp', 'RigidWarp', 'UnknownOptionError', 'Warp', 'collision', 'completion', 'compose', 'cpd', 'io', 'kinematics', 'perception', 'planner', 'quality', 'recognition', 'refinement', 'templates', 'transfer']
+__all__: list[str] = ['AffineWarp', 'ComposedWarp', 'ConfigError', 'Error', 'FileFormatError', 'Grasp', 'NonrigidWarp', 'RigidWarp', 'UnknownOptionError', 'Warp', 'arm', 'collision', 'completion', 'compose', 'cpd', 'io', 'kinematics', 'perception', 'planner', 'quality', 'recognition', 'refinement', 'templates', 'transfer']
 class Error(RuntimeError):
     pass
 class FileFormatError(Error, OSError):

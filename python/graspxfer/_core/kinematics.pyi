@@ -3,10 +3,11 @@
 The robot chain from a URDF, forward and inverse kinematics.
 """
 from __future__ import annotations
+import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['IkMethod', 'IkOptions', 'IkResult', 'IkStatus', 'Robot']
+__all__: list[str] = ['IkMethod', 'IkOptions', 'IkResult', 'IkStatus', 'LinkGeometry', 'LinkShape', 'LinkSimplification', 'Robot']
 class IkStatus:
     """
     Outcome of an IK query.
@@ -113,6 +114,153 @@ class IkMethod:
     @property
     def value(self) -> int:
         ...
+class LinkShape:
+    """
+    The shape of a link's collision geometry.
+    
+    Members:
+    
+      Mesh : triangles
+    
+      Box : size = edge lengths
+    
+      Cylinder : size = (radius, length, 0), axis z
+    
+      Sphere : size = (radius, 0, 0)
+    
+      Capsule : size = (radius, segment length, 0), axis z
+    """
+    Box: typing.ClassVar[LinkShape]
+    Capsule: typing.ClassVar[LinkShape]
+    Cylinder: typing.ClassVar[LinkShape]
+    Mesh: typing.ClassVar[LinkShape]
+    Sphere: typing.ClassVar[LinkShape]
+    __members__: typing.ClassVar[dict[str, LinkShape]]
+    @typing.overload
+    def __eq__(self, other: LinkShape) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: LinkShape) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class LinkSimplification:
+    """
+    How a link mesh is simplified for collision checks.
+    
+    Members:
+    
+      None : the mesh as given
+    
+      Capsule : the capsule about the principal axis that contains the mesh
+    """
+    Capsule: typing.ClassVar[LinkSimplification]
+    None: typing.ClassVar[LinkSimplification]
+    __members__: typing.ClassVar[dict[str, LinkSimplification]]
+    @typing.overload
+    def __eq__(self, other: LinkSimplification) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: LinkSimplification) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class LinkGeometry:
+    """
+    One collision element of a link (a URDF <collision>), in the link's frame; metres.
+    """
+    def __repr__(self) -> str:
+        ...
+    @property
+    def T_link_geometry(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 4]"]:
+        """
+        the <collision> <origin> (and, for a capsule, its axis)
+        """
+    @property
+    def frame(self) -> int:
+        """
+        index into Robot::link_names() and Robot::link_frames()
+        """
+    @property
+    def link(self) -> str:
+        """
+        URDF link name
+        """
+    @property
+    def shape(self) -> LinkShape:
+        ...
+    @property
+    def size(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        per shape, see LinkShape
+        """
+    @property
+    def source(self) -> str:
+        """
+        the mesh file as resolved ("embedded:<path>" for the built-in robot); empty for primitives
+        """
+    @property
+    def triangles(self) -> typing.Annotated[numpy.typing.NDArray[numpy.int32], "[m, 3]"]:
+        """
+        Mesh: (F, 3)
+        """
+    @property
+    def vertices(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
+        """
+        Mesh: (V, 3) in the geometry frame, URDF scale applied
+        """
 class IkOptions:
     """
     Options of Robot.ik / Robot.solve_ik (PlannerConfig.ik); keyword arguments set fields.
@@ -242,14 +390,21 @@ class Robot:
         The URDF text of the built-in FANUC LR Mate 200iD/7L.
         """
     @staticmethod
-    def from_urdf(path: typing.Any, base: str, tip: str) -> Robot:
+    def from_urdf(path: typing.Any, base: str, tip: str, *, link_geometry: bool = True, simplification: typing.Any = 'none', package_dirs: collections.abc.Mapping[str, str] = {}, skip_missing: bool = False) -> Robot:
         """
         Loads the chain base -> tip from a URDF file; raises ConfigError naming the file, link or joint.
+        
+        The chain's links keep their <collision> geometry (link_geometry=False: kinematics only): meshes
+        (binary or ASCII STL, OBJ, PLY) named by a path relative to the URDF, file:// or
+        package://<name>/... (folders from `package_dirs` {name: folder}, then ROS_PACKAGE_PATH), boxes,
+        cylinders and spheres. simplification="capsule" replaces each mesh by the capsule about its
+        principal axis that contains it. A mesh that cannot be read raises ConfigError naming the link and
+        the path; skip_missing=True leaves the link without it (Robot.geometry_warnings says which).
         """
     @staticmethod
-    def from_urdf_string(xml: str, base: str, tip: str) -> Robot:
+    def from_urdf_string(xml: str, base: str, tip: str, *, link_geometry: bool = True, simplification: typing.Any = 'none', package_dirs: collections.abc.Mapping[str, str] = {}, base_dir: typing.Any = None, skip_missing: bool = False) -> Robot:
         """
-        Loads the chain base -> tip from URDF text; raises ConfigError naming the link or joint.
+        Loads the chain base -> tip from URDF text (as from_urdf; relative mesh paths resolve against base_dir, default the working folder); raises ConfigError naming the link or joint.
         """
     def __repr__(self) -> str:
         ...
@@ -282,6 +437,10 @@ class Robot:
             Iterations per numeric attempt.
         random_seed : int
             Seed of the restart configurations ("dls").
+        """
+    def link_frames(self, q: typing.Any) -> list[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 4]"]]:
+        """
+        T_base_link (4, 4) of every link of link_names at q (dof,).
         """
     def random_configuration(self, seed: typing.Any = None) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
         """
@@ -329,9 +488,19 @@ class Robot:
     def base_link(self) -> str:
         ...
     @property
+    def disabled_collisions(self) -> list[tuple[str, str]]:
+        """
+        Pairs of links the robot description declares may touch (SRDF-style <disable_collisions> elements in the URDF).
+        """
+    @property
     def dof(self) -> int:
         """
         Number of movable joints.
+        """
+    @property
+    def geometry_warnings(self) -> list[str]:
+        """
+        Meshes left out under skip_missing=True, one line each.
         """
     @property
     def has_analytic_ik(self) -> bool:
@@ -339,9 +508,29 @@ class Robot:
         True when IK is solved in closed form.
         """
     @property
+    def has_link_geometry(self) -> bool:
+        """
+        True when some link has collision geometry.
+        """
+    @property
     def joint_names(self) -> list[str]:
         """
         Movable joints, base to tip.
+        """
+    @property
+    def link_bodies(self) -> list[int]:
+        """
+        Per link of link_names, the movable joints between the base and it (equal: one rigid body).
+        """
+    @property
+    def link_geometry(self) -> list[LinkGeometry]:
+        """
+        The collision geometry of the chain's links (LinkGeometry list; empty without any).
+        """
+    @property
+    def link_names(self) -> list[str]:
+        """
+        The chain's links, base to tip (fixed-joint children included): the frames of link_frames.
         """
     @property
     def lower_limits(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:

@@ -7,6 +7,7 @@ import builtins
 import collections.abc
 import enum
 import graspxfer._core
+import graspxfer._core.arm
 import graspxfer._core.collision
 import graspxfer._core.completion
 import graspxfer._core.kinematics
@@ -252,7 +253,7 @@ class PlannerConfig:
     ``config.quality.friction = 0.4``). ``load``/``save`` read and write .json, .yaml or .yml with
     every field optional and unknown keys rejected.
     """
-    _field_keys: typing.ClassVar[dict] = {'T_base_camera': 'T_base_camera', 'T_flange_grasp': 'T_flange_grasp', 'ik_seed': 'ik_seed', 'keep_out': 'keep_out', 'rank_by': 'rank_by', 'max_distortion': 'max_distortion', 'level_near_table': 'level_near_table', 'table_plane': 'table_plane', 'plan_all_objects': 'plan_all_objects', 'template_fallbacks': 'template_fallbacks', 'min_object_points': 'min_object_points', 'unknown_objects': 'unknown_objects', 'sample_on_failure': 'sample_on_failure', 'prefer_known': 'prefer_known', 'num_threads': 'num_threads', 'segmentation': 'segmentation', 'recognition': 'recognition', 'quality': 'quality', 'gripper': 'gripper', 'collision': 'collision', 'completion': 'completion', 'pose_refinement': 'pose_refinement', 'refinement': 'refinement', 'sampling': 'sampling', 'ik': 'ik'}
+    _field_keys: typing.ClassVar[dict] = {'T_base_camera': 'T_base_camera', 'T_flange_grasp': 'T_flange_grasp', 'ik_seed': 'ik_seed', 'keep_out': 'keep_out', 'rank_by': 'rank_by', 'max_distortion': 'max_distortion', 'level_near_table': 'level_near_table', 'table_plane': 'table_plane', 'plan_all_objects': 'plan_all_objects', 'template_fallbacks': 'template_fallbacks', 'min_object_points': 'min_object_points', 'unknown_objects': 'unknown_objects', 'sample_on_failure': 'sample_on_failure', 'prefer_known': 'prefer_known', 'num_threads': 'num_threads', 'segmentation': 'segmentation', 'recognition': 'recognition', 'quality': 'quality', 'gripper': 'gripper', 'collision': 'collision', 'completion': 'completion', 'pose_refinement': 'pose_refinement', 'refinement': 'refinement', 'arm': 'arm', 'sampling': 'sampling', 'ik': 'ik'}
     @staticmethod
     def from_json(text: str, source: str = '<json>') -> PlannerConfig:
         ...
@@ -286,6 +287,14 @@ class PlannerConfig:
         """
     @T_flange_grasp.setter
     def T_flange_grasp(self, arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"]) -> None:
+        ...
+    @property
+    def arm(self) -> graspxfer._core.arm.ArmOptions:
+        """
+        The whole arm (arm.hpp): an orientation is executable only when the robot's links are free of the table, the keep-out boxes, the scene's other objects and each other at the grasp and along the approach and the lift; the plan carries that joint path (GraspPlan::trajectory).
+        """
+    @arm.setter
+    def arm(self, arg0: graspxfer._core.arm.ArmOptions) -> None:
         ...
     @property
     def collision(self) -> graspxfer._core.collision.CollisionSceneOptions:
@@ -552,6 +561,11 @@ class GraspPlan:
     def T_camera_grasp(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 4]"]:
         ...
     @property
+    def arm_checked(self) -> bool:
+        """
+        True when the arm's links were checked (PlannerConfig::arm.enabled and the robot has link geometry); false: only the gripper was (the message says so).
+        """
+    @property
     def candidates(self) -> list[CandidateGrasp]:
         """
         every transferred grasp of template_index
@@ -631,6 +645,11 @@ class GraspPlan:
         """
         Wall time per stage, in order: "segmentation" (plan_scene only), "recognition", "transfer", "completion", "quality" (pose refinement included), "refinement", "total".
         """
+    @property
+    def trajectory(self) -> graspxfer._core.arm.ArmTrajectory:
+        """
+        The pick as a joint path (pre-grasp, approach, grasp, lift; arm.hpp), every sample checked with the arm's links when the robot has link geometry; empty when no grasp is executable.
+        """
 class ScenePlan:
     """
     The outcome of planning a scene.
@@ -686,9 +705,9 @@ class Planner:
     """
     def __init__(self, database: graspxfer._core.templates.TemplateDatabase, robot: graspxfer._core.kinematics.Robot, config: PlannerConfig = ...) -> None:
         ...
-    def plan(self, object_cloud: typing.Any, normals: typing.Any = None) -> GraspPlan:
+    def plan(self, object_cloud: typing.Any, normals: typing.Any = None, obstacles: typing.Any = None) -> GraspPlan:
         """
-        Plans one object cloud (camera frame, metres); normals are estimated when absent.
+        Plans one object cloud (camera frame, metres); normals are estimated when absent. `obstacles` (camera frame): the rest of the scene, which the arm's links must not touch.
         """
     def plan_scene(self, scene_cloud: typing.Any, background: typing.Any = None, colors: typing.Any = None) -> ScenePlan:
         """

@@ -227,6 +227,11 @@ class OrientationSample:
         free at the grasp (after any backoff) but not on the straight approach to it
         """
     @property
+    def arm_blocked(self) -> bool:
+        """
+        reachable, but the arm check failed (see CandidateReport::arm_reason)
+        """
+    @property
     def backoff(self) -> float:
         """
         m, how far the gripper was drawn back along its approach axis (-z)
@@ -279,6 +284,16 @@ class CandidateReport:
     def approach_collisions(self) -> int:
         """
         of those, free at the grasp but not on the approach
+        """
+    @property
+    def arm_collisions(self) -> int:
+        """
+        reachable samples the arm check refused
+        """
+    @property
+    def arm_reason(self) -> str:
+        """
+        the arm check's reason for the first of them
         """
     @property
     def backed_off(self) -> int:

@@ -33,7 +33,9 @@
 /// counts them).
 ///
 /// IK comes in as a callback, so this layer does not depend on the robot model; it is called from
-/// the calling thread, one sample at a time.
+/// the calling thread, one sample at a time. So does the optional arm check: called for a sample
+/// whose gripper is free and whose IK succeeded, it says why the robot's arm cannot execute it
+/// (its links against the cell or the path there), and such a sample is infeasible.
 
 #include <graspxfer/grasping/collision.hpp>
 #include <graspxfer/core/grasp.hpp>
@@ -50,6 +52,11 @@ namespace graspxfer {
 
 /// Inverse kinematics: a joint solution for the TCP pose T_base_tcp, or nullopt when unreachable.
 using IkFunction = std::function<std::optional<Eigen::VectorXd>(const Eigen::Isometry3d& T_base_tcp)>;
+
+/// The arm at a sample: "" when the arm is free at the grasp and along its path, else why not
+/// (which link, which waypoint). q is the IK solution, T_base_tcp the pose IK solved; the check
+/// may replace q by another joint solution of the same pose (another IK branch) whose arm is free.
+using ArmCheckFunction = std::function<std::string(Eigen::VectorXd& q, const Eigen::Isometry3d& T_base_tcp)>;
 
 /// Parameters of the orientation search.
 struct RefinementOptions {
@@ -97,6 +104,7 @@ struct OrientationSample {
   bool outside_limits = false;    ///< its approach is outside approach_cone_axis / angle or below min_approach_elevation (not checked further)
   bool ik_tried = false;          ///< IK was called (collision-free samples, or all when exhaustive)
   bool ik_ok = false;             ///< IK found a solution
+  bool arm_blocked = false;       ///< reachable, but the arm check failed (see CandidateReport::arm_reason)
   double cost = std::numeric_limits<double>::infinity();  ///< eq. 21; infinity when not evaluated
 };
 
@@ -112,6 +120,8 @@ struct CandidateReport {
   int outside_limits = 0;         ///< evaluated samples whose approach is outside the approach limits
   int backed_off = 0;             ///< evaluated samples made collision-free by backing off
   int ik_failures = 0;            ///< samples where IK was tried and failed
+  int arm_collisions = 0;         ///< reachable samples the arm check refused
+  std::string arm_reason;         ///< the arm check's reason for the first of them
   int best_sample = -1;           ///< index into `samples` of the least-cost sample (-1 when none evaluated)
   std::string reason;             ///< why it was skipped or infeasible; empty when feasible
   std::vector<OrientationSample> samples;  ///< in the order visited (increasing deviation)
@@ -144,11 +154,13 @@ std::vector<OrientationSample> orientation_samples(const Grasp& grasp, const Ref
 /// T_base_object. `scene` (object frame) may be null: no collision check.
 RefinementResult refine_orientation(const std::vector<Grasp>& candidates, const std::vector<double>& qualities,
                                     const Eigen::Isometry3d& T_base_object, const IkFunction& ik,
-                                    const CollisionScene* scene = nullptr, const RefinementOptions& options = {});
+                                    const CollisionScene* scene = nullptr, const RefinementOptions& options = {},
+                                    const ArmCheckFunction& arm = {});
 
 /// As above with the quality stage's results: ranked by isotropy, rejected ones skipped with their reason.
 RefinementResult refine_orientation(const std::vector<Grasp>& candidates, const std::vector<GraspQuality>& qualities,
                                     const Eigen::Isometry3d& T_base_object, const IkFunction& ik,
-                                    const CollisionScene* scene = nullptr, const RefinementOptions& options = {});
+                                    const CollisionScene* scene = nullptr, const RefinementOptions& options = {},
+                                    const ArmCheckFunction& arm = {});
 
 }  // namespace graspxfer

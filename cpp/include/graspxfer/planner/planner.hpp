@@ -11,6 +11,7 @@
 /// from several threads on one Planner (the templates, robot and config are shared read-only).
 
 #include <graspxfer/grasping/collision.hpp>
+#include <graspxfer/planner/arm.hpp>
 #include <graspxfer/grasping/completion.hpp>
 #include <graspxfer/robot/kinematics.hpp>
 #include <graspxfer/perception/perception.hpp>
@@ -71,6 +72,10 @@ struct PlannerConfig {
   /// (pose_refinement.hpp; off by default, see there), contacts kept on the taught grasp's parts.
   PoseRefinementOptions pose_refinement;
   RefinementOptions refinement;                 ///< eq. 21 orientation search (T_grasp_tcp is derived)
+  /// The whole arm (arm.hpp): an orientation is executable only when the robot's links are free of
+  /// the table, the keep-out boxes, the scene's other objects and each other at the grasp and along
+  /// the approach and the lift; the plan carries that joint path (GraspPlan::trajectory).
+  ArmOptions arm;
   /// Model-free grasps (sampling.hpp) for objects no template explains (unknown_objects) and, with
   /// sample_on_failure, for known objects whose transferred grasps all fail. finger_tip is the gripper's.
   SamplingOptions sampling;
@@ -194,6 +199,12 @@ struct GraspPlan {
   Eigen::Isometry3d T_base_grasp = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_base_flange = Eigen::Isometry3d::Identity();  ///< the pose IK solved
   Eigen::VectorXd joints;                 ///< joint solution, rad (empty when none)
+  /// The pick as a joint path (pre-grasp, approach, grasp, lift; arm.hpp), every sample checked
+  /// with the arm's links when the robot has link geometry; empty when no grasp is executable.
+  ArmTrajectory trajectory;
+  /// True when the arm's links were checked (PlannerConfig::arm.enabled and the robot has link
+  /// geometry); false: only the gripper was (the message says so).
+  bool arm_checked = false;
   int object_points = 0;                  ///< points of the object cloud
   /// Wall time per stage, in order: "segmentation" (plan_scene only), "recognition", "transfer",
   /// "completion", "quality" (pose refinement included), "refinement", "total".
@@ -221,7 +232,9 @@ class Planner {
   /// Throws std::invalid_argument for an empty database or an invalid config.
   Planner(TemplateDatabase database, Robot robot, PlannerConfig config = {});
   /// Plans one object cloud (camera frame, metres). `normals` (same rows) are estimated when absent.
-  GraspPlan plan(const CloudRef& object_cloud, const Cloud* normals = nullptr) const;
+  /// `obstacles` (camera frame): the rest of the scene (other parts, clutter), which the arm's links
+  /// must not touch (PlannerConfig::arm).
+  GraspPlan plan(const CloudRef& object_cloud, const Cloud* normals = nullptr, const Cloud* obstacles = nullptr) const;
   /// Segments the scene (camera frame), plans its objects and chooses one grasp. `background` is an
   /// empty-workspace snapshot for background subtraction (else the table plane is removed);
   /// `colors` (one row per scene row) guide the segmentation's supervoxels.
@@ -234,9 +247,12 @@ class Planner {
   const Recognizer& recognizer() const { return recognizer_; }
 
  private:
-  GraspPlan plan_object(const CloudRef& cloud, const Cloud* normals, const std::optional<Eigen::Vector4d>& plane) const;
+  GraspPlan plan_object(const CloudRef& cloud, const Cloud* normals, const std::optional<Eigen::Vector4d>& plane,
+                        const Cloud* obstacles) const;
   Robot robot_;
   PlannerConfig config_;
+  std::optional<ArmModel> arm_model_;
+  ArmObstacles arm_obstacles(const std::optional<Eigen::Vector4d>& plane, const Cloud* obstacles) const;  // the robot's links, when config_.arm.enabled and it has link geometry
   Recognizer recognizer_;  // holds the database
   /// Per template, per taught grasp: its contacts on the template itself (template frame), when
   /// the quality stage finds them; the pose refinement keeps transferred contacts near them.

@@ -14,9 +14,11 @@
 /// All const methods are safe to call concurrently on one shared Robot: every call builds its own
 /// solver state.
 
+#include <graspxfer/core/io.hpp>
 #include <graspxfer/core/types.hpp>
 
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <optional>
 #include <random>
@@ -76,6 +78,52 @@ const char* to_string(IkStatus status);
 /// "auto", "analytic", "dls" or "kdl_nr" (the config file's spelling).
 const char* to_string(IkMethod method);
 
+/// The shape of a link's collision geometry.
+enum class LinkShape {
+  Mesh,      ///< triangles (a URDF <mesh>: .stl, .obj or .ply)
+  Box,       ///< size = edge lengths along x, y, z
+  Cylinder,  ///< size = (radius, length, 0), axis z
+  Sphere,    ///< size = (radius, 0, 0)
+  Capsule    ///< size = (radius, length of the segment between the caps, 0), axis z
+};
+/// "mesh", "box", "cylinder", "sphere" or "capsule".
+const char* to_string(LinkShape shape);
+
+/// How a link mesh is simplified for collision checks.
+enum class LinkSimplification {
+  None,    ///< the mesh as given
+  Capsule  ///< the smallest capsule about the mesh's principal axis that contains every vertex (conservative, fast)
+};
+/// "none" or "capsule".
+const char* to_string(LinkSimplification simplification);
+
+/// One collision element of a link (a URDF <collision>), in the link's frame. Metres.
+struct LinkGeometry {
+  std::string link;          ///< URDF link name
+  int frame = 0;             ///< index into Robot::link_names() and Robot::link_frames()
+  LinkShape shape = LinkShape::Mesh;
+  Eigen::Isometry3d T_link_geometry = Eigen::Isometry3d::Identity();  ///< the <collision> <origin> (and, for a capsule, its axis)
+  Eigen::Vector3d size = Eigen::Vector3d::Zero();  ///< per shape, see LinkShape
+  Cloud vertices;            ///< Mesh: (V, 3) in the geometry frame, URDF scale applied
+  io::Triangles triangles;   ///< Mesh: (F, 3)
+  std::string source;        ///< the mesh file as resolved ("embedded:<path>" for the built-in robot); empty for primitives
+};
+
+/// How Robot::from_urdf reads link collision geometry.
+struct LinkGeometryOptions {
+  bool load = true;  ///< read the <collision> elements of the chain's links (false: kinematics only)
+  LinkSimplification simplification = LinkSimplification::None;
+  /// package name -> folder, for package://<name>/... mesh paths; a package not listed is looked
+  /// for in the folders of ROS_PACKAGE_PATH (<folder>/<name>).
+  std::map<std::string, std::string> package_dirs;
+  /// from_urdf_string: relative mesh paths resolve against this folder (from_urdf: the file's own).
+  std::string base_dir;
+  /// A mesh that cannot be resolved or read: an error naming the link and the path (false, the
+  /// default), or the link is left without that geometry and the reason is kept in
+  /// Robot::geometry_warnings() (true).
+  bool skip_missing = false;
+};
+
 /// A serial chain between a base and a tip link, plus a tool centre point offset.
 ///
 /// Joints: revolute (limited), continuous (limits reported as -inf/+inf; IK picks the 2 pi
@@ -86,10 +134,16 @@ class Robot {
   /// Loads the chain base -> tip from a URDF file. Throws ConfigError naming the file, link or joint
   /// when the file is missing or malformed, a link is unknown, tip is not below base, a joint type
   /// is unsupported (planar, floating, mimic) or a limit is non-finite or inverted.
-  static Robot from_urdf(const std::string& path, const std::string& base, const std::string& tip);
+  /// The chain's links keep their <collision> geometry (`geometry`): meshes (binary or ASCII STL,
+  /// OBJ, PLY; package://, file:// and paths relative to the URDF resolved), boxes, cylinders and
+  /// spheres; a mesh that cannot be read is a ConfigError naming the link and the path.
+  static Robot from_urdf(const std::string& path, const std::string& base, const std::string& tip,
+                         const LinkGeometryOptions& geometry = {});
   /// Same as from_urdf, from the URDF text.
-  static Robot from_urdf_string(const std::string& xml, const std::string& base, const std::string& tip);
-  /// The built-in FANUC LR Mate 200iD/7L (base_link -> tool0), embedded in the library at build time.
+  static Robot from_urdf_string(const std::string& xml, const std::string& base, const std::string& tip,
+                                const LinkGeometryOptions& geometry = {});
+  /// The built-in FANUC LR Mate 200iD/7L (base_link -> tool0), embedded in the library at build
+  /// time with the link collision meshes of ROS-Industrial (data/robots/fanuc_lrmate200id7l).
   static Robot fanuc_lr_mate_200id_7l();
   /// The URDF text of the built-in FANUC LR Mate 200iD/7L.
   static const std::string& fanuc_lr_mate_200id_7l_urdf();
@@ -108,6 +162,23 @@ class Robot {
   const Eigen::VectorXd& upper_limits() const;
   /// True when the chain is solved in closed form (6R, joints 2 and 3 parallel, spherical wrist).
   bool has_analytic_ik() const;
+
+  /// The chain's links, base to tip (fixed-joint children included): the frames of link_frames().
+  const std::vector<std::string>& link_names() const;
+  /// For each link of link_names(), the number of movable joints between the base and it: links
+  /// with equal numbers move as one body.
+  const std::vector<int>& link_bodies() const;
+  /// T_base_link of every link of link_names() at q (q as in fk()).
+  std::vector<Eigen::Isometry3d> link_frames(const Eigen::VectorXd& q) const;
+  /// The collision geometry of the chain's links (empty without any <collision>).
+  const std::vector<LinkGeometry>& link_geometry() const;
+  /// True when some link has collision geometry.
+  bool has_link_geometry() const { return !link_geometry().empty(); }
+  /// Pairs of links whose contact is not a collision, as the robot description declares them
+  /// (SRDF-style <disable_collisions link1="a" link2="b"/> elements in the URDF).
+  const std::vector<std::pair<std::string, std::string>>& disabled_collisions() const;
+  /// Meshes skipped under LinkGeometryOptions::skip_missing, one line each.
+  const std::vector<std::string>& geometry_warnings() const;
 
   /// T_tip_tcp: the tool centre point in the tip link frame (identity by default).
   const Eigen::Isometry3d& T_tip_tcp() const { return T_tip_tcp_; }
@@ -128,6 +199,12 @@ class Robot {
   std::optional<Eigen::VectorXd> ik(const Eigen::Isometry3d& T_base_tcp,
                                     const std::optional<Eigen::VectorXd>& seed = std::nullopt,
                                     const IkOptions& options = {}) const;
+  /// Every distinct joint configuration within the limits that reaches T_base_tcp, nearest to the
+  /// seed first: all closed-form branches (up to 8, each polished and verified) of an analytic
+  /// chain, the one ik() finds otherwise. Empty when unreachable. Same errors as ik().
+  std::vector<Eigen::VectorXd> ik_solutions(const Eigen::Isometry3d& T_base_tcp,
+                                            const std::optional<Eigen::VectorXd>& seed = std::nullopt,
+                                            const IkOptions& options = {}) const;
   /// Same as ik, with status, iterations, errors and timing.
   IkResult solve_ik(const Eigen::Isometry3d& T_base_tcp, const std::optional<Eigen::VectorXd>& seed = std::nullopt,
                     const IkOptions& options = {}) const;

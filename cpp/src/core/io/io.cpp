@@ -96,10 +96,13 @@ Mesh read_mesh(const std::string& path, double scale) {
   if (!(scale > 0.0) || !std::isfinite(scale))
     throw std::invalid_argument("scale: must be positive and finite, got " + std::to_string(scale));
   const std::string ext = extension(path);
-  if (ext != ".ply" && ext != ".obj") fail(path, "unknown mesh extension '" + ext + "' (expected .ply or .obj)");
+  if (ext != ".ply" && ext != ".obj" && ext != ".stl")
+    fail(path, "unknown mesh extension '" + ext + "' (expected .ply, .obj or .stl)");
   const std::string s = read_all(path);
   Mesh m;
-  if (ext == ".obj") {
+  if (ext == ".stl") {
+    m = parse_stl(s, path);
+  } else if (ext == ".obj") {
     m = read_obj(path, s);
   } else {
     const PlyHeader h = check_ply(path, s);
