@@ -175,7 +175,7 @@ void read_link_geometry(const urdf::ModelInterface& model, const std::string& wh
           io::Mesh mesh;
           try {
             mesh = load_mesh(m.filename, g.source);
-          } catch (const Error& err) {
+          } catch (const std::exception& err) {
             const std::string why = lw + ": mesh '" + m.filename + "' could not be read (" + err.what() + ")";
             if (!options.skip_missing) throw ConfigError(why + "; LinkGeometryOptions.skip_missing leaves the link without it");
             impl.geometry_warnings.push_back(why);
