@@ -273,3 +273,42 @@ def test_planner_avoids_a_tall_box_the_naive_grasps_forearm_passes_through():
     np.testing.assert_allclose(plan.trajectory.positions[plan.trajectory.grasp_index], plan.joints)
     as_json = plan.to_json()
     assert "trajectory" in as_json
+
+
+def test_the_simulator_places_the_arm_and_reports_its_contacts():
+    from graspxfer import sim
+
+    if not sim.available():
+        pytest.skip("graspxfer[sim] (MuJoCo) is not installed")
+    from graspxfer.demo import demo_config, demo_database
+
+    d = sim.make_demo(seed=0, n_per_category=1, view="full")
+    cfg = demo_config(d.T_camera_table)
+    planner = gx.Planner(demo_database(d.templates), Robot.fanuc_lr_mate_200id_7l(), cfg)
+    obj = d.test_objects[0]
+    plan = planner.plan(obj.cloud, obj.normals)
+    T_table_camera = np.linalg.inv(obj.T_camera_table)
+    T_wo, T_wg = T_table_camera @ obj.T_camera_object, T_table_camera @ plan.T_camera_grasp
+    placed = []
+    simulator = sim.Simulator(obj.mesh, cfg.gripper, sim.SimOptions(arm=True))
+    r = simulator.run(T_wo, T_wg, plan.grasp.width, recorder=lambda phase, data: placed.append(
+        (phase, np.array(data.mocap_pos[simulator.arm.mocap[2]]))))
+    assert r.success and r.arm_contacts == [], (r.message, r.arm_contacts)
+    # after the lift (and at the end: the hand is back at the top) link_3's body sits where FK of
+    # the hand's IK puts it, the demo base 0.45 m behind the table origin
+    link3 = next(i for i, (name, *_) in enumerate(simulator.arm.links) if name.endswith("link_3"))
+    assert link3 == 2
+    frames = Robot.fanuc_lr_mate_200id_7l().link_frames(simulator.arm.q)
+    np.testing.assert_allclose(dict(placed)["lift"], (simulator.arm.T_world_base @ frames[3])[:3, 3], atol=1e-6)
+    # the base under the part: link_1 and link_2 stand in it, reported from the first phase
+    T_wb = np.eye(4)
+    T_wb[:3, 3] = [T_wo[0, 3], T_wo[1, 3], -0.30]
+    r = sim.simulate_grasp(obj.mesh, T_wo, T_wg, plan.grasp.width, cfg.gripper, sim.SimOptions(arm=True, T_world_base=T_wb))
+    assert ("settle", "link_1", "object") in r.arm_contacts
+    # a base out of reach: the arm cannot follow, and says so; parked links touch nothing
+    T_wb[:3, 3] = [3.0, 0.0, 0.0]
+    r = sim.simulate_grasp(obj.mesh, T_wo, T_wg, plan.grasp.width, cfg.gripper, sim.SimOptions(arm=True, T_world_base=T_wb))
+    assert ("settle", "arm", "unreachable") in r.arm_contacts
+    assert all(what == "unreachable" for _, _, what in r.arm_contacts)
+    with pytest.raises(ValueError, match="arm_period"):
+        sim.SimOptions(arm=True, arm_period=0.0).validate()

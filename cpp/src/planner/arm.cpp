@@ -81,6 +81,9 @@ Geometry make_geometry(const LinkGeometry& g) {
 // Every vertex on one side of every triangle's plane (within round-off): a convex polytope.
 bool is_convex(const LinkGeometry& g) {
   const Eigen::Index F = g.triangles.rows();
+  // O(F V): beyond a few tens of millions of steps (meshes far finer than collision meshes) the
+  // mesh is taken as it is, a triangle mesh.
+  if (static_cast<double>(F) * static_cast<double>(g.vertices.rows()) > 5e7) return false;
   const Eigen::Matrix3Xd V = g.vertices.transpose();
   const double scale = std::max(1e-9, (g.vertices.colwise().maxCoeff() - g.vertices.colwise().minCoeff()).norm());
   for (Eigen::Index f = 0; f < F; ++f) {

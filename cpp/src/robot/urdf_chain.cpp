@@ -124,6 +124,11 @@ namespace {
 void read_link_geometry(const urdf::ModelInterface& model, const std::string& where, const LinkGeometryOptions& options,
                         const MeshLoader& load_mesh, Robot::Impl& impl) {
   constexpr double kMaxSize = 100.0;  // m: a link is not larger than a building
+  // A robot's collision model is a few dozen elements of at most some 100 000 triangles.
+  constexpr std::size_t kMaxElements = 1000;
+  constexpr Eigen::Index kMaxTriangles = 4'000'000;
+  std::size_t elements_seen = 0;
+  Eigen::Index triangles = 0;
   for (std::size_t f = 0; f < impl.link_names.size(); ++f) {
     const urdf::LinkConstSharedPtr link = model.getLink(impl.link_names[f]);
     if (!link) continue;
@@ -132,6 +137,8 @@ void read_link_geometry(const urdf::ModelInterface& model, const std::string& wh
     for (std::size_t e = 0; e < elements.size(); ++e) {
       const urdf::CollisionSharedPtr& c = elements[e];
       if (!c || !c->geometry) continue;
+      if (++elements_seen > kMaxElements)
+        throw ConfigError(where + ": more than 1000 <collision> elements on the chain's links");
       const std::string lw = where + ": link '" + link->name + "' collision " + std::to_string(e);
       if (!finite(c->origin)) throw ConfigError(lw + " has a non-finite origin");
       LinkGeometry g;
@@ -185,6 +192,9 @@ void read_link_geometry(const urdf::ModelInterface& model, const std::string& wh
           g.vertices = mesh.vertices * scale.asDiagonal();
           g.triangles = mesh.triangles;
           if (g.triangles.rows() == 0) throw ConfigError(lw + ": mesh '" + m.filename + "' has no triangle");
+          triangles += g.triangles.rows();
+          if (triangles > kMaxTriangles)
+            throw ConfigError(lw + ": the chain's link meshes have more than 4 000 000 triangles (simplify them)");
           if (!(g.vertices.cwiseAbs().maxCoeff() <= kMaxSize))
             throw ConfigError(lw + ": mesh '" + m.filename + "' reaches beyond 100 m (is it in millimetres? scale it)");
           if (options.simplification == LinkSimplification::Capsule) g = fit_capsule(g);

@@ -34,7 +34,21 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["CellModel", "build_cell", "mass_properties"]
 
 # Contact bits: table 1, object 1|2, gripper 2 -> object touches both, gripper and table never.
-_TABLE_BITS, _OBJECT_BITS, _GRIPPER_BITS = (1, 1), (3, 3), (2, 2)
+# Two geoms collide when contype of one & conaffinity of the other is non-zero. The object's bit 8
+# is its own: the arm's links (kinematic) meet only the object, not the table or the gripper.
+_TABLE_BITS, _OBJECT_BITS, _GRIPPER_BITS, _ARM_BITS = (1, 1), (11, 11), (2, 2), (8, 8)
+
+
+def _mat_quat(R: np.ndarray) -> np.ndarray:
+    """(w, x, y, z) of a rotation matrix."""
+    w = np.sqrt(max(0.0, 1.0 + R[0, 0] + R[1, 1] + R[2, 2])) / 2
+    x = np.sqrt(max(0.0, 1.0 + R[0, 0] - R[1, 1] - R[2, 2])) / 2
+    y = np.sqrt(max(0.0, 1.0 - R[0, 0] + R[1, 1] - R[2, 2])) / 2
+    z = np.sqrt(max(0.0, 1.0 - R[0, 0] - R[1, 1] + R[2, 2])) / 2
+    x = np.copysign(x, R[2, 1] - R[1, 2])
+    y = np.copysign(y, R[0, 2] - R[2, 0])
+    z = np.copysign(z, R[1, 0] - R[0, 1])
+    return np.array([w, x, y, z])
 
 
 def _f(x) -> str:
@@ -111,8 +125,10 @@ class CellModel:
     n_parts: int
 
 
-def build_cell(parts: list[np.ndarray], volume: float, gripper, options: SimOptions) -> CellModel:
-    """Compiles the cell for an object made of convex `parts` (object frame) and a GripperModel."""
+def build_cell(parts: list[np.ndarray], volume: float, gripper, options: SimOptions, arm_links=()) -> CellModel:
+    """Compiles the cell for an object made of convex `parts` (object frame) and a GripperModel.
+    `arm_links`: (name, frame, T_frame_geometry, vertices) of robot links, added as kinematic
+    (mocap) bodies whose mesh geoms touch only the object (SimOptions.arm)."""
     import mujoco
 
     o = options
@@ -128,6 +144,12 @@ def build_cell(parts: list[np.ndarray], volume: float, gripper, options: SimOpti
     solref = f"{o.solref[0]!r} {o.solref[1]!r}"
     solimp = _f(o.solimp)
     meshes = "\n".join(f'    <mesh name="piece{i}" vertex="{_f(p)}"/>' for i, p in enumerate(parts))
+    # The arm's links push the object like any kinematic body but ignore the table and the gripper.
+    arm_meshes = "".join(f'\n    <mesh name="{n}" vertex="{_f(v)}"/>' for n, _, _, v in arm_links)
+    arm_bodies = "".join(
+        f'\n    <body name="{n}" mocap="true" pos="0 0 -10"><geom name="{n}" type="mesh" mesh="{n}" pos="{_f(T[:3, 3])}" '
+        f'quat="{_f(_mat_quat(T[:3, :3]))}" contype="{_ARM_BITS[0]}" conaffinity="{_ARM_BITS[1]}" '
+        f'rgba="0.9 0.75 0.1 0.5"/></body>' for n, _, T, _ in arm_links)
     geoms = "\n".join(
         f'      <geom name="object{i}" type="mesh" mesh="piece{i}" contype="{_OBJECT_BITS[0]}" '
         f'conaffinity="{_OBJECT_BITS[1]}" condim="4" friction="{fr}" rgba="0.8 0.5 0.2 1"/>'
@@ -159,7 +181,7 @@ def build_cell(parts: list[np.ndarray], volume: float, gripper, options: SimOpti
   <visual><global offwidth="640" offheight="480"/></visual>
   <default><geom solref="{solref}" solimp="{solimp}"/></default>
   <asset>
-{meshes}
+{meshes}{arm_meshes}
   </asset>
   <worldbody>
     <light pos="0 0 1.5" dir="0 0 -1" directional="true"/>
@@ -168,7 +190,7 @@ def build_cell(parts: list[np.ndarray], volume: float, gripper, options: SimOpti
       <freejoint name="object"/>
       <inertial pos="{_f(com)}" mass="{mass!r}" fullinertia="{_f([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])}"/>
 {geoms}
-    </body>
+    </body>{arm_bodies}
     <body name="target" mocap="true"/>
     <body name="hand" gravcomp="1">
       <freejoint name="hand"/>

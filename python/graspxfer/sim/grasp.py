@@ -82,6 +82,15 @@ class SimOptions:
     random_seed: int = 0             #: seed of those draws when run() is given none
     decomposition: DecompositionOptions = field(default_factory=DecompositionOptions)
     cache_dir: Optional[str] = None  #: convex-decomposition cache folder (None: see graspxfer.sim.decompose)
+    #: place the robot's links (kinematic bodies from Robot.link_geometry, moved by IK of the hand
+    #: every ``arm_period``) and report their contacts with the object (SimResult.arm_contacts)
+    arm: bool = False
+    robot: Any = None                #: the graspxfer.Robot of ``arm`` (None: the built-in FANUC)
+    #: (4, 4) the robot base in the world (table frame); None: the demo cell's (graspxfer.demo.T_BASE_TABLE inverted)
+    T_world_base: Optional[np.ndarray] = None
+    #: (4, 4) the grasp frame in the robot's tip frame (PlannerConfig.T_flange_grasp); None: its default
+    T_flange_grasp: Optional[np.ndarray] = None
+    arm_period: float = 0.01         #: s between IK updates of the links
 
     @classmethod
     def strict(cls, **overrides) -> SimOptions:
@@ -131,6 +140,11 @@ class SimOptions:
                 raise ValueError(f"options.{name}: expected 0 < low <= high <= {hi:g}, got {r!r}")
         if not isinstance(self.random_seed, (int, np.integer)) or self.random_seed < 0:
             raise ValueError(f"options.random_seed: expected an integer >= 0, got {self.random_seed!r}")
+        for name in ("T_world_base", "T_flange_grasp"):
+            if getattr(self, name) is not None:
+                _pose(getattr(self, name), f"options.{name}")
+        if not (isinstance(self.arm_period, (int, float)) and np.isfinite(self.arm_period) and 0 < self.arm_period <= 1):
+            raise ValueError(f"options.arm_period: expected a number of seconds in (0, 1], got {self.arm_period!r}")
         self.decomposition.validate()
 
 
@@ -153,6 +167,9 @@ class SimResult:
     phases: dict = field(default_factory=dict)  #: per phase: object height and slip at its end
     lifted: bool = False      #: still held after the lift and hold (before the shake); success implies it
     friction: float = float("nan")  #: the friction this run used (drawn when options.friction_range is set)
+    #: with options.arm: (phase, link, what) for each link that touched the object ("object") or
+    #: could not follow the hand (IK failed: "unreachable"), once per phase
+    arm_contacts: list = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
@@ -311,6 +328,76 @@ def _gripper_corners(gripper, opening: float) -> np.ndarray:
 # The simulator
 
 
+class _ArmBodies:
+    """The robot's links as kinematic (mocap) bodies that follow the hand by IK (SimOptions.arm)."""
+
+    def __init__(self, robot, T_world_base: np.ndarray, T_flange_grasp: np.ndarray):
+        self.robot = robot
+        self.T_base_world = np.linalg.inv(T_world_base)
+        self.T_world_base = T_world_base
+        self.T_grasp_flange = np.linalg.inv(T_flange_grasp)
+        bodies = robot.link_bodies
+        # (name, frame, T_frame_geometry, vertices): the links that move (not those rigid with the base)
+        self.links = [(f"arm_{k}_{g.link}", g.frame, np.asarray(g.T_link_geometry), np.asarray(g.vertices))
+                      for k, g in enumerate(robot.link_geometry)
+                      if g.shape.name == "Mesh" and bodies[g.frame] > 0 and len(g.vertices) >= 4]
+        self.q = None
+        self.seen: list[tuple[str, str, str]] = []
+
+    @classmethod
+    def make(cls, o: "SimOptions") -> "_ArmBodies":
+        from .. import PlannerConfig, Robot
+        from ..demo import T_BASE_TABLE
+
+        robot = o.robot if o.robot is not None else Robot.fanuc_lr_mate_200id_7l()
+        if not robot.has_link_geometry:
+            raise ValueError("options.arm: the robot has no link geometry (Robot.link_geometry is empty)")
+        T_wb = np.asarray(o.T_world_base, float) if o.T_world_base is not None else np.linalg.inv(T_BASE_TABLE)
+        T_fg = (np.asarray(o.T_flange_grasp, float) if o.T_flange_grasp is not None
+                else np.asarray(PlannerConfig().T_flange_grasp, float))
+        return cls(robot, T_wb, T_fg)
+
+    def bind(self, mujoco, model, cell) -> None:
+        name = lambda kind, n: mujoco.mj_name2id(model, kind, n)  # noqa: E731
+        B, G = mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_GEOM
+        self.mocap = [int(model.body_mocapid[name(B, n)]) for n, *_ in self.links]
+        self.geoms = np.array([name(G, n) for n, *_ in self.links])
+        self.names = {int(gid): n.split("_", 2)[2] for gid, (n, *_) in zip(self.geoms, self.links)}
+        self.object_geoms = cell.object_geoms
+
+    def reset(self, d, T_world_grasp: np.ndarray) -> None:
+        self.q = None
+        self.seen = []
+        self.follow(d, T_world_grasp, "settle")
+
+    def _note(self, phase: str, link: str, what: str) -> None:
+        if (phase, link, what) not in self.seen:
+            self.seen.append((phase, link, what))
+
+    def follow(self, d, T_world_grasp: np.ndarray, phase: str) -> None:
+        T_base_flange = self.T_base_world @ T_world_grasp @ self.T_grasp_flange
+        q = self.robot.ik(T_base_flange, seed=self.q)
+        if q is None:
+            self._note(phase, "arm", "unreachable")
+            return
+        self.q = q
+        frames = self.robot.link_frames(q)
+        for mocap, (_, frame, T_fg, _) in zip(self.mocap, self.links):
+            T = self.T_world_base @ frames[frame] @ T_fg
+            d.mocap_pos[mocap] = T[:3, 3]
+            d.mocap_quat[mocap] = _quat(T[:3, :3])
+
+    def contacts(self, d, phase: str) -> None:
+        n = d.ncon
+        if n == 0:
+            return
+        g = np.asarray(d.contact.geom[:n])
+        for a, b in g:
+            for link_geom, other in ((a, b), (b, a)):
+                if link_geom in self.names and other in self.object_geoms:
+                    self._note(phase, self.names[int(link_geom)], "object")
+
+
 class Simulator:
     """One object and one gripper in the cell; ``run`` simulates any number of grasps on it.
 
@@ -336,8 +423,11 @@ class Simulator:
                                        cache=self.options.cache_dir if self.options.cache_dir is not None else None)
         parts = self.decomposition.parts
         volume = _mesh_volume(v, f, parts)
-        self.cell = build_cell(parts, volume, self.gripper, self.options)
+        self.arm = _ArmBodies.make(self.options) if self.options.arm else None
+        self.cell = build_cell(parts, volume, self.gripper, self.options, self.arm.links if self.arm else ())
         self.model = self.cell.model
+        if self.arm is not None:
+            self.arm.bind(self.mujoco, self.model, self.cell)
         self.data = self.mujoco.MjData(self.model)
         self.build_seconds = 0.0
         # What a run's draws (friction_range, mass_range) replace, kept to restore them.
@@ -377,17 +467,23 @@ class Simulator:
         d.mocap_pos[i] = T[:3, 3]
         d.mocap_quat[i] = _quat(T[:3, :3])
 
-    def _run(self, traj: tuple[np.ndarray, np.ndarray], ctrl) -> None:
+    def _run(self, traj: tuple[np.ndarray, np.ndarray], ctrl, phase: str = "") -> None:
         """Steps along a hand-target trajectory (positions (n, 3), quaternions (n, 4)); ctrl: the
-        finger servo targets, one value or (n,) per step."""
+        finger servo targets, one value or (n,) per step. With the arm, its links follow the target
+        every options.arm_period and their contacts are recorded under `phase`."""
         m, d, i, step = self.model, self.data, self.cell.mocap_id, self.mujoco.mj_step
         pos, quat = traj
         c = np.broadcast_to(np.asarray(ctrl, float), (len(pos),))
+        every = max(1, int(round(self.options.arm_period / m.opt.timestep))) if self.arm is not None else 0
         for k in range(len(pos)):
             d.mocap_pos[i] = pos[k]
             d.mocap_quat[i] = quat[k]
             d.ctrl[0] = d.ctrl[1] = c[k]
+            if every and k % every == 0:
+                self.arm.follow(d, _pose_from(pos[k], quat[k]), phase)
             step(m, d)
+            if every and k % every == 0:
+                self.arm.contacts(d, phase)
 
     def _backoff(self, T_wg: np.ndarray, opening: float) -> float:
         """The pre-grasp distance: ``backoff``, unless the approach rises towards the grasp (comes
@@ -470,6 +566,7 @@ class Simulator:
             vals.update(kw)
             return SimResult(outcome == "success", outcome, message, mass=mass, sim_time=float(d.time),
                              friction=friction, lifted=outcome in ("success", "dropped"),
+                             arm_contacts=list(self.arm.seen) if self.arm is not None else [],
                              wall_time=time.perf_counter() - t0,
                              cpu_time=time.process_time() - c0, phases=phases, **{k: float(v) for k, v in vals.items()})
 
@@ -491,11 +588,13 @@ class Simulator:
         dt = m.opt.timestep
         n = lambda seconds: _steps(seconds, dt)  # noqa: E731
         approach_dir = T_wg[:3, 2]
-        self._run(_hold(T_pre, n(o.durations["settle"])), half)
+        if self.arm is not None:
+            self.arm.reset(d, T_pre)
+        self._run(_hold(T_pre, n(o.durations["settle"])), half, "settle")
         T_settled = self._object_pose()
         mark("settle")
         k = n(o.durations["approach"])
-        self._run(_translate(T_pre, approach_dir, backoff * _profile(k)), half)
+        self._run(_translate(T_pre, approach_dir, backoff * _profile(k)), half, "approach")
         mark("approach")
         T_now = self._object_pose()
         push = float(np.linalg.norm(T_now[:3, :3] @ c.com + T_now[:3, 3] - T_settled[:3, :3] @ c.com - T_settled[:3, 3]))
@@ -505,8 +604,8 @@ class Simulator:
                                        f"on the approach", push=push)
         # 3. close and squeeze
         k = n(o.durations["close"])
-        self._run(_hold(T_wg, k), half + (_SHUT - half) * _profile(k))
-        self._run(_hold(T_wg, n(o.durations["squeeze"])), _SHUT)
+        self._run(_hold(T_wg, k), half + (_SHUT - half) * _profile(k), "close")
+        self._run(_hold(T_wg, n(o.durations["squeeze"])), _SHUT, "close")
         mark("close")
         opening_now = max(0.0, float(d.qpos[c.finger_joints[0]] + d.qpos[c.finger_joints[1]]))
         pos_touch, neg_touch = self._pads_touching()
@@ -525,10 +624,10 @@ class Simulator:
 
         # 4. lift and hold
         k = n(o.durations["lift"])
-        self._run(_translate(T_wg, np.array([0.0, 0.0, 1.0]), o.lift_height * _profile(k)), _SHUT)
+        self._run(_translate(T_wg, np.array([0.0, 0.0, 1.0]), o.lift_height * _profile(k)), _SHUT, "lift")
         T_top = T_wg.copy()
         T_top[2, 3] += o.lift_height
-        self._run(_hold(T_top, n(o.durations["hold"])), _SHUT)
+        self._run(_hold(T_top, n(o.durations["hold"])), _SHUT, "lift")
         mark("lift")
         rise = com_z() - z0
         slip_lift = float(np.linalg.norm(self._com_in_hand() - p_squeeze))
