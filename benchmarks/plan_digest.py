@@ -25,7 +25,6 @@ import numpy as np
 import graspxfer as gx
 from graspxfer import demo, sim
 
-
 SKIP = {"timings_s", "seconds"}
 ARM_KEYS = {"trajectory", "arm_checked", "arm_collisions", "arm_reason"}
 NOT_CHECKED = "; the arm's links were not checked (arm.enabled is false)"

@@ -107,17 +107,26 @@ max_iterations : int
 random_seed : int
     Seed of the restart configurations ("dls").)doc";
 
+LinkSimplification parse_simplification(const py::handle& obj, const std::string& name) {
+  if (py::isinstance<LinkSimplification>(obj)) return obj.cast<LinkSimplification>();
+  LinkSimplification s{};
+  if (!py::isinstance<py::str>(obj) || !enums::parse(obj.cast<std::string>(), s))
+    throw std::invalid_argument(name + ": expected " + enums::choices<LinkSimplification>("'", ", ", " or "));
+  return s;
+}
+
 LinkGeometryOptions geometry_options(bool load, const py::object& simplification,
                                      const std::map<std::string, std::string>& package_dirs, const std::string& base_dir,
                                      bool skip_missing) {
   LinkGeometryOptions o;
   o.load = load;
-  if (py::isinstance<LinkSimplification>(simplification)) {
-    o.simplification = simplification.cast<LinkSimplification>();
+  if (py::isinstance<py::dict>(simplification)) {
+    for (const auto& kv : simplification.cast<py::dict>()) {
+      const std::string link = py::str(kv.first);
+      o.link_simplification[link] = parse_simplification(kv.second, "simplification['" + link + "']");
+    }
   } else {
-    const std::string expected = "simplification: expected " + enums::choices<LinkSimplification>("'", ", ", " or ");
-    if (!py::isinstance<py::str>(simplification) || !enums::parse(simplification.cast<std::string>(), o.simplification))
-      throw std::invalid_argument(expected);
+    o.simplification = parse_simplification(simplification, "simplification");
   }
   o.package_dirs = package_dirs;
   o.base_dir = base_dir;
@@ -195,7 +204,7 @@ The chain's links keep their <collision> geometry (link_geometry=False: kinemati
 (binary or ASCII STL, OBJ, PLY) named by a path relative to the URDF, file:// or
 package://<name>/... (folders from `package_dirs` {name: folder}, then ROS_PACKAGE_PATH), boxes,
 cylinders and spheres. simplification="capsule" replaces each mesh by the capsule about its
-principal axis that contains it. A mesh that cannot be read raises ConfigError naming the link and
+principal axis that contains it ({"link_4": "capsule"}: those links only). A mesh that cannot be read raises ConfigError naming the link and
 the path; skip_missing=True leaves the link without it (Robot.geometry_warnings says which).)doc")
       .def_static(
           "from_urdf_string",

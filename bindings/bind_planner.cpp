@@ -93,15 +93,27 @@ options : ArmOptions, optional)doc")
   m.def(
       "arm_path",
       [](const Robot& robot, const ArmScene* scene, const Eigen::Matrix4d& T, const Eigen::VectorXd& q,
-         const Eigen::Vector3d& approach, double approach_distance, const ArmOptions& o, const IkOptions& ik) {
+         const Eigen::Vector3d& approach, double approach_distance, const ArmOptions& o, const IkOptions& ik,
+         const ArmScene* held) {
         check_pose(T, "T_base_tcp");
         py::gil_scoped_release nogil;
-        return arm_path(robot, scene, Eigen::Isometry3d(T), q, approach, approach_distance, o, ik);
+        return arm_path(robot, scene, Eigen::Isometry3d(T), q, approach, approach_distance, o, ik, held);
       },
       py::arg("robot"), py::arg("scene"), py::arg("T_base_tcp"), py::arg("q_grasp"), py::arg("approach"),
       py::arg("approach_distance") = 0.05, py::arg("options") = ArmOptions(), py::arg("ik") = IkOptions(),
+      py::arg("held") = nullptr,
       "The pick path (pre-grasp -> grasp -> lift) for the TCP at T_base_tcp reached by q_grasp; `approach` is the "
-      "gripper's approach direction (base frame, unit); scene None: reachability and continuity only.");
+      "gripper's approach direction (base frame, unit); scene None: reachability and continuity only. `held`: an "
+      "ArmScene of the part being picked (held_part_points), checked at the grasp and on the approach, not the lift.");
+  m.def(
+      "held_part_points",
+      [](const py::object& points, const Eigen::Vector3d& centre, double clearance) {
+        const CloudArray c = cloud_array(points, "points");
+        return held_part_points(view(c), centre, clearance);
+      },
+      py::arg("points"), py::arg("grasp_centre"), py::arg("clearance"),
+      "The points of the part being picked farther than `clearance` from the grasp centre (the gripper checks the "
+      "rest): what the arm's links must not touch.");
 }
 
 void bind_planner(py::module_& root) {

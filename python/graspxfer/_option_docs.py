@@ -256,6 +256,7 @@ DOCS: dict[str, dict[str, str]] = {
     },
     'LinkGeometryOptions': {
         'base_dir': "from_urdf_string: relative mesh paths resolve against this folder (from_urdf: the file's own).",
+        'link_simplification': 'Per link (URDF name): its own simplification instead of `simplification` (a name the chain does not have is a ConfigError).',
         'load': "read the <collision> elements of the chain's links (false: kinematics only)",
         'package_dirs': 'package name -> folder, for package://<name>/... mesh paths; a package not listed is looked for in the folders of ROS_PACKAGE_PATH (<folder>/<name>).',
         'skip_missing': 'A mesh that cannot be resolved or read: an error naming the link and the path (false, the default), or the link is left without that geometry and the reason is kept in Robot::geometry_warnings() (true).',

@@ -23,6 +23,8 @@ from ._core.arm import (
     ArmTrajectory,
     LinkPair,
     arm_path,
+    held_part_points,
 )
 
-__all__ = ["ArmCheck", "ArmModel", "ArmOptions", "ArmPathResult", "ArmScene", "ArmTrajectory", "LinkPair", "arm_path"]
+__all__ = ["ArmCheck", "ArmModel", "ArmOptions", "ArmPathResult", "ArmScene", "ArmTrajectory", "LinkPair", "arm_path",
+           "held_part_points"]

@@ -114,6 +114,10 @@ def test_urdf_collision_primitives_capsules_and_bad_meshes(tmp_path):
     local = (np.linalg.inv(cap.T_link_geometry) @ np.c_[v, np.ones(len(v))].T).T[:, :3]
     assert np.all(np.linalg.norm(local[:, :2], axis=1) <= radius + 1e-9)
     assert np.all(np.abs(local[:, 2]) <= length / 2 + 1e-9)
+    per_link = Robot.from_urdf(tmp_path / "r.urdf", "base", "l2", simplification={"l2": "capsule"}).link_geometry
+    assert [g.shape.name for g in per_link] == ["Box", "Sphere", "Capsule"]
+    with pytest.raises(gx.ConfigError, match="link_simplification names 'l9'"):
+        Robot.from_urdf(tmp_path / "r.urdf", "base", "l2", simplification={"l9": "capsule"})
     # package:// through package_dirs
     (tmp_path / "pkg").mkdir()
     (tmp_path / "pkg" / "part.stl").write_bytes((tmp_path / "part.stl").read_bytes())
@@ -221,6 +225,15 @@ def test_arm_path_is_continuous_and_reports_blocks(fanuc):
     assert not blocked.ok and "keep_out[0]" in blocked.reason and blocked.reason.startswith(("lift", "at the grasp"))
     with pytest.raises(ValueError, match="approach: must be a unit vector"):
         arm_path(fanuc, scene, T, q, np.array([0.0, 0.0, -2.0]))
+    # The part being picked is an obstacle too, away from the gripper: a rod standing up through
+    # the grasp centre runs into the wrist; it is checked at the grasp and on the approach only.
+    centre = T[:3, 3] + 0.15 * T[:3, 2]  # the grasp centre, 0.15 m beyond the flange (T_flange_grasp)
+    rod = np.c_[np.full(60, 0.55), np.zeros(60), np.linspace(centre[2], centre[2] + 0.6, 60)]
+    far = gx.arm.held_part_points(rod, centre, 0.13)
+    assert 0 < len(far) < len(rod) and np.all(np.linalg.norm(far - centre, axis=1) > 0.13)
+    held = ArmScene(model, points=far)
+    r = arm_path(fanuc, scene, T, q, approach, 0.05, ArmOptions(), held=held)
+    assert not r.ok and r.reason.startswith("at the grasp: link_") and "against the scene" in r.reason
 
 
 def tall_box_points(center_xy, top, size=0.08, step=0.01):

@@ -351,6 +351,7 @@ double distance_to_segment(const Eigen::Vector3d& p, const Eigen::Vector3d& a, c
 struct PathBuilder {
   const Robot& robot;
   const ArmScene* scene;
+  const ArmScene* held;  // the part being picked: checked on the approach, not on the lift (it moves with the hand)
   const ArmOptions& o;
   const IkOptions& ik;
   std::vector<Eigen::VectorXd> q;
@@ -402,8 +403,9 @@ struct PathBuilder {
       reason = msg.str();
       return false;
     }
-    if (scene) {
-      const ArmCheck c = scene->check(*qk);
+    for (const ArmScene* s : {scene, held}) {
+      if (!s) continue;
+      const ArmCheck c = s->check(*qk);
       if (c.collides) {
         reason = where + ": " + c.describe();
         return false;
@@ -419,7 +421,7 @@ struct PathBuilder {
 
 ArmPathResult arm_path(const Robot& robot, const ArmScene* scene, const Eigen::Isometry3d& T_base_tcp,
                        const Eigen::VectorXd& q_grasp, const Eigen::Vector3d& approach, double approach_distance,
-                       const ArmOptions& options, const IkOptions& ik) {
+                       const ArmOptions& options, const IkOptions& ik, const ArmScene* held) {
   check_arm_options(options, "options");
   check_pose(T_base_tcp.matrix(), "T_base_tcp");
   if (!approach.allFinite() || std::abs(approach.norm() - 1.0) > 1e-6)
@@ -429,15 +431,16 @@ ArmPathResult arm_path(const Robot& robot, const ArmScene* scene, const Eigen::I
   if (q_grasp.size() != robot.dof() || !q_grasp.allFinite())
     throw std::invalid_argument("q_grasp: expected " + std::to_string(robot.dof()) + " finite joint values");
   ArmPathResult res;
-  if (scene) {
-    const ArmCheck c = scene->check(q_grasp);
+  for (const ArmScene* s : {scene, held}) {
+    if (!s) continue;
+    const ArmCheck c = s->check(q_grasp);
     if (c.collides) {
       res.reason = "at the grasp: " + c.describe();
       return res;
     }
   }
   // The approach, built backwards from the grasp (each sample seeded by the one nearer the grasp).
-  PathBuilder back{robot, scene, options, ik, {q_grasp}, {T_base_tcp}, {}};
+  PathBuilder back{robot, scene, held, options, ik, {q_grasp}, {T_base_tcp}, {}};
   if (approach_distance > 0.0) {
     Eigen::Isometry3d T_pre = T_base_tcp;
     T_pre.translation() -= approach_distance * approach;
@@ -446,7 +449,7 @@ ArmPathResult arm_path(const Robot& robot, const ArmScene* scene, const Eigen::I
       return res;
     }
   }
-  PathBuilder lift{robot, scene, options, ik, {q_grasp}, {T_base_tcp}, {}};
+  PathBuilder lift{robot, scene, nullptr, options, ik, {q_grasp}, {T_base_tcp}, {}};
   if (options.lift_height > 0.0) {
     Eigen::Isometry3d T_lift = T_base_tcp;
     T_lift.translation().z() += options.lift_height;
@@ -471,6 +474,16 @@ ArmPathResult arm_path(const Robot& robot, const ArmScene* scene, const Eigen::I
   }
   res.ok = true;
   return res;
+}
+
+Cloud held_part_points(const CloudRef& points, const Eigen::Vector3d& grasp_centre, double clearance) {
+  std::vector<Eigen::Index> keep;
+  const double c2 = clearance * clearance;
+  for (Eigen::Index i = 0; i < points.rows(); ++i)
+    if ((points.row(i).transpose() - grasp_centre).squaredNorm() > c2) keep.push_back(i);
+  Cloud out(static_cast<Eigen::Index>(keep.size()), 3);
+  for (std::size_t k = 0; k < keep.size(); ++k) out.row(static_cast<Eigen::Index>(k)) = points.row(keep[k]);
+  return out;
 }
 
 }  // namespace graspxfer

@@ -7,6 +7,9 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <array>
+#include <map>
+#include <memory>
 #include <cmath>
 #include <sstream>
 
@@ -42,25 +45,58 @@ Eigen::Vector3d approach_of(const PlanContext& ctx, const Eigen::Isometry3d& T_b
   return (T_base_flange.linear() * ctx.config.T_flange_grasp.linear()).col(2).normalized();
 }
 
-ArmPathResult pick_path(const PlanContext& ctx, const Eigen::VectorXd& q, const Eigen::Isometry3d& T_base_flange) {
+// The part being picked as the arm's obstacle: its observed points farther from the grasp centre
+// than the gripper reaches (the gripper's own check covers those nearer), one octree per grasp
+// centre (5 mm cells: the orientations of one candidate share it).
+class HeldPart {
+ public:
+  explicit HeldPart(const PlanContext& ctx) : ctx_(ctx) {
+    const Eigen::Isometry3d& T = ctx.config.T_base_camera;
+    points_ = (ctx.cloud * T.linear().transpose()).rowwise() + T.translation().transpose();
+    for (const GripperBox& b : ctx.config.gripper.boxes(ctx.config.gripper.max_opening))
+      reach_ = std::max(reach_, b.T_grasp_box.translation().norm() + 0.5 * b.size.norm());
+  }
+  const ArmScene* at(const Eigen::Isometry3d& T_base_flange) {
+    const Eigen::Vector3d c = (T_base_flange * ctx_.config.T_flange_grasp).translation();
+    const std::array<long, 3> key{std::lround(c.x() / 0.005), std::lround(c.y() / 0.005), std::lround(c.z() / 0.005)};
+    auto it = scenes_.find(key);
+    if (it == scenes_.end()) {
+      ArmObstacles o;
+      o.points = held_part_points(points_, c, reach_);
+      it = scenes_.emplace(key, std::make_shared<const ArmScene>(ctx_.arm->model(), o, ctx_.config.arm)).first;
+    }
+    return it->second.get();
+  }
+
+ private:
+  const PlanContext& ctx_;
+  Cloud points_;
+  double reach_ = 0.0;
+  std::map<std::array<long, 3>, std::shared_ptr<const ArmScene>> scenes_;
+};
+
+ArmPathResult pick_path(const PlanContext& ctx, const Eigen::VectorXd& q, const Eigen::Isometry3d& T_base_flange,
+                        HeldPart* held) {
   return arm_path(ctx.robot, ctx.arm, T_base_flange, q, approach_of(ctx, T_base_flange),
-                  ctx.config.refinement.approach_distance, ctx.config.arm, ctx.config.ik);
+                  ctx.config.refinement.approach_distance, ctx.config.arm, ctx.config.ik,
+                  held ? held->at(T_base_flange) : nullptr);
 }
 
 }  // namespace
 
 ArmCheckFunction arm_check(const PlanContext& ctx) {
   if (!ctx.arm) return {};
+  auto held = std::make_shared<HeldPart>(ctx);
   // The IK branch nearest the seed first; when its arm is blocked, the other branches of the same
   // pose (an elbow up instead of down, the wrist turned the other way) in order of nearness.
-  return [&ctx](Eigen::VectorXd& q, const Eigen::Isometry3d& T_base_flange) {
-    const ArmPathResult first = pick_path(ctx, q, T_base_flange);
+  return [&ctx, held](Eigen::VectorXd& q, const Eigen::Isometry3d& T_base_flange) {
+    const ArmPathResult first = pick_path(ctx, q, T_base_flange, held.get());
     if (first.ok) return std::string();
     const std::optional<Eigen::VectorXd> seed =
         ctx.config.ik_seed.size() ? std::optional<Eigen::VectorXd>(ctx.config.ik_seed) : std::nullopt;
     for (const Eigen::VectorXd& other : ctx.robot.ik_solutions(T_base_flange, seed, ctx.config.ik)) {
       if ((other - q).norm() <= 1e-6) continue;
-      if (pick_path(ctx, other, T_base_flange).ok) {
+      if (pick_path(ctx, other, T_base_flange, held.get()).ok) {
         q = other;
         return std::string();
       }
@@ -314,7 +350,9 @@ void set_chosen(const PlanContext& ctx, GraspPlan& plan) {
   plan.arm_checked = ctx.arm != nullptr;
   // With the arm checked the search already found this path; without, it is reachability only
   // and may fail (then the trajectory stays empty).
-  ArmPathResult path = pick_path(ctx, plan.joints, plan.T_base_flange);
+  std::optional<HeldPart> held;
+  if (ctx.arm) held.emplace(ctx);
+  ArmPathResult path = pick_path(ctx, plan.joints, plan.T_base_flange, held ? &*held : nullptr);
   if (path.ok) plan.trajectory = std::move(path.trajectory);
 }
 

@@ -129,6 +129,9 @@ void read_link_geometry(const urdf::ModelInterface& model, const std::string& wh
   constexpr Eigen::Index kMaxTriangles = 4'000'000;
   std::size_t elements_seen = 0;
   Eigen::Index triangles = 0;
+  for (const auto& kv : options.link_simplification)
+    if (std::find(impl.link_names.begin(), impl.link_names.end(), kv.first) == impl.link_names.end())
+      throw ConfigError(where + ": link_simplification names '" + kv.first + "', not a link of the chain");
   for (std::size_t f = 0; f < impl.link_names.size(); ++f) {
     const urdf::LinkConstSharedPtr link = model.getLink(impl.link_names[f]);
     if (!link) continue;
@@ -197,7 +200,10 @@ void read_link_geometry(const urdf::ModelInterface& model, const std::string& wh
             throw ConfigError(lw + ": the chain's link meshes have more than 4 000 000 triangles (simplify them)");
           if (!(g.vertices.cwiseAbs().maxCoeff() <= kMaxSize))
             throw ConfigError(lw + ": mesh '" + m.filename + "' reaches beyond 100 m (is it in millimetres? scale it)");
-          if (options.simplification == LinkSimplification::Capsule) g = fit_capsule(g);
+          const auto own = options.link_simplification.find(link->name);
+          const LinkSimplification simplify =
+              own != options.link_simplification.end() ? own->second : options.simplification;
+          if (simplify == LinkSimplification::Capsule) g = fit_capsule(g);
           break;
         }
         default:

@@ -9,7 +9,7 @@ import graspxfer._core.kinematics
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['ArmCheck', 'ArmModel', 'ArmOptions', 'ArmPathResult', 'ArmScene', 'ArmTrajectory', 'LinkPair', 'arm_path']
+__all__: list[str] = ['ArmCheck', 'ArmModel', 'ArmOptions', 'ArmPathResult', 'ArmScene', 'ArmTrajectory', 'LinkPair', 'arm_path', 'held_part_points']
 class LinkPair:
     """
     Two links whose contact is not a collision (URDF names, or 'gripper').
@@ -205,7 +205,11 @@ class ArmPathResult:
         """
         when ok
         """
-def arm_path(robot: graspxfer._core.kinematics.Robot, scene: ArmScene, T_base_tcp: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], q_grasp: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"], approach: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], approach_distance: typing.SupportsFloat | typing.SupportsIndex = 0.05, options: ArmOptions = ..., ik: graspxfer._core.kinematics.IkOptions = ...) -> ArmPathResult:
+def arm_path(robot: graspxfer._core.kinematics.Robot, scene: ArmScene, T_base_tcp: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], q_grasp: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"], approach: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], approach_distance: typing.SupportsFloat | typing.SupportsIndex = 0.05, options: ArmOptions = ..., ik: graspxfer._core.kinematics.IkOptions = ..., held: ArmScene = None) -> ArmPathResult:
     """
-    The pick path (pre-grasp -> grasp -> lift) for the TCP at T_base_tcp reached by q_grasp; `approach` is the gripper's approach direction (base frame, unit); scene None: reachability and continuity only.
+    The pick path (pre-grasp -> grasp -> lift) for the TCP at T_base_tcp reached by q_grasp; `approach` is the gripper's approach direction (base frame, unit); scene None: reachability and continuity only. `held`: an ArmScene of the part being picked (held_part_points), checked at the grasp and on the approach, not the lift.
+    """
+def held_part_points(points: typing.Any, grasp_centre: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], clearance: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
+    """
+    The points of the part being picked farther than `clearance` from the grasp centre (the gripper checks the rest): what the arm's links must not touch.
     """

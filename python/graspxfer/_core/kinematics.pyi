@@ -398,7 +398,7 @@ class Robot:
         (binary or ASCII STL, OBJ, PLY) named by a path relative to the URDF, file:// or
         package://<name>/... (folders from `package_dirs` {name: folder}, then ROS_PACKAGE_PATH), boxes,
         cylinders and spheres. simplification="capsule" replaces each mesh by the capsule about its
-        principal axis that contains it. A mesh that cannot be read raises ConfigError naming the link and
+        principal axis that contains it ({"link_4": "capsule"}: those links only). A mesh that cannot be read raises ConfigError naming the link and
         the path; skip_missing=True leaves the link without it (Robot.geometry_warnings says which).
         """
     @staticmethod

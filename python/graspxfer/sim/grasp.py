@@ -345,7 +345,7 @@ class _ArmBodies:
         self.seen: list[tuple[str, str, str]] = []
 
     @classmethod
-    def make(cls, o: "SimOptions") -> "_ArmBodies":
+    def make(cls, o: SimOptions) -> _ArmBodies:
         from .. import PlannerConfig, Robot
         from ..demo import T_BASE_TABLE
 

@@ -123,9 +123,16 @@ struct ArmPathResult {
 
 /// The pick path for the TCP at `T_base_tcp` reached by `q_grasp`; `approach` is the gripper's
 /// approach direction in the base frame (unit), `approach_distance` how far behind the grasp it
-/// starts. `scene` null: reachability and continuity only.
+/// starts. `scene` null: reachability and continuity only. `held` (optional): the part being
+/// picked (its points away from the gripper, see held_part_points), checked at the grasp and on
+/// the approach but not on the lift, where it moves with the hand.
 ArmPathResult arm_path(const Robot& robot, const ArmScene* scene, const Eigen::Isometry3d& T_base_tcp,
                        const Eigen::VectorXd& q_grasp, const Eigen::Vector3d& approach, double approach_distance,
-                       const ArmOptions& options, const IkOptions& ik = {});
+                       const ArmOptions& options, const IkOptions& ik = {}, const ArmScene* held = nullptr);
+
+/// The points of the part being picked that the arm's links must not touch: those farther from
+/// the grasp centre than `clearance` (the gripper's own reach there: it is checked by the gripper's
+/// collision scene). Same frame as `points`.
+Cloud held_part_points(const CloudRef& points, const Eigen::Vector3d& grasp_centre, double clearance);
 
 }  // namespace graspxfer

@@ -113,6 +113,9 @@ struct LinkGeometry {
 struct LinkGeometryOptions {
   bool load = true;  ///< read the <collision> elements of the chain's links (false: kinematics only)
   LinkSimplification simplification = LinkSimplification::None;
+  /// Per link (URDF name): its own simplification instead of `simplification` (a name the chain
+  /// does not have is a ConfigError).
+  std::map<std::string, LinkSimplification> link_simplification;
   /// package name -> folder, for package://<name>/... mesh paths; a package not listed is looked
   /// for in the folders of ROS_PACKAGE_PATH (<folder>/<name>).
   std::map<std::string, std::string> package_dirs;
