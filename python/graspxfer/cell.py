@@ -440,7 +440,7 @@ def to_moveit(plan, config=None, *, base_frame: str = "base_link", flange_frame:
     [0, 1] (0.5 at the threshold), the box of the completed model's points along their principal
     axes, in `base_frame` (size 0 when the plan has no model). ``trajectory``: the chosen plan's pick
     path (pre-grasp, approach, grasp, lift; GraspPlan.trajectory) as a ``trajectory_msgs/JointTrajectory``
-    without timing, or None. `config`: the PlannerConfig the plan was made with (for the gripper, the
+    without timing, or None (``trajectory_grasp_index``: its point at the grasp). `config`: the PlannerConfig the plan was made with (for the gripper, the
     approach and the frames of plans that have no chosen grasp)."""
     from . import PlannerConfig
 
@@ -495,9 +495,10 @@ def to_moveit(plan, config=None, *, base_frame: str = "base_link", flange_frame:
                             "bbox": {"center": _pose_msg(T_box), "size": dict(zip("xyz", (float(v) for v in size)))},
                             "id": f"object{k}"})
     out = {"format": "graspxfer-moveit", "base_frame": base_frame, "flange_frame": flange_frame,
-           "grasps": grasps, "detections": detections, "trajectory": None}
+           "grasps": grasps, "detections": detections, "trajectory": None, "trajectory_grasp_index": -1}
     if chosen_object >= 0 and not plans[chosen_object].trajectory.empty:
         out["trajectory"] = _joint_trajectory(plans[chosen_object].trajectory, base_frame)
+        out["trajectory_grasp_index"] = int(plans[chosen_object].trajectory.grasp_index)
     return out
 
 
@@ -506,5 +507,4 @@ def _joint_trajectory(t, base_frame: str) -> dict:
     time-parameterise it, e.g. with MoveIt's TOTG, before sending it)."""
     return {"header": _header(base_frame), "joint_names": list(t.joint_names),
             "points": [{"positions": [float(v) for v in row], "velocities": [], "accelerations": [], "effort": [],
-                        "time_from_start": {"sec": 0, "nanosec": 0}} for row in np.asarray(t.positions)],
-            "grasp_index": int(t.grasp_index)}
+                        "time_from_start": {"sec": 0, "nanosec": 0}} for row in np.asarray(t.positions)]}

@@ -198,12 +198,37 @@ def make_seeds(folder: str | os.PathLike) -> list[str]:
     (folder / "intrinsics_ros.yaml").write_bytes(b"image_width: 8\nimage_height: 6\ncamera_matrix:\n  rows: 3\n"
                                                  b"  cols: 3\n  data: [50, 0, 4, 0, 50, 3, 0, 0, 1]\n")
     add(folder / "intrinsics_ros.yaml")
-    # the shipped robot
-    urdf = Path(graspxfer.__file__).resolve().parent / "data" / "robots" / "fanuc_lrmate200id7l.urdf"
+    # the shipped robot, one of its link meshes (binary STL), an ASCII STL, and a small arm whose
+    # links carry a mesh (beside it), a box, a cylinder and a sphere
+    robots = Path(graspxfer.__file__).resolve().parent / "data" / "robots"
+    urdf = robots / "fanuc_lrmate200id7l.urdf"
     if urdf.is_file():
         shutil.copy(urdf, folder / "robot.urdf")
         add(folder / "robot.urdf")
+    link = robots / "fanuc_lrmate200id7l" / "collision" / "link_6.stl"
+    if link.is_file():
+        shutil.copy(link, folder / "link.stl")
+        add(folder / "link.stl")
+    (folder / "ascii.stl").write_bytes(
+        b"solid t\n" + b"".join(b"facet normal 0 0 1\n outer loop\n  vertex 0 0 0\n  vertex 0.1 0 0\n  vertex 0 %s 0\n"
+                                b" endloop\nendfacet\n" % v for v in (b"0.1", b"0.2")) + b"endsolid t\n")
+    add(folder / "ascii.stl")
+    (folder / "arm.urdf").write_bytes(ARM_URDF)
+    add(folder / "arm.urdf")
     return seeds
+
+
+ARM_URDF = b"""<robot name="arm"><link name="base"/>
+  <link name="l1"><collision><origin xyz="0 0 0.1" rpy="0 0 0"/><geometry><box size="0.1 0.1 0.2"/></geometry></collision>
+    <collision><geometry><cylinder radius="0.04" length="0.3"/></geometry></collision></link>
+  <link name="l2"><collision><geometry><mesh filename="link.stl" scale="1 1 1"/></geometry></collision>
+    <collision><origin xyz="0.2 0 0"/><geometry><sphere radius="0.05"/></geometry></collision></link>
+  <disable_collisions link1="base" link2="l2" reason="fuzz"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.2"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="0" velocity="0"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0 0 0.3"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" effort="0" velocity="0"/></joint></robot>
+"""
 
 
 # ---------------------------------------------------------------------------------- mutations
@@ -536,7 +561,7 @@ def run_one(case: Case, work: Path) -> str:
                 graspxfer.io.read_mesh(target)
             else:
                 graspxfer.io.read_cloud_data(target)
-        elif ext == ".obj":
+        elif ext in (".obj", ".stl"):
             graspxfer.io.read_mesh(target)
         elif seed.name.startswith("intrinsics"):
             graspxfer.io.read_intrinsics(target)
@@ -554,8 +579,22 @@ def run_one(case: Case, work: Path) -> str:
         elif ext in (".json", ".yaml", ".yml"):
             cfg = graspxfer.PlannerConfig.load(target)
             cfg.validate()
+        elif ext == ".urdf" and seed.name == "arm.urdf":
+            # its mesh beside it, mutated or not
+            link = seed.parent / "link.stl"
+            if link.is_file():
+                (work / "link.stl").write_bytes(link.read_bytes() if case.index % 3 else _apply_mutations(link.read_bytes(), case))
+            robot = graspxfer.Robot.from_urdf(target, "base", "l2", simplification="capsule" if case.index % 2 else "none")
+            import numpy as np
+
+            scene = graspxfer.arm.ArmScene(graspxfer.arm.ArmModel(robot), table_plane=np.array([0, 0, 1, 0.0]))
+            scene.check(np.zeros(robot.dof))
         elif ext == ".urdf":
-            graspxfer.Robot.from_urdf(target, "base_link", "tool0")
+            robot = graspxfer.Robot.from_urdf(target, "base_link", "tool0")
+            if robot.has_link_geometry and case.index % 4 == 0:
+                import numpy as np
+
+                graspxfer.arm.ArmScene(graspxfer.arm.ArmModel(robot)).check(np.zeros(robot.dof))
         return "ok"
     except allowed:
         return "rejected"

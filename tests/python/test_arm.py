@@ -284,8 +284,17 @@ def test_planner_avoids_a_tall_box_the_naive_grasps_forearm_passes_through():
     assert not plan.trajectory.empty
     assert all(not scene.check(row) for row in plan.trajectory.positions)
     np.testing.assert_allclose(plan.trajectory.positions[plan.trajectory.grasp_index], plan.joints)
-    as_json = plan.to_json()
-    assert "trajectory" in as_json
+    import json
+
+    j = json.loads(plan.to_json())
+    assert j["arm_checked"] is True and j["trajectory"]["grasp_index"] == plan.trajectory.grasp_index
+    np.testing.assert_allclose(j["trajectory"]["positions_rad"], plan.trajectory.positions)
+    assert any(c["arm_collisions"] > 0 and "link_" in c["arm_reason"] for c in j["refinement"]["candidates"])
+    moveit = plan.to_moveit(cfg)
+    traj = moveit["trajectory"]
+    gx.cell.check_message(traj, "trajectory_msgs/JointTrajectory")
+    assert traj["joint_names"] == robot.joint_names and len(traj["points"]) == len(plan.trajectory)
+    assert moveit["trajectory_grasp_index"] == plan.trajectory.grasp_index
 
 
 def test_the_simulator_places_the_arm_and_reports_its_contacts():
