@@ -78,18 +78,24 @@ Defaults approximate a Robotiq 2F-85: 85 mm stroke, fingers 22 x 10 x 50 mm (x, 
   py::class_<CollisionScene>(m, "CollisionScene",
                              "An object cloud (as an FCL octree) and an optional table, built once and queried for "
                              "any number of gripper poses.")
-      .def(py::init([](const py::object& cloud, const GripperModel& gripper, const CollisionSceneOptions& options) {
+      .def(py::init([](const py::object& cloud, const GripperModel& gripper, const CollisionSceneOptions& options,
+                       const py::object& scene_points) {
              const CloudArray c = cloud_array(cloud, "object_cloud");
+             std::optional<Cloud> rest;
+             if (!scene_points.is_none()) rest = Cloud(view(cloud_array(scene_points, "scene_points")));
              py::gil_scoped_release nogil;
-             return CollisionScene(view(c), gripper, options);
+             return CollisionScene(view(c), gripper, options, rest ? &*rest : nullptr);
            }),
            py::arg("object_cloud"), py::arg("gripper") = GripperModel{}, py::arg("options") = CollisionSceneOptions{},
+           py::arg("scene_points") = py::none(),
            R"doc(Parameters
 ----------
     object_cloud : (N, 3) array
         Object points (N may be 0: table only), in the frame the poses are given in.
     gripper : GripperModel
-    options : CollisionSceneOptions)doc")
+    options : CollisionSceneOptions
+    scene_points : (M, 3) array, optional
+        The rest of the scene (other objects, clutter), same frame: a hit is Obstacle.Scene.)doc")
       .def(
           "check",
           [](const CollisionScene& s, const Eigen::Matrix4d& T, double width, bool compute_distance,

@@ -116,8 +116,8 @@ LinkSimplification parse_simplification(const py::handle& obj, const std::string
 }
 
 LinkGeometryOptions geometry_options(bool load, const py::object& simplification,
-                                     const std::map<std::string, std::string>& package_dirs, const std::string& base_dir,
-                                     bool skip_missing) {
+                                     const std::map<std::string, std::string>& package_dirs,
+                                     const std::string& base_dir, bool skip_missing) {
   LinkGeometryOptions o;
   o.load = load;
   if (py::isinstance<py::dict>(simplification)) {
@@ -142,7 +142,8 @@ void bind_kinematics(py::module_& root) {
   bind_enum<IkMethod>(m, "IkMethod", "IK solver.");
   bind_enum<LinkShape>(m, "LinkShape", "The shape of a link's collision geometry.");
   bind_enum<LinkSimplification>(m, "LinkSimplification", "How a link mesh is simplified for collision checks.");
-  py::class_<LinkGeometry>(m, "LinkGeometry", "One collision element of a link (a URDF <collision>), in the link's frame; metres.")
+  py::class_<LinkGeometry>(m, "LinkGeometry",
+                           "One collision element of a link (a URDF <collision>), in the link's frame; metres.")
       .def_readonly("link", &LinkGeometry::link, "URDF link name.")
       .def_readonly("frame", &LinkGeometry::frame, "Index into Robot.link_names and Robot.link_frames.")
       .def_readonly("shape", &LinkGeometry::shape)
@@ -153,10 +154,12 @@ void bind_kinematics(py::module_& root) {
                     "box: edge lengths; cylinder, capsule: (radius, length, 0) along z; sphere: (radius, 0, 0).")
       .def_readonly("vertices", &LinkGeometry::vertices, "Mesh vertices (V, 3) in the geometry frame.")
       .def_readonly("triangles", &LinkGeometry::triangles, "Mesh triangles (F, 3).")
-      .def_readonly("source", &LinkGeometry::source, "The mesh file as resolved ('embedded:...' for the built-in robot).")
+      .def_readonly("source", &LinkGeometry::source,
+                    "The mesh file as resolved ('embedded:...' for the built-in robot).")
       .def("__repr__", [](const LinkGeometry& g) {
         return "LinkGeometry('" + g.link + "', " + to_string(g.shape) +
-               (g.shape == LinkShape::Mesh ? ", " + std::to_string(g.triangles.rows()) + " triangles" : std::string()) + ")";
+               (g.shape == LinkShape::Mesh ? ", " + std::to_string(g.triangles.rows()) + " triangles" : std::string()) +
+               ")";
       });
   py::class_<IkOptions> iko(m, "IkOptions", "Options of Robot.ik / Robot.solve_ik (PlannerConfig.ik); keyword arguments set fields.");
   bind_fields(iko);
@@ -193,7 +196,8 @@ called from several threads at once; do not set T_tip_tcp while other threads us
              const py::object& simplification, const std::map<std::string, std::string>& package_dirs,
              bool skip_missing) {
             const std::string p = path_arg(path, "path");
-            return Robot::from_urdf(p, base, tip, geometry_options(link_geometry, simplification, package_dirs, "", skip_missing));
+            return Robot::from_urdf(p, base, tip,
+                                    geometry_options(link_geometry, simplification, package_dirs, "", skip_missing));
           },
           py::arg("path"), py::arg("base"), py::arg("tip"), py::kw_only(), py::arg("link_geometry") = true,
           py::arg("simplification") = "none", py::arg("package_dirs") = std::map<std::string, std::string>{},
@@ -212,8 +216,8 @@ the path; skip_missing=True leaves the link without it (Robot.geometry_warnings 
              const py::object& simplification, const std::map<std::string, std::string>& package_dirs,
              const py::object& base_dir, bool skip_missing) {
             const std::string dir = base_dir.is_none() ? std::string() : path_arg(base_dir, "base_dir");
-            return Robot::from_urdf_string(xml, base, tip,
-                                           geometry_options(link_geometry, simplification, package_dirs, dir, skip_missing));
+            return Robot::from_urdf_string(
+                xml, base, tip, geometry_options(link_geometry, simplification, package_dirs, dir, skip_missing));
           },
           py::arg("xml"), py::arg("base"), py::arg("tip"), py::kw_only(), py::arg("link_geometry") = true,
           py::arg("simplification") = "none", py::arg("package_dirs") = std::map<std::string, std::string>{},
@@ -232,10 +236,12 @@ the path; skip_missing=True leaves the link without it (Robot.geometry_warnings 
       .def_property_readonly("lower_limits", &Robot::lower_limits, "rad (m for prismatic); -inf for continuous joints.")
       .def_property_readonly("upper_limits", &Robot::upper_limits, "rad (m for prismatic); +inf for continuous joints.")
       .def_property_readonly("has_analytic_ik", &Robot::has_analytic_ik, "True when IK is solved in closed form.")
-      .def_property_readonly("link_names", &Robot::link_names,
-                             "The chain's links, base to tip (fixed-joint children included): the frames of link_frames.")
-      .def_property_readonly("link_bodies", &Robot::link_bodies,
-                             "Per link of link_names, the movable joints between the base and it (equal: one rigid body).")
+      .def_property_readonly(
+          "link_names", &Robot::link_names,
+          "The chain's links, base to tip (fixed-joint children included): the frames of link_frames.")
+      .def_property_readonly(
+          "link_bodies", &Robot::link_bodies,
+          "Per link of link_names, the movable joints between the base and it (equal: one rigid body).")
       .def(
           "link_frames",
           [](const Robot& r, const py::object& q) {
@@ -246,7 +252,8 @@ the path; skip_missing=True leaves the link without it (Robot.geometry_warnings 
           py::arg("q"), "T_base_link (4, 4) of every link of link_names at q (dof,).")
       .def_property_readonly("link_geometry", &Robot::link_geometry,
                              "The collision geometry of the chain's links (LinkGeometry list; empty without any).")
-      .def_property_readonly("has_link_geometry", &Robot::has_link_geometry, "True when some link has collision geometry.")
+      .def_property_readonly("has_link_geometry", &Robot::has_link_geometry,
+                             "True when some link has collision geometry.")
       .def_property_readonly("disabled_collisions", &Robot::disabled_collisions,
                              "Pairs of links the robot description declares may touch (SRDF-style <disable_collisions> "
                              "elements in the URDF).")
@@ -281,8 +288,8 @@ the path; skip_missing=True leaves the link without it (Robot.geometry_warnings 
              double rtol, double timeout, int max_iterations, std::uint64_t random_seed) {
             return call_ik(&Robot::solve_ik, r, T, seed, make_options(method, ptol, rtol, timeout, max_iterations, random_seed));
           },
-          GX_IK_ARGS, (std::string("Like ik, returning an IkResult (status, q, iterations, errors, time).\n") + kIkParams)
-                          .c_str())
+          GX_IK_ARGS,
+          (std::string("Like ik, returning an IkResult (status, q, iterations, errors, time).\n") + kIkParams).c_str())
       .def(
           "random_configuration",
           [](const Robot& r, const py::object& seed) {

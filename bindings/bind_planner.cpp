@@ -14,21 +14,25 @@ py::list timings_of(const std::vector<std::pair<std::string, double>>& t) {
 }  // namespace
 
 void bind_arm(py::module_& root) {
-  py::module_ m = root.def_submodule("arm", "The whole arm: link collision against the cell and itself, the pick path.");
+  py::module_ m =
+      root.def_submodule("arm", "The whole arm: link collision against the cell and itself, the pick path.");
   py::class_<LinkPair> lp(m, "LinkPair", "Two links whose contact is not a collision (URDF names, or 'gripper').");
   bind_fields(lp);
-  py::class_<ArmOptions> ao(m, "ArmOptions", "The arm check and the pick path (PlannerConfig.arm); keyword arguments set fields.");
+  py::class_<ArmOptions> ao(m, "ArmOptions",
+                            "The arm check and the pick path (PlannerConfig.arm); keyword arguments set fields.");
   bind_fields(ao, [](const ArmOptions& o) { check_arm_options(o, "ArmOptions"); });
   py::class_<ArmCheck>(m, "ArmCheck", "What an arm query found.")
       .def_readonly("collides", &ArmCheck::collides)
       .def_readonly("link", &ArmCheck::link, "The link in contact ('gripper' for the attached gripper).")
-      .def_readonly("obstacle", &ArmCheck::obstacle, "'table', 'keep_out[i]', 'scene' or another link (self-collision).")
+      .def_readonly("obstacle", &ArmCheck::obstacle,
+                    "'table', 'keep_out[i]', 'scene' or another link (self-collision).")
       .def("describe", &ArmCheck::describe)
       .def("__bool__", [](const ArmCheck& c) { return c.collides; })
       .def("__repr__", [](const ArmCheck& c) {
         return c.collides ? "ArmCheck(" + c.describe() + ")" : std::string("ArmCheck(free)");
       });
-  py::class_<ArmModel>(m, "ArmModel", R"doc(A robot's link collision geometry (FCL), with the gripper's boxes on the tip.
+  py::class_<ArmModel>(m, "ArmModel",
+                       R"doc(A robot's link collision geometry (FCL), with the gripper's boxes on the tip.
 
 Parameters
 ----------
@@ -43,10 +47,12 @@ options : ArmOptions, optional)doc")
              return ArmModel(r, g, Eigen::Isometry3d(T), o);
            }),
            py::arg("robot"), py::arg("gripper") = GripperModel(),
-           py::arg("T_tip_grasp") = Eigen::Matrix4d(PlannerConfig().T_flange_grasp.matrix()), py::arg("options") = ArmOptions())
+           py::arg("T_tip_grasp") = Eigen::Matrix4d(PlannerConfig().T_flange_grasp.matrix()),
+           py::arg("options") = ArmOptions())
       .def_property_readonly("links", &ArmModel::links, "Links with geometry ('gripper' last).")
-      .def_property_readonly("allowed_pairs", &ArmModel::allowed_pairs,
-                             "Pairs never checked: neighbouring bodies, contact at the zero configuration, the allowed list.")
+      .def_property_readonly(
+          "allowed_pairs", &ArmModel::allowed_pairs,
+          "Pairs never checked: neighbouring bodies, contact at the zero configuration, the allowed list.")
       .def_property_readonly("has_geometry", &ArmModel::has_geometry);
   py::class_<ArmScene>(m, "ArmScene", R"doc(An ArmModel among the cell's obstacles (robot base frame).
 
@@ -59,8 +65,8 @@ keep_out : list of KeepOutBox, optional
 points : (N, 3) array, optional
     Scene points (other parts) as an octree of options.obstacle_resolution.
 options : ArmOptions, optional)doc")
-      .def(py::init([](const ArmModel& model, const std::optional<Eigen::Vector4d>& plane, const std::vector<KeepOutBox>& keep_out,
-                       const py::object& points, const ArmOptions& o) {
+      .def(py::init([](const ArmModel& model, const std::optional<Eigen::Vector4d>& plane,
+                       const std::vector<KeepOutBox>& keep_out, const py::object& points, const ArmOptions& o) {
              ArmObstacles obstacles;
              obstacles.table_plane = plane;
              obstacles.keep_out = keep_out;
@@ -73,16 +79,19 @@ options : ArmOptions, optional)doc")
           "check",
           [](const ArmScene& s, const Eigen::VectorXd& q) {
             if (q.size() != s.model().robot().dof() || !q.allFinite())
-              throw std::invalid_argument("q: expected " + std::to_string(s.model().robot().dof()) + " finite joint values");
+              throw std::invalid_argument("q: expected " + std::to_string(s.model().robot().dof()) +
+                                          " finite joint values");
             py::gil_scoped_release nogil;
             return s.check(q);
           },
           py::arg("q"), "The first contact of the arm at q, or ArmCheck(free) (falsy).");
   py::class_<ArmTrajectory>(m, "ArmTrajectory", "The joint path of a pick.")
       .def_readonly("joint_names", &ArmTrajectory::joint_names)
-      .def_readonly("positions", &ArmTrajectory::positions, "(K, dof) rad: pre-grasp first, then approach, grasp, lift.")
-      .def_property_readonly("T_base_tcp", [](const ArmTrajectory& t) { return to_array(t.T_base_tcp); },
-                             "(K, 4, 4) the TCP pose each row reaches.")
+      .def_readonly("positions", &ArmTrajectory::positions,
+                    "(K, dof) rad: pre-grasp first, then approach, grasp, lift.")
+      .def_property_readonly(
+          "T_base_tcp", [](const ArmTrajectory& t) { return to_array(t.T_base_tcp); },
+          "(K, 4, 4) the TCP pose each row reaches.")
       .def_readonly("grasp_index", &ArmTrajectory::grasp_index, "The row of the grasp.")
       .def("__len__", [](const ArmTrajectory& t) { return static_cast<std::size_t>(t.positions.rows()); })
       .def_property_readonly("empty", &ArmTrajectory::empty);
@@ -156,8 +165,9 @@ every field optional and unknown keys rejected.)doc");
                     "The local pose search (offsets, robustness, the transferred pose's quality).");
 
   py::class_<GraspPlan>(m, "GraspPlan", "The outcome of planning one object.")
-      .def_property_readonly("status", [](const GraspPlan& p) { return str_enum_value(p.status); },
-                             "PlanStatus (a str: 'ok', 'no_object', ...).")
+      .def_property_readonly(
+          "status", [](const GraspPlan& p) { return str_enum_value(p.status); },
+          "PlanStatus (a str: 'ok', 'no_object', ...).")
       .def_readonly("message", &GraspPlan::message)
       .def_readonly("category", &GraspPlan::category)
       .def_readonly("template_index", &GraspPlan::template_index,
@@ -167,25 +177,30 @@ every field optional and unknown keys rejected.)doc");
       .def_readonly("completion", &GraspPlan::completion,
                     "The object model the grasps were evaluated on (observed + predicted points).")
       .def_readonly("refinement", &GraspPlan::refinement)
-      .def_property_readonly("source", [](const GraspPlan& p) { return str_enum_value(p.source); },
-                             "GraspSource (a str: 'transferred', 'sampled' or 'none').")
+      .def_property_readonly(
+          "source", [](const GraspPlan& p) { return str_enum_value(p.source); },
+          "GraspSource (a str: 'transferred', 'sampled' or 'none').")
       .def_readonly("sampled_model", &GraspPlan::sampled_model,
                     "The model sampled grasps were evaluated on (empty unless source is 'sampled').")
       .def_readonly("chosen", &GraspPlan::chosen, "Index into candidates (-1 when none).")
       .def_readonly("refined_as_fallback", &GraspPlan::refined_as_fallback,
                     "The local pose search refined the candidates because no transferred pose was executable.")
       .def_readonly("grasp", &GraspPlan::grasp, "The chosen grasp after refinement, pose T_camera_grasp.")
-      .def_property_readonly("T_camera_grasp", [](const GraspPlan& p) -> Eigen::Matrix4d { return p.T_camera_grasp.matrix(); })
-      .def_property_readonly("T_base_grasp", [](const GraspPlan& p) -> Eigen::Matrix4d { return p.T_base_grasp.matrix(); })
-      .def_property_readonly("T_base_flange", [](const GraspPlan& p) -> Eigen::Matrix4d { return p.T_base_flange.matrix(); })
+      .def_property_readonly("T_camera_grasp",
+                             [](const GraspPlan& p) -> Eigen::Matrix4d { return p.T_camera_grasp.matrix(); })
+      .def_property_readonly("T_base_grasp",
+                             [](const GraspPlan& p) -> Eigen::Matrix4d { return p.T_base_grasp.matrix(); })
+      .def_property_readonly("T_base_flange",
+                             [](const GraspPlan& p) -> Eigen::Matrix4d { return p.T_base_flange.matrix(); })
       .def_readonly("joints", &GraspPlan::joints)
       .def_readonly("trajectory", &GraspPlan::trajectory,
                     "The pick as a joint path (ArmTrajectory: pre-grasp, approach, grasp, lift); empty when none.")
       .def_readonly("arm_checked", &GraspPlan::arm_checked,
                     "True when the arm's links were checked (the robot has link geometry and config.arm.enabled).")
       .def_readonly("object_points", &GraspPlan::object_points)
-      .def_property_readonly("timings", [](const GraspPlan& p) { return timings_of(p.timings); },
-                             "[(stage, seconds), ...] in pipeline order.")
+      .def_property_readonly(
+          "timings", [](const GraspPlan& p) { return timings_of(p.timings); },
+          "[(stage, seconds), ...] in pipeline order.")
       .def("seconds", &GraspPlan::seconds, py::arg("stage"))
       .def("ok", &GraspPlan::ok)
       .def("to_json", [](const GraspPlan& p) { return to_json(p); })
@@ -206,7 +221,8 @@ every field optional and unknown keys rejected.)doc");
       .def("ok", &ScenePlan::ok)
       .def("to_json", [](const ScenePlan& p) { return to_json(p); });
 
-  py::class_<Planner>(m, "Planner", R"doc(The whole pipeline: segmentation, recognition, transfer, quality, orientation search.
+  py::class_<Planner>(m, "Planner",
+                      R"doc(The whole pipeline: segmentation, recognition, transfer, quality, orientation search.
 
 Parameters
 ----------
@@ -243,7 +259,8 @@ config : PlannerConfig, optional)doc")
           "supervoxels), plans its objects and chooses one grasp.")
       .def_property_readonly("config", &Planner::config)
       .def_property_readonly("database", &Planner::database)
-      .def_property_readonly("recognizer", &Planner::recognizer, "The templates prepared for config.recognition (Recognizer).")
+      .def_property_readonly("recognizer", &Planner::recognizer,
+                             "The templates prepared for config.recognition (Recognizer).")
       .def_property_readonly("robot", &Planner::robot);
 }
 

@@ -36,6 +36,10 @@ arm:
   path_step: 0.01
   # also links against links (and the gripper against the arm)
   self_collision: true
+# plan_scene(): the gripper (at the grasp and on its approach) and the arm's links keep clear of the
+# scene's other segmented objects (their points as octrees). False: each object is planned as if alone
+# on the table (before issue 29).
+avoid_other_objects: true
 # octree resolution (the table plane is set per scene)
 collision:
   # octree voxel edge, m

@@ -246,7 +246,6 @@ DOCS: dict[str, dict[str, str]] = {
         'tilt': 'rad the closing axis was turned',
     },
     'LinkGeometry': {
-        'T_link_geometry': 'the <collision> <origin> (and, for a capsule, its axis)',
         'frame': 'index into Robot::link_names() and Robot::link_frames()',
         'link': 'URDF link name',
         'size': 'per shape, see LinkShape',
@@ -330,6 +329,7 @@ DOCS: dict[str, dict[str, str]] = {
         'T_base_camera': 'The camera in the robot base frame.',
         'T_flange_grasp': "The grasp centre (gripper frame) in the robot's tip frame (tool0 for the FANUC): gripper length along the tool z. Default: 0.15 m in front of the flange, axes aligned.",
         'arm': "The whole arm (arm.hpp): an orientation is executable only when the robot's links are free of the table, the keep-out boxes, the scene's other objects and each other at the grasp and along the approach and the lift; the plan carries that joint path (GraspPlan::trajectory).",
+        'avoid_other_objects': "plan_scene(): the gripper (at the grasp and on its approach) and the arm's links keep clear of the scene's other segmented objects (their points as octrees). False: each object is planned as if alone on the table (before issue 29).",
         'collision': 'octree resolution (the table plane is set per scene)',
         'completion': 'The object model grasps are evaluated and collision-checked on: the observed cloud completed by the warped template (completion.hpp; on by default), or the observed cloud alone.',
         'gripper': 'parallel-jaw gripper geometry (collision, max opening)',

@@ -1,8 +1,8 @@
 // The whole arm from C++: the built-in robot's link meshes, FK unchanged, the arm check against the
 // table, a keep-out box and scene points, self-collision, and the pick path's continuity.
+#include <gtest/gtest.h>
 #include <graspxfer/planner/arm.hpp>
 #include <graspxfer/robot/kinematics.hpp>
-#include <gtest/gtest.h>
 
 #include <random>
 

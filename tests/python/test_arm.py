@@ -334,3 +334,37 @@ def test_the_simulator_places_the_arm_and_reports_its_contacts():
     assert all(what == "unreachable" for _, _, what in r.arm_contacts)
     with pytest.raises(ValueError, match="arm_period"):
         sim.SimOptions(arm=True, arm_period=0.0).validate()
+
+
+def test_the_gripper_keeps_clear_of_the_rest_of_the_scene():
+    from graspxfer import sim
+    from graspxfer.demo import demo_config, demo_database
+
+    # A block of points where the +y finger would be: a hit on the scene, not on the object.
+    g = gx.GripperModel()
+    boxes = {b.part: b for b in g.boxes(0.04)}
+    finger = boxes[gx.GripperPart.FingerPositive].T_grasp_box[:3, 3]
+    block = finger + np.random.default_rng(1).uniform(-0.004, 0.004, (50, 3))
+    scene = gx.CollisionScene(np.zeros((0, 3)), g, gx.CollisionSceneOptions(), scene_points=block)
+    r = scene.check(np.eye(4), 0.04)
+    assert r.collides and {(h.part, h.obstacle) for h in r.hits} == {(gx.GripperPart.FingerPositive, gx.Obstacle.Scene)}
+    assert np.isnan(scene.pad_span(np.eye(4), 0.04)).all()  # the rest of the scene is not the object
+    # The planner: obstacle points where the naive grasp's fingers close move the grasp.
+    d = sim.make_demo(seed=0, n_per_category=1, view="full")
+    cfg = demo_config(d.T_camera_table)
+    planner = gx.Planner(demo_database(d.templates), Robot.fanuc_lr_mate_200id_7l(), cfg)
+    obj = next(o for o in d.test_objects if o.category == "cup")
+    naive = planner.plan(obj.cloud, obj.normals)
+    assert naive.ok()
+    T = np.asarray(naive.T_camera_grasp)
+    opening = cfg.gripper.opening(naive.grasp.width)
+    outside = T[:3, 3] + T[:3, 1] * (0.5 * opening + 0.004) + T[:3, 2] * (cfg.gripper.finger_tip - 0.02)
+    pts = outside + np.random.default_rng(2).uniform(-0.003, 0.003, (40, 3))
+    moved = planner.plan(obj.cloud, obj.normals, obstacles=pts)
+    check = gx.CollisionScene(np.zeros((0, 3)), cfg.gripper, gx.CollisionSceneOptions(), scene_points=pts)
+    assert check.collides(T, naive.grasp.width)  # today's grasp runs a finger into the obstacle
+    if moved.ok():
+        assert not check.collides(np.asarray(moved.T_camera_grasp), moved.grasp.width)
+        assert not np.allclose(moved.T_camera_grasp, T)
+    # plan_scene passes the other objects (PlannerConfig.avoid_other_objects, on by default)
+    assert gx.PlannerConfig().avoid_other_objects

@@ -92,6 +92,7 @@ struct CollisionScene::Impl {
   CollisionSceneOptions options;
   std::shared_ptr<fcl::OcTreed> octree;
   std::unique_ptr<fcl::CollisionObjectd> object;
+  std::unique_ptr<fcl::CollisionObjectd> scene;  // the rest of the scene, when given
   Eigen::Matrix3Xd points;  // the object cloud, for pad_span
   std::vector<std::unique_ptr<fcl::CollisionObjectd>> keep_out;  // options.keep_out as FCL boxes
   Eigen::Vector3d table_normal = Eigen::Vector3d::UnitZ();  // unit
@@ -140,6 +141,10 @@ struct CollisionScene::Impl {
         r.hits.push_back({b.part, Obstacle::Object});
         if (first_only) break;
       }
+      if (scene && touches(box, *scene, distance, CollisionHit{b.part, Obstacle::Scene}, nearest, r)) {
+        r.hits.push_back({b.part, Obstacle::Scene});
+        if (first_only) break;
+      }
       bool kept_out = false;
       for (const auto& k : keep_out)
         if (touches(box, *k, distance, CollisionHit{b.part, Obstacle::KeepOut}, nearest, r)) {
@@ -175,9 +180,24 @@ struct CollisionScene::Impl {
   }
 };
 
+namespace {
+// Every point marks its voxel of edge `resolution` occupied.
+std::shared_ptr<fcl::OcTreed> octree_of(const CloudRef& cloud, double resolution, std::size_t* voxels) {
+  auto tree = std::make_shared<octomap::OcTree>(resolution);
+  for (Eigen::Index i = 0; i < cloud.rows(); ++i)
+    tree->updateNode(octomap::point3d(static_cast<float>(cloud(i, 0)), static_cast<float>(cloud(i, 1)),
+                                      static_cast<float>(cloud(i, 2))),
+                     true, true);
+  tree->updateInnerOccupancy();
+  if (voxels) *voxels = tree->getNumLeafNodes();
+  return std::make_shared<fcl::OcTreed>(std::shared_ptr<const octomap::OcTree>(tree));
+}
+}  // namespace
+
 CollisionScene::CollisionScene(const CloudRef& object_cloud, const GripperModel& gripper,
-                               const CollisionSceneOptions& options) {
+                               const CollisionSceneOptions& options, const Cloud* scene_points) {
   check_cloud(object_cloud, "object_cloud", 0);
+  if (scene_points) check_cloud(*scene_points, "scene_points", 0);
   check_gripper(gripper, "gripper");
   if (!(options.resolution > 0.0) || !std::isfinite(options.resolution)) {
     std::ostringstream msg;
@@ -208,17 +228,13 @@ CollisionScene::CollisionScene(const CloudRef& object_cloud, const GripperModel&
   }
   impl->points = object_cloud.transpose();
   if (object_cloud.rows() > 0) {
-    auto tree = std::make_shared<octomap::OcTree>(options.resolution);
-    for (Eigen::Index i = 0; i < object_cloud.rows(); ++i)
-      tree->updateNode(octomap::point3d(static_cast<float>(object_cloud(i, 0)), static_cast<float>(object_cloud(i, 1)),
-                                        static_cast<float>(object_cloud(i, 2))),
-                       true, true);
-    tree->updateInnerOccupancy();
-    impl->voxels = tree->getNumLeafNodes();
-    impl->octree = std::make_shared<fcl::OcTreed>(std::shared_ptr<const octomap::OcTree>(tree));
+    impl->octree = octree_of(object_cloud, options.resolution, &impl->voxels);
     impl->object = std::make_unique<fcl::CollisionObjectd>(impl->octree, Eigen::Matrix3d::Identity(),
                                                            Eigen::Vector3d::Zero());
   }
+  if (scene_points && scene_points->rows() > 0)
+    impl->scene = std::make_unique<fcl::CollisionObjectd>(octree_of(*scene_points, options.resolution, nullptr),
+                                                          Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
   impl_ = std::move(impl);
 }
 

@@ -44,6 +44,7 @@ struct Names<Obstacle> {
       {Obstacle::Object, "object", nullptr},
       {Obstacle::Table, "table", nullptr},
       {Obstacle::KeepOut, "keep_out", nullptr},
+      {Obstacle::Scene, "scene", "the rest of the scene: other objects, clutter"},
   };
 };
 

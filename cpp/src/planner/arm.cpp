@@ -43,11 +43,16 @@ struct Part {
   // min over the part's points x (part frame) of m . x.
   double support_min(const Eigen::Vector3d& m) const {
     switch (shape) {
-      case LinkShape::Mesh: return (m.transpose() * vertices).minCoeff();
-      case LinkShape::Box: return -0.5 * (m.cwiseAbs().dot(size));
-      case LinkShape::Sphere: return -size.x() * m.norm();
-      case LinkShape::Capsule: return -0.5 * size.y() * std::abs(m.z()) - size.x() * m.norm();
-      case LinkShape::Cylinder: return -0.5 * size.y() * std::abs(m.z()) - size.x() * m.head<2>().norm();
+      case LinkShape::Mesh:
+        return (m.transpose() * vertices).minCoeff();
+      case LinkShape::Box:
+        return -0.5 * (m.cwiseAbs().dot(size));
+      case LinkShape::Sphere:
+        return -size.x() * m.norm();
+      case LinkShape::Capsule:
+        return -0.5 * size.y() * std::abs(m.z()) - size.x() * m.norm();
+      case LinkShape::Cylinder:
+        return -0.5 * size.y() * std::abs(m.z()) - size.x() * m.head<2>().norm();
     }
     return 0.0;
   }
@@ -57,20 +62,26 @@ Part make_part(std::string name, int frame, int body, const LinkGeometry& g);
 
 Geometry make_geometry(const LinkGeometry& g) {
   switch (g.shape) {
-    case LinkShape::Box: return std::make_shared<fcl::Boxd>(g.size.x(), g.size.y(), g.size.z());
-    case LinkShape::Cylinder: return std::make_shared<fcl::Cylinderd>(g.size.x(), g.size.y());
-    case LinkShape::Sphere: return std::make_shared<fcl::Sphered>(g.size.x());
-    case LinkShape::Capsule: return std::make_shared<fcl::Capsuled>(g.size.x(), g.size.y());
-    case LinkShape::Mesh: break;
+    case LinkShape::Box:
+      return std::make_shared<fcl::Boxd>(g.size.x(), g.size.y(), g.size.z());
+    case LinkShape::Cylinder:
+      return std::make_shared<fcl::Cylinderd>(g.size.x(), g.size.y());
+    case LinkShape::Sphere:
+      return std::make_shared<fcl::Sphered>(g.size.x());
+    case LinkShape::Capsule:
+      return std::make_shared<fcl::Capsuled>(g.size.x(), g.size.y());
+    case LinkShape::Mesh:
+      break;
   }
   auto model = std::make_shared<fcl::BVHModel<fcl::OBBRSSd>>();
   std::vector<fcl::Vector3d> vertices(static_cast<std::size_t>(g.vertices.rows()));
-  for (Eigen::Index i = 0; i < g.vertices.rows(); ++i) vertices[static_cast<std::size_t>(i)] = g.vertices.row(i).transpose();
+  for (Eigen::Index i = 0; i < g.vertices.rows(); ++i)
+    vertices[static_cast<std::size_t>(i)] = g.vertices.row(i).transpose();
   std::vector<fcl::Triangle> triangles(static_cast<std::size_t>(g.triangles.rows()));
   for (Eigen::Index i = 0; i < g.triangles.rows(); ++i)
-    triangles[static_cast<std::size_t>(i)] = fcl::Triangle(static_cast<std::size_t>(g.triangles(i, 0)),
-                                                           static_cast<std::size_t>(g.triangles(i, 1)),
-                                                           static_cast<std::size_t>(g.triangles(i, 2)));
+    triangles[static_cast<std::size_t>(i)] =
+        fcl::Triangle(static_cast<std::size_t>(g.triangles(i, 0)), static_cast<std::size_t>(g.triangles(i, 1)),
+                      static_cast<std::size_t>(g.triangles(i, 2)));
   model->beginModel();
   model->addSubModel(vertices, triangles);
   model->endModel();
@@ -132,7 +143,8 @@ bool collide(const fcl::CollisionGeometryd* a, const Eigen::Isometry3d& Ta, cons
   return result.isCollision();
 }
 
-std::vector<Eigen::Isometry3d> part_poses(const std::vector<Part>& parts, const std::vector<Eigen::Isometry3d>& frames) {
+std::vector<Eigen::Isometry3d> part_poses(const std::vector<Part>& parts,
+                                          const std::vector<Eigen::Isometry3d>& frames) {
   std::vector<Eigen::Isometry3d> out;
   out.reserve(parts.size());
   for (const Part& p : parts) out.push_back(frames[static_cast<std::size_t>(p.frame)] * p.T_frame_part);
@@ -163,9 +175,9 @@ void check_arm_options(const ArmOptions& o, const char* name) {
 
 std::string ArmCheck::describe() const {
   if (!collides) return "";
-  return link + " against " + (obstacle == "table" || obstacle == "scene" || obstacle.rfind("keep_out", 0) == 0
-                                   ? "the " + obstacle
-                                   : obstacle);
+  return link + " against " +
+         (obstacle == "table" || obstacle == "scene" || obstacle.rfind("keep_out", 0) == 0 ? "the " + obstacle
+                                                                                           : obstacle);
 }
 
 // ------------------------------------------------------------------ ArmModel
@@ -214,11 +226,13 @@ ArmModel::ArmModel(const Robot& robot, const GripperModel& gripper, const Eigen:
     const auto& declared = robot.disabled_collisions();
     return std::any_of(options.allowed_collisions.begin(), options.allowed_collisions.end(),
                        [&](const LinkPair& p) { return (p.a == a && p.b == b) || (p.a == b && p.b == a); }) ||
-           std::any_of(declared.begin(), declared.end(),
-                       [&](const auto& p) { return (p.first == a && p.second == b) || (p.first == b && p.second == a); });
+           std::any_of(declared.begin(), declared.end(), [&](const auto& p) {
+             return (p.first == a && p.second == b) || (p.first == b && p.second == a);
+           });
   };
   // Pairs in contact at the zero configuration are the meshes' own overlaps at the joints.
-  const std::vector<Eigen::Isometry3d> T0 = part_poses(impl->parts, robot.link_frames(Eigen::VectorXd::Zero(robot.dof())));
+  const std::vector<Eigen::Isometry3d> T0 =
+      part_poses(impl->parts, robot.link_frames(Eigen::VectorXd::Zero(robot.dof())));
   std::set<std::pair<std::string, std::string>> allowed;
   for (std::size_t i = 0; i < impl->parts.size(); ++i)
     for (std::size_t j = i + 1; j < impl->parts.size(); ++j) {
@@ -292,9 +306,10 @@ ArmScene::ArmScene(const ArmModel& model, const ArmObstacles& obstacles, const A
     check_cloud(obstacles.points, "obstacles.points", 1);
     auto tree = std::make_shared<octomap::OcTree>(options.obstacle_resolution);
     for (Eigen::Index i = 0; i < obstacles.points.rows(); ++i)
-      tree->updateNode(octomap::point3d(static_cast<float>(obstacles.points(i, 0)), static_cast<float>(obstacles.points(i, 1)),
-                                        static_cast<float>(obstacles.points(i, 2))),
-                       true);
+      tree->updateNode(
+          octomap::point3d(static_cast<float>(obstacles.points(i, 0)), static_cast<float>(obstacles.points(i, 1)),
+                           static_cast<float>(obstacles.points(i, 2))),
+          true);
     impl->octree = std::make_shared<fcl::OcTreed>(tree);
   }
   impl_ = std::move(impl);
@@ -366,7 +381,8 @@ struct PathBuilder {
     const int n = std::max(1, static_cast<int>(std::ceil(length / o.path_step - 1e-9)));
     for (int k = 1; k <= n; ++k) {
       Eigen::Isometry3d Tk = T_from;
-      Tk.translation() = T_from.translation() + (T_to.translation() - T_from.translation()) * (static_cast<double>(k) / n);
+      Tk.translation() =
+          T_from.translation() + (T_to.translation() - T_from.translation()) * (static_cast<double>(k) / n);
       std::ostringstream where;
       where << what << " sample " << k << " of " << n;
       if (!step(Tk, where.str(), 0)) return false;

@@ -10,17 +10,17 @@
 // keyword) says so with its `python` name; a field that belongs to the call and not to the cell's
 // configuration (thread counts, values the planner fills in itself) is kPython: bound, but not in
 // config files.
+#include <graspxfer/core/visibility.hpp>
 #include <graspxfer/grasping/collision.hpp>
 #include <graspxfer/grasping/completion.hpp>
-#include <graspxfer/robot/kinematics.hpp>
+#include <graspxfer/grasping/pose_refinement.hpp>
+#include <graspxfer/grasping/quality.hpp>
+#include <graspxfer/grasping/refinement.hpp>
 #include <graspxfer/perception/perception.hpp>
 #include <graspxfer/planner/arm.hpp>
 #include <graspxfer/planner/planner.hpp>
-#include <graspxfer/grasping/pose_refinement.hpp>
-#include <graspxfer/grasping/quality.hpp>
 #include <graspxfer/recognition/recognition.hpp>
-#include <graspxfer/grasping/refinement.hpp>
-#include <graspxfer/core/visibility.hpp>
+#include <graspxfer/robot/kinematics.hpp>
 
 #include <type_traits>
 
@@ -413,6 +413,7 @@ struct Fields<PlannerConfig> {
     GX_FIELD(level_near_table);
     GX_FIELD(table_plane);
     GX_FIELD(plan_all_objects);
+    GX_FIELD(avoid_other_objects);
     GX_FIELD(template_fallbacks);
     GX_FIELD(min_object_points);
     GX_FIELD(unknown_objects);

@@ -118,8 +118,13 @@ json plan_json(const GraspPlan& p) {
   }
   json reasons = json::array();
   for (const auto& c : p.refinement.candidates)
-    reasons.push_back({{"index", c.index}, {"feasible", c.feasible}, {"collisions", c.collisions}, {"backed_off", c.backed_off},
-                       {"ik_failures", c.ik_failures}, {"arm_collisions", c.arm_collisions}, {"arm_reason", c.arm_reason},
+    reasons.push_back({{"index", c.index},
+                       {"feasible", c.feasible},
+                       {"collisions", c.collisions},
+                       {"backed_off", c.backed_off},
+                       {"ik_failures", c.ik_failures},
+                       {"arm_collisions", c.arm_collisions},
+                       {"arm_reason", c.arm_reason},
                        {"reason", c.reason}});
   j["refinement"] = {{"status", to_string(p.refinement.status)}, {"message", p.refinement.message}, {"candidates", reasons}};
   json timings = json::object();

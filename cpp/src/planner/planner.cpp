@@ -72,7 +72,8 @@ void PlannerConfig::validate() const {
   check_pose_refinement_options(pose_refinement, "pose_refinement");
   check_sampling_options(sampling, "sampling");
   check_arm_options(arm, "arm");
-  if (refinement.approach_distance > 2.0) throw std::invalid_argument("refinement.approach_distance: must be at most 2 m");
+  if (refinement.approach_distance > 2.0)
+    throw std::invalid_argument("refinement.approach_distance: must be at most 2 m");
   if (min_object_points < static_cast<int>(kMinTemplatePoints))
     throw std::invalid_argument("min_object_points: must be at least " + std::to_string(kMinTemplatePoints) + " (got " +
                                 std::to_string(min_object_points) + ")");
@@ -199,7 +200,8 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
                                 collision,
                                 config_.num_threads > 0 ? config_.num_threads : omp_get_max_threads(),
                                 robot_,
-                                arm ? &*arm : nullptr};
+                                arm ? &*arm : nullptr,
+                                obstacles && obstacles->rows() > 0 ? obstacles : nullptr};
 
   const auto t = Clock::now();
   plan.recognition = recognizer_.recognize(cloud);
@@ -258,9 +260,9 @@ ScenePlan Planner::plan_scene(const CloudRef& scene_cloud, const Cloud* backgrou
   const auto& objects = out.segmentation.objects;
   for (std::size_t k = 0; k < objects.size(); ++k) {
     const auto& obj = objects[k];
-    // The other objects are obstacles for the arm.
+    // The other objects are obstacles for the gripper and the arm.
     Cloud others;
-    if (arm_model_) {
+    if (config_.avoid_other_objects) {
       Eigen::Index rows = 0;
       for (std::size_t j = 0; j < objects.size(); ++j) rows += j == k ? 0 : objects[j].cloud.rows();
       others.resize(rows, 3);

@@ -11,13 +11,11 @@
 
 #include <sys/stat.h>
 
-#include <algorithm>
 #include <cerrno>
 #include <climits>
+#include <cmath>
 #include <cstdint>
 #include <cstdlib>
-#include <cmath>
-#include <cstdio>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -115,9 +113,9 @@ void from_j(const json& j, std::uint64_t& v, const std::string& where) {
 }
 void from_j(const json& j, double& v, const std::string& where) { v = number(j, where); }
 void from_j(const json& j, std::string& v, const std::string& where) {
-  if (!j.is_string()) config_error(where, "expected a string, got " + brief(j));
+  if (!j.is_string() || j.get<std::string>().size() > 256)
+    config_error(where, "expected a string of at most 256 characters, got " + brief(j));
   v = j.get<std::string>();
-  if (v.size() > 256) config_error(where, "longer than 256 characters");
 }
 template <int N>
 void fixed_vector(const json& j, Eigen::Matrix<double, N, 1>& v, const std::string& where) {
@@ -506,13 +504,11 @@ void check_config_values(const PlannerConfig& c) {
     fail("refinement.min_tip_reach", "finite and within +- gripper.finger_length", f.min_tip_reach);
   if (!(f.min_pad_cover >= 0.0 && f.min_pad_cover <= 1.0)) fail("refinement.min_pad_cover", "in [0, 1]", f.min_pad_cover);
   non_negative(f.approach_distance, "refinement.approach_distance");
-  if (!f.approach_cone_axis.allFinite())
-    throw std::invalid_argument("refinement.approach_cone_axis: must be finite (0 0 0 = no cone)");
+  if (!f.approach_cone_axis.allFinite()) throw std::invalid_argument("refinement.approach_cone_axis: must be finite");
   if (!(f.approach_cone_angle > 0.0 && f.approach_cone_angle <= M_PI))
     fail("refinement.approach_cone_angle", "in (0, pi] rad", f.approach_cone_angle);
   if (!(f.min_approach_elevation >= -M_PI / 2 && f.min_approach_elevation <= M_PI / 2))
     fail("refinement.min_approach_elevation", "in [-pi/2, pi/2] rad", f.min_approach_elevation);
-
   positive(c.collision.resolution, "collision.resolution");
   if (c.keep_out.size() > 1000) fail("keep_out", "at most 1000 boxes", static_cast<double>(c.keep_out.size()));
   for (std::size_t i = 0; i < c.keep_out.size(); ++i) {
@@ -534,7 +530,6 @@ void check_config_values(const PlannerConfig& c) {
          k.position_tolerance);
   if (k.orientation_tolerance > kMaxIkOrientationTolerance)
     fail("ik.orientation_tolerance", "at most 0.01 rad", k.orientation_tolerance);
-
   // Frames: a camera or a tool further away than this is a unit mistake, not a cell.
   if (!(c.T_base_camera.translation().norm() <= 100.0))
     fail("T_base_camera", "a pose within 100 m of the robot base (metres)", c.T_base_camera.translation().norm());
@@ -553,9 +548,8 @@ PlannerConfig PlannerConfig::from_json(const std::string& text, const std::strin
 }
 
 namespace detail {
-// A JSON or YAML file (by extension) as a JSON tree, with the limits of config files (size,
-// nesting, alias expansion, duplicate keys, UTF-8). A null YAML document is an empty object.
-// Throws ConfigError("<path>: ...").
+// A JSON or YAML file (by extension) as a JSON tree, with the limits of config files (size, nesting,
+// alias expansion, duplicate keys, UTF-8). A null YAML document is an empty object. ConfigError("<path>: ...").
 nlohmann::json read_config_tree(const std::string& path) {
   const bool yaml = is_yaml(path);
   struct stat st{};

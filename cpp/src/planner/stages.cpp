@@ -8,9 +8,9 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <map>
 #include <memory>
-#include <cmath>
 #include <sstream>
 
 namespace graspxfer {
@@ -130,8 +130,9 @@ ObjectModel::ObjectModel(const CloudRef& points, const Cloud& normals, const Qua
   if (with_index) index_.emplace(points_);
 }
 
-const CollisionScene& ObjectModel::scene(const GripperModel& gripper, const CollisionSceneOptions& options) {
-  if (!scene_) scene_.emplace(points_, gripper, options);
+const CollisionScene& ObjectModel::scene(const GripperModel& gripper, const CollisionSceneOptions& options,
+                                         const Cloud* obstacles) {
+  if (!scene_) scene_.emplace(points_, gripper, options, obstacles);
   return *scene_;
 }
 
@@ -229,7 +230,8 @@ PlanStatus search_orientations(const PlanContext& ctx, GraspPlan& plan, const Co
     grasps.push_back(c.grasp);
     scores.push_back(c.rank_score);
   }
-  plan.refinement = refine_orientation(grasps, scores, config.T_base_camera, ctx.ik, &scene, config.refinement, arm_check(ctx));
+  plan.refinement =
+      refine_orientation(grasps, scores, config.T_base_camera, ctx.ik, &scene, config.refinement, arm_check(ctx));
   // The local pose refinement never costs an executable grasp: when no refined pose is
   // reachable without collision (a tilt or shift can bring a finger into the table or a
   // neighbouring part), the transferred poses are searched too.
@@ -243,9 +245,8 @@ PlanStatus search_orientations(const PlanContext& ctx, GraspPlan& plan, const Co
       const GraspQuality& q0 = c.pose_refinement.transferred_quality;
       transferred_scores.push_back(c.transferred.distortion <= config.max_distortion ? metric(q0, config.rank_by) : -1.0);
     }
-    RefinementResult r0 =
-        refine_orientation(as_transferred, transferred_scores, config.T_base_camera, ctx.ik, &scene, config.refinement,
-                           arm_check(ctx));
+    RefinementResult r0 = refine_orientation(as_transferred, transferred_scores, config.T_base_camera, ctx.ik, &scene,
+                                             config.refinement, arm_check(ctx));
     if (r0.ok()) {
       CandidateGrasp& c = plan.candidates[static_cast<std::size_t>(r0.candidate)];
       c.grasp = c.transferred.grasp;
@@ -316,7 +317,7 @@ TransferOutcome plan_transferred(const PlanContext& ctx, const std::vector<int>&
         why = no_valid_grasp_message(plan.candidates, tmpl.name);
       } else {
         t = Clock::now();
-        status = search_orientations(ctx, plan, model.scene(config.gripper, ctx.collision), pass == 0, why);
+        status = search_orientations(ctx, plan, model.scene(config.gripper, ctx.collision, ctx.obstacles), pass == 0, why);
         times.refinement += since(t);
       }
       found = status == PlanStatus::Ok;
@@ -415,10 +416,11 @@ bool plan_sampled(const PlanContext& ctx, GraspPlan& plan) {
     scores.push_back(std::max(1e-6, 1.0 + sampled.scores[i]));
     plan.candidates.push_back(std::move(c));
   }
-  const CollisionScene scene(plan.sampled_model.points, config.gripper, ctx.collision);
+  const CollisionScene scene(plan.sampled_model.points, config.gripper, ctx.collision, ctx.obstacles);
   std::vector<Grasp> grasps;
   for (const auto& c : plan.candidates) grasps.push_back(c.grasp);
-  plan.refinement = refine_orientation(grasps, scores, config.T_base_camera, ctx.ik, &scene, config.refinement, arm_check(ctx));
+  plan.refinement =
+      refine_orientation(grasps, scores, config.T_base_camera, ctx.ik, &scene, config.refinement, arm_check(ctx));
   plan.timings.emplace_back("refinement", since(t));
   if (!plan.refinement.ok()) {
     plan.message = std::to_string(sampled.grasps.size()) + " sampled grasps, none executable: " + plan.refinement.message;

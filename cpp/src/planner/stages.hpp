@@ -32,6 +32,9 @@ struct PlanContext {
   int threads = 1;         ///< for the per-candidate loop
   const Robot& robot;      ///< for the pick path
   const ArmScene* arm = nullptr;  ///< the arm's links in this cell; null: the arm is not checked
+  /// The rest of the scene (camera frame: plan_scene's other objects, plan()'s obstacles), which the
+  /// gripper must not touch either; null: none.
+  const Cloud* obstacles = nullptr;
 };
 
 /// The orientation search's arm check: the pick path (arm_path) of a reachable sample, with the
@@ -61,7 +64,9 @@ class ObjectModel {
   const GraspEvaluator& evaluator() const { return evaluator_; }
   /// The index over the points (with_index), else nullptr.
   const KdTree* index() const { return index_ ? &*index_ : nullptr; }
-  const CollisionScene& scene(const GripperModel& gripper, const CollisionSceneOptions& options);
+  /// The gripper's collision scene of the points, with `obstacles` (the rest of the scene) when given.
+  const CollisionScene& scene(const GripperModel& gripper, const CollisionSceneOptions& options,
+                              const Cloud* obstacles = nullptr);
 
  private:
   Cloud points_;

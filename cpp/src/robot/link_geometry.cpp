@@ -19,7 +19,7 @@ namespace robot_detail {
 namespace {
 
 bool is_file(const std::string& path) {
-  struct stat st{};
+  struct stat st {};
   return ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode);
 }
 
@@ -70,7 +70,7 @@ MeshLoader file_mesh_loader(const std::string& dir, const LinkGeometryOptions& o
     }
     source = path;
     // A link mesh is kilobytes to a few megabytes; a URDF naming a huge file is refused before it is read.
-    struct stat st{};
+    struct stat st {};
     constexpr off_t kMaxMeshBytes = off_t{256} << 20;
     if (::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode) && st.st_size > kMaxMeshBytes)
       throw ConfigError("mesh '" + path + "': larger than 256 MiB");

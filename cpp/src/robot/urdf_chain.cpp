@@ -187,7 +187,8 @@ void read_link_geometry(const urdf::ModelInterface& model, const std::string& wh
             mesh = load_mesh(m.filename, g.source);
           } catch (const std::exception& err) {
             const std::string why = lw + ": mesh '" + m.filename + "' could not be read (" + err.what() + ")";
-            if (!options.skip_missing) throw ConfigError(why + "; LinkGeometryOptions.skip_missing leaves the link without it");
+            if (!options.skip_missing)
+              throw ConfigError(why + "; LinkGeometryOptions.skip_missing leaves the link without it");
             impl.geometry_warnings.push_back(why);
             continue;
           }

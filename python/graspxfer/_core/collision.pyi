@@ -69,9 +69,12 @@ class Obstacle:
       Table
     
       KeepOut
+    
+      Scene : the rest of the scene: other objects, clutter
     """
     KeepOut: typing.ClassVar[Obstacle]
     Object: typing.ClassVar[Obstacle]
+    Scene: typing.ClassVar[Obstacle]
     Table: typing.ClassVar[Obstacle]
     __members__: typing.ClassVar[dict[str, Obstacle]]
     @typing.overload
@@ -319,7 +322,7 @@ class CollisionScene:
     """
     An object cloud (as an FCL octree) and an optional table, built once and queried for any number of gripper poses.
     """
-    def __init__(self, object_cloud: typing.Any, gripper: GripperModel = ..., options: CollisionSceneOptions = ...) -> None:
+    def __init__(self, object_cloud: typing.Any, gripper: GripperModel = ..., options: CollisionSceneOptions = ..., scene_points: typing.Any = None) -> None:
         """
         Parameters
         ----------
@@ -327,6 +330,8 @@ class CollisionScene:
                 Object points (N may be 0: table only), in the frame the poses are given in.
             gripper : GripperModel
             options : CollisionSceneOptions
+            scene_points : (M, 3) array, optional
+                The rest of the scene (other objects, clutter), same frame: a hit is Obstacle.Scene.
         """
     @typing.overload
     def check(self, T_object_grasp: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], width: typing.SupportsFloat | typing.SupportsIndex, compute_distance: bool = False, approach_sweep: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> CollisionResult:

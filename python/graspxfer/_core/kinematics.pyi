@@ -226,7 +226,7 @@ class LinkGeometry:
     @property
     def T_link_geometry(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 4]"]:
         """
-        the <collision> <origin> (and, for a capsule, its axis)
+        The <collision> origin (4, 4) (for a capsule, also its axis along z).
         """
     @property
     def frame(self) -> int:

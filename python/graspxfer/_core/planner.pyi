@@ -253,7 +253,7 @@ class PlannerConfig:
     ``config.quality.friction = 0.4``). ``load``/``save`` read and write .json, .yaml or .yml with
     every field optional and unknown keys rejected.
     """
-    _field_keys: typing.ClassVar[dict] = {'T_base_camera': 'T_base_camera', 'T_flange_grasp': 'T_flange_grasp', 'ik_seed': 'ik_seed', 'keep_out': 'keep_out', 'rank_by': 'rank_by', 'max_distortion': 'max_distortion', 'level_near_table': 'level_near_table', 'table_plane': 'table_plane', 'plan_all_objects': 'plan_all_objects', 'template_fallbacks': 'template_fallbacks', 'min_object_points': 'min_object_points', 'unknown_objects': 'unknown_objects', 'sample_on_failure': 'sample_on_failure', 'prefer_known': 'prefer_known', 'num_threads': 'num_threads', 'segmentation': 'segmentation', 'recognition': 'recognition', 'quality': 'quality', 'gripper': 'gripper', 'collision': 'collision', 'completion': 'completion', 'pose_refinement': 'pose_refinement', 'refinement': 'refinement', 'arm': 'arm', 'sampling': 'sampling', 'ik': 'ik'}
+    _field_keys: typing.ClassVar[dict] = {'T_base_camera': 'T_base_camera', 'T_flange_grasp': 'T_flange_grasp', 'ik_seed': 'ik_seed', 'keep_out': 'keep_out', 'rank_by': 'rank_by', 'max_distortion': 'max_distortion', 'level_near_table': 'level_near_table', 'table_plane': 'table_plane', 'plan_all_objects': 'plan_all_objects', 'avoid_other_objects': 'avoid_other_objects', 'template_fallbacks': 'template_fallbacks', 'min_object_points': 'min_object_points', 'unknown_objects': 'unknown_objects', 'sample_on_failure': 'sample_on_failure', 'prefer_known': 'prefer_known', 'num_threads': 'num_threads', 'segmentation': 'segmentation', 'recognition': 'recognition', 'quality': 'quality', 'gripper': 'gripper', 'collision': 'collision', 'completion': 'completion', 'pose_refinement': 'pose_refinement', 'refinement': 'refinement', 'arm': 'arm', 'sampling': 'sampling', 'ik': 'ik'}
     @staticmethod
     def from_json(text: str, source: str = '<json>') -> PlannerConfig:
         ...
@@ -295,6 +295,14 @@ class PlannerConfig:
         """
     @arm.setter
     def arm(self, arg0: graspxfer._core.arm.ArmOptions) -> None:
+        ...
+    @property
+    def avoid_other_objects(self) -> bool:
+        """
+        plan_scene(): the gripper (at the grasp and on its approach) and the arm's links keep clear of the scene's other segmented objects (their points as octrees). False: each object is planned as if alone on the table (before issue 29).
+        """
+    @avoid_other_objects.setter
+    def avoid_other_objects(self, arg0: bool) -> None:
         ...
     @property
     def collision(self) -> graspxfer._core.collision.CollisionSceneOptions:

@@ -36,7 +36,9 @@ from typing import Any, Optional
 
 import numpy as np
 
+from .arm import ArmBodies
 from .decompose import DecompositionOptions, decompose
+from .motion import _hold, _pose_from, _profile, _quat, _rotate, _steps, _translate
 
 __all__ = ["OUTCOMES", "SimOptions", "SimResult", "Simulator", "simulate_grasp", "simulate_grasps"]
 
@@ -82,15 +84,11 @@ class SimOptions:
     random_seed: int = 0             #: seed of those draws when run() is given none
     decomposition: DecompositionOptions = field(default_factory=DecompositionOptions)
     cache_dir: Optional[str] = None  #: convex-decomposition cache folder (None: see graspxfer.sim.decompose)
-    #: place the robot's links (kinematic bodies from Robot.link_geometry, moved by IK of the hand
-    #: every ``arm_period``) and report their contacts with the object (SimResult.arm_contacts)
-    arm: bool = False
-    robot: Any = None                #: the graspxfer.Robot of ``arm`` (None: the built-in FANUC)
-    #: (4, 4) the robot base in the world (table frame); None: the demo cell's (graspxfer.demo.T_BASE_TABLE inverted)
-    T_world_base: Optional[np.ndarray] = None
-    #: (4, 4) the grasp frame in the robot's tip frame (PlannerConfig.T_flange_grasp); None: its default
-    T_flange_grasp: Optional[np.ndarray] = None
-    arm_period: float = 0.01         #: s between IK updates of the links
+    arm: bool = False  #: the robot's links as kinematic bodies following the hand by IK (sim/arm.py); contacts in SimResult.arm_contacts
+    robot: Any = None  #: the graspxfer.Robot of ``arm`` (None: the built-in FANUC)
+    T_world_base: Optional[np.ndarray] = None  #: (4, 4) robot base in the world (None: the demo cell's, inv(demo.T_BASE_TABLE))
+    T_flange_grasp: Optional[np.ndarray] = None  #: (4, 4) grasp frame in the tip frame (None: PlannerConfig's default)
+    arm_period: float = 0.01  #: s between IK updates of the links
 
     @classmethod
     def strict(cls, **overrides) -> SimOptions:
@@ -140,9 +138,7 @@ class SimOptions:
                 raise ValueError(f"options.{name}: expected 0 < low <= high <= {hi:g}, got {r!r}")
         if not isinstance(self.random_seed, (int, np.integer)) or self.random_seed < 0:
             raise ValueError(f"options.random_seed: expected an integer >= 0, got {self.random_seed!r}")
-        for name in ("T_world_base", "T_flange_grasp"):
-            if getattr(self, name) is not None:
-                _pose(getattr(self, name), f"options.{name}")
+        _ = [_pose(getattr(self, n), f"options.{n}") for n in ("T_world_base", "T_flange_grasp") if getattr(self, n) is not None]
         if not (isinstance(self.arm_period, (int, float)) and np.isfinite(self.arm_period) and 0 < self.arm_period <= 1):
             raise ValueError(f"options.arm_period: expected a number of seconds in (0, 1], got {self.arm_period!r}")
         self.decomposition.validate()
@@ -167,8 +163,7 @@ class SimResult:
     phases: dict = field(default_factory=dict)  #: per phase: object height and slip at its end
     lifted: bool = False      #: still held after the lift and hold (before the shake); success implies it
     friction: float = float("nan")  #: the friction this run used (drawn when options.friction_range is set)
-    #: with options.arm: (phase, link, what) for each link that touched the object ("object") or
-    #: could not follow the hand (IK failed: "unreachable"), once per phase
+    #: options.arm: (phase, link, "object") per link touching the part, (phase, "arm", "unreachable") where IK failed
     arm_contacts: list = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
@@ -254,63 +249,6 @@ def _require_mujoco():
     return mujoco
 
 
-# ----------------------------------------------------------------------------------------------
-# Small rigid-motion helpers
-
-
-def _quat(R: np.ndarray) -> np.ndarray:
-    import mujoco
-
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, float).ravel())
-    return q
-
-
-def _pose_from(pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
-    import mujoco
-
-    R = np.zeros(9)
-    mujoco.mju_quat2Mat(R, quat)
-    T = np.eye(4)
-    T[:3, :3] = R.reshape(3, 3)
-    T[:3, 3] = pos
-    return T
-
-
-def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of (..., 4) quaternions (w, x, y, z)."""
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], axis=-1)
-
-
-def _profile(n: int) -> np.ndarray:
-    """Minimum-jerk fraction at the end of each of n steps."""
-    s = np.arange(1, n + 1) / n
-    return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
-
-
-def _steps(seconds: float, dt: float) -> int:
-    return max(1, int(round(seconds / dt)))
-
-
-def _hold(T: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    return np.repeat(T[None, :3, 3], n, axis=0), np.repeat(_quat(T[:3, :3])[None], n, axis=0)
-
-
-def _translate(T: np.ndarray, direction: np.ndarray, dist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    pos = T[:3, 3][None] + dist[:, None] * np.asarray(direction, float)[None]
-    return pos, np.repeat(_quat(T[:3, :3])[None], len(dist), axis=0)
-
-
-def _rotate(T: np.ndarray, axis: np.ndarray, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """T turned by each angle about the world-frame `axis` through T's origin."""
-    a = np.asarray(axis, float) / np.linalg.norm(axis)
-    qa = np.c_[np.cos(0.5 * angles), np.sin(0.5 * angles)[:, None] * a[None]]
-    return np.repeat(T[None, :3, 3], len(angles), axis=0), _qmul(qa, _quat(T[:3, :3])[None])
-
-
 def _gripper_corners(gripper, opening: float) -> np.ndarray:
     """(24, 3) corners of palm and fingers in the gripper frame, opened to `opening`."""
     fw, ft, fl, tip = gripper.finger_width, gripper.finger_thickness, gripper.finger_length, gripper.finger_tip
@@ -326,76 +264,6 @@ def _gripper_corners(gripper, opening: float) -> np.ndarray:
 
 # ----------------------------------------------------------------------------------------------
 # The simulator
-
-
-class _ArmBodies:
-    """The robot's links as kinematic (mocap) bodies that follow the hand by IK (SimOptions.arm)."""
-
-    def __init__(self, robot, T_world_base: np.ndarray, T_flange_grasp: np.ndarray):
-        self.robot = robot
-        self.T_base_world = np.linalg.inv(T_world_base)
-        self.T_world_base = T_world_base
-        self.T_grasp_flange = np.linalg.inv(T_flange_grasp)
-        bodies = robot.link_bodies
-        # (name, frame, T_frame_geometry, vertices): the links that move (not those rigid with the base)
-        self.links = [(f"arm_{k}_{g.link}", g.frame, np.asarray(g.T_link_geometry), np.asarray(g.vertices))
-                      for k, g in enumerate(robot.link_geometry)
-                      if g.shape.name == "Mesh" and bodies[g.frame] > 0 and len(g.vertices) >= 4]
-        self.q = None
-        self.seen: list[tuple[str, str, str]] = []
-
-    @classmethod
-    def make(cls, o: SimOptions) -> _ArmBodies:
-        from .. import PlannerConfig, Robot
-        from ..demo import T_BASE_TABLE
-
-        robot = o.robot if o.robot is not None else Robot.fanuc_lr_mate_200id_7l()
-        if not robot.has_link_geometry:
-            raise ValueError("options.arm: the robot has no link geometry (Robot.link_geometry is empty)")
-        T_wb = np.asarray(o.T_world_base, float) if o.T_world_base is not None else np.linalg.inv(T_BASE_TABLE)
-        T_fg = (np.asarray(o.T_flange_grasp, float) if o.T_flange_grasp is not None
-                else np.asarray(PlannerConfig().T_flange_grasp, float))
-        return cls(robot, T_wb, T_fg)
-
-    def bind(self, mujoco, model, cell) -> None:
-        name = lambda kind, n: mujoco.mj_name2id(model, kind, n)  # noqa: E731
-        B, G = mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_GEOM
-        self.mocap = [int(model.body_mocapid[name(B, n)]) for n, *_ in self.links]
-        self.geoms = np.array([name(G, n) for n, *_ in self.links])
-        self.names = {int(gid): n.split("_", 2)[2] for gid, (n, *_) in zip(self.geoms, self.links)}
-        self.object_geoms = cell.object_geoms
-
-    def reset(self, d, T_world_grasp: np.ndarray) -> None:
-        self.q = None
-        self.seen = []
-        self.follow(d, T_world_grasp, "settle")
-
-    def _note(self, phase: str, link: str, what: str) -> None:
-        if (phase, link, what) not in self.seen:
-            self.seen.append((phase, link, what))
-
-    def follow(self, d, T_world_grasp: np.ndarray, phase: str) -> None:
-        T_base_flange = self.T_base_world @ T_world_grasp @ self.T_grasp_flange
-        q = self.robot.ik(T_base_flange, seed=self.q)
-        if q is None:
-            self._note(phase, "arm", "unreachable")
-            return
-        self.q = q
-        frames = self.robot.link_frames(q)
-        for mocap, (_, frame, T_fg, _) in zip(self.mocap, self.links):
-            T = self.T_world_base @ frames[frame] @ T_fg
-            d.mocap_pos[mocap] = T[:3, 3]
-            d.mocap_quat[mocap] = _quat(T[:3, :3])
-
-    def contacts(self, d, phase: str) -> None:
-        n = d.ncon
-        if n == 0:
-            return
-        g = np.asarray(d.contact.geom[:n])
-        for a, b in g:
-            for link_geom, other in ((a, b), (b, a)):
-                if link_geom in self.names and other in self.object_geoms:
-                    self._note(phase, self.names[int(link_geom)], "object")
 
 
 class Simulator:
@@ -423,7 +291,7 @@ class Simulator:
                                        cache=self.options.cache_dir if self.options.cache_dir is not None else None)
         parts = self.decomposition.parts
         volume = _mesh_volume(v, f, parts)
-        self.arm = _ArmBodies.make(self.options) if self.options.arm else None
+        self.arm = ArmBodies.make(self.options) if self.options.arm else None
         self.cell = build_cell(parts, volume, self.gripper, self.options, self.arm.links if self.arm else ())
         self.model = self.cell.model
         if self.arm is not None:

@@ -60,8 +60,8 @@ void write_cloud(const std::string& path, const CloudRef& points, const Cloud* n
 /// width x height organisation (when width * height equals the row count) and the PCD viewpoint.
 void write_cloud_data(const std::string& path, const CloudData& data, bool binary = true, bool compressed = false);
 
-/// Reads a .ply, .obj or .stl (binary or ASCII) triangle mesh; vertices are multiplied by `scale` (e.g. 0.001 for mm files).
-/// Polygons with more than three corners are split into a triangle fan.
+/// Reads a .ply, .obj or .stl (binary or ASCII) triangle mesh; vertices are multiplied by `scale` (e.g. 0.001 for mm
+/// files). Polygons with more than three corners are split into a triangle fan.
 Mesh read_mesh(const std::string& path, double scale = 1.0);
 
 /// A binary or ASCII STL mesh from its bytes (`name` in errors). Corners with equal coordinates

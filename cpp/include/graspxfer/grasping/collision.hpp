@@ -24,10 +24,10 @@ namespace graspxfer {
 /// A box of the gripper model.
 enum class GripperPart { Palm, FingerNegative, FingerPositive };
 /// What a gripper part hit.
-enum class Obstacle { Object, Table, KeepOut };
+enum class Obstacle { Object, Table, KeepOut, Scene };
 /// "palm", "finger_negative" (the -y finger) or "finger_positive".
 const char* to_string(GripperPart part);
-/// "object" or "table".
+/// "object", "table", "keep_out" or "scene".
 const char* to_string(Obstacle obstacle);
 
 /// One box of the gripper at a given opening.
@@ -96,8 +96,11 @@ struct CollisionResult {
 class CollisionScene {
  public:
   /// `object_cloud` (N, 3) in the frame the poses are given in (object or camera frame).
+  /// `scene_points` (same frame, optional): the rest of the scene (other objects, clutter), a second
+  /// octree of the same resolution; a gripper box touching it is Obstacle::Scene, at the grasp and on
+  /// the approach. It does not count as the object between the pads (pad_span).
   explicit CollisionScene(const CloudRef& object_cloud, const GripperModel& gripper = {},
-                          const CollisionSceneOptions& options = {});
+                          const CollisionSceneOptions& options = {}, const Cloud* scene_points = nullptr);
   /// Every part and obstacle in contact for the gripper at T_object_grasp opened for `width`;
   /// with `compute_distance`, also the smallest gap to the object and the table. With
   /// `approach_sweep` > 0 (m), the gripper's whole straight approach from that far behind the pose

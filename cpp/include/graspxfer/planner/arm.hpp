@@ -6,10 +6,10 @@
 /// trees, primitives as shapes), the gripper's boxes at full opening attached to the tip, and the
 /// pairs of bodies that may touch: neighbouring bodies (one joint apart), every pair already in
 /// contact at the zero configuration (the mesh's own overlaps at the joints), the pairs the robot
-/// description declares (Robot::disabled_collisions) and ArmOptions::allowed_collisions. ArmScene adds the obstacles of one plan in the robot base frame:
-/// the table (the half-space below its plane), the keep-out boxes and scene points (an octree:
-/// the other objects of a scene). The links rigid with the base (mounted on the table) are never
-/// checked against the cell. Both are immutable and safe to query from many threads.
+/// description declares (Robot::disabled_collisions) and ArmOptions::allowed_collisions. ArmScene adds the obstacles of
+/// one plan in the robot base frame: the table (the half-space below its plane), the keep-out boxes and scene points
+/// (an octree: the other objects of a scene). The links rigid with the base (mounted on the table) are never checked
+/// against the cell. Both are immutable and safe to query from many threads.
 ///
 /// arm_path(): the straight approach from `approach_distance` behind the grasp and the straight
 /// lift by `lift_height` along the base's +z, sampled every `path_step` with IK seeded from the
@@ -40,11 +40,11 @@ struct ArmOptions {
   /// Check the arm's links at the grasp and along the path when the robot has link geometry (the
   /// built-in FANUC has). A robot without any keeps the gripper-only check; the plan says so.
   bool enabled = true;
-  bool self_collision = true;    ///< also links against links (and the gripper against the arm)
-  double lift_height = 0.10;     ///< m, the lift after the grasp, along the base's +z; 0 = no lift
-  double path_step = 0.01;       ///< m, Cartesian spacing of the path's IK samples
-  double max_joint_step = 0.3;   ///< rad (m for prismatic joints), the most any joint moves between neighbouring samples
-  double max_deviation = 0.005;  ///< m, the most the TCP may leave the straight line between neighbouring samples
+  bool self_collision = true;   ///< also links against links (and the gripper against the arm)
+  double lift_height = 0.10;    ///< m, the lift after the grasp, along the base's +z; 0 = no lift
+  double path_step = 0.01;      ///< m, Cartesian spacing of the path's IK samples
+  double max_joint_step = 0.3;  ///< rad (m for prismatic joints), the most any joint moves between neighbouring samples
+  double max_deviation = 0.005;       ///< m, the most the TCP may leave the straight line between neighbouring samples
   double obstacle_resolution = 0.01;  ///< m, voxel edge of the scene points the links are checked against
   /// Pairs of links that may touch, besides neighbouring bodies, those in contact at the zero
   /// configuration and those the URDF declares (<disable_collisions>), e.g. [{"a": "link_3",
@@ -89,7 +89,7 @@ class ArmModel {
 struct ArmObstacles {
   std::optional<Eigen::Vector4d> table_plane;  ///< (a, b, c, d), (a, b, c) away from the table
   std::vector<KeepOutBox> keep_out;
-  Cloud points;                                ///< (N, 3) scene points (other objects)
+  Cloud points;  ///< (N, 3) scene points (other objects)
 };
 
 /// An ArmModel in one cell.

@@ -11,17 +11,17 @@
 /// from several threads on one Planner (the templates, robot and config are shared read-only).
 
 #include <graspxfer/grasping/collision.hpp>
-#include <graspxfer/planner/arm.hpp>
 #include <graspxfer/grasping/completion.hpp>
-#include <graspxfer/robot/kinematics.hpp>
-#include <graspxfer/perception/perception.hpp>
 #include <graspxfer/grasping/pose_refinement.hpp>
 #include <graspxfer/grasping/quality.hpp>
-#include <graspxfer/recognition/recognition.hpp>
 #include <graspxfer/grasping/refinement.hpp>
 #include <graspxfer/grasping/sampling.hpp>
-#include <graspxfer/recognition/templates.hpp>
 #include <graspxfer/grasping/transfer.hpp>
+#include <graspxfer/perception/perception.hpp>
+#include <graspxfer/planner/arm.hpp>
+#include <graspxfer/recognition/recognition.hpp>
+#include <graspxfer/recognition/templates.hpp>
+#include <graspxfer/robot/kinematics.hpp>
 
 #include <optional>
 #include <string>
@@ -120,6 +120,10 @@ struct PlannerConfig {
   std::optional<Eigen::Vector4d> table_plane;
   /// plan_scene(): plan every object and take the best executable grasp (false: stop at the first).
   bool plan_all_objects = true;
+  /// plan_scene(): the gripper (at the grasp and on its approach) and the arm's links keep clear of
+  /// the scene's other segmented objects (their points as octrees). False: each object is planned
+  /// as if alone on the table (before issue 29).
+  bool avoid_other_objects = true;
   /// When the recognised template's grasps give no executable grasp, also try up to this many
   /// runner-up templates whose unexplained score is within recognition.unknown_threshold (the
   /// object fits them too), best score first. 0 = only the recognised template.
@@ -252,7 +256,8 @@ class Planner {
   Robot robot_;
   PlannerConfig config_;
   std::optional<ArmModel> arm_model_;
-  ArmObstacles arm_obstacles(const std::optional<Eigen::Vector4d>& plane, const Cloud* obstacles) const;  // the robot's links, when config_.arm.enabled and it has link geometry
+  ArmObstacles arm_obstacles(const std::optional<Eigen::Vector4d>& plane, const Cloud* obstacles)
+      const;               // the robot's links, when config_.arm.enabled and it has link geometry
   Recognizer recognizer_;  // holds the database
   /// Per template, per taught grasp: its contacts on the template itself (template frame), when
   /// the quality stage finds them; the pose refinement keeps transferred contacts near them.

@@ -99,14 +99,15 @@ const char* to_string(LinkSimplification simplification);
 
 /// One collision element of a link (a URDF <collision>), in the link's frame. Metres.
 struct LinkGeometry {
-  std::string link;          ///< URDF link name
-  int frame = 0;             ///< index into Robot::link_names() and Robot::link_frames()
+  std::string link;  ///< URDF link name
+  int frame = 0;     ///< index into Robot::link_names() and Robot::link_frames()
   LinkShape shape = LinkShape::Mesh;
-  Eigen::Isometry3d T_link_geometry = Eigen::Isometry3d::Identity();  ///< the <collision> <origin> (and, for a capsule, its axis)
+  Eigen::Isometry3d T_link_geometry =
+      Eigen::Isometry3d::Identity();               ///< the <collision> <origin> (and, for a capsule, its axis)
   Eigen::Vector3d size = Eigen::Vector3d::Zero();  ///< per shape, see LinkShape
-  Cloud vertices;            ///< Mesh: (V, 3) in the geometry frame, URDF scale applied
-  io::Triangles triangles;   ///< Mesh: (F, 3)
-  std::string source;        ///< the mesh file as resolved ("embedded:<path>" for the built-in robot); empty for primitives
+  Cloud vertices;                                  ///< Mesh: (V, 3) in the geometry frame, URDF scale applied
+  io::Triangles triangles;                         ///< Mesh: (F, 3)
+  std::string source;  ///< the mesh file as resolved ("embedded:<path>" for the built-in robot); empty for primitives
 };
 
 /// How Robot::from_urdf reads link collision geometry.

@@ -30,7 +30,8 @@ class VertexMerger {
     Mesh m;
     m.vertices.resize(static_cast<Eigen::Index>(vertices_.size()), 3);
     for (std::size_t i = 0; i < vertices_.size(); ++i)
-      for (int k = 0; k < 3; ++k) m.vertices(static_cast<Eigen::Index>(i), k) = vertices_[i][static_cast<std::size_t>(k)];
+      for (int k = 0; k < 3; ++k)
+        m.vertices(static_cast<Eigen::Index>(i), k) = vertices_[i][static_cast<std::size_t>(k)];
     m.triangles.resize(static_cast<Eigen::Index>(faces.size()), 3);
     for (std::size_t i = 0; i < faces.size(); ++i)
       for (int k = 0; k < 3; ++k) m.triangles(static_cast<Eigen::Index>(i), k) = faces[i][static_cast<std::size_t>(k)];
@@ -83,7 +84,8 @@ Mesh ascii_stl(const std::string& name, std::string_view s) {
       for (double c : v)
         if (!std::isfinite(c) || std::abs(c) > 3.0e38)
           fail(name, "ASCII STL line " + std::to_string(line_no) + ": a non-finite or out-of-range coordinate");
-      if (corners == 3) fail(name, "ASCII STL line " + std::to_string(line_no) + ": a facet with more than three vertices");
+      if (corners == 3)
+        fail(name, "ASCII STL line " + std::to_string(line_no) + ": a facet with more than three vertices");
       f[static_cast<std::size_t>(corners++)] =
           merger.add(static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2]));
     } else if (key == "endfacet") {
