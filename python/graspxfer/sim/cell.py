@@ -28,27 +28,17 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .motion import _quat
+
 if TYPE_CHECKING:  # pragma: no cover
     from .grasp import SimOptions
 
 __all__ = ["CellModel", "build_cell", "mass_properties"]
 
-# Contact bits: table 1, object 1|2, gripper 2 -> object touches both, gripper and table never.
-# Two geoms collide when contype of one & conaffinity of the other is non-zero. The object's bit 8
-# is its own: the arm's links (kinematic) meet only the object, not the table or the gripper.
+# Contact bits (two geoms collide when contype of one & conaffinity of the other is non-zero):
+# table 1, gripper 2, object 1|2|8 -> the object touches the table and the gripper, which never
+# touch each other; bit 8 is the object's own: the arm's links (kinematic, 8) meet only the object.
 _TABLE_BITS, _OBJECT_BITS, _GRIPPER_BITS, _ARM_BITS = (1, 1), (11, 11), (2, 2), (8, 8)
-
-
-def _mat_quat(R: np.ndarray) -> np.ndarray:
-    """(w, x, y, z) of a rotation matrix."""
-    w = np.sqrt(max(0.0, 1.0 + R[0, 0] + R[1, 1] + R[2, 2])) / 2
-    x = np.sqrt(max(0.0, 1.0 + R[0, 0] - R[1, 1] - R[2, 2])) / 2
-    y = np.sqrt(max(0.0, 1.0 - R[0, 0] + R[1, 1] - R[2, 2])) / 2
-    z = np.sqrt(max(0.0, 1.0 - R[0, 0] - R[1, 1] + R[2, 2])) / 2
-    x = np.copysign(x, R[2, 1] - R[1, 2])
-    y = np.copysign(y, R[0, 2] - R[2, 0])
-    z = np.copysign(z, R[1, 0] - R[0, 1])
-    return np.array([w, x, y, z])
 
 
 def _f(x) -> str:
@@ -148,7 +138,7 @@ def build_cell(parts: list[np.ndarray], volume: float, gripper, options: SimOpti
     arm_meshes = "".join(f'\n    <mesh name="{n}" vertex="{_f(v)}"/>' for n, _, _, v in arm_links)
     arm_bodies = "".join(
         f'\n    <body name="{n}" mocap="true" pos="0 0 -10"><geom name="{n}" type="mesh" mesh="{n}" pos="{_f(T[:3, 3])}" '
-        f'quat="{_f(_mat_quat(T[:3, :3]))}" contype="{_ARM_BITS[0]}" conaffinity="{_ARM_BITS[1]}" '
+        f'quat="{_f(_quat(T[:3, :3]))}" contype="{_ARM_BITS[0]}" conaffinity="{_ARM_BITS[1]}" '
         f'rgba="0.9 0.75 0.1 0.5"/></body>' for n, _, T, _ in arm_links)
     geoms = "\n".join(
         f'      <geom name="object{i}" type="mesh" mesh="piece{i}" contype="{_OBJECT_BITS[0]}" '
