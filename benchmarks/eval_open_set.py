@@ -19,7 +19,8 @@ are reported.
 Printed: per object, how many views were called unknown and what was recognised; the ROC of
 the decision score (RecognitionResult.known_score: unknown when it exceeds
 recognition.unknown_threshold) over the positives' and negatives' views, its AUC, and the
-recall of the known objects and the rejection rate of the untaught ones at the default threshold.
+recall of the known objects and the rejection rate of the untaught ones at the default threshold;
+then the same for the rigid-coverage floor (recognition.min_rigid_coverage) swept.
 """
 from __future__ import annotations
 
@@ -80,6 +81,7 @@ def features(res) -> dict:
             "intrinsic": float(b.intrinsic_score), "strain": float(b.strain),
             "object_coverage": float(b.object_coverage), "template_coverage": float(b.template_coverage),
             "rigid_object_coverage": float(b.rigid_object_coverage),
+            "min_rigid_coverage": float(b.min_rigid_coverage),
             "rigid_template_coverage": float(b.rigid_template_coverage),
             "intrinsic_object_coverage": float(b.intrinsic_object_coverage),
             "intrinsic_template_coverage": float(b.intrinsic_template_coverage),
@@ -159,6 +161,26 @@ def main(argv: Optional[list[str]] = None) -> int:
     return 0
 
 
+def floor_sweep(rows: list[dict], threshold: float) -> None:
+    """Recognition.min_rigid_coverage swept on the one-view views of both real parts: unknown when
+    the score exceeds the threshold or the recognised template's rigid fit covers less than the
+    floor (the best-ranked template only, so approximate where a runner-up would have decided)."""
+    one = [r for r in rows if r["group"] != "demo" and r["view"] != "full"]
+    pos = [r for r in one if r["group"] == "known" and r["nearest"] == r["truth"]]
+    neg = [r for r in one if r["group"] == "untaught"]
+    if not pos or not neg:
+        return
+    default = demo_config(np.eye(4)).recognition.min_rigid_coverage
+    print(f"\nmin_rigid_coverage, one view, both parts (unknown_threshold {threshold:g}; operating point {default:g}):")
+    print("      floor   untaught called unknown   known objects called unknown")
+    for f in sorted({0.0, 0.5, 0.6, default, 0.8, 0.9}):
+        def unknown(r, f=f):
+            return r["known_score"] > threshold or r["rigid_object_coverage"] < f
+        mark = "  <- default" if f == default else ""
+        print(f"  {f:9.2f}   {100.0 * np.mean([unknown(r) for r in neg]):22.1f} %   "
+              f"{100.0 * np.mean([unknown(r) for r in pos]):27.1f} %{mark}")
+
+
 def report(rows: list[dict], threshold: float) -> None:
     """Recognition and rejection per part and view kind; the ROC of the decision score over the
     one-view views of both real parts (a known object's view counts when its category is the
@@ -191,6 +213,7 @@ def report(rows: list[dict], threshold: float) -> None:
         for t in sorted({0.05, 0.1, 0.15, threshold, 0.25, 0.3, 0.4, 0.6}):
             mark = "  <- default" if t == threshold else ""
             print(f"  {t:9.3f}   {100.0 * np.mean(neg > t):22.1f} %   {100.0 * np.mean(pos > t):27.1f} %{mark}")
+    floor_sweep(rows, threshold)
 
 
 if __name__ == "__main__":

@@ -81,7 +81,8 @@ void bind_recognition(py::module_& root) {
                     "Fraction of the object the warped template explains (AlignResult.object_coverage).")
       .def_readonly("template_coverage", &TemplateScore::template_coverage,
                     "Fraction of the (visible) warped template the object supports (AlignResult.template_coverage).")
-      .def_readonly("rigid_object_coverage", &TemplateScore::rigid_object_coverage, "object_coverage of the rigid stage alone.")
+      .def_readonly("rigid_object_coverage", &TemplateScore::rigid_object_coverage,
+                    "object_coverage of the rigid stage alone.")
       .def_readonly("rigid_template_coverage", &TemplateScore::rigid_template_coverage,
                     "template_coverage of the rigid stage alone.")
       .def_readonly("intrinsic_object_coverage", &TemplateScore::intrinsic_object_coverage,
@@ -91,6 +92,11 @@ void bind_recognition(py::module_& root) {
       .def_readonly("unexplained", &TemplateScore::unexplained,
                     "What 'unknown' is decided on: residual + coverage_weight * unexplained fractions, best of warp "
                     "and canonical forms (inf when not aligned).")
+      .def_readonly("min_rigid_coverage", &TemplateScore::min_rigid_coverage,
+                    "The floor rigid_object_coverage had to reach for this template to call the object known "
+                    "(the template's own, else RecognitionOptions.min_rigid_coverage).")
+      .def_readonly("rigidly_covered", &TemplateScore::rigidly_covered,
+                    "rigid_object_coverage >= min_rigid_coverage: only such a template may call the object known.")
       .def_readonly("size_ratio", &TemplateScore::size_ratio,
                     "max(d_t / d_o, d_o / d_t) of the template's and the object's diameters.")
       .def_readonly("aligned", &TemplateScore::aligned,
@@ -163,6 +169,38 @@ Returns
 RecognitionResult
     .category ("unknown" above the threshold), .scores (every template's D, residuals, timings),
     .warp (best template -> object), .template_index.)doc");
+  m.def(
+      "calibrate_rigid_coverage",
+      [](Template& tmpl, const py::sequence& examples, const RecognitionOptions& options, double margin) {
+        std::vector<Cloud> clouds;
+        clouds.reserve(static_cast<std::size_t>(py::len(examples)));
+        for (std::size_t i = 0; i < static_cast<std::size_t>(py::len(examples)); ++i)
+          clouds.push_back(view(cloud_array(examples[i], ("examples[" + std::to_string(i) + "]").c_str())));
+        py::gil_scoped_release nogil;
+        return calibrate_rigid_coverage(tmpl, clouds, options, margin);
+      },
+      py::arg("template"), py::arg("examples"), py::arg("options") = RecognitionOptions{}, py::arg("margin") = 0.1,
+      R"doc(Sets template.min_rigid_coverage from example scans of its category.
+
+The floor is the least rigid_object_coverage of the template's fit to any example, less
+`margin`, clamped to [0, 1]: a category that bends or articulates (cables, toys with joints)
+gets a low floor and keeps its bent parts known; a rigid one keeps a high floor and calls more
+foreign shapes unknown. Without calibration RecognitionOptions.min_rigid_coverage applies.
+
+Parameters
+----------
+template : Template
+    Changed in place (add it to the database afterwards).
+examples : list of (N, 3) arrays
+    Other parts of the category, seen as the cell sees them (one view or whole), metres.
+options : RecognitionOptions, optional
+    The recognition options the cell uses.
+margin : float, optional
+
+Returns
+-------
+list of float
+    Each example's rigid_object_coverage.)doc");
   py::class_<Recognizer>(m, "Recognizer",
                          "Recognition against one database with one set of options, prepared once (every template's "
                          "subsamples, principal frame, canonical form, signatures, shortlist descriptor). Immutable: "

@@ -48,19 +48,26 @@ grasps : list of Grasp
       .def_property(
           "normals", [](const Template& t) { return t.normals; },
           [](Template& t, const py::object& c) { t.normals = cloud_from(c, "normals"); }, "(N, 3) unit normals.")
-      .def_readwrite("grasps", &Template::grasps,
-                     "Taught grasps (a copy: assign a new list to change them).")
+      .def_readwrite("grasps", &Template::grasps, "Taught grasps (a copy: assign a new list to change them).")
+      .def_readwrite("min_rigid_coverage", &Template::min_rigid_coverage,
+                     "The fraction of an object this template's rigid fit must cover for it to call the object "
+                     "known; negative (the default): RecognitionOptions.min_rigid_coverage applies. Set by "
+                     "graspxfer.calibrate_rigid_coverage from example scans of the category.")
       .def(py::pickle(
-          [](const Template& t) { return py::make_tuple(t.category, t.name, t.cloud, t.normals, t.grasps); },
+          [](const Template& t) {
+            return py::make_tuple(t.category, t.name, t.cloud, t.normals, t.grasps, t.min_rigid_coverage);
+          },
           [](const py::tuple& s) {
-            if (s.size() != 5) throw std::invalid_argument("Template: bad pickled state");
+            if (s.size() != 5 && s.size() != 6) throw std::invalid_argument("Template: bad pickled state");
             Template t{s[0].cast<std::string>(), s[1].cast<std::string>(), cloud_from(s[2], "cloud"),
                        cloud_from(s[3], "normals"), s[4].cast<std::vector<Grasp>>()};
+            if (s.size() == 6) t.min_rigid_coverage = s[5].cast<double>();
             check_template(t, "unpickled template");
             return t;
           }))
-      .def("check", [](const Template& t) { check_template(t, "template"); },
-           "Raises ValueError naming the field at fault unless the template is usable.")
+      .def(
+          "check", [](const Template& t) { check_template(t, "template"); },
+          "Raises ValueError naming the field at fault unless the template is usable.")
       .def("__repr__", [](const Template& t) {
         return "Template('" + t.category + "', '" + t.name + "', " + std::to_string(t.cloud.rows()) + " points, " +
                std::to_string(t.grasps.size()) + " grasps)";

@@ -6,6 +6,7 @@
 >>> res.category, res.dissimilarity, [s.dissimilarity for s in res.scores]   # doctest: +SKIP
 >>> form = graspxfer.canonical_form(cloud)   # bending-invariant: geodesic distances by MDS  # doctest: +SKIP
 >>> graspxfer.shape_distance(graspxfer.shape_signature(a), graspxfer.shape_signature(b))  # doctest: +SKIP
+>>> graspxfer.calibrate_rigid_coverage(template, [scan_a, scan_b])   # the category's own floor  # doctest: +SKIP
 >>> opts = graspxfer.RecognitionOptions(unknown_threshold=0.25, align=graspxfer.AlignOptions(yaw_steps=12))  # doctest: +SKIP
 """
 from __future__ import annotations
@@ -20,6 +21,7 @@ from ._core.recognition import (
     ShapeSignature,
     TemplateScore,
     align,
+    calibrate_rigid_coverage,
     canonical_form,
     cloud_diameter,
     dissimilarity,
@@ -38,6 +40,7 @@ __all__ = [
     "Recognizer",
     "ShapeSignature",
     "TemplateScore",
+    "calibrate_rigid_coverage",
     "align",
     "canonical_form",
     "cloud_diameter",

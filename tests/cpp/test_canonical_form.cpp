@@ -106,6 +106,10 @@ TEST(Recognition, IntrinsicScoreFollowsABendTheWarpCannot) {
   // The extra starts go to the two best-ranked templates, and the intrinsic score changes the
   // ranking: without them the warps are the same either way.
   off.align.extra_starts = on.align.extra_starts = 0;
+  // A category whose parts bend this far is one calibrated to a low rigid-coverage floor
+  // (calibrate_rigid_coverage); here the floor is off. With the default floor the U is unknown.
+  EXPECT_FALSE(recognize(bent, db, on).known);
+  off.min_rigid_coverage = on.min_rigid_coverage = 0.0;
   const RecognitionResult a = recognize(bent, db, off), b = recognize(bent, db, on);
   for (std::size_t k = 0; k < 3; ++k) {
     const TemplateScore& s = a.scores[k];

@@ -2,6 +2,7 @@
 #include <graspxfer/grasping/transfer.hpp>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -270,6 +271,8 @@ TEST(Recognition, AnObjectNoTemplateExplainsIsUnknown) {
   // The threshold is configurable.
   RecognitionOptions loose = whole;
   loose.unknown_threshold = 10.0;
+  EXPECT_FALSE(recognize(obj.cloud, db, loose).known);  // no template's rigid fit covers the bowl
+  loose.min_rigid_coverage = 0.0;
   EXPECT_TRUE(recognize(obj.cloud, db, loose).known);
 }
 
@@ -457,4 +460,83 @@ TEST(Recognition, RigidOnlyAlignmentWhenTheNonrigidStageIsOff) {
   EXPECT_FALSE(a.nonrigid);
   EXPECT_EQ(a.dissimilarity, a.rigid_dissimilarity);
   EXPECT_LT(max_grasp_error(t, a.warp, o.T), 0.003);
+}
+
+namespace {
+
+// The box scanned with its sides stretched by `s` (a part of another shape the warp can still
+// pull the box onto).
+Cloud stretched_box(const Eigen::Vector3d& s, std::uint32_t seed) {
+  const Cloud raw = (box(1000, seed).rowwise() - centroid_of(box).transpose()).eval();
+  return raw * s.asDiagonal();
+}
+
+}  // namespace
+
+TEST(Recognition, ATemplateWhoseRigidFitCoversTooLittleCallsNothingKnown) {
+  const TemplateDatabase db = make_db({3});
+  RecognitionOptions whole;
+  whole.visible_only = false;
+  whole.num_threads = 2;
+  EXPECT_DOUBLE_EQ(whole.min_rigid_coverage, 0.7);
+  // A plank the warp pulls the box onto with a small residual; the rigid fit covers little of it.
+  const Cloud plank = stretched_box({1.0, 2.5, 0.5}, 610);
+  RecognitionOptions off = whole;
+  off.min_rigid_coverage = 0.0;
+  const RecognitionResult loose = recognize(plank, db, off);
+  EXPECT_TRUE(loose.known);
+  EXPECT_LT(loose.scores.at(0).rigid_object_coverage, 0.3);
+  const RecognitionResult r = recognize(plank, db, whole);
+  EXPECT_FALSE(r.known);
+  EXPECT_EQ(r.category, "unknown");
+  EXPECT_EQ(r.nearest_category, "box");
+  EXPECT_FALSE(r.scores.at(0).rigidly_covered);
+  EXPECT_DOUBLE_EQ(r.scores.at(0).min_rigid_coverage, 0.7);
+  EXPECT_NE(r.reason.find("min_rigid_coverage 0.7"), std::string::npos) << r.reason;
+  // Another scan of the same box is covered and known.
+  const RecognitionResult same = recognize(stretched_box({1.0, 1.0, 1.0}, 611), db, whole);
+  EXPECT_TRUE(same.known);
+  EXPECT_GT(same.scores.at(0).rigid_object_coverage, 0.9);
+  EXPECT_TRUE(same.scores.at(0).rigidly_covered);
+}
+
+TEST(Recognition, CalibratingOnExamplesLowersTheFloorToTheirLeastCoverageLessTheMargin) {
+  Template t = template_of(kCategories[3]);
+  RecognitionOptions whole;
+  whole.visible_only = false;
+  whole.num_threads = 2;
+  // Boxes of other proportions: known only once the template has seen such parts.
+  const Cloud part = stretched_box({1.0, 1.3, 0.8}, 612);
+  TemplateDatabase before;
+  before.add(t);
+  EXPECT_FALSE(recognize(part, before, whole).known);
+  const std::vector<Cloud> examples{stretched_box({1.0, 1.25, 0.85}, 620), stretched_box({1.1, 1.3, 0.8}, 621),
+                                    stretched_box({1.0, 1.0, 1.0}, 622)};
+  const std::vector<double> cov = calibrate_rigid_coverage(t, examples, whole, 0.1);
+  ASSERT_EQ(cov.size(), 3u);
+  const double least = *std::min_element(cov.begin(), cov.end());
+  EXPECT_LT(least, 0.7);
+  EXPECT_GT(cov[2], 0.9);
+  EXPECT_NEAR(t.min_rigid_coverage, std::max(0.0, least - 0.1), 1e-12);
+  TemplateDatabase after;
+  after.add(t);
+  const RecognitionResult r = recognize(part, after, whole);
+  EXPECT_TRUE(r.known) << r.reason;
+  EXPECT_DOUBLE_EQ(r.scores.at(0).min_rigid_coverage, t.min_rigid_coverage);
+  // Bad calls name what is wrong.
+  EXPECT_THROW(calibrate_rigid_coverage(t, {}, whole), std::invalid_argument);
+  EXPECT_THROW(calibrate_rigid_coverage(t, examples, whole, -0.1), std::invalid_argument);
+  EXPECT_THROW(calibrate_rigid_coverage(t, examples, whole, std::nan("")), std::invalid_argument);
+  try {
+    calibrate_rigid_coverage(t, {examples[0], Cloud(3, 3)}, whole);
+    ADD_FAILURE() << "a 3-point example was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("examples[1]"), std::string::npos) << e.what();
+  }
+  RecognitionOptions bad = whole;
+  bad.min_rigid_coverage = 1.5;
+  EXPECT_THROW(recognize(part, after, bad), std::invalid_argument);
+  Template over = t;
+  over.min_rigid_coverage = 1.2;
+  EXPECT_THROW(check_template(over, "template"), std::invalid_argument);
 }

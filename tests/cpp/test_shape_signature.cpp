@@ -85,6 +85,7 @@ TEST(Recognition, ShapeWeightAddsTheSignatureDistanceToTheRanking) {
   off.intrinsic_weight = on.intrinsic_weight = 0.0;  // the shape term alone
   // The unknown decision on the residual alone: a rod bent this far is beyond what the warp covers.
   off.coverage_weight = on.coverage_weight = 0.0;
+  off.min_rigid_coverage = on.min_rigid_coverage = 0.0;  // a bending category's floor (calibrate_rigid_coverage)
   on.shape_weight = 1.5;
   const RecognitionResult a = recognize(bent, db, off), b = recognize(bent, db, on);
   for (std::size_t k = 0; k < 2; ++k) {

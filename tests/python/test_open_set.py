@@ -115,7 +115,7 @@ def test_the_unknown_decision_adds_the_uncovered_fractions(database):
         assert 0.0 <= s.object_coverage <= 1.0 and 0.0 <= s.template_coverage <= 1.0
         extrinsic = s.normalized_score + o.coverage_weight * ((1 - s.object_coverage) + (1 - s.template_coverage))
         assert s.unexplained == pytest.approx(min(extrinsic, o.intrinsic_weight * max(0.0, s.intrinsic_score)), abs=1e-12)
-    assert res.normalized_score == pytest.approx(min(s.unexplained for s in res.scores), abs=1e-12)
+    assert res.normalized_score == pytest.approx(min(s.unexplained for s in res.scores if s.rigidly_covered), abs=1e-12)
     # coverage_weight 0: the residuals alone decide, as before.
     off = demo.demo_config(d.T_camera_table).recognition
     off.coverage_weight = 0.0
@@ -147,5 +147,85 @@ def test_a_real_bowl_and_plate_are_unknown_and_get_sampled_grasps(database, name
         plan = gx.Planner(database, gx.Robot.fanuc_lr_mate_200id_7l(), demo.demo_config(T_ct)).plan(
             np.ascontiguousarray(cloud), np.ascontiguousarray(normals))
         assert plan.category == "unknown", (elevation, plan.message)
-        assert plan.recognition.normalized_score > gx.RecognitionOptions().unknown_threshold
+        assert not plan.recognition.known and plan.recognition.reason.startswith("no template explains it")
         assert plan.ok() and plan.source == "sampled", plan.message
+
+
+def test_the_rigid_coverage_floor_is_the_templates_own_and_travels_with_it(tmp_path, database):
+    """Template.min_rigid_coverage: the demo templates carry their calibrated floors, a database
+    saves and loads them, pickling keeps them, and a bad value is an error naming the field."""
+    import pickle
+
+    floors = {t.category: t.min_rigid_coverage for t in database}
+    assert floors == sim.dataset.RIGID_COVERAGE_FLOOR
+    assert gx.RecognitionOptions().min_rigid_coverage == 0.7
+    database.save(str(tmp_path / "db"))
+    loaded = gx.TemplateDatabase.load(str(tmp_path / "db"))
+    assert {t.category: t.min_rigid_coverage for t in loaded} == floors
+    t = pickle.loads(pickle.dumps(loaded[0]))
+    assert t.min_rigid_coverage == floors[t.category]
+    # An uncalibrated template (negative) is saved without the field and the option applies.
+    plain = gx.Template("box", "plain", *box_top())
+    assert plain.min_rigid_coverage < 0
+    db = gx.TemplateDatabase()
+    db.add(plain)
+    db.save(str(tmp_path / "plain"))
+    assert "min_rigid_coverage" not in (tmp_path / "plain" / "templates.json").read_text()
+    manifest = json.loads((tmp_path / "db" / "templates.json").read_text())
+    manifest["templates"][0]["min_rigid_coverage"] = 1.5
+    (tmp_path / "db" / "templates.json").write_text(json.dumps(manifest))
+    with pytest.raises(gx.ConfigError, match="min_rigid_coverage"):
+        gx.TemplateDatabase.load(str(tmp_path / "db"))
+    plain.min_rigid_coverage = 2.0
+    with pytest.raises(ValueError, match="min_rigid_coverage"):
+        plain.check()
+
+
+def test_calibration_from_examples_keeps_a_bending_category_known(database):
+    """A cable adapter template calibrated anew from bent example parts gets their least coverage
+    less the margin; with the rigid floor of a rigid category instead, bent parts are unknown."""
+    d = sim.make_demo(seed=5, n_per_category=6, view="full")
+    options = demo.demo_config(d.T_camera_table).recognition
+    cables = [np.ascontiguousarray(o.cloud) for o in d.test_objects if o.category == "cable_adapter"]
+    spec = next(t for t in d.templates if t.category == "cable_adapter")
+    t = spec.template
+    cov = gx.calibrate_rigid_coverage(t, cables[:3], options, margin=0.1)
+    assert len(cov) == 3 and all(0.0 <= c <= 1.0 for c in cov)
+    assert t.min_rigid_coverage == pytest.approx(max(0.0, min(cov) - 0.1), abs=1e-12)
+    with pytest.raises(ValueError, match="examples"):
+        gx.calibrate_rigid_coverage(t, [], options)
+    with pytest.raises(ValueError, match=r"examples\[0\]"):
+        gx.calibrate_rigid_coverage(t, [np.zeros((4, 2))], options)
+    # The same template held to a rigid category's floor loses the bent parts.
+    rigid = gx.Template(t.category, t.name, t.cloud, t.normals, t.grasps)
+    rigid.min_rigid_coverage = 0.95
+    db = gx.TemplateDatabase()
+    db.add(rigid)
+    strict = [gx.Recognizer(db, options).recognize(c) for c in cables]
+    assert sum(not r.known for r in strict) >= 3
+    assert all(r.scores[0].min_rigid_coverage == 0.95 for r in strict)
+
+
+@pytest.mark.skipif(not (REAL / "untaught" / "ycb_035_power_drill.obj").exists(),
+                    reason="../shared/data/real is absent (a fresh clone)")
+def test_untaught_tools_are_unknown_against_real_templates_and_the_category_meshes_known():
+    """eval_open_set's database (one real template per category, uncalibrated: the option's 0.7
+    floor): the power drill and the banana were clamps and pliers before the floor (the views of
+    eval_open_set.py, seed 0); a box wrench and a YCB mug of the taught categories stay known."""
+    import sys
+    import zlib
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+    from eval_one_view import REAL as OBJECTS
+    from eval_one_view import build_database, read_mesh
+    from eval_open_set import UNTAUGHT, views
+
+    db, _ = build_database(np.random.default_rng(0))
+    cases = {UNTAUGHT / "ycb_035_power_drill.obj": "unknown", UNTAUGHT / "ycb_011_banana.obj": "unknown",
+             OBJECTS / "wrenches" / "workshop_box_wrench_mesh_mm.ply": "wrenches",
+             OBJECTS / "cups" / "ycb_025_mug.obj": "cups"}
+    for path, want in cases.items():
+        rng = np.random.default_rng([0, zlib.crc32(path.name.encode())])
+        for name, cloud, _n, T_ct in views(read_mesh(path), 4, rng):
+            res = gx.Recognizer(db, demo.demo_config(T_ct).recognition).recognize(np.ascontiguousarray(cloud))
+            assert res.category == want, (path.name, name, res.reason)

@@ -83,6 +83,8 @@ def test_unknown_object(db):
     assert res.nearest_category in ("mug", "box") and res.warp is not None
     assert res.normalized_score > graspxfer.RecognitionOptions().unknown_threshold
     loose = graspxfer.RecognitionOptions(unknown_threshold=100.0)
+    assert not graspxfer.recognize(rod(600, 3), db, loose).known  # the rigid fit covers too little of a rod
+    loose.min_rigid_coverage = 0.0
     assert graspxfer.recognize(rod(600, 3), db, loose).known
 
 
@@ -205,8 +207,17 @@ def test_extra_starts_recognise_a_bent_one_view_manipulator():
     from graspxfer import demo, sim
 
     T_ct = sim.default_T_camera_table()
-    db = demo.demo_database(sim.make_demo(seed=0, n_per_category=0).templates)
+    templates = sim.make_demo(seed=0, n_per_category=0).templates
     obj = sim.make_test_object("toy_manipulator", 3, 0, view="partial", T_camera_table=T_ct)
+    # With the templates' rigid-coverage floors the wrench's rigid fit covers too little of the
+    # manipulator to call it a wrench, extra starts or not; without them the extra starts decide.
+    c0 = demo.demo_config(T_ct)
+    c0.recognition.align.extra_starts = 0
+    assert graspxfer.Planner(demo.demo_database(templates), graspxfer.Robot.fanuc_lr_mate_200id_7l(), c0).plan(
+        obj.cloud, obj.normals).category == "toy_manipulator"
+    for t in templates:
+        t.template.min_rigid_coverage = 0.0
+    db = demo.demo_database(templates)
     plans = {}
     for extra, trigger in ((0, 0.5), (2, 0.5), (2, 1e9)):
         c = demo.demo_config(T_ct)

@@ -186,6 +186,7 @@ struct Fields<RecognitionOptions> {
     GX_FIELD(criterion);
     GX_FIELD(unknown_threshold);
     GX_FIELD(coverage_weight);
+    GX_FIELD(min_rigid_coverage);
     GX_FIELD(shape_weight);
     GX_FIELD(shape_radius);
     GX_FIELD(intrinsic_weight);

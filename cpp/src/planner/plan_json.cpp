@@ -25,12 +25,23 @@ json plan_json(const GraspPlan& p) {
   j["object_points"] = p.object_points;
   json scores = json::array();
   for (const auto& s : p.recognition.scores)
-    scores.push_back({{"template", s.name}, {"category", s.category}, {"dissimilarity", s.dissimilarity},
-                      {"rigid_dissimilarity", s.rigid_dissimilarity}, {"score", s.score},
-                      {"normalized_score", s.normalized_score}, {"shape_distance", s.shape_distance},
-                      {"intrinsic_score", s.intrinsic_score}, {"ranking", s.ranking}, {"seconds", s.seconds},
-                      {"aligned", s.aligned}, {"descriptor_distance", s.descriptor_distance},
-                      {"object_coverage", s.object_coverage}, {"template_coverage", s.template_coverage},
+    scores.push_back({{"template", s.name},
+                      {"category", s.category},
+                      {"dissimilarity", s.dissimilarity},
+                      {"rigid_dissimilarity", s.rigid_dissimilarity},
+                      {"score", s.score},
+                      {"normalized_score", s.normalized_score},
+                      {"shape_distance", s.shape_distance},
+                      {"intrinsic_score", s.intrinsic_score},
+                      {"ranking", s.ranking},
+                      {"seconds", s.seconds},
+                      {"aligned", s.aligned},
+                      {"descriptor_distance", s.descriptor_distance},
+                      {"object_coverage", s.object_coverage},
+                      {"template_coverage", s.template_coverage},
+                      {"rigid_object_coverage", s.rigid_object_coverage},
+                      {"min_rigid_coverage", s.min_rigid_coverage},
+                      {"rigidly_covered", s.rigidly_covered},
                       {"unexplained", std::isfinite(s.unexplained) ? json(s.unexplained) : json(nullptr)}});
   // One meaning per name: a template's normalized_score is its own; what "known" is decided on
   // (the lowest over all templates, the intrinsic score included) is the known_score.

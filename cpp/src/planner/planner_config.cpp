@@ -474,6 +474,8 @@ void check_config_values(const PlannerConfig& c) {
 
   const RecognitionOptions& r = c.recognition;
   positive(r.unknown_threshold, "recognition.unknown_threshold");
+  if (!(r.min_rigid_coverage >= 0.0 && r.min_rigid_coverage <= 1.0))
+    fail("recognition.min_rigid_coverage", "in [0, 1]", r.min_rigid_coverage);
   non_negative(r.shape_weight, "recognition.shape_weight");
   positive(r.shape_radius, "recognition.shape_radius");
   non_negative(r.intrinsic_weight, "recognition.intrinsic_weight");

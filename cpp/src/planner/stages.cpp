@@ -116,7 +116,7 @@ std::vector<int> template_order(const RecognitionResult& recognition, double unk
   std::vector<int> order{recognition.template_index};
   std::vector<int> rest;
   for (const auto& s : recognition.scores)
-    if (s.template_index != recognition.template_index && s.unexplained <= unknown_threshold)
+    if (s.template_index != recognition.template_index && s.rigidly_covered && s.unexplained <= unknown_threshold)
       rest.push_back(s.template_index);
   auto ranking = [&](int k) { return recognition.scores[static_cast<std::size_t>(k)].ranking; };
   std::stable_sort(rest.begin(), rest.end(), [&](int a, int b) { return ranking(a) < ranking(b); });

@@ -190,7 +190,7 @@ fs::path cloud_path(const fs::path& dir, const std::string& rel, const Ctx& c) {
 
 Template parse_template(const json& j, const fs::path& dir, const Ctx& c) {
   if (!j.is_object()) c.fail("expected an object");
-  only_keys(j, {"name", "category", "cloud", "grasps"}, c);
+  only_keys(j, {"name", "category", "cloud", "grasps", "min_rigid_coverage"}, c);
   Template t;
   t.name = get_string(member(j, "name", c), c.at("name"));
   t.category = get_string(member(j, "category", c), c.at("category"));
@@ -225,6 +225,11 @@ Template parse_template(const json& j, const fs::path& dir, const Ctx& c) {
     }
   } else {
     t.normals = estimate_normals(t.cloud);
+  }
+  if (auto f = j.find("min_rigid_coverage"); f != j.end()) {
+    const Ctx cf = c.at("min_rigid_coverage");
+    t.min_rigid_coverage = get_number(*f, cf);
+    if (!(t.min_rigid_coverage >= 0.0 && t.min_rigid_coverage <= 1.0)) cf.fail("must be in [0, 1]");
   }
   const json& grasps = member(j, "grasps", c);
   const Ctx cg = c.at("grasps");
@@ -308,6 +313,7 @@ std::string manifest_text(const std::vector<Template>& templates, const std::vec
     jt["cloud"] = clouds[i];
     jt["grasps"] = json::array();
     for (const Grasp& g : t.grasps) jt["grasps"].push_back(grasp_json(g));
+    if (t.min_rigid_coverage >= 0.0) jt["min_rigid_coverage"] = t.min_rigid_coverage;
     list.push_back(std::move(jt));
   }
   json j;

@@ -57,6 +57,8 @@ void check_recognition_options(const RecognitionOptions& options) {
   check_finite(options.shape_radius, options.shape_radius > 0.0, "shape_radius: must be a positive number of metres");
   check_finite(options.intrinsic_weight, options.intrinsic_weight >= 0.0, "intrinsic_weight: must be a finite number >= 0");
   check_finite(options.coverage_weight, options.coverage_weight >= 0.0, "coverage_weight: must be a finite number >= 0");
+  check_finite(options.min_rigid_coverage, options.min_rigid_coverage >= 0.0 && options.min_rigid_coverage <= 1.0,
+               "min_rigid_coverage: must be a fraction in [0, 1]");
   if (options.intrinsic_points < 10) {
     std::ostringstream m;
     m << "options.intrinsic_points: must be at least 10 (got " << options.intrinsic_points << ")";
@@ -114,8 +116,9 @@ struct SizeCheck {
 };
 
 // One score per template: its name, category and size ratio to the object.
-SizeCheck init_scores(const TemplateDatabase& db, const std::vector<PreparedTemplate>& templates, double object_diameter,
-                      double max_size_ratio, RecognitionResult& res) {
+SizeCheck init_scores(const TemplateDatabase& db, const std::vector<PreparedTemplate>& templates,
+                      double object_diameter, const RecognitionOptions& options, RecognitionResult& res) {
+  const double max_size_ratio = options.max_size_ratio;
   const int n = static_cast<int>(templates.size());
   res.scores.resize(static_cast<std::size_t>(n));
   SizeCheck size{max_size_ratio, false};
@@ -125,6 +128,7 @@ SizeCheck init_scores(const TemplateDatabase& db, const std::vector<PreparedTemp
     s.template_index = k;
     s.name = t.name;
     s.category = t.category;
+    s.min_rigid_coverage = t.min_rigid_coverage >= 0.0 ? t.min_rigid_coverage : options.min_rigid_coverage;
     const double dt = templates[static_cast<std::size_t>(k)].diameter;
     s.size_ratio = (dt > 0.0 && object_diameter > 0.0) ? std::max(dt / object_diameter, object_diameter / dt)
                                                        : std::numeric_limits<double>::infinity();
@@ -271,16 +275,17 @@ void decide(const SizeCheck& size, const RecognitionOptions& options, const Clou
     if ((size.any && !size.fits(s)) || !s.aligned) continue;
     if (best < 0 || s.ranking < res.scores[static_cast<std::size_t>(best)].ranking) best = k;
   }
-  const TemplateScore& b = res.scores[static_cast<std::size_t>(best)];
-  res.template_index = best;
-  res.nearest_category = b.category;
-  res.score = b.score;
   // An object is known when some template explains it, extrinsically (a small residual, and the
   // warp leaves little of the object and of the visible template uncovered: coverage_weight) or,
   // bending aside, intrinsically (a small residual of the canonical forms).
+  // Only a template whose rigid fit alone covers enough of the object may call it known
+  // (RecognitionOptions::min_rigid_coverage); when none does, the score is still the lowest one,
+  // for the record.
   res.normalized_score = std::numeric_limits<double>::infinity();
+  double uncovered_best = std::numeric_limits<double>::infinity();
   for (auto& s : res.scores) {
     if ((size.any && !size.fits(s)) || !s.aligned) continue;
+    s.rigidly_covered = s.rigid_object_coverage >= s.min_rigid_coverage;
     const double cw = options.coverage_weight;
     s.unexplained = s.normalized_score + cw * ((1.0 - s.object_coverage) + (1.0 - s.template_coverage));
     // The canonical forms are sparse (intrinsic_points) and a bent part's form matches the
@@ -288,11 +293,30 @@ void decide(const SizeCheck& size, const RecognitionOptions& options, const Clou
     // the intrinsic path decides on its residual alone.
     if (use_intrinsic)
       s.unexplained = std::min(s.unexplained, options.intrinsic_weight * std::max(0.0, s.intrinsic_score));
-    res.normalized_score = std::min(res.normalized_score, s.unexplained);
+    if (s.rigidly_covered)
+      res.normalized_score = std::min(res.normalized_score, s.unexplained);
+    else
+      uncovered_best = std::min(uncovered_best, s.unexplained);
   }
+  const bool any_covered = std::isfinite(res.normalized_score);
+  if (!any_covered) res.normalized_score = uncovered_best;
+  // The best-ranked template may not call the object known itself: the best-ranked one that does.
+  const TemplateScore* bs = &res.scores[static_cast<std::size_t>(best)];
+  if (any_covered && !bs->rigidly_covered && res.normalized_score <= options.unknown_threshold) {
+    for (int k = 0; k < n; ++k) {
+      const TemplateScore& s = res.scores[static_cast<std::size_t>(k)];
+      if ((size.any && !size.fits(s)) || !s.aligned || !s.rigidly_covered || s.unexplained > options.unknown_threshold)
+        continue;
+      if (!bs->rigidly_covered || s.ranking < bs->ranking) best = k, bs = &s;
+    }
+  }
+  const TemplateScore& b = *bs;
+  res.template_index = best;
+  res.nearest_category = b.category;
+  res.score = b.score;
   res.dissimilarity = b.dissimilarity;
   res.warp = b.alignment.warp;
-  res.known = size.any && res.normalized_score <= options.unknown_threshold;
+  res.known = size.any && any_covered && res.normalized_score <= options.unknown_threshold;
   res.category = res.known ? b.category : std::string("unknown");
   if (!size.any) {
     double nearest = std::numeric_limits<double>::infinity();
@@ -301,6 +325,12 @@ void decide(const SizeCheck& size, const RecognitionOptions& options, const Clou
     m << "the object (" << cloud.rows() << " points, " << res.object_diameter * 1000.0
       << " mm across) is far from every template's size: the nearest differs by " << nearest
       << "x > max_size_ratio " << options.max_size_ratio << " (a fragment or a part no template covers)";
+    res.reason = m.str();
+  } else if (!any_covered) {
+    std::ostringstream m;
+    m << "no template explains it: nearest is '" << b.category << "', whose rigid fit covers "
+      << b.rigid_object_coverage << " of the object < min_rigid_coverage " << b.min_rigid_coverage
+      << " (the warp had to move the rest; residual " << b.normalized_score << ")";
     res.reason = m.str();
   } else if (!res.known) {
     std::ostringstream m;
@@ -386,7 +416,7 @@ RecognitionResult Recognizer::recognize(const CloudRef& cloud) const {
   res.object_rms_radius = object.obj->rms;
   res.object_diameter = object.diameter;
   res.single_view = object.obj->single_view;
-  const SizeCheck size = init_scores(impl.database, impl.templates, object.diameter, options.max_size_ratio, res);
+  const SizeCheck size = init_scores(impl.database, impl.templates, object.diameter, options, res);
 
   // The templates to align: all of them, or the shortlist.
   std::vector<int> listed(static_cast<std::size_t>(n));
@@ -407,6 +437,38 @@ RecognitionResult Recognizer::recognize(const CloudRef& cloud) const {
   decide(size, options, cloud, res);
   res.seconds = since(t0);
   return res;
+}
+
+std::vector<double> calibrate_rigid_coverage(Template& tmpl, const std::vector<Cloud>& examples,
+                                             const RecognitionOptions& options, double margin) {
+  if (examples.empty()) throw std::invalid_argument("examples: need at least one example scan of the category");
+  if (!(margin >= 0.0 && margin <= 1.0)) {
+    std::ostringstream m;
+    m << "margin: must be a fraction in [0, 1] (got " << margin << ")";
+    throw std::invalid_argument(m.str());
+  }
+  Template probe = tmpl;
+  probe.min_rigid_coverage = -1.0;
+  TemplateDatabase db;
+  db.add(probe);
+  RecognitionOptions o = options;
+  o.shortlist = false;
+  const Recognizer recognizer(std::move(db), o);
+  std::vector<double> coverage;
+  coverage.reserve(examples.size());
+  for (std::size_t i = 0; i < examples.size(); ++i) {
+    RecognitionResult r;
+    try {
+      r = recognizer.recognize(examples[i]);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument("examples[" + std::to_string(i) + "]: " + e.what());
+    }
+    // A size the check rules out is no evidence about the category's shapes.
+    coverage.push_back(r.scores.at(0).rigid_object_coverage);
+  }
+  const double least = *std::min_element(coverage.begin(), coverage.end());
+  tmpl.min_rigid_coverage = std::clamp(least - margin, 0.0, 1.0);
+  return coverage;
 }
 
 RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& database, const RecognitionOptions& options) {

@@ -73,6 +73,12 @@ void check_template(const Template& tmpl, const char* name) {
       throw std::invalid_argument(m.str());
     }
   }
+  if (!(tmpl.min_rigid_coverage <= 1.0)) {
+    std::ostringstream m;
+    m << where << " min_rigid_coverage: must be at most 1 (negative: the recognition option applies), got "
+      << tmpl.min_rigid_coverage;
+    throw std::invalid_argument(m.str());
+  }
   std::set<std::string> names;
   for (std::size_t i = 0; i < tmpl.grasps.size(); ++i) {
     const Grasp& g = tmpl.grasps[i];

@@ -3,12 +3,13 @@
 Category recognition by the CPD registration residual, and its shape signatures.
 """
 from __future__ import annotations
+import collections.abc
 import graspxfer._core
 import graspxfer._core.templates
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AlignOptions', 'AlignResult', 'Criterion', 'RecognitionOptions', 'RecognitionResult', 'Recognizer', 'ShapeSignature', 'TemplateScore', 'align', 'canonical_form', 'cloud_diameter', 'dissimilarity', 'geodesic_distances', 'recognize', 'shape_distance', 'shape_signature']
+__all__: list[str] = ['AlignOptions', 'AlignResult', 'Criterion', 'RecognitionOptions', 'RecognitionResult', 'Recognizer', 'ShapeSignature', 'TemplateScore', 'align', 'calibrate_rigid_coverage', 'canonical_form', 'cloud_diameter', 'dissimilarity', 'geodesic_distances', 'recognize', 'shape_distance', 'shape_signature']
 class AlignOptions:
     """
     Options of align(); keyword arguments set fields.
@@ -271,7 +272,7 @@ class RecognitionOptions:
     """
     Options of recognize(); keyword arguments set fields.
     """
-    _field_keys: typing.ClassVar[dict] = {'align': 'align', 'criterion': 'criterion', 'unknown_threshold': 'unknown_threshold', 'coverage_weight': 'coverage_weight', 'shape_weight': 'shape_weight', 'shape_radius': 'shape_radius', 'intrinsic_weight': 'intrinsic_weight', 'intrinsic_points': 'intrinsic_points', 'visible_only': 'visible_only', 'viewpoint': 'viewpoint', 'max_size_ratio': 'max_size_ratio', 'shortlist': 'shortlist', 'shortlist_min': 'shortlist_min', 'shortlist_margin': 'shortlist_margin', 'num_threads': 'num_threads'}
+    _field_keys: typing.ClassVar[dict] = {'align': 'align', 'criterion': 'criterion', 'unknown_threshold': 'unknown_threshold', 'coverage_weight': 'coverage_weight', 'min_rigid_coverage': 'min_rigid_coverage', 'shape_weight': 'shape_weight', 'shape_radius': 'shape_radius', 'intrinsic_weight': 'intrinsic_weight', 'intrinsic_points': 'intrinsic_points', 'visible_only': 'visible_only', 'viewpoint': 'viewpoint', 'max_size_ratio': 'max_size_ratio', 'shortlist': 'shortlist', 'shortlist_min': 'shortlist_min', 'shortlist_margin': 'shortlist_margin', 'num_threads': 'num_threads'}
     def __init__(self, **kwargs) -> None:
         ...
     @property
@@ -321,6 +322,14 @@ class RecognitionOptions:
         """
     @max_size_ratio.setter
     def max_size_ratio(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def min_rigid_coverage(self) -> float:
+        """
+        A template explains an object (may call it known) only when its rigid (similarity) fit alone covers at least this fraction of the object's points (TemplateScore::rigid_object_coverage, at coverage_radius); a template's own Template::min_rigid_coverage, where set, replaces it (calibrate_rigid_coverage(): from example scans of the category). The warp can pull a template onto most compact shapes with little residual; what it had to move the rigid fit does not cover. 0.7 is the least-covered correctly recognised tuning object of the real meshes (0.81, a YCB mug against the stacking-cup template) less 0.1 for the variety of parts not seen; the same 0.1 margin as calibrate_rigid_coverage. One view: untaught views called unknown 43 % -> 71 % (tuning part) and 25 % -> 64 % (evaluation part), no known view lost (benchmarks/README.md, "Open set"). 0 turns the check off (the behaviour before).
+        """
+    @min_rigid_coverage.setter
+    def min_rigid_coverage(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
     def num_threads(self) -> int:
@@ -565,6 +574,11 @@ class TemplateScore:
         template_coverage of the canonical forms' fit (0 when not computed)
         """
     @property
+    def min_rigid_coverage(self) -> float:
+        """
+        The floor rigid_object_coverage had to reach for this template to explain the object (Template::min_rigid_coverage, or RecognitionOptions::min_rigid_coverage when that is unset).
+        """
+    @property
     def name(self) -> str:
         """
         template name
@@ -608,6 +622,11 @@ class TemplateScore:
     def rigid_template_coverage(self) -> float:
         """
         AlignResult::rigid_template_coverage
+        """
+    @property
+    def rigidly_covered(self) -> bool:
+        """
+        rigid_object_coverage >= min_rigid_coverage: only such a template may call the object known.
         """
     @property
     def sampling_dissimilarity(self) -> float:
@@ -678,7 +697,7 @@ class RecognitionResult:
     @property
     def known(self) -> bool:
         """
-        some template's unexplained score is within unknown_threshold
+        some rigidly covered template's unexplained score is within unknown_threshold
         """
     @property
     def nearest_category(self) -> str:
@@ -688,7 +707,7 @@ class RecognitionResult:
     @property
     def normalized_score(self) -> float:
         """
-        What `known` is decided on: the lowest TemplateScore::unexplained over all templates (with coverage_weight 0, the lowest of normalized_score and intrinsic_weight * max(0, intrinsic_score)).
+        What `known` is decided on: the lowest TemplateScore::unexplained over the rigidly covered templates (over all of them when none is; with coverage_weight 0, the lowest of normalized_score and intrinsic_weight * max(0, intrinsic_score)).
         """
     @property
     def object_diameter(self) -> float:
@@ -804,6 +823,30 @@ class ShapeSignature:
 def align(template: graspxfer._core.templates.Template, object: typing.Any, options: AlignOptions = ...) -> AlignResult:
     """
     Aligns a template onto an object cloud (N, 3): rigid hypotheses, rigid CPD with scale, non-rigid CPD.
+    """
+def calibrate_rigid_coverage(template: graspxfer._core.templates.Template, examples: collections.abc.Sequence, options: RecognitionOptions = ..., margin: typing.SupportsFloat | typing.SupportsIndex = 0.1) -> list[float]:
+    """
+    Sets template.min_rigid_coverage from example scans of its category.
+    
+    The floor is the least rigid_object_coverage of the template's fit to any example, less
+    `margin`, clamped to [0, 1]: a category that bends or articulates (cables, toys with joints)
+    gets a low floor and keeps its bent parts known; a rigid one keeps a high floor and calls more
+    foreign shapes unknown. Without calibration RecognitionOptions.min_rigid_coverage applies.
+    
+    Parameters
+    ----------
+    template : Template
+        Changed in place (add it to the database afterwards).
+    examples : list of (N, 3) arrays
+        Other parts of the category, seen as the cell sees them (one view or whole), metres.
+    options : RecognitionOptions, optional
+        The recognition options the cell uses.
+    margin : float, optional
+    
+    Returns
+    -------
+    list of float
+        Each example's rigid_object_coverage.
     """
 def canonical_form(cloud: typing.Any, points: typing.SupportsInt | typing.SupportsIndex = 300, neighbours: typing.SupportsInt | typing.SupportsIndex = 8) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
     """

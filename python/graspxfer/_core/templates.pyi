@@ -13,7 +13,7 @@ class Template:
     """
     One example object of a category with the grasps taught on it.
     """
-    def __getstate__(self) -> tuple[str, str, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"], list[graspxfer._core.Grasp]]:
+    def __getstate__(self) -> tuple[str, str, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"], list[graspxfer._core.Grasp], float]:
         ...
     def __init__(self, category: str, name: str, cloud: typing.Any, normals: typing.Any = None, grasps: collections.abc.Sequence[graspxfer._core.Grasp] = []) -> None:
         """
@@ -58,6 +58,14 @@ class Template:
         """
     @grasps.setter
     def grasps(self, arg0: collections.abc.Sequence[graspxfer._core.Grasp]) -> None:
+        ...
+    @property
+    def min_rigid_coverage(self) -> float:
+        """
+        How much of an object this template's rigid (similarity) fit must cover for the template to call it known (RecognitionOptions::min_rigid_coverage, which applies while this is negative). calibrate_rigid_coverage() sets it from example scans of the category: a category that bends or articulates far (cables, toys with joints) gets a low floor, a rigid one a high floor.
+        """
+    @min_rigid_coverage.setter
+    def min_rigid_coverage(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
     def name(self) -> str:

@@ -105,6 +105,15 @@ class DemoSet:
 
 _TEMPLATE_STREAM, _TEST_STREAM, _SCENE_STREAM = 1, 2, 3
 
+#: Each category's Template.min_rigid_coverage: how little of a part the template's rigid fit may
+#: cover and the part still be of the category. Computed by benchmarks/calibrate_demo.py from 60
+#: generated parts per category and view at calibration seed 1000 (no test, benchmark or demo run
+#: uses it): the least coverage less 0.1. The cables bend and the toys articulate far; the
+#: wrenches hardly vary.
+RIGID_COVERAGE_FLOOR: dict[str, float] = {
+    "cup": 0.55, "wrench": 0.85, "pliers": 0.69, "cable_adapter": 0.05, "toy_manipulator": 0.41, "toy_humanoid": 0.33,
+}
+
 
 def _streams(*key: int) -> list[np.random.Generator]:
     """Independent generators for shape, placement, surface samples and noise."""
@@ -130,8 +139,10 @@ def make_template(category: str, seed: int = 0, *, view: View = "full", voxel: f
     cloud, normals, _ = _sense(placed, pts, nrm, np.zeros(len(pts), dtype=np.int64),
                                _rig_views(T_ct, target, view, baseline), _inv(obj.T_table_object),
                                voxel, noise, noise_rng, _face_eye(T_ct, view, baseline))
-    return TemplateSpec(Template(category, f"{category}_template", np.ascontiguousarray(cloud),
-                                 np.ascontiguousarray(normals), list(obj.grasps)), obj.mesh)
+    template = Template(category, f"{category}_template", np.ascontiguousarray(cloud),
+                        np.ascontiguousarray(normals), list(obj.grasps))
+    template.min_rigid_coverage = RIGID_COVERAGE_FLOOR[category]
+    return TemplateSpec(template, obj.mesh)
 
 
 def _place(obj: DemoObject, rng: np.random.Generator, xy_range: tuple[float, float]) -> np.ndarray:

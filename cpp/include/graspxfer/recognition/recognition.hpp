@@ -150,6 +150,17 @@ struct RecognitionOptions {
   /// the bowl's floor or find the template's handle in the box. 0 decides on the residuals alone
   /// (the behaviour before, at unknown_threshold 0.15).
   double coverage_weight = 0.75;
+  /// A template explains an object (may call it known) only when its rigid (similarity) fit alone
+  /// covers at least this fraction of the object's points (TemplateScore::rigid_object_coverage,
+  /// at coverage_radius); a template's own Template::min_rigid_coverage, where set, replaces it
+  /// (calibrate_rigid_coverage(): from example scans of the category). The warp can pull a
+  /// template onto most compact shapes with little residual; what it had to move the rigid fit
+  /// does not cover. 0.7 is the least-covered correctly recognised tuning object of the real
+  /// meshes (0.81, a YCB mug against the stacking-cup template) less 0.1 for the variety of parts
+  /// not seen; the same 0.1 margin as calibrate_rigid_coverage. One view: untaught views called
+  /// unknown 43 % -> 71 % (tuning part) and 25 % -> 64 % (evaluation part), no known view lost
+  /// (benchmarks/README.md, "Open set"). 0 turns the check off (the behaviour before).
+  double min_rigid_coverage = 0.7;
   /// Weight of shape_distance(template, object) (dimensionless, in [0, 1]) in the ranking, against
   /// the normalised score. 0 (the default) ranks by the registration alone, as the paper does.
   /// Worth turning on (~1.5) where categories differ in the kind of surface (tubes, plates, boxes)
@@ -250,6 +261,11 @@ struct TemplateScore {
   /// coverage_weight * ((1 - object_coverage) + (1 - template_coverage)) and intrinsic_weight *
   /// max(0, intrinsic_score). +inf for a template not aligned or of the wrong size.
   double unexplained = std::numeric_limits<double>::infinity();
+  /// The floor rigid_object_coverage had to reach for this template to explain the object
+  /// (Template::min_rigid_coverage, or RecognitionOptions::min_rigid_coverage when that is unset).
+  double min_rigid_coverage = 0.0;
+  /// rigid_object_coverage >= min_rigid_coverage: only such a template may call the object known.
+  bool rigidly_covered = true;
   double size_ratio = 1.0;               ///< max(d_t / d_o, d_o / d_t) of the template's and the object's cloud_diameter
   /// Whether the template was aligned (always, with RecognitionOptions::shortlist off). One the
   /// shortlist left out has every score and the ranking at +inf and an empty alignment.
@@ -263,13 +279,14 @@ struct TemplateScore {
 
 /// What recognize() returns. An unknown object is a normal outcome (known = false).
 struct RecognitionResult {
-  bool known = false;                    ///< some template's unexplained score is within unknown_threshold
+  bool known = false;  ///< some rigidly covered template's unexplained score is within unknown_threshold
   std::string category = "unknown";      ///< best template's category, or "unknown"
   std::string nearest_category;          ///< best template's category even when unknown
   int template_index = -1;               ///< index of the best template (also when unknown)
   double score = 0.0;                    ///< best template's score, metres
-  /// What `known` is decided on: the lowest TemplateScore::unexplained over all templates (with
-  /// coverage_weight 0, the lowest of normalized_score and intrinsic_weight * max(0, intrinsic_score)).
+  /// What `known` is decided on: the lowest TemplateScore::unexplained over the rigidly covered
+  /// templates (over all of them when none is; with coverage_weight 0, the lowest of
+  /// normalized_score and intrinsic_weight * max(0, intrinsic_score)).
   double normalized_score = 0.0;
   double dissimilarity = 0.0;            ///< best template's D of the composed warp, metres
   WarpPtr warp;                          ///< best template -> object, composed (also when unknown)
@@ -315,6 +332,17 @@ class Recognizer {
 /// cloud (check_metres among the checks), an empty database or bad options.
 RecognitionResult recognize(const CloudRef& cloud, const TemplateDatabase& database,
                             const RecognitionOptions& options = {});
+
+/// Calibrates `tmpl`'s Template::min_rigid_coverage from example scans of its category (other
+/// parts of it, seen as the cell will see them: one view or whole, in any frame): the least
+/// rigid_object_coverage of the template's fit to any of them, less `margin`, clamped to [0, 1].
+/// A category that bends or articulates (cables, toys with joints) ends up with a low floor and
+/// keeps its bent parts known; a rigid one keeps a high floor and calls more foreign shapes
+/// unknown. Returns each example's rigid_object_coverage. `options` should be the recognition
+/// options the cell uses (visible_only and viewpoint among them). Throws std::invalid_argument for
+/// no examples, a bad example cloud (naming its index), a margin outside [0, 1] or bad options.
+std::vector<double> calibrate_rigid_coverage(Template& tmpl, const std::vector<Cloud>& examples,
+                                             const RecognitionOptions& options = {}, double margin = 0.1);
 
 /// D = d(A, B) + d(B, A) with d the mean nearest-neighbour distance (kd-tree), metres.
 double dissimilarity(const CloudRef& A, const CloudRef& B);

@@ -37,6 +37,11 @@ struct Template {
   Cloud cloud;                ///< surface points, object frame, metres
   Cloud normals;              ///< unit outward normals, one per point of `cloud`
   std::vector<Grasp> grasps;  ///< taught grasps, pose = T_object_grasp
+  /// How much of an object this template's rigid (similarity) fit must cover for the template to
+  /// call it known (RecognitionOptions::min_rigid_coverage, which applies while this is negative).
+  /// calibrate_rigid_coverage() sets it from example scans of the category: a category that bends
+  /// or articulates far (cables, toys with joints) gets a low floor, a rigid one a high floor.
+  double min_rigid_coverage = -1.0;
 };
 
 /// Throws std::invalid_argument naming `name` and the field at fault unless the template is
