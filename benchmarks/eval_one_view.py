@@ -20,8 +20,8 @@ Each object is planned with several configurations side by side, in one process:
   no_extra_starts  the library defaults without the extra non-rigid starts for bent instances
               (recognition.align.extra_starts 0)
   after       the library defaults (completion on, pose refinement off, its fallback on)
-  sample_on_failure  the library defaults with sampled grasps (model-free, on the object's own
-              cloud) where no transferred grasp is executable (PlannerConfig.sample_on_failure)
+  no_sample_on_failure  the library defaults without sampled grasps (model-free, on the object's own
+              cloud) where no transferred grasp is executable (PlannerConfig.sample_on_failure false)
 
     PYTHONPATH=python python benchmarks/eval_one_view.py [--poses 4] [--seed 0] [--only-templates]
         [--physics]
@@ -36,7 +36,7 @@ axis; a 20 mm vertical jerk) and prints held-after-shake and lifted apart, per s
 eval_open_set.split(), every other file in sorted order).
 
 --physics replays every executable plan of the "no_table_rules", "no_fallback", "no_extra_starts", "after"
-and "sample_on_failure" configurations in graspxfer.sim (when it is installed) and prints the lift success per object ("lifted k/m": held / simulated) and overall.
+and "no_sample_on_failure" configurations in graspxfer.sim (when it is installed) and prints the lift success per object ("lifted k/m": held / simulated) and overall.
 """
 from __future__ import annotations
 
@@ -189,9 +189,9 @@ def build_database(rng: np.random.Generator) -> tuple[gx.TemplateDatabase, dict[
 
 
 NAMES = ("before", "completion", "refinement", "no_table_rules", "no_fallback", "no_extra_starts", "after",
-         "sample_on_failure")
+         "no_sample_on_failure")
 #: configurations whose plans --physics replays
-PHYSICS = ("no_table_rules", "no_fallback", "no_extra_starts", "after", "sample_on_failure")
+PHYSICS = ("no_table_rules", "no_fallback", "no_extra_starts", "after", "no_sample_on_failure")
 
 
 def configs(T_camera_table: np.ndarray) -> dict[str, gx.PlannerConfig]:
@@ -210,8 +210,10 @@ def configs(T_camera_table: np.ndarray) -> dict[str, gx.PlannerConfig]:
             c.recognition.align.extra_starts = 0
         if name in ("before", "completion", "no_fallback"):
             c.pose_refinement.fallback = False
-        if name == "sample_on_failure":  # the defaults, and sampled grasps where no transferred one is executable
-            c.sample_on_failure = True
+        if name in ("before", "no_sample_on_failure"):  # no grasp where no transferred one is executable
+            c.sample_on_failure = False
+        if name == "before":  # no rigid-coverage floor
+            c.recognition.min_rigid_coverage = 0.0
         if name == "before":
             c.recognition.visible_only = False
             c.recognition.max_size_ratio = 0.0

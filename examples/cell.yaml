@@ -367,9 +367,9 @@ refinement:
   # skip candidates whose quality is negative (rejected by the quality stage)
   skip_negative_quality: true
 # A known object whose transferred grasps (every template tried) give no executable grasp: also try
-# grasps sampled on its cloud. Off by default: a taught grasp carries intent (a handle, a rim) that a
-# sampled one does not.
-sample_on_failure: false
+# grasps sampled on its cloud (on by default: a grasp without the taught intent, marked source
+# "sampled", is better for the cell than none). false: no grasp then (the behaviour before).
+sample_on_failure: true
 # Model-free grasps (sampling.hpp) for objects no template explains (unknown_objects) and, with
 # sample_on_failure, for known objects whose transferred grasps all fail. finger_tip is the gripper's.
 sampling:

@@ -211,6 +211,7 @@ TEST(Planner, FallsBackToARunnerUpTemplateThatAlsoFits) {
 
   PlannerConfig strict = cell_config();
   strict.template_fallbacks = 0;
+  strict.sample_on_failure = false;  // no sampled grasp in its place either
   const GraspPlan none = Planner(db, Robot::fanuc_lr_mate_200id_7l(), strict).plan(obj, &nrm);
   EXPECT_EQ(none.status, PlanStatus::NoValidGrasp) << none.message;
   EXPECT_EQ(none.template_index, 0);
@@ -235,6 +236,7 @@ TEST(Planner, RefinesTheTransferredGraspsWhenNoneIsExecutable) {
   ASSERT_TRUE(off.pose_refinement.fallback);
   ASSERT_FALSE(off.pose_refinement.enabled);
   off.pose_refinement.fallback = false;
+  off.sample_on_failure = false;  // no sampled grasp in its place either
   const GraspPlan none = Planner(db, Robot::fanuc_lr_mate_200id_7l(), off).plan(obj, &nrm);
   EXPECT_EQ(none.status, PlanStatus::NoValidGrasp) << none.message;
   EXPECT_FALSE(none.refined_as_fallback);

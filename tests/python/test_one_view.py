@@ -269,6 +269,7 @@ def test_pose_refinement_is_the_fallback_when_no_transferred_grasp_is_executable
         config = demo.demo_config(d.T_camera_table)
         assert config.pose_refinement.fallback and not config.pose_refinement.enabled
         config.pose_refinement.fallback = fallback
+        config.sample_on_failure = False  # the transferred grasps alone
         return gx.Planner(db, robot, config).plan(cup.cloud, cup.normals), config
 
     off, _ = plan(35.0, False)

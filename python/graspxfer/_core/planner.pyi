@@ -451,7 +451,7 @@ class PlannerConfig:
     @property
     def sample_on_failure(self) -> bool:
         """
-        A known object whose transferred grasps (every template tried) give no executable grasp: also try grasps sampled on its cloud. Off by default: a taught grasp carries intent (a handle, a rim) that a sampled one does not.
+        A known object whose transferred grasps (every template tried) give no executable grasp: also try grasps sampled on its cloud (on by default: a grasp without the taught intent, which the plan marks as source "sampled", is better for the cell than none; real parts of a taught category seen from one view often leave no taught grasp executable, a large clamp whose handle grasps the warp widened past the opening). false: no grasp then (the behaviour before). Untaught YCB objects, one view: executable 42 -> 48 of 56, held after the shake 22 -> 28 (benchmarks/README.md, "Open set").
         """
     @sample_on_failure.setter
     def sample_on_failure(self, arg0: bool) -> None:

@@ -24,7 +24,8 @@ simulation does, and raises ``MissingDependencyError`` (a ``graspxfer.Error`` an
 Physics submodules: ``grasp`` (simulate_grasp, SimOptions, SimResult, Simulator), ``cell`` (the
 MJCF model of table, object and gripper), ``decompose`` (convex decomposition with an on-disk cache), ``plans``
 (frames between planner output and the simulated cell, batch helpers for the demo and the CLI),
-``render`` (optional pictures of the phases).
+``render`` (optional pictures of the phases), ``pile`` (piles dropped and settled in physics, rendered
+as an organised depth + colour image with a per-pixel object label: ``pile_scene``).
 """
 from __future__ import annotations
 
@@ -46,6 +47,7 @@ from .grasp import OUTCOMES, SimOptions, SimResult, Simulator, simulate_grasp, s
 from .ground_truth import AntipodalCheck, check_antipodal, ray_cast
 from .meshes import Mesh
 from .objects import CATEGORIES, DemoObject, make_object
+from .pile import PileObject, PileScene, pile_meshes, pile_scene, render_depth
 from .sensor import VIEWS, View, default_T_camera_table, sense_mesh
 
 
@@ -66,4 +68,6 @@ __all__ = [
     "ARRANGEMENTS", "CATEGORIES", "VIEWS", "AntipodalCheck", "DemoObject", "DemoSet", "Mesh", "Scene", "TemplateSpec",
     "TestObject", "View", "check_antipodal", "default_T_camera_table", "make_demo", "make_object", "make_template",
     "make_test_object", "make_test_set", "ray_cast", "scene_cloud", "sense_mesh",
+    # piles made by physics, with per-pixel ground truth
+    "PileObject", "PileScene", "pile_meshes", "pile_scene", "render_depth",
 ]

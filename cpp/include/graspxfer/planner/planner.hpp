@@ -83,9 +83,13 @@ struct PlannerConfig {
   /// stuck, and no other category's grasp is executed on it) or give no grasp (skip).
   UnknownObjects unknown_objects = UnknownObjects::Sample;
   /// A known object whose transferred grasps (every template tried) give no executable grasp:
-  /// also try grasps sampled on its cloud. Off by default: a taught grasp carries intent (a
-  /// handle, a rim) that a sampled one does not.
-  bool sample_on_failure = false;
+  /// also try grasps sampled on its cloud (on by default: a grasp without the taught intent, which
+  /// the plan marks as source "sampled", is better for the cell than none; real parts of a taught
+  /// category seen from one view often leave no taught grasp executable, a large clamp whose handle
+  /// grasps the warp widened past the opening). false: no grasp then (the behaviour before).
+  /// Untaught YCB objects, one view: executable 42 -> 48 of 56, held after the shake 22 -> 28
+  /// (benchmarks/README.md, "Open set").
+  bool sample_on_failure = true;
   /// plan_scene(): prefer an object with transferred grasps to one with sampled grasps when both
   /// are executable (true, the default), whatever their scores; false: the best score wins.
   bool prefer_known = true;

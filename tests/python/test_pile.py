@@ -1,0 +1,117 @@
+"""Piles made by physics (graspxfer.sim.pile_scene): deterministic, settled, and labelled as the
+settled poses say."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from graspxfer import sim
+from graspxfer.sim import pile
+
+needs_mujoco = pytest.mark.skipif(not sim.available(), reason="MuJoCo is not installed (the sim extra)")
+
+
+@pytest.fixture(scope="module")
+def meshes():
+    return pile.pile_meshes()
+
+
+@pytest.fixture(scope="module")
+def scene(meshes):
+    return pile.pile_scene(meshes, n=8, seed=4)
+
+
+def surface(obj: pile.PileObject, n: int = 60000) -> np.ndarray:
+    """Points sampled on the object's surface, posed in the world."""
+    v, f = np.asarray(obj.mesh.vertices), np.asarray(obj.mesh.faces)
+    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    rng = np.random.default_rng(0)
+    t = rng.choice(len(f), size=n, p=area / area.sum())
+    r1, r2 = rng.random(n), rng.random(n)
+    s = np.sqrt(r1)
+    p = (1 - s)[:, None] * a[t] + (s * (1 - r2))[:, None] * b[t] + (s * r2)[:, None] * c[t]
+    T = obj.T_world_object
+    return p @ T[:3, :3].T + T[:3, 3]
+
+
+@needs_mujoco
+def test_a_pile_is_deterministic_per_seed(meshes, scene):
+    again = pile.pile_scene(meshes, n=8, seed=4)
+    np.testing.assert_array_equal(scene.labels, again.labels)
+    np.testing.assert_array_equal(np.isnan(scene.depth), np.isnan(again.depth))
+    np.testing.assert_array_equal(np.nan_to_num(scene.depth), np.nan_to_num(again.depth))
+    np.testing.assert_array_equal(scene.rgb, again.rgb)
+    for a, b in zip(scene.objects, again.objects):
+        assert a.name == b.name
+        np.testing.assert_array_equal(a.T_world_object, b.T_world_object)
+    other = pile.pile_scene(meshes, n=8, seed=5)
+    assert not np.array_equal(other.labels, scene.labels)
+
+
+@needs_mujoco
+def test_the_objects_settle_on_the_table_in_a_pile(scene):
+    assert len(scene.objects) + len(scene.dropped) == 8
+    assert len(scene.objects) >= 7
+    for o in scene.objects:
+        p = surface(o, 5000)
+        assert p[:, 2].min() > -0.004, o.name          # not through the table
+        assert np.abs(p[:, :2]).max() < 0.5, o.name     # near where they were dropped
+    # Touching or stacked: most objects rest within a centimetre of another.
+    clouds = [surface(o, 3000) for o in scene.objects]
+    near = 0
+    for i, a in enumerate(clouds):
+        d = min(np.min(np.linalg.norm(a[:, None, :] - b[None, ::7, :], axis=2)) for j, b in enumerate(clouds) if j != i)
+        near += d < 0.01
+    assert near >= len(clouds) // 2
+
+
+@needs_mujoco
+def test_every_labelled_pixel_lies_on_its_objects_settled_surface(scene):
+    from scipy.spatial import cKDTree
+
+    T = scene.T_world_camera
+    pts = scene.points()
+    world = pts @ T[:3, :3].T + T[:3, 3]
+    labels = scene.label_array()
+    valid = np.isfinite(pts[:, 2])
+    assert valid.mean() > 0.9
+    seen = 0
+    for o in scene.objects:
+        mask = valid & (labels == o.label)
+        if mask.sum() < 50:
+            continue
+        seen += 1
+        d, _ = cKDTree(surface(o)).query(world[mask])
+        assert np.percentile(d, 95) < 0.003, (o.name, np.percentile(d, 95))
+    assert seen >= len(scene.objects) - 2
+    table = valid & (labels == 0)
+    assert np.median(np.abs(world[table, 2])) < 0.002
+    # Each object has its own colour in the RGB image (up to shading and noise).
+    assert scene.rgb.shape == (*scene.depth.shape, 3) and scene.rgb.dtype == np.uint8
+
+
+def test_render_depth_of_a_box_and_a_plane():
+    from graspxfer.sim.meshes import _box
+
+    box = _box([0.1, 0.1, 0.1], np.eye(4))
+    K = np.array([[500.0, 0, 80], [0, 500.0, 60], [0, 0, 1]])
+    T_world_camera = np.eye(4)
+    T_world_camera[:3, :3] = np.diag([1.0, -1.0, -1.0])   # looking straight down
+    T_world_camera[:3, 3] = [0, 0, 1.0]
+    depth, owner, normal = pile.render_depth([(np.asarray(box.vertices), np.asarray(box.faces))], K, 160, 120,
+                                             np.linalg.inv(T_world_camera), planes=[(np.array([0, 0, 1.0]), -0.05)])
+    assert depth[60, 80] == pytest.approx(0.95, abs=1e-9) and owner[60, 80] == 0
+    np.testing.assert_allclose(normal[60, 80], [0, 0, -1], atol=1e-9)
+    assert depth[5, 5] == pytest.approx(1.05, abs=1e-9) and owner[5, 5] == 1
+
+
+def test_bad_pile_arguments_are_errors_that_name_them(meshes):
+    with pytest.raises(ValueError, match="n:"):
+        pile.pile_scene(meshes, n=0)
+    with pytest.raises(ValueError, match="meshes"):
+        pile.pile_scene([], n=3)
+    with pytest.raises(ValueError, match="area"):
+        pile.pile_scene(meshes, n=3, area=(np.nan, 0.2))
+    with pytest.raises(ValueError, match="scale"):
+        pile.pile_scene(meshes, n=3, scale=(2.0, 1.0))
