@@ -210,12 +210,20 @@ every field optional and unknown keys rejected.)doc");
       });
 
   py::class_<ScenePlan>(m, "ScenePlan", "The outcome of planning a scene.")
-      .def_property_readonly("status", [](const ScenePlan& p) { return str_enum_value(p.status); },
-                             "PlanStatus (a str: 'ok', 'no_object', ...).")
+      .def_property_readonly(
+          "status", [](const ScenePlan& p) { return str_enum_value(p.status); },
+          "PlanStatus (a str: 'ok', 'no_object', ...).")
       .def_readonly("message", &ScenePlan::message)
       .def_readonly("segmentation", &ScenePlan::segmentation)
       .def_readonly("objects", &ScenePlan::objects)
       .def_readonly("chosen_object", &ScenePlan::chosen_object)
+      .def_readonly("object_indices", &ScenePlan::object_indices,
+                    "The segmentation object of each plan (index into segmentation.objects), planning order.")
+      .def_readonly("skipped", &ScenePlan::skipped, "Per plan, why it was not chosen ('' for the chosen one).")
+      .def_readonly("covered", &ScenePlan::covered,
+                    "Per segmentation object: the fraction of its points under another object's.")
+      .def_readonly("top_height", &ScenePlan::top_height,
+                    "Per segmentation object: its highest point's height above the support plane, m.")
       .def_property_readonly("timings", [](const ScenePlan& p) { return timings_of(p.timings); })
       .def("chosen", &ScenePlan::chosen, py::return_value_policy::reference_internal)
       .def("ok", &ScenePlan::ok)

@@ -105,6 +105,9 @@ keep_out: []
 # registration tilts it by a few degrees, and a tilted gripper cannot reach down far enough to hold
 # it. Rad; 0 = never.
 level_near_table: 0.2618
+# Fraction of an object's points that may lie under another object's (within 1 cm across the table,
+# more than 1 cm higher) for it to count as uncovered (prefer_accessible).
+max_covered: 0.05
 # Grasps whose warp Jacobian has s_max / s_min above this are distrusted (quality set negative).
 max_distortion: 3.0
 # Objects with fewer points are not planned (PlanStatus::TooFewPoints): registration of a few dozen
@@ -156,6 +159,10 @@ pose_refinement:
   # grid values of the tilt (odd; 1, the default, keeps the closing axis's tilt as transferred: tilted
   # axes slip in physics)
   tilt_steps: 1
+# plan_scene(): objects are planned in order of accessibility (those no other object lies on first,
+# highest first), and one another object lies on is chosen only when no uncovered object has an
+# executable grasp (the top of a pile first). false: segmentation order, the best grasp anywhere.
+prefer_accessible: true
 # plan_scene(): prefer an object with transferred grasps to one with sampled grasps when both are
 # executable (true, the default), whatever their scores; false: the best score wins.
 prefer_known: true

@@ -115,3 +115,44 @@ def test_bad_pile_arguments_are_errors_that_name_them(meshes):
         pile.pile_scene(meshes, n=3, area=(np.nan, 0.2))
     with pytest.raises(ValueError, match="scale"):
         pile.pile_scene(meshes, n=3, scale=(2.0, 1.0))
+
+
+@needs_mujoco
+def test_in_a_pile_the_planner_takes_an_uncovered_object_and_says_why_not_the_others(meshes):
+    import json
+
+    import graspxfer as gx
+    from graspxfer import demo
+
+    d = sim.make_demo(seed=0, n_per_category=0)
+    db = demo.demo_database(d.templates)
+    scene = pile.pile_scene(meshes, n=6, seed=1)
+    config = demo.demo_config(scene.T_camera_world)
+    assert config.prefer_accessible and config.max_covered == 0.05
+    robot = gx.Robot.fanuc_lr_mate_200id_7l()
+    r = gx.Planner(db, robot, config).plan_scene(scene.points(), colors=scene.colors())
+    assert r.ok(), r.message
+    n = len(r.segmentation.objects)
+    assert len(r.covered) == len(r.top_height) == n and sorted(r.object_indices) == list(range(n))
+    assert all(0.0 <= c <= 1.0 for c in r.covered)
+    covered = [r.covered[k] > config.max_covered for k in r.object_indices]
+    assert covered == sorted(covered)            # uncovered objects are planned first
+    assert any(covered)                          # this pile has one lying under another
+    chosen = r.object_indices[r.chosen_object]
+    assert r.covered[chosen] <= config.max_covered
+    assert len(r.skipped) == len(r.objects) and r.skipped[r.chosen_object] == ""
+    for plan, k, why in zip(r.objects, r.object_indices, r.skipped):
+        if plan.ok() and r.covered[k] > config.max_covered:
+            assert why.startswith("lies under another object"), why
+        elif not plan.ok():
+            assert why.startswith("no executable grasp"), why
+    j = json.loads(r.to_json())
+    assert [o["segmentation_index"] for o in j["objects"]] == list(r.object_indices)
+    assert j["objects"][r.chosen_object]["skipped"] == "" and "covered" in j["objects"][0]
+    # Off: the segmentation's order, and the best grasp wherever it lies.
+    config.prefer_accessible = False
+    off = gx.Planner(db, robot, config).plan_scene(scene.points(), colors=scene.colors())
+    assert list(off.object_indices) == list(range(len(off.objects)))
+    config.max_covered = 1.5
+    with pytest.raises(ValueError, match="max_covered"):
+        gx.Planner(db, robot, config)

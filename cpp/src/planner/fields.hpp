@@ -414,6 +414,8 @@ struct Fields<PlannerConfig> {
     GX_FIELD(level_near_table);
     GX_FIELD(table_plane);
     GX_FIELD(plan_all_objects);
+    GX_FIELD(prefer_accessible);
+    GX_FIELD(max_covered);
     GX_FIELD(avoid_other_objects);
     GX_FIELD(template_fallbacks);
     GX_FIELD(min_object_points);

@@ -156,11 +156,18 @@ std::string to_json(const ScenePlan& plan) {
   json objs = json::array();
   for (std::size_t i = 0; i < plan.objects.size(); ++i) {
     json o = plan_json(plan.objects[i]);
-    if (i < plan.segmentation.objects.size()) {
-      const auto& s = plan.segmentation.objects[i];
+    const int k = i < plan.object_indices.size() ? plan.object_indices[i] : static_cast<int>(i);
+    o["segmentation_index"] = k;
+    if (k >= 0 && static_cast<std::size_t>(k) < plan.segmentation.objects.size()) {
+      const auto& s = plan.segmentation.objects[static_cast<std::size_t>(k)];
       o["centroid_camera_m"] = {s.centroid.x(), s.centroid.y(), s.centroid.z()};
       o["scene_points"] = s.indices.size();
     }
+    if (static_cast<std::size_t>(k) < plan.covered.size()) {
+      o["covered"] = plan.covered[static_cast<std::size_t>(k)];
+      o["top_height_m"] = plan.top_height[static_cast<std::size_t>(k)];
+    }
+    o["skipped"] = i < plan.skipped.size() ? plan.skipped[i] : std::string();
     objs.push_back(o);
   }
   j["objects"] = objs;

@@ -6,9 +6,11 @@
 
 #include <omp.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <sstream>
 #include <stdexcept>
 
@@ -52,6 +54,8 @@ void PlannerConfig::validate() const {
   if (num_threads < 0) throw std::invalid_argument("num_threads: must be >= 0 (0 = all cores)");
   if (template_fallbacks < 0)
     throw std::invalid_argument("template_fallbacks: must be >= 0 (got " + std::to_string(template_fallbacks) + ")");
+  if (!(max_covered >= 0.0 && max_covered <= 1.0))
+    throw std::invalid_argument("max_covered: must be a fraction in [0, 1] (got " + std::to_string(max_covered) + ")");
   check_positive(recognition.unknown_threshold, "recognition.unknown_threshold");
   check_positive(quality.search_radius, "quality.search_radius");
   check_positive(quality.friction, "quality.friction");
@@ -256,19 +260,44 @@ ScenePlan Planner::plan_scene(const CloudRef& scene_cloud, const Cloud* backgrou
   std::optional<Eigen::Vector4d> plane = config_.table_plane;
   if (!out.segmentation.planes.empty()) plane = out.segmentation.planes.front();
   const auto t_plan = Clock::now();
-  double best = -1.0;
   const auto& objects = out.segmentation.objects;
-  for (std::size_t k = 0; k < objects.size(); ++k) {
-    const auto& obj = objects[k];
+  // Accessibility from above the support: uncovered objects first, highest first.
+  std::vector<int> order(objects.size());
+  std::iota(order.begin(), order.end(), 0);
+  const bool use_access = config_.prefer_accessible && plane.has_value();
+  if (plane) {
+    std::vector<const Cloud*> clouds;
+    for (const auto& o : objects) clouds.push_back(&o.cloud);
+    detail::Accessibility a = detail::accessibility(clouds, *plane, 0.01, 0.01);
+    out.covered = std::move(a.covered);
+    out.top_height = std::move(a.top);
+  }
+  const auto is_covered = [&](int k) {
+    return use_access && out.covered[static_cast<std::size_t>(k)] > config_.max_covered;
+  };
+  if (use_access)
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+      if (is_covered(a) != is_covered(b)) return !is_covered(a);
+      return out.top_height[static_cast<std::size_t>(a)] > out.top_height[static_cast<std::size_t>(b)];
+    });
+  // The choice: an uncovered object (prefer_accessible) over a covered one, then a transferred
+  // grasp (prefer_known) over a sampled one, then the higher rank score.
+  const auto choice_score = [&](const GraspPlan& p, int k) {
+    return p.candidates[static_cast<std::size_t>(p.chosen)].rank_score +
+           (config_.prefer_known && p.source == GraspSource::Transferred ? 10.0 : 0.0) + (is_covered(k) ? 0.0 : 100.0);
+  };
+  double best = -std::numeric_limits<double>::infinity();
+  for (const int k : order) {
+    const auto& obj = objects[static_cast<std::size_t>(k)];
     // The other objects are obstacles for the gripper and the arm.
     Cloud others;
     if (config_.avoid_other_objects) {
       Eigen::Index rows = 0;
-      for (std::size_t j = 0; j < objects.size(); ++j) rows += j == k ? 0 : objects[j].cloud.rows();
+      for (std::size_t j = 0; j < objects.size(); ++j) rows += static_cast<int>(j) == k ? 0 : objects[j].cloud.rows();
       others.resize(rows, 3);
       rows = 0;
       for (std::size_t j = 0; j < objects.size(); ++j)
-        if (j != k) {
+        if (static_cast<int>(j) != k) {
           others.middleRows(rows, objects[j].cloud.rows()) = objects[j].cloud;
           rows += objects[j].cloud.rows();
         }
@@ -276,19 +305,42 @@ ScenePlan Planner::plan_scene(const CloudRef& scene_cloud, const Cloud* backgrou
     GraspPlan p = plan_object(obj.cloud, &obj.normals, plane, &others);
     p.timings.insert(p.timings.begin(), {"segmentation", t_seg});
     if (p.ok()) {
-      // With prefer_known, any transferred grasp outranks every sampled one.
-      const double s = p.candidates[static_cast<std::size_t>(p.chosen)].rank_score +
-                       (config_.prefer_known && p.source == GraspSource::Transferred ? 10.0 : 0.0);
+      const double s = choice_score(p, k);
       if (s > best) {
         best = s;
         out.chosen_object = static_cast<int>(out.objects.size());
       }
     }
     out.objects.push_back(std::move(p));
-    if (out.chosen_object >= 0 && !config_.plan_all_objects &&
-        (!config_.prefer_known ||
-         out.objects[static_cast<std::size_t>(out.chosen_object)].source == GraspSource::Transferred))
-      break;
+    out.object_indices.push_back(k);
+    if (out.chosen_object >= 0 && !config_.plan_all_objects) {
+      const GraspPlan& c = out.objects[static_cast<std::size_t>(out.chosen_object)];
+      const int ck = out.object_indices[static_cast<std::size_t>(out.chosen_object)];
+      if ((!config_.prefer_known || c.source == GraspSource::Transferred) && !is_covered(ck)) break;
+    }
+  }
+  // Why each plan that is not the chosen one was not chosen.
+  for (std::size_t i = 0; i < out.objects.size(); ++i) {
+    const GraspPlan& p = out.objects[i];
+    const int k = out.object_indices[i];
+    std::ostringstream why;
+    if (static_cast<int>(i) == out.chosen_object) {
+    } else if (!p.ok()) {
+      why << "no executable grasp (" << to_string(p.status) << ")";
+    } else {
+      const GraspPlan& c = out.objects[static_cast<std::size_t>(out.chosen_object)];
+      const int ck = out.object_indices[static_cast<std::size_t>(out.chosen_object)];
+      if (is_covered(k) && !is_covered(ck))
+        why << "lies under another object (" << 100.0 * out.covered[static_cast<std::size_t>(k)]
+            << " % of its points covered > max_covered " << 100.0 * config_.max_covered << " %)";
+      else if (config_.prefer_known && p.source != GraspSource::Transferred && c.source == GraspSource::Transferred)
+        why << "its grasp is sampled; object " << ck << " has a transferred one (prefer_known)";
+      else
+        why << "its grasp ranks below object " << ck << "'s (rank score "
+            << p.candidates[static_cast<std::size_t>(p.chosen)].rank_score << " < "
+            << c.candidates[static_cast<std::size_t>(c.chosen)].rank_score << ")";
+    }
+    out.skipped.push_back(why.str());
   }
   out.timings.emplace_back("planning", since(t_plan));
   out.timings.emplace_back("total", since(t_total));
@@ -297,8 +349,8 @@ ScenePlan Planner::plan_scene(const CloudRef& scene_cloud, const Cloud* backgrou
     out.message = "segmentation found no object: " + out.segmentation.message;
   } else if (out.chosen_object >= 0) {
     out.status = PlanStatus::Ok;
-    out.message = "object " + std::to_string(out.chosen_object) + " of " + std::to_string(out.objects.size()) + ": " +
-                  out.chosen().message;
+    out.message = "object " + std::to_string(out.object_indices[static_cast<std::size_t>(out.chosen_object)]) + " of " +
+                  std::to_string(objects.size()) + ": " + out.chosen().message;
   } else {
     // Report the most advanced failure: the furthest stage any object reached.
     out.status = out.objects.front().status;

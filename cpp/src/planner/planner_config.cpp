@@ -448,6 +448,7 @@ void check_config_values(const PlannerConfig& c) {
   if (c.ik_seed.size() > 64) fail("ik_seed", "at most 64 joint values long", static_cast<double>(c.ik_seed.size()));
   in_range(c.num_threads, 0, 4096, "num_threads");
   in_range(c.template_fallbacks, 0, 1000000, "template_fallbacks");
+  if (!(c.max_covered >= 0.0 && c.max_covered <= 1.0)) fail("max_covered", "in [0, 1]", c.max_covered);
 
   const AlignOptions& a = c.recognition.align;
   const std::string al = "recognition.align.";

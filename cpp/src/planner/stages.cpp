@@ -9,6 +9,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <map>
 #include <memory>
 #include <sstream>
@@ -435,6 +437,69 @@ bool plan_sampled(const PlanContext& ctx, GraspPlan& plan) {
   if (plan.refinement.backoff > 0.0) msg << ", backed off " << plan.refinement.backoff * 1000.0 << " mm";
   plan.message = msg.str();
   return true;
+}
+
+Accessibility accessibility(const std::vector<const Cloud*>& objects, const Eigen::Vector4d& plane, double radius,
+                            double clearance) {
+  Accessibility out;
+  out.covered.assign(objects.size(), 0.0);
+  out.top.assign(objects.size(), 0.0);
+  const Eigen::Vector3d n = plane.head<3>().normalized();
+  // Two axes across the plane; points binned into square cells of `radius` over them.
+  const Eigen::Vector3d u = n.unitOrthogonal(), v = n.cross(u);
+  using Cell = std::pair<std::int64_t, std::int64_t>;
+  struct Top {
+    double h[2] = {-std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
+    int obj[2] = {-1, -1};
+    void add(double height, int k) {  // the highest point and the highest of another object
+      if (k == obj[0]) {
+        h[0] = std::max(h[0], height);
+      } else if (height > h[0]) {
+        if (obj[0] >= 0) h[1] = h[0], obj[1] = obj[0];
+        h[0] = height, obj[0] = k;
+      } else if (k == obj[1]) {
+        h[1] = std::max(h[1], height);
+      } else if (height > h[1]) {
+        h[1] = height, obj[1] = k;
+      }
+    }
+    double other_than(int k) const { return obj[0] != k ? h[0] : h[1]; }
+  };
+  std::map<Cell, Top> cells;
+  const auto cell_of = [&](const Eigen::Vector3d& p) {
+    return Cell{static_cast<std::int64_t>(std::floor(u.dot(p) / radius)),
+                static_cast<std::int64_t>(std::floor(v.dot(p) / radius))};
+  };
+  const auto height = [&](const Eigen::Vector3d& p) { return n.dot(p) + plane[3] / plane.head<3>().norm(); };
+  for (std::size_t k = 0; k < objects.size(); ++k)
+    for (Eigen::Index i = 0; i < objects[k]->rows(); ++i) {
+      const Eigen::Vector3d p = objects[k]->row(i).transpose();
+      if (!p.allFinite()) continue;
+      cells[cell_of(p)].add(height(p), static_cast<int>(k));
+    }
+  for (std::size_t k = 0; k < objects.size(); ++k) {
+    const Cloud& P = *objects[k];
+    std::size_t covered = 0, counted = 0;
+    double top = -std::numeric_limits<double>::infinity();
+    for (Eigen::Index i = 0; i < P.rows(); ++i) {
+      const Eigen::Vector3d p = P.row(i).transpose();
+      if (!p.allFinite()) continue;
+      ++counted;
+      const double h = height(p);
+      top = std::max(top, h);
+      const Cell c = cell_of(p);
+      double above = -std::numeric_limits<double>::infinity();
+      for (std::int64_t a = -1; a <= 1; ++a)
+        for (std::int64_t b = -1; b <= 1; ++b) {
+          const auto it = cells.find(Cell{c.first + a, c.second + b});
+          if (it != cells.end()) above = std::max(above, it->second.other_than(static_cast<int>(k)));
+        }
+      covered += above > h + clearance;
+    }
+    out.covered[k] = counted ? static_cast<double>(covered) / static_cast<double>(counted) : 0.0;
+    out.top[k] = counted ? top : 0.0;
+  }
+  return out;
 }
 
 }  // namespace detail

@@ -101,6 +101,16 @@ PlanStatus search_orientations(const PlanContext& ctx, GraspPlan& plan, const Co
 /// Why an object is unknown, in words.
 std::string unknown_reason(const RecognitionResult& recognition, double unknown_threshold);
 
+/// How accessible each of a scene's objects is from above the support `plane` (a, b, c, d, unit
+/// normal away from the table): covered[k] is the fraction of object k's points with a point of
+/// another object above them (within `radius` across the plane and higher by more than
+/// `clearance`), top[k] the height of its highest point above the plane.
+struct Accessibility {
+  std::vector<double> covered, top;
+};
+Accessibility accessibility(const std::vector<const Cloud*>& objects, const Eigen::Vector4d& plane, double radius,
+                            double clearance);
+
 /// The outcome of the transferred-grasp stages: Ok, or the first template's failure and why.
 struct TransferOutcome {
   PlanStatus status = PlanStatus::NoValidGrasp;

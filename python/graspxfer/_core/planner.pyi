@@ -253,7 +253,7 @@ class PlannerConfig:
     ``config.quality.friction = 0.4``). ``load``/``save`` read and write .json, .yaml or .yml with
     every field optional and unknown keys rejected.
     """
-    _field_keys: typing.ClassVar[dict] = {'T_base_camera': 'T_base_camera', 'T_flange_grasp': 'T_flange_grasp', 'ik_seed': 'ik_seed', 'keep_out': 'keep_out', 'rank_by': 'rank_by', 'max_distortion': 'max_distortion', 'level_near_table': 'level_near_table', 'table_plane': 'table_plane', 'plan_all_objects': 'plan_all_objects', 'avoid_other_objects': 'avoid_other_objects', 'template_fallbacks': 'template_fallbacks', 'min_object_points': 'min_object_points', 'unknown_objects': 'unknown_objects', 'sample_on_failure': 'sample_on_failure', 'prefer_known': 'prefer_known', 'num_threads': 'num_threads', 'segmentation': 'segmentation', 'recognition': 'recognition', 'quality': 'quality', 'gripper': 'gripper', 'collision': 'collision', 'completion': 'completion', 'pose_refinement': 'pose_refinement', 'refinement': 'refinement', 'arm': 'arm', 'sampling': 'sampling', 'ik': 'ik'}
+    _field_keys: typing.ClassVar[dict] = {'T_base_camera': 'T_base_camera', 'T_flange_grasp': 'T_flange_grasp', 'ik_seed': 'ik_seed', 'keep_out': 'keep_out', 'rank_by': 'rank_by', 'max_distortion': 'max_distortion', 'level_near_table': 'level_near_table', 'table_plane': 'table_plane', 'plan_all_objects': 'plan_all_objects', 'prefer_accessible': 'prefer_accessible', 'max_covered': 'max_covered', 'avoid_other_objects': 'avoid_other_objects', 'template_fallbacks': 'template_fallbacks', 'min_object_points': 'min_object_points', 'unknown_objects': 'unknown_objects', 'sample_on_failure': 'sample_on_failure', 'prefer_known': 'prefer_known', 'num_threads': 'num_threads', 'segmentation': 'segmentation', 'recognition': 'recognition', 'quality': 'quality', 'gripper': 'gripper', 'collision': 'collision', 'completion': 'completion', 'pose_refinement': 'pose_refinement', 'refinement': 'refinement', 'arm': 'arm', 'sampling': 'sampling', 'ik': 'ik'}
     @staticmethod
     def from_json(text: str, source: str = '<json>') -> PlannerConfig:
         ...
@@ -369,6 +369,14 @@ class PlannerConfig:
     def level_near_table(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
+    def max_covered(self) -> float:
+        """
+        Fraction of an object's points that may lie under another object's (within 1 cm across the table, more than 1 cm higher) for it to count as uncovered (prefer_accessible).
+        """
+    @max_covered.setter
+    def max_covered(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
     def max_distortion(self) -> float:
         """
         Grasps whose warp Jacobian has s_max / s_min above this are distrusted (quality set negative).
@@ -407,6 +415,14 @@ class PlannerConfig:
         """
     @pose_refinement.setter
     def pose_refinement(self, arg0: graspxfer._core.completion.PoseRefinementOptions) -> None:
+        ...
+    @property
+    def prefer_accessible(self) -> bool:
+        """
+        plan_scene(): objects are planned in order of accessibility (those no other object lies on first, highest first), and one another object lies on (more than max_covered of its points under another object's) is chosen only when no uncovered object has an executable grasp: in a pile, the arm takes what lies on top instead of pulling a part out from under others. Needs the support plane (segmentation's); false: segmentation order, the best grasp wherever it is.
+        """
+    @prefer_accessible.setter
+    def prefer_accessible(self, arg0: bool) -> None:
         ...
     @property
     def prefer_known(self) -> bool:
@@ -679,17 +695,32 @@ class ScenePlan:
         index into objects of the plan to execute (-1 when none)
         """
     @property
+    def covered(self) -> list[float]:
+        """
+        Per segmentation object: the fraction of its points under another object's.
+        """
+    @property
     def message(self) -> str:
         ...
     @property
+    def object_indices(self) -> list[int]:
+        """
+        The segmentation object of each plan (index into segmentation.objects), same order as objects.
+        """
+    @property
     def objects(self) -> list[GraspPlan]:
         """
-        one per planned object, segmentation order
+        one per planned object, in planning order
         """
     @property
     def segmentation(self) -> graspxfer._core.perception.SegmentationResult:
         """
         the objects found, with their clouds and indices
+        """
+    @property
+    def skipped(self) -> list[str]:
+        """
+        Per plan, why it was not chosen ("" for the chosen one): its failure, the object lying under another, a sampled grasp where a transferred one was chosen, or a lower-ranked grasp.
         """
     @property
     def status(self) -> typing.Any:
@@ -700,6 +731,11 @@ class ScenePlan:
     def timings(self) -> list:
         """
         "segmentation", "planning", "total"
+        """
+    @property
+    def top_height(self) -> list[float]:
+        """
+        Per segmentation object: the fraction of its points under another object's, and the height of its highest point above the support plane (m); empty without a plane.
         """
 class Planner:
     """

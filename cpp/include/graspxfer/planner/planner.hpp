@@ -124,6 +124,15 @@ struct PlannerConfig {
   std::optional<Eigen::Vector4d> table_plane;
   /// plan_scene(): plan every object and take the best executable grasp (false: stop at the first).
   bool plan_all_objects = true;
+  /// plan_scene(): objects are planned in order of accessibility (those no other object lies on
+  /// first, highest first), and one another object lies on (more than max_covered of its points
+  /// under another object's) is chosen only when no uncovered object has an executable grasp: in a
+  /// pile, the arm takes what lies on top instead of pulling a part out from under others. Needs the
+  /// support plane (segmentation's); false: segmentation order, the best grasp wherever it is.
+  bool prefer_accessible = true;
+  /// Fraction of an object's points that may lie under another object's (within 1 cm across the
+  /// table, more than 1 cm higher) for it to count as uncovered (prefer_accessible).
+  double max_covered = 0.05;
   /// plan_scene(): the gripper (at the grasp and on its approach) and the arm's links keep clear of
   /// the scene's other segmented objects (their points as octrees). False: each object is planned
   /// as if alone on the table (before issue 29).
@@ -227,7 +236,15 @@ struct ScenePlan {
   PlanStatus status = PlanStatus::NoObject;
   std::string message;
   perception::SegmentationResult segmentation;  ///< the objects found, with their clouds and indices
-  std::vector<GraspPlan> objects;               ///< one per planned object, segmentation order
+  std::vector<GraspPlan> objects;               ///< one per planned object, in planning order
+  /// The segmentation object of each plan (index into segmentation.objects), same order as objects.
+  std::vector<int> object_indices;
+  /// Per plan, why it was not chosen ("" for the chosen one): its failure, the object lying under
+  /// another, a sampled grasp where a transferred one was chosen, or a lower-ranked grasp.
+  std::vector<std::string> skipped;
+  /// Per segmentation object: the fraction of its points under another object's, and the height
+  /// of its highest point above the support plane (m); empty without a plane.
+  std::vector<double> covered, top_height;
   int chosen_object = -1;                       ///< index into objects of the plan to execute (-1 when none)
   std::vector<std::pair<std::string, double>> timings;  ///< "segmentation", "planning", "total"
   bool ok() const { return status == PlanStatus::Ok; }
