@@ -72,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-color", action="store_true", help="segment geometry only (ignore the scenes' RGB)")
     for name in ("voxel_size", "plane_distance", "plane_noise_sigmas", "cluster_eps", "crease_angle", "crease_fraction",
                  "outlier_std_ratio", "normal_radius", "supervoxel_seed", "color_importance", "concavity_tolerance",
-                 "container_score", "container_distance"):
+                 "container_score", "container_distance", "seam_color_distance"):
         ap.add_argument("--" + name.replace("_", "-"), type=float, default=getattr(defaults, name))
     for name in ("max_planes", "cluster_min_points", "min_cluster_points", "max_cluster_points", "outlier_neighbours",
                  "min_segment_supervoxels"):

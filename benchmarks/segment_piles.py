@@ -11,6 +11,7 @@ when it matches an object with IoU >= 0.5. Seeds 0-9 are the tuning part, 10-19 
 part (written before anything was tuned); both are printed.
 
     python benchmarks/segment_piles.py [--seeds 0-19] [--no-color] [--method lccp|dbscan] [--bin]
+        [--seam-color-distance 0.08]
 """
 from __future__ import annotations
 
@@ -24,6 +25,9 @@ import numpy as np
 
 from graspxfer import perception, sim
 from graspxfer.sim import pile
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from segment_mosd import iou_matrix  # noqa: E402
 
 REAL = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "real"
 
@@ -41,14 +45,8 @@ def score(scene: pile.PileScene, clusters: list[np.ndarray], min_pixels: int) ->
     labels = scene.label_array()
     valid = np.isfinite(scene.points()[:, 2])
     lab = np.where(valid, labels, -1)
-    targets = [t for t in np.unique(lab[lab > 0]) if (lab == t).sum() >= min_pixels]
-    sizes = {t: int((lab == t).sum()) for t in targets}
-    iou = np.zeros((len(clusters), len(targets)))
-    for i, c in enumerate(clusters):
-        cl = lab[c]
-        for j, t in enumerate(targets):
-            inter = int((cl == t).sum())
-            iou[i, j] = inter / (len(c) + sizes[t] - inter)
+    targets = [int(t) for t in np.unique(lab[lab > 0]) if (lab == t).sum() >= min_pixels]
+    iou = iou_matrix(clusters, lab, targets, lambda x: x)
     found = int((iou.max(axis=0, initial=0) >= 0.5).sum())
     correct = int((iou.max(axis=1, initial=0) >= 0.5).sum())
     return len(targets), found, len(clusters), correct
@@ -61,12 +59,16 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap.add_argument("--method", choices=["lccp", "dbscan"], default=None)
     ap.add_argument("--bin", action="store_true", help="drop into a bin (walls 8 cm high) instead of onto the table")
     ap.add_argument("--min-pixels", type=int, default=150, help="pixels seen for an object to count")
+    ap.add_argument("--seam-color-distance", type=float, default=None,
+                    help="segmentation.seam_color_distance (0: colour ignored in the joins after LCCP)")
     args = ap.parse_args(argv)
     if not sim.available():
         print("skipped: MuJoCo is not installed (pip install 'graspxfer[sim]')")
         return 0
     meshes = pile.pile_meshes(str(REAL) if REAL.is_dir() else None)
     config = perception.SegmentationConfig()
+    if args.seam_color_distance is not None:
+        config.seam_color_distance = args.seam_color_distance
     if args.method:
         config.method = perception.ClusterMethod.Lccp if args.method == "lccp" else perception.ClusterMethod.Dbscan
     totals = {"tune": np.zeros(4, int), "eval": np.zeros(4, int)}

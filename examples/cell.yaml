@@ -482,6 +482,11 @@ segmentation:
     rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
   # Base: `roi` is in the robot base frame, placed by T_base_camera
   roi_frame: "camera"
+  # With colours: two segments join across a smooth seam (join_smooth_seams) or as a container's
+  # inside and outside (merge_containers) only when their mean chromaticities (r, g, b) / (r + g + b)
+  # differ by at most this: touching parts of different colours are different objects; a segment
+  # darker than 50 of 255 joins as without colour. 0: colour is ignored.
+  seam_color_distance: 0.08
   # weight of distance in supervoxel growth
   spatial_importance: 1.0
   # m; spacing of the supervoxel seeds (LCCP's paper: 3 cm)

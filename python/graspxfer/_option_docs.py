@@ -539,6 +539,7 @@ DOCS: dict[str, dict[str, str]] = {
         'remove_below_plane': 'also drop what lies behind the plane as seen from the sensor',
         'roi': 'the workspace box, in `roi_frame`',
         'roi_frame': 'Base: `roi` is in the robot base frame, placed by T_base_camera',
+        'seam_color_distance': "With colours: two segments join across a smooth seam (join_smooth_seams) or as a container's inside and outside (merge_containers) only when the chromaticities (r, g, b) / (r + g + b) of their mean colours, which shading does not change, differ by at most this (Euclidean): touching parts of different colours are different objects. A segment whose mean channel is below 50 of 255 is too dark to tell hues apart and joins as without colour (the shadowed inside of a dark mug). 0: colour is ignored.",
         'spatial_importance': 'weight of distance in supervoxel growth',
         'supervoxel_seed': "m; spacing of the supervoxel seeds (LCCP's paper: 3 cm)",
         'viewpoint': 'sensor position in the scene frame (camera origin)',

@@ -333,6 +333,27 @@ TEST(Lccp, TheInsideOfACupJoinsItsOutside) {
   // With the table's normal along x, "across" is y, where the patch spans the inside's 0.1 m.
   std::vector<int> around = labels;
   EXPECT_EQ(merge_containers(P, around, cfg, Eigen::Vector3d(1.0, 0.0, 0.0)), 1);
+  // With colours: one colour in two shades joins; two colours stay apart (seam_color_distance),
+  // unless the gate is off or they are too dark to tell (mean channel below 50).
+  Colors shades(P.rows(), 3), two(P.rows(), 3), dark(P.rows(), 3);
+  for (Eigen::Index i = 0; i < P.rows(); ++i) {
+    const bool inside = i < n_inside;
+    shades.row(i) << (inside ? 200 : 150), (inside ? 40 : 30), (inside ? 40 : 30);
+    two.row(i) << (inside ? 200 : 30), 40, (inside ? 40 : 200);
+    dark.row(i) << (inside ? 60 : 5), 10, (inside ? 5 : 60);
+  }
+  std::vector<int> dim = labels;
+  EXPECT_EQ(merge_containers(P, dim, cfg, Eigen::Vector3d::Zero(), &dark), 1);
+  EXPECT_DOUBLE_EQ(cfg.seam_color_distance, 0.08);
+  std::vector<int> shaded = labels, coloured = labels, gate_off = labels;
+  EXPECT_EQ(merge_containers(P, shaded, cfg, Eigen::Vector3d::Zero(), &shades), 1);
+  EXPECT_EQ(merge_containers(P, coloured, cfg, Eigen::Vector3d::Zero(), &two), 2);
+  SegmentationConfig off = cfg;
+  off.seam_color_distance = 0.0;
+  EXPECT_EQ(merge_containers(P, gate_off, off, Eigen::Vector3d::Zero(), &two), 1);
+  const Colors few(3, 3);
+  std::vector<int> bad_colors = labels;
+  EXPECT_THROW(merge_containers(P, bad_colors, cfg, Eigen::Vector3d::Zero(), &few), std::invalid_argument);
   std::vector<int> short_labels(3, 0);
   EXPECT_THROW(merge_containers(P, short_labels, cfg), std::invalid_argument);
   std::vector<int> nan_up = labels;

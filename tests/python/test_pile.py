@@ -156,3 +156,27 @@ def test_in_a_pile_the_planner_takes_an_uncovered_object_and_says_why_not_the_ot
     config.max_covered = 1.5
     with pytest.raises(ValueError, match="max_covered"):
         gx.Planner(db, robot, config)
+
+
+@needs_mujoco
+def test_touching_objects_of_different_colours_stay_apart_in_a_pile(meshes):
+    """The colour gate on the segmentation's joins (seam_color_distance): on three physics piles
+    (seeds 0-5, 10-12 objects; 47 against 36 found whole when this was written) more objects are
+    found whole than with colour ignored there."""
+    import sys
+    from pathlib import Path
+
+    from graspxfer import perception
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+    from segment_piles import score
+
+    found = {0.08: 0, 0.0: 0}
+    for seed in range(6):
+        scene = pile.pile_scene(meshes, n=10 + seed % 3, seed=seed)
+        for gate in found:
+            config = perception.SegmentationConfig(seam_color_distance=gate)
+            res = perception.segment(scene.points(), config, colors=scene.colors())
+            found[gate] += score(scene, [o.indices for o in res.objects], 150)[1]
+    assert perception.SegmentationConfig().seam_color_distance == 0.08
+    assert found[0.08] >= found[0.0] + 5, found

@@ -186,10 +186,42 @@ Cloud crease_normals(const Cloud& P, const SegmentationConfig& config) {
 // crease_angle). LCCP's local test cuts at any concave supervoxel connection, also inside one part
 // (the joint of pliers); a seam between two objects is a crease along most of its length, and a few
 // bridging points, which would join them in DBSCAN, do not. Relabels to 0..k-1; returns k.
-int join_smooth_seams(const Cloud& P, std::vector<int>& labels, const SegmentationConfig& config) {
+std::vector<Eigen::Vector3d> segment_chromaticity(const std::vector<int>& labels, const Colors& colors, int k) {
+  std::vector<Eigen::Vector3d> sum(static_cast<std::size_t>(k), Eigen::Vector3d::Zero());
+  std::vector<int> count(static_cast<std::size_t>(k), 0);
+  for (std::size_t p = 0; p < labels.size(); ++p) {
+    const int a = labels[p];
+    if (a < 0) continue;
+    sum[static_cast<std::size_t>(a)] += colors.row(static_cast<Eigen::Index>(p)).transpose().cast<double>();
+    ++count[static_cast<std::size_t>(a)];
+  }
+  // The chromaticity of the segment's mean colour; NaN where that colour is too dark (mean
+  // channel below kMinChromaIntensity of 255) for its hue to be told from the camera's noise and a
+  // shadow's cast: colour then says nothing about the segment.
+  std::vector<Eigen::Vector3d> out(static_cast<std::size_t>(k), Eigen::Vector3d::Constant(std::nan("")));
+  for (int a = 0; a < k; ++a) {
+    const auto u = static_cast<std::size_t>(a);
+    if (count[u] == 0) continue;
+    const double total = sum[u].sum();
+    if (total / (3.0 * count[u]) >= kMinChromaIntensity) out[u] = sum[u] / total;
+  }
+  return out;
+}
+
+int join_smooth_seams(const Cloud& P, std::vector<int>& labels, const SegmentationConfig& config,
+                      const Colors* colors) {
   int k = 0;
   for (const int l : labels) k = std::max(k, l + 1);
   if (k < 2 || config.crease_angle <= 0) return compact_labels(labels);
+  // Segments of clearly different colour are different objects: their seam is not joined.
+  const std::vector<Eigen::Vector3d> chroma = colors && config.seam_color_distance > 0
+                                                  ? segment_chromaticity(labels, *colors, k)
+                                                  : std::vector<Eigen::Vector3d>();
+  const auto same_colour = [&](int a, int b) {
+    // A comparison with a NaN (a dark segment) is false: not told apart.
+    return chroma.empty() || !((chroma[static_cast<std::size_t>(a)] - chroma[static_cast<std::size_t>(b)]).norm() >
+                               config.seam_color_distance);
+  };
   const Cloud N = crease_normals(P, config);
   const double cos_crease = std::cos(config.crease_angle);
   pcl::KdTreeFLANN<pcl::PointXYZ> tree(false);
@@ -221,7 +253,8 @@ int join_smooth_seams(const Cloud& P, std::vector<int>& labels, const Segmentati
     return a;
   };
   for (const auto& [ab, s] : seam)
-    if (static_cast<double>(s.second) < config.crease_fraction * static_cast<double>(s.first)) {
+    if (static_cast<double>(s.second) < config.crease_fraction * static_cast<double>(s.first) &&
+        same_colour(ab.first, ab.second)) {
       const int ra = find(ab.first), rb = find(ab.second);
       if (ra != rb) parent[static_cast<std::size_t>(std::max(ra, rb))] = std::min(ra, rb);
     }
@@ -229,7 +262,6 @@ int join_smooth_seams(const Cloud& P, std::vector<int>& labels, const Segmentati
     if (l >= 0) l = find(l);
   return compact_labels(labels);
 }
-
 
 // Subset of `rows` farther than `distance` from every point of the kd-tree.
 std::vector<int> far_from(const CloudRef& points, const std::vector<int>& rows,

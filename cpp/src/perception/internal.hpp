@@ -64,7 +64,13 @@ Cloud crease_normals(const Cloud& P, const SegmentationConfig& config);
 // crease_angle). LCCP's local test cuts at any concave supervoxel connection, also inside one part
 // (the joint of pliers); a seam between two objects is a crease along most of its length, and a few
 // bridging points, which would join them in DBSCAN, do not. Relabels to 0..k-1; returns k.
-int join_smooth_seams(const Cloud& P, std::vector<int>& labels, const SegmentationConfig& config);
+int join_smooth_seams(const Cloud& P, std::vector<int>& labels, const SegmentationConfig& config,
+                      const Colors* colors = nullptr);
+/// Mean channel value (0-255) below which a segment's colour is too dark to compare hues.
+constexpr double kMinChromaIntensity = 50.0;
+/// Chromaticity (r, g, b) / (r + g + b) of the mean colour of each of the k segments of `labels`
+/// (-1: none); NaN for a segment darker than kMinChromaIntensity.
+std::vector<Eigen::Vector3d> segment_chromaticity(const std::vector<int>& labels, const Colors& colors, int k);
 
 // Subset of `rows` farther than `distance` from every point of the kd-tree.
 std::vector<int> far_from(const CloudRef& points, const std::vector<int>& rows,

@@ -295,7 +295,7 @@ LccpResult lccp(const CloudRef& points, double resolution, const SegmentationCon
 }
 
 int merge_containers(const CloudRef& points, std::vector<int>& labels, const SegmentationConfig& config,
-                     const Eigen::Vector3d& up) {
+                     const Eigen::Vector3d& up, const Colors* colors) {
   quiet_pcl();
   if (!up.allFinite()) throw std::invalid_argument("up: must be finite");
   if (labels.size() != static_cast<std::size_t>(points.rows()))
@@ -309,6 +309,12 @@ int merge_containers(const CloudRef& points, std::vector<int>& labels, const Seg
   std::vector<std::vector<int>> members(static_cast<std::size_t>(k));
   for (std::size_t i = 0; i < labels.size(); ++i)
     if (labels[i] >= 0) members[static_cast<std::size_t>(labels[i])].push_back(static_cast<int>(i));
+  if (colors && colors->rows() != points.rows())
+    throw std::invalid_argument("colors: expected one row per point (" + std::to_string(points.rows()) + "), got " +
+                                std::to_string(colors->rows()));
+  const std::vector<Eigen::Vector3d> chroma = colors && config.seam_color_distance > 0
+                                                  ? internal::segment_chromaticity(labels, *colors, k)
+                                                  : std::vector<Eigen::Vector3d>();
   std::vector<int> parent(static_cast<std::size_t>(k));
   std::iota(parent.begin(), parent.end(), 0);
   const auto find = [&](int a) {
@@ -390,6 +396,8 @@ int merge_containers(const CloudRef& points, std::vector<int>& labels, const Seg
     for (int j = 0; j < k; ++j) {
       if (j == i || members[static_cast<std::size_t>(j)].empty()) continue;
       const auto ui = static_cast<std::size_t>(i), uj = static_cast<std::size_t>(j);
+      if (!chroma.empty() && (chroma[ui] - chroma[uj]).norm() > config.seam_color_distance)
+        continue;  // NaN: dark, joins
       if (((lo[uj].array() - hi[ui].array()) > reach).any() || ((lo[ui].array() - hi[uj].array()) > reach).any())
         continue;
       if (!encloses(j)) continue;

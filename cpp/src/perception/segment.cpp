@@ -83,6 +83,7 @@ void check_config(const SegmentationConfig& c) {
   if (!(c.container_score >= -1.0 && c.container_score <= 1.0))
     bad("container_score", "must be in [-1, 1]", c.container_score);
   check_non_negative(c.container_distance, "container_distance");
+  check_non_negative(c.seam_color_distance, "seam_color_distance");
 }
 
 SegmentationResult segment(const CloudRef& scene, const SegmentationConfig& config, const Cloud* background,
@@ -216,10 +217,12 @@ SegmentationResult segment(const CloudRef& scene, const SegmentationConfig& conf
     LccpResult lr = lccp(P, config.voxel_size > 0 ? config.voxel_size : kSupervoxelVoxel, config,
                          colors ? &PC : nullptr);
     labels = std::move(lr.labels);
-    num_clusters = config.join_smooth_seams ? join_smooth_seams(P, labels, config) : lr.num_segments;
+    num_clusters =
+        config.join_smooth_seams ? join_smooth_seams(P, labels, config, colors ? &PC : nullptr) : lr.num_segments;
     if (config.merge_containers)
-      num_clusters = merge_containers(P, labels, config,
-                                      res.planes.empty() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(res.planes[0].head<3>()));
+      num_clusters = merge_containers(
+          P, labels, config, res.planes.empty() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(res.planes[0].head<3>()),
+          colors ? &PC : nullptr);
   } else {
     const Cloud N = config.crease_angle > 0 ? crease_normals(P, config) : Cloud();
     DbscanResult db = dbscan(P, config.cluster_eps, config.cluster_min_points, config.crease_angle > 0 ? &N : nullptr,

@@ -104,6 +104,7 @@ struct Fields<perception::SegmentationConfig> {
     GX_FIELD(concavity_tolerance);
     GX_FIELD(min_segment_supervoxels);
     GX_FIELD(join_smooth_seams);
+    GX_FIELD(seam_color_distance);
     GX_FIELD(merge_containers);
     GX_FIELD(container_score);
     GX_FIELD(container_distance);

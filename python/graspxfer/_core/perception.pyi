@@ -197,7 +197,7 @@ class SegmentationConfig:
     """
     Settings of segment(); metres and radians. Keyword arguments set fields.
     """
-    _field_keys: typing.ClassVar[dict] = {'crop': 'crop', 'roi': 'roi', 'roi_frame': 'roi_frame', 'T_base_camera': 'T_base_camera', 'background_distance': 'background_distance', 'max_planes': 'max_planes', 'plane_distance': 'plane_distance', 'plane_noise_sigmas': 'plane_noise_sigmas', 'plane_iterations': 'plane_iterations', 'plane_min_fraction': 'plane_min_fraction', 'low_part_sigmas': 'low_part_sigmas', 'remove_below_plane': 'remove_below_plane', 'plane_axis': 'plane_axis', 'plane_angle': 'plane_angle', 'voxel_size': 'voxel_size', 'outlier_neighbours': 'outlier_neighbours', 'outlier_std_ratio': 'outlier_std_ratio', 'cluster_eps': 'cluster_eps', 'cluster_min_points': 'cluster_min_points', 'crease_angle': 'crease_angle', 'crease_fraction': 'crease_fraction', 'method': 'method', 'supervoxel_seed': 'supervoxel_seed', 'color_importance': 'color_importance', 'spatial_importance': 'spatial_importance', 'normal_importance': 'normal_importance', 'concavity_tolerance': 'concavity_tolerance', 'min_segment_supervoxels': 'min_segment_supervoxels', 'join_smooth_seams': 'join_smooth_seams', 'merge_containers': 'merge_containers', 'container_score': 'container_score', 'container_distance': 'container_distance', 'min_cluster_points': 'min_cluster_points', 'max_cluster_points': 'max_cluster_points', 'normal_radius': 'normal_radius', 'viewpoint': 'viewpoint'}
+    _field_keys: typing.ClassVar[dict] = {'crop': 'crop', 'roi': 'roi', 'roi_frame': 'roi_frame', 'T_base_camera': 'T_base_camera', 'background_distance': 'background_distance', 'max_planes': 'max_planes', 'plane_distance': 'plane_distance', 'plane_noise_sigmas': 'plane_noise_sigmas', 'plane_iterations': 'plane_iterations', 'plane_min_fraction': 'plane_min_fraction', 'low_part_sigmas': 'low_part_sigmas', 'remove_below_plane': 'remove_below_plane', 'plane_axis': 'plane_axis', 'plane_angle': 'plane_angle', 'voxel_size': 'voxel_size', 'outlier_neighbours': 'outlier_neighbours', 'outlier_std_ratio': 'outlier_std_ratio', 'cluster_eps': 'cluster_eps', 'cluster_min_points': 'cluster_min_points', 'crease_angle': 'crease_angle', 'crease_fraction': 'crease_fraction', 'method': 'method', 'supervoxel_seed': 'supervoxel_seed', 'color_importance': 'color_importance', 'spatial_importance': 'spatial_importance', 'normal_importance': 'normal_importance', 'concavity_tolerance': 'concavity_tolerance', 'min_segment_supervoxels': 'min_segment_supervoxels', 'join_smooth_seams': 'join_smooth_seams', 'seam_color_distance': 'seam_color_distance', 'merge_containers': 'merge_containers', 'container_score': 'container_score', 'container_distance': 'container_distance', 'min_cluster_points': 'min_cluster_points', 'max_cluster_points': 'max_cluster_points', 'normal_radius': 'normal_radius', 'viewpoint': 'viewpoint'}
     def __init__(self, **kwargs) -> None:
         ...
     def __repr__(self) -> str:
@@ -461,6 +461,14 @@ class SegmentationConfig:
         """
     @roi_frame.setter
     def roi_frame(self, arg0: Frame) -> None:
+        ...
+    @property
+    def seam_color_distance(self) -> float:
+        """
+        With colours: two segments join across a smooth seam (join_smooth_seams) or as a container's inside and outside (merge_containers) only when the chromaticities (r, g, b) / (r + g + b) of their mean colours, which shading does not change, differ by at most this (Euclidean): touching parts of different colours are different objects. A segment whose mean channel is below 50 of 255 is too dark to tell hues apart and joins as without colour (the shadowed inside of a dark mug). 0: colour is ignored.
+        """
+    @seam_color_distance.setter
+    def seam_color_distance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
     def spatial_importance(self) -> float:

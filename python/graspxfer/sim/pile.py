@@ -360,14 +360,9 @@ def pile_scene(meshes: Sequence, n: int = 10, seed: int = 0, *, area: tuple[floa
         # Pieces of the unscaled mesh, scaled: a scaled convex piece is convex, and the cache hits.
         parts = [p * s for p in decompose(v, f, dopts).parts]
         v = v * s
-        from .cell import _hull_mass_properties
+        from .grasp import _mesh_volume
 
-        vol = 0.0
-        for p in parts:
-            try:
-                vol += _hull_mass_properties(p)[0]
-            except Exception:
-                pass
+        vol = _mesh_volume(v, f, parts)
         names.append(name)
         shapes.append((v, f))
         pieces.append(parts)

@@ -112,6 +112,13 @@ struct SegmentationConfig {
   /// two segments join again when fewer than crease_fraction of the point pairs within cluster_eps
   /// across their seam meet in a sharp concave crease (crease_angle), as DBSCAN's crease test
   bool join_smooth_seams = true;
+  /// With colours: two segments join across a smooth seam (join_smooth_seams) or as a container's
+  /// inside and outside (merge_containers) only when the chromaticities (r, g, b) / (r + g + b) of
+  /// their mean colours, which shading does not change, differ by at most this (Euclidean):
+  /// touching parts of different colours are different objects. A segment whose mean channel is
+  /// below 50 of 255 is too dark to tell hues apart and joins as without colour (the shadowed inside
+  /// of a dark mug). 0: colour is ignored.
+  double seam_color_distance = 0.08;
 
   // containers (method Lccp): LCCP cuts the concave inside of a cup or bowl off its convex outside
   bool merge_containers = true;
@@ -290,9 +297,11 @@ LccpResult lccp(const CloudRef& points, double resolution, const SegmentationCon
 /// table and perpendicular to the line of sight, with cluster_eps of slack). `up` is the table's normal in
 /// the scene frame (segment() passes the support plane's); zero = the image's up (-y) when the viewpoint
 /// is the origin (a camera frame), else +z (a robot base frame).
+/// With `colors` (one row per point) and seam_color_distance > 0, segments of clearly different
+/// mean chromaticity are not joined.
 /// `labels` (one per row of `points`, -1 = none) are relabelled in place to 0..k-1; returns k.
 int merge_containers(const CloudRef& points, std::vector<int>& labels, const SegmentationConfig& config,
-                     const Eigen::Vector3d& up = Eigen::Vector3d::Zero());
+                     const Eigen::Vector3d& up = Eigen::Vector3d::Zero(), const Colors* colors = nullptr);
 
 /// The whole chain. `background` (optional) is a snapshot of the empty workspace in the scene's
 /// frame; when given, it replaces the plane removal. `colors` (optional) has one row per scene row
