@@ -439,8 +439,8 @@ void check_config_values(const PlannerConfig& c) {
   auto non_negative = [&](double v, const std::string& key) {
     if (!(v >= 0.0) || !std::isfinite(v)) fail(key, ">= 0 and finite", v);
   };
-  auto at_least = [&](int v, int lo, const std::string& key) {
-    if (v < lo) fail(key, "at least " + std::to_string(lo), v);
+  auto between = [&](double v, double lo, double hi, const std::string& key, const char* want) {
+    if (!(v >= lo && v <= hi)) fail(key, want, v);
   };
   auto in_range = [&](int v, int lo, int hi, const std::string& key) {
     if (v < lo || v > hi) fail(key, "in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]", v);
@@ -448,7 +448,7 @@ void check_config_values(const PlannerConfig& c) {
   if (c.ik_seed.size() > 64) fail("ik_seed", "at most 64 joint values long", static_cast<double>(c.ik_seed.size()));
   in_range(c.num_threads, 0, 4096, "num_threads");
   in_range(c.template_fallbacks, 0, 1000000, "template_fallbacks");
-  if (!(c.max_covered >= 0.0 && c.max_covered <= 1.0)) fail("max_covered", "in [0, 1]", c.max_covered);
+  between(c.max_covered, 0.0, 1.0, "max_covered", "in [0, 1]");
 
   const AlignOptions& a = c.recognition.align;
   const std::string al = "recognition.align.";
@@ -475,8 +475,7 @@ void check_config_values(const PlannerConfig& c) {
 
   const RecognitionOptions& r = c.recognition;
   positive(r.unknown_threshold, "recognition.unknown_threshold");
-  if (!(r.min_rigid_coverage >= 0.0 && r.min_rigid_coverage <= 1.0))
-    fail("recognition.min_rigid_coverage", "in [0, 1]", r.min_rigid_coverage);
+  between(r.min_rigid_coverage, 0.0, 1.0, "recognition.min_rigid_coverage", "in [0, 1]");
   non_negative(r.shape_weight, "recognition.shape_weight");
   positive(r.shape_radius, "recognition.shape_radius");
   non_negative(r.intrinsic_weight, "recognition.intrinsic_weight");
@@ -501,17 +500,16 @@ void check_config_values(const PlannerConfig& c) {
   in_range(f.num_rotations, 1, 3600, "refinement.num_rotations");
   if (!(f.infeasible_cost > 1.0) || !std::isfinite(f.infeasible_cost))
     fail("refinement.infeasible_cost", "finite and above 1, the largest deviation", f.infeasible_cost);
-  at_least(f.max_candidates, 0, "refinement.max_candidates");
+  in_range(f.max_candidates, 0, 1000000000, "refinement.max_candidates");
   non_negative(f.backoff_step, "refinement.backoff_step");
   if (!(std::abs(f.min_tip_reach) <= c.gripper.finger_length))
     fail("refinement.min_tip_reach", "finite and within +- gripper.finger_length", f.min_tip_reach);
-  if (!(f.min_pad_cover >= 0.0 && f.min_pad_cover <= 1.0)) fail("refinement.min_pad_cover", "in [0, 1]", f.min_pad_cover);
+  between(f.min_pad_cover, 0.0, 1.0, "refinement.min_pad_cover", "in [0, 1]");
   non_negative(f.approach_distance, "refinement.approach_distance");
   if (!f.approach_cone_axis.allFinite()) throw std::invalid_argument("refinement.approach_cone_axis: must be finite");
   if (!(f.approach_cone_angle > 0.0 && f.approach_cone_angle <= M_PI))
     fail("refinement.approach_cone_angle", "in (0, pi] rad", f.approach_cone_angle);
-  if (!(f.min_approach_elevation >= -M_PI / 2 && f.min_approach_elevation <= M_PI / 2))
-    fail("refinement.min_approach_elevation", "in [-pi/2, pi/2] rad", f.min_approach_elevation);
+  between(f.min_approach_elevation, -M_PI / 2, M_PI / 2, "refinement.min_approach_elevation", "in [-pi/2, pi/2] rad");
   positive(c.collision.resolution, "collision.resolution");
   if (c.keep_out.size() > 1000) fail("keep_out", "at most 1000 boxes", static_cast<double>(c.keep_out.size()));
   for (std::size_t i = 0; i < c.keep_out.size(); ++i) {
@@ -531,8 +529,7 @@ void check_config_values(const PlannerConfig& c) {
   if (k.position_tolerance > kMaxIkPositionTolerance)
     fail("ik.position_tolerance", "at most 0.001 m (a grasp pose missed by more is not the planned grasp)",
          k.position_tolerance);
-  if (k.orientation_tolerance > kMaxIkOrientationTolerance)
-    fail("ik.orientation_tolerance", "at most 0.01 rad", k.orientation_tolerance);
+  between(k.orientation_tolerance, 0.0, kMaxIkOrientationTolerance, "ik.orientation_tolerance", "at most 0.01 rad");
   // Frames: a camera or a tool further away than this is a unit mistake, not a cell.
   if (!(c.T_base_camera.translation().norm() <= 100.0))
     fail("T_base_camera", "a pose within 100 m of the robot base (metres)", c.T_base_camera.translation().norm());

@@ -451,9 +451,7 @@ std::vector<double> calibrate_rigid_coverage(Template& tmpl, const std::vector<C
   probe.min_rigid_coverage = -1.0;
   TemplateDatabase db;
   db.add(probe);
-  RecognitionOptions o = options;
-  o.shortlist = false;
-  const Recognizer recognizer(std::move(db), o);
+  const Recognizer recognizer(std::move(db), options);  // one template: aligned whatever the shortlist
   std::vector<double> coverage;
   coverage.reserve(examples.size());
   for (std::size_t i = 0; i < examples.size(); ++i) {
@@ -463,7 +461,6 @@ std::vector<double> calibrate_rigid_coverage(Template& tmpl, const std::vector<C
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument("examples[" + std::to_string(i) + "]: " + e.what());
     }
-    // A size the check rules out is no evidence about the category's shapes.
     coverage.push_back(r.scores.at(0).rigid_object_coverage);
   }
   const double least = *std::min_element(coverage.begin(), coverage.end());

@@ -23,6 +23,7 @@ from typing import Optional
 import numpy as np
 
 from .decompose import DecompositionOptions, decompose
+from .sensor import _triangle_pixels
 
 __all__ = ["PileObject", "PileScene", "pile_meshes", "pile_scene", "render_depth"]
 
@@ -235,29 +236,10 @@ def render_depth(meshes: Sequence[tuple[np.ndarray, np.ndarray]], K: np.ndarray,
         z = vc[:, 2]
         px = fx * vc[:, 0] / np.maximum(z, 1e-6) + cx
         py = fy * vc[:, 1] / np.maximum(z, 1e-6) + cy
-        tx, ty = px[f], py[f]
-        lo_x = np.maximum(np.ceil(tx.min(axis=1) - 0.5), 0).astype(np.int64)
-        hi_x = np.minimum(np.floor(tx.max(axis=1) - 0.5), width - 1).astype(np.int64)
-        lo_y = np.maximum(np.ceil(ty.min(axis=1) - 0.5), 0).astype(np.int64)
-        hi_y = np.minimum(np.floor(ty.max(axis=1) - 0.5), height - 1).astype(np.int64)
-        w, h = np.maximum(hi_x - lo_x + 1, 0), np.maximum(hi_y - lo_y + 1, 0)
-        count = w * h
-        if count.sum() == 0:
+        tri, ix, iy = _triangle_pixels(px[f], py[f], (width, height))
+        if len(tri) == 0:
             continue
-        tri = np.repeat(np.arange(len(f)), count)
-        k = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
-        ix = lo_x[tri] + k % w[tri]
-        iy = lo_y[tri] + k // w[tri]
         ux, uy = ix + 0.5, iy + 0.5
-        ax, ay, bx, by, qx, qy = tx[tri, 0], ty[tri, 0], tx[tri, 1], ty[tri, 1], tx[tri, 2], ty[tri, 2]
-        area = (bx - ax) * (qy - ay) - (by - ay) * (qx - ax)
-        e0 = (bx - ax) * (uy - ay) - (by - ay) * (ux - ax)
-        e1 = (qx - bx) * (uy - by) - (qy - by) * (ux - bx)
-        e2 = (ax - qx) * (uy - qy) - (ay - qy) * (ux - qx)
-        sgn = np.sign(area)
-        eps = 1e-9 * np.abs(area)
-        inside = (np.abs(area) > 1e-12) & (e0 * sgn >= -eps) & (e1 * sgn >= -eps) & (e2 * sgn >= -eps)
-        tri, ix, iy, ux, uy = tri[inside], ix[inside], iy[inside], ux[inside], uy[inside]
         tv = vc[f]
         nrm = np.cross(tv[:, 1] - tv[:, 0], tv[:, 2] - tv[:, 0])
         nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-300)

@@ -54,26 +54,20 @@ def _surface_samples(mesh: Mesh, rng: np.random.Generator,
     return pts, nrm
 
 
-def _zbuffer(vc: np.ndarray, faces: np.ndarray, ang: float) -> tuple[np.ndarray, np.ndarray]:
-    """Rasterise a mesh given in a view's optical frame: nearest depth at every pixel centre.
-
-    Pixels are ang radians wide; pixel (i, j) covers x/z in [i, i+1) * ang. Returns the depth image
-    (inf where nothing is seen) and the pixel index of its corner [i0, j0].
-    """
-    z = np.maximum(vc[:, 2], 1e-6)
-    px, py = vc[:, 0] / z / ang, vc[:, 1] / z / ang
-    i0 = int(np.floor(px.min())) - 1
-    j0 = int(np.floor(py.min())) - 1
-    W = int(np.floor(px.max())) - i0 + 2
-    H = int(np.floor(py.max())) - j0 + 2
-    tx, ty = px[faces] - i0, py[faces] - j0
-    lo_x = np.ceil(tx.min(axis=1) - 0.5).astype(np.int64)
-    hi_x = np.floor(tx.max(axis=1) - 0.5).astype(np.int64)
-    lo_y = np.ceil(ty.min(axis=1) - 0.5).astype(np.int64)
-    hi_y = np.floor(ty.max(axis=1) - 0.5).astype(np.int64)
+def _triangle_pixels(tx: np.ndarray, ty: np.ndarray, size: Optional[tuple[int, int]] = None
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The pixels whose centres (ix + 0.5, iy + 0.5) lie inside each triangle, given its corners'
+    pixel coordinates (tx, ty: (F, 3)): (triangle, ix, iy) per such pixel. size = (width, height)
+    keeps the pixels of that image only."""
+    lo_x, hi_x = np.ceil(tx.min(axis=1) - 0.5), np.floor(tx.max(axis=1) - 0.5)
+    lo_y, hi_y = np.ceil(ty.min(axis=1) - 0.5), np.floor(ty.max(axis=1) - 0.5)
+    if size is not None:
+        lo_x, hi_x = np.maximum(lo_x, 0), np.minimum(hi_x, size[0] - 1)
+        lo_y, hi_y = np.maximum(lo_y, 0), np.minimum(hi_y, size[1] - 1)
+    lo_x, hi_x, lo_y, hi_y = (a.astype(np.int64) for a in (lo_x, hi_x, lo_y, hi_y))
     w, h = np.maximum(hi_x - lo_x + 1, 0), np.maximum(hi_y - lo_y + 1, 0)
     count = w * h
-    tri = np.repeat(np.arange(len(faces)), count)
+    tri = np.repeat(np.arange(len(tx)), count)
     k = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
     ix = lo_x[tri] + k % w[tri]
     iy = lo_y[tri] + k // w[tri]
@@ -88,11 +82,27 @@ def _zbuffer(vc: np.ndarray, faces: np.ndarray, ang: float) -> tuple[np.ndarray,
     sgn = np.sign(area)
     eps = 1e-9 * np.abs(area)
     inside = (np.abs(area) > 1e-12) & (e0 * sgn >= -eps) & (e1 * sgn >= -eps) & (e2 * sgn >= -eps)
+    return tri[inside], ix[inside], iy[inside]
+
+
+def _zbuffer(vc: np.ndarray, faces: np.ndarray, ang: float) -> tuple[np.ndarray, np.ndarray]:
+    """Rasterise a mesh given in a view's optical frame: nearest depth at every pixel centre.
+
+    Pixels are ang radians wide; pixel (i, j) covers x/z in [i, i+1) * ang. Returns the depth image
+    (inf where nothing is seen) and the pixel index of its corner [i0, j0].
+    """
+    z = np.maximum(vc[:, 2], 1e-6)
+    px, py = vc[:, 0] / z / ang, vc[:, 1] / z / ang
+    i0 = int(np.floor(px.min())) - 1
+    j0 = int(np.floor(py.min())) - 1
+    W = int(np.floor(px.max())) - i0 + 2
+    H = int(np.floor(py.max())) - j0 + 2
+    tri, ix, iy = _triangle_pixels(px[faces] - i0, py[faces] - j0)
+    cx, cy = ix + 0.5, iy + 0.5
     # Exact depth where the pixel-centre ray meets the triangle's plane.
     v = vc[faces]
     n = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
     nd = np.einsum("ij,ij->i", n, v[:, 0])
-    tri, ix, iy, cx, cy = tri[inside], ix[inside], iy[inside], cx[inside], cy[inside]
     denom = n[tri, 0] * (cx + i0) * ang + n[tri, 1] * (cy + j0) * ang + n[tri, 2]
     ok = np.abs(denom) > 1e-12
     depth = nd[tri[ok]] / denom[ok]
