@@ -1,0 +1,165 @@
+"""Regression tests for issue 14 (hardening), the values: out-of-range coordinates, config values,
+template clouds, normals and input sizes given through the Python API or a config file.
+
+Each test names the finding it covers. Cases that crashed or hung the process before the fix run
+in a child process with a timeout (hardening_helpers.in_child), so a regression fails the test
+instead of killing pytest.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import graspxfer
+from hardening_helpers import box, expect_child_raises
+
+# ---------------------------------------------------------------------------- 3: huge coordinates
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        "graspxfer.canonical_form(X, 50)",
+        "graspxfer.Template('c', 'n', X)",
+        "graspxfer.evaluate_grasps(X, N, [graspxfer.Grasp(np.eye(4), 0.05, 'g')])",
+        "graspxfer.recognize(X, db)",
+        "graspxfer.Recognizer(db).recognize(X)",
+        "planner.plan(X)",
+    ],
+)
+def test_f3_coordinates_beyond_float_range(call):
+    setup = """
+rng = np.random.default_rng(0)
+Y = rng.uniform(-0.05, 0.05, (200, 3))
+X = Y * 1e300
+N = Y / np.linalg.norm(Y, axis=1, keepdims=True)
+db = graspxfer.TemplateDatabase([graspxfer.Template('c', 'n', Y, None, [graspxfer.Grasp(np.eye(4), 0.05, 'g')])])
+planner = graspxfer.Planner(db, graspxfer.Robot.fanuc_lr_mate_200id_7l())
+"""
+    out = expect_child_raises(setup, call, "ValueError")
+    assert "1e9 m" in out or "within" in out
+
+
+def test_f3_limit_is_generous():
+    graspxfer.Template("c", "n", box() + 1e5)  # 100 km away: still accepted
+
+
+# ---------------------------------------------------------------------------- 10: config values
+
+
+@pytest.mark.parametrize(
+    "key,value",
+    [
+        ("num_threads", 4294967332),
+        ("num_threads", 2**64 - 1),
+        ("ik.max_iterations", 2**40),
+        ("recognition.align.fine_points", -1),
+        ("recognition.align.beta", -1),
+        ("recognition.align.lambda", -1),
+        ("recognition.align.keep", -1),
+        ("recognition.align.w", 1),
+        ("quality.friction_cone_edges", 2),
+        ("refinement.max_candidates", -1),
+        ("ik.position_tolerance", 0),
+        ("recognition.intrinsic_points", 3),
+        ("recognition.shortlist_min", 0),
+        ("recognition.shortlist_margin", -0.5),
+    ],
+)
+@pytest.mark.parametrize("ext", ["json", "yaml"])
+def test_f10_config_values_fail_at_load_naming_file_and_key(tmp_path, key, value, ext):
+    tree: dict = {}
+    node = tree
+    parts = key.split(".")
+    for k in parts[:-1]:
+        node = node.setdefault(k, {})
+    node[parts[-1]] = value
+    p = tmp_path / f"cell.{ext}"
+    if ext == "json":
+        p.write_text(json.dumps(tree))
+    else:
+        text, indent = "", ""
+        for k in parts[:-1]:
+            text += f"{indent}{k}:\n"
+            indent += "  "
+        p.write_text(text + f"{indent}{parts[-1]}: {value}\n")
+    with pytest.raises(graspxfer.ConfigError) as e:
+        graspxfer.PlannerConfig.load(p)
+    assert "cell." + ext in str(e.value) and parts[-1] in str(e.value)
+
+
+def test_f10_validate_rejects_nonsense_set_from_python():
+    cfg = graspxfer.PlannerConfig()
+    cfg.validate()
+    cfg.recognition.align.fine_points = -1
+    with pytest.raises(ValueError, match="fine_points"):
+        cfg.validate()
+
+
+def test_f10_manifest_schema_version_does_not_wrap(tmp_path):
+    db = tmp_path / "db"
+    graspxfer.TemplateDatabase([graspxfer.Template("c", "n", box())]).save(db)
+    for v in (2**64 - 1, 2**32 + 1):
+        m = json.loads((db / "templates.json").read_text())
+        m["schema_version"] = v
+        (db / "templates.json").write_text(json.dumps(m))
+        with pytest.raises(graspxfer.ConfigError, match="schema_version"):
+            graspxfer.TemplateDatabase.load(db)
+
+
+def test_f10_defaults_and_saved_configs_still_load(tmp_path):
+    cfg = graspxfer.PlannerConfig()
+    for ext in ("json", "yaml"):
+        cfg.save(tmp_path / f"c.{ext}")
+        graspxfer.PlannerConfig.load(tmp_path / f"c.{ext}").validate()
+
+
+# ---------------------------------------------------------------------------- 13: templates
+
+
+def test_f13_template_rejects_what_load_rejects():
+    with pytest.raises(ValueError, match="coincide"):
+        graspxfer.Template("c", "n", np.tile([[0.1, 0.2, 0.3]], (30, 1)))
+    with pytest.raises(ValueError, match="coincide"):  # distinct in float64, equal in float32
+        graspxfer.Template("c", "n", np.tile([[0.1, 0.2, 0.3]], (30, 1)) + np.arange(30)[:, None] * 1e-12)
+
+
+# ---------------------------------------------------------------------------- 15: smaller ones
+
+
+def test_f15_normals_checked():
+    X = box(200)
+    N = X / np.linalg.norm(X, axis=1, keepdims=True)
+    g = [graspxfer.Grasp(np.eye(4), 0.05, "g")]
+    graspxfer.evaluate_grasps(X, N, g)
+    for bad in (N * 2.0, N * np.nan, N * 0):
+        with pytest.raises(ValueError, match="normals"):
+            graspxfer.evaluate_grasps(X, bad, g)
+    db = graspxfer.TemplateDatabase([graspxfer.Template("c", "n", X, None, g)])
+    planner = graspxfer.Planner(db, graspxfer.Robot.fanuc_lr_mate_200id_7l())
+    with pytest.raises(ValueError, match="normals"):
+        planner.plan(X, N * 3.0)
+
+
+def test_f15_complex_arrays_rejected():
+    with pytest.raises(ValueError, match="complex"):
+        graspxfer.Template("c", "n", box().astype(complex))
+
+
+def test_f15_plan_size_limit():
+    X = box(200)
+    db = graspxfer.TemplateDatabase([graspxfer.Template("c", "n", X, None, [graspxfer.Grasp(np.eye(4), 0.05, "g")])])
+    planner = graspxfer.Planner(db, graspxfer.Robot.fanuc_lr_mate_200id_7l())
+    with pytest.raises(ValueError, match="at most"):
+        planner.plan(np.zeros((200001, 3)))
+
+
+def test_identical_points_are_called_identical_not_kilometres():
+    db = graspxfer.TemplateDatabase([graspxfer.Template("c", "n", box())])
+    same = np.tile([[0.1, 0.2, 0.6]], (50, 1))
+    with pytest.raises(ValueError, match="the same point") as e:
+        graspxfer.recognize(same, db)
+    assert "kilometres" not in str(e.value)
