@@ -43,7 +43,7 @@ function(graspxfer_layer target export_name)
   graspxfer_set_warnings(${target})
 endfunction()
 
-# core: point clouds, grasps, warps, file I/O (PCD/PLY through PCL), visibility.
+# core: point clouds, grasps, warps, file I/O (PCD/PLY through PCL, depth images, config files), visibility.
 add_library(graspxfer_core
   ${GX_SRC}/core/types.cpp
   ${GX_SRC}/core/warp.cpp
@@ -55,6 +55,8 @@ add_library(graspxfer_core
   ${GX_SRC}/core/io/stl.cpp
   ${GX_SRC}/core/io/mesh.cpp
   ${GX_SRC}/core/io/io.cpp
+  ${GX_SRC}/core/io/depth.cpp
+  ${GX_SRC}/core/config_tree.cpp
   ${GX_SRC}/core/mesh_sampling.cpp
   ${GX_SRC}/core/visibility.cpp)
 graspxfer_layer(graspxfer_core core)
@@ -64,7 +66,8 @@ target_include_directories(graspxfer_core PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_include_directories(graspxfer_core SYSTEM PRIVATE ${GX_PCL_INCLUDES})
 target_compile_definitions(graspxfer_core PRIVATE ${PCL_DEFINITIONS})
-target_link_libraries(graspxfer_core PUBLIC Eigen3::Eigen PRIVATE pcl_common pcl_io)
+target_link_libraries(graspxfer_core PUBLIC Eigen3::Eigen
+  PRIVATE pcl_common pcl_io yaml-cpp $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 
 # registration: coherent point drift (EM driver, E-step, per-CPU kernels).
 add_library(graspxfer_registration
@@ -137,16 +140,15 @@ graspxfer_layer(graspxfer_robot robot)
 target_include_directories(graspxfer_robot SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS})
 target_link_libraries(graspxfer_robot PUBLIC graspxfer_core PRIVATE ${orocos_kdl_LIBRARIES} urdfdom::urdfdom_model)
 
-# graspxfer: the planner, its configuration files, and depth images (camera files are read by the
-# config reader of planner_config.cpp), on top of every layer.
+# graspxfer: the planner and its configuration files, on top of every layer.
 add_library(graspxfer
   ${GX_SRC}/planner/planner.cpp
   ${GX_SRC}/planner/arm.cpp
   ${GX_SRC}/planner/stages.cpp
   ${GX_SRC}/planner/local_cut.cpp
+  ${GX_SRC}/planner/scene.cpp
   ${GX_SRC}/planner/plan_json.cpp
-  ${GX_SRC}/planner/planner_config.cpp
-  ${GX_SRC}/planner/depth.cpp)
+  ${GX_SRC}/planner/planner_config.cpp)
 set_target_properties(graspxfer PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 add_library(graspxfer::graspxfer ALIAS graspxfer)
 target_include_directories(graspxfer PRIVATE ${GX_SRC})
@@ -218,7 +220,7 @@ if(GRASPXFER_BUILD_TESTS)
   include(GoogleTest)
   set(GRASPXFER_CPP_TESTS
     arm canonical_form collision completion depth io kinematics parallel perception planner quality recognition
-    pose_refinement refinement registration sampling shape_signature templates transfer)
+    pose_refinement refinement registration sampling segment shape_signature templates transfer)
   # `cmake --build <dir> --target graspxfer_tests` builds all of them (scripts/sanitize.sh).
   add_custom_target(graspxfer_tests)
   foreach(name ${GRASPXFER_CPP_TESTS})

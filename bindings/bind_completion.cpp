@@ -10,9 +10,9 @@
 
 namespace graspxfer::bindings {
 
-void bind_completion(py::module_& root) {
-  py::module_ m = root.def_submodule(
-      "completion", "Shape completion by the warped template, visibility, and local grasp-pose refinement.");
+namespace {
+
+void bind_completion_and_options(py::module_& m) {
   py::class_<VisibilityOptions> vo(m, "VisibilityOptions",
                                    "Options of visible_points(); keyword arguments set fields.");
   bind_fields(vo);
@@ -108,6 +108,9 @@ options : CompletionOptions, optional)doc");
       .def_readonly("candidates", &SampledGrasps::candidates)
       .def_readonly("valid", &SampledGrasps::valid)
       .def_readonly("seconds", &SampledGrasps::seconds);
+}
+
+void bind_sampling_functions(py::module_& m) {
   m.def(
       "support_completion",
       [](const py::object& cloud, const py::object& normals, const std::optional<Eigen::Vector4d>& table_plane,
@@ -153,6 +156,15 @@ options : CompletionOptions, optional)doc");
       },
       py::arg("evaluator"), py::arg("grasp"), py::arg("options") = PoseRefinementOptions{},
       "Searches the grid about the grasp's pose for the most robust valid grasp on the evaluator's model.");
+}
+
+}  // namespace
+
+void bind_completion(py::module_& root) {
+  py::module_ m = root.def_submodule(
+      "completion", "Shape completion by the warped template, visibility, and local grasp-pose refinement.");
+  bind_completion_and_options(m);
+  bind_sampling_functions(m);
 }
 
 }  // namespace graspxfer::bindings

@@ -1,5 +1,5 @@
+#include <graspxfer/core/depth.hpp>
 #include <graspxfer/core/io.hpp>
-#include <graspxfer/planner/depth.hpp>
 
 #include "common.hpp"
 
@@ -146,9 +146,9 @@ io::Colors rgb_of(const py::object& obj, py::ssize_t h, py::ssize_t w) {
 
 }  // namespace
 
-void bind_io(py::module_& root) {
-  py::module_ m = root.def_submodule("io", "Point cloud (PCD, PLY) and mesh (PLY, OBJ) files.");
+namespace {
 
+void bind_data_types(py::module_& m) {
   py::class_<io::CloudData>(m, "CloudData", "Points, normals, colours, labels and organisation of a cloud file.")
       .def(py::init([](const py::object& points, const py::object& normals, const py::object& colors,
                        const py::object& labels, int width, int height, const Eigen::Matrix4d& sensor_pose) {
@@ -231,7 +231,9 @@ void bind_io(py::module_& root) {
         return "<Mesh " + std::to_string(mesh.vertices.rows()) + " vertices, " + std::to_string(mesh.triangles.rows()) +
                " triangles>";
       });
+}
 
+void bind_readers(py::module_& m) {
   py::class_<io::Intrinsics>(m, "Intrinsics", "A camera's intrinsics as read from a calibration file.")
       .def(py::init([](const py::object& K, int width, int height, double depth_scale) {
              io::Intrinsics in;
@@ -327,6 +329,9 @@ Parameters
         otherwise they are dropped and `indices` maps each row back to its place in the file.
     label_field : str
         Name of the per-point label field ("label" in PCL and the mOSD scenes).)doc");
+}
+
+void bind_writers_and_meshes(py::module_& m) {
   m.def(
       "write_cloud",
       [](const py::object& path, const py::object& points, const py::object& normals, bool binary, bool compressed) {
@@ -391,6 +396,15 @@ Parameters
       R"doc(n points uniformly over the mesh surface (area-weighted), deterministic for a seed.
 
 Returns (n, 3) points, or (points, normals) with return_normals=True.)doc");
+}
+
+}  // namespace
+
+void bind_io(py::module_& root) {
+  py::module_ m = root.def_submodule("io", "Point cloud (PCD, PLY) and mesh (PLY, OBJ) files.");
+  bind_data_types(m);
+  bind_readers(m);
+  bind_writers_and_meshes(m);
 }
 
 }  // namespace graspxfer::bindings

@@ -135,8 +135,9 @@ LinkGeometryOptions geometry_options(bool load, const py::object& simplification
 
 }  // namespace
 
-void bind_kinematics(py::module_& root) {
-  py::module_ m = root.def_submodule("kinematics", "The robot chain from a URDF, forward and inverse kinematics.");
+namespace {
+
+void bind_kinematics_types(py::module_& m) {
   bind_str_enum<IkStatus>(m, "IkStatus", "Outcome of an IK query.");
   bind_enum<IkMethod>(m, "IkMethod", "IK solver.");
   bind_enum<LinkShape>(m, "LinkShape", "The shape of a link's collision geometry.");
@@ -183,13 +184,11 @@ void bind_kinematics(py::module_& root) {
           << ", position_error=" << r.position_error << ", orientation_error=" << r.orientation_error << ")";
         return s.str();
       });
+}
 
-  py::class_<Robot>(m, "Robot", R"doc(A serial chain between a base and a tip link, with a tool centre point offset.
-
-Joints are revolute (limited), continuous (limits -inf/+inf) or prismatic; fixed joints fold into
-the links. IK is solved in closed form for 6R arms with joints 2 and 3 parallel and a spherical
-wrist (the FANUC LR Mate 200iD/7L among them), by damped least squares otherwise. Methods may be
-called from several threads at once; do not set T_tip_tcp while other threads use the robot.)doc")
+// The robot's constructors and its model: links, joints, limits, geometry.
+void bind_robot_model(py::class_<Robot>& robot) {
+  robot
       .def_static(
           "from_urdf",
           [](const py::object& path, const std::string& base, const std::string& tip, bool link_geometry,
@@ -262,7 +261,12 @@ the path; skip_missing=True leaves the link without it (Robot.geometry_warnings 
       .def_property(
           "T_tip_tcp", [](const Robot& r) { return Eigen::Matrix4d(r.T_tip_tcp().matrix()); },
           [](Robot& r, const py::object& T) { r.set_T_tip_tcp(pose_arg(T, "T_tip_tcp")); },
-          "The tool centre point in the tip link frame, (4, 4); identity by default.")
+          "The tool centre point in the tip link frame, (4, 4); identity by default.");
+}
+
+// Forward and inverse kinematics.
+void bind_robot_kinematics(py::class_<Robot>& robot) {
+  robot
       .def(
           "fk",
           [](const Robot& r, const py::object& q) { return Eigen::Matrix4d(r.fk(joint_vector(q, "q")).matrix()); },
@@ -308,6 +312,26 @@ the path; skip_missing=True leaves the link without it (Robot.geometry_warnings 
         return "Robot('" + r.name() + "', " + r.base_link() + " -> " + r.tip_link() +
                ", dof=" + std::to_string(r.dof()) + ")";
       });
+}
+
+void bind_robot(py::module_& m) {
+  py::class_<Robot> robot(m, "Robot",
+                          R"doc(A serial chain between a base and a tip link, with a tool centre point offset.
+
+Joints are revolute (limited), continuous (limits -inf/+inf) or prismatic; fixed joints fold into
+the links. IK is solved in closed form for 6R arms with joints 2 and 3 parallel and a spherical
+wrist (the FANUC LR Mate 200iD/7L among them), by damped least squares otherwise. Methods may be
+called from several threads at once; do not set T_tip_tcp while other threads use the robot.)doc");
+  bind_robot_model(robot);
+  bind_robot_kinematics(robot);
+}
+
+}  // namespace
+
+void bind_kinematics(py::module_& root) {
+  py::module_ m = root.def_submodule("kinematics", "The robot chain from a URDF, forward and inverse kinematics.");
+  bind_kinematics_types(m);
+  bind_robot(m);
 }
 
 }  // namespace graspxfer::bindings

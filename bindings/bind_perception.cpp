@@ -23,10 +23,10 @@ Eigen::Isometry3d isometry(const Eigen::Matrix4d& T, const char* name) {
 
 }  // namespace
 
-void bind_perception(py::module_& root) {
-  using namespace perception;
-  py::module_ m = root.def_submodule("perception", "From a scene cloud to one clean cloud per object.");
+namespace {
 
+void bind_result_types(py::module_& m) {
+  using namespace perception;
   bind_enum<Frame>(m, "Frame", "The frame a workspace box is given in.");
   bind_enum<ClusterMethod>(m, "ClusterMethod", "How segment() splits the foreground into objects.");
   bind_str_enum<SegmentationStatus>(m, "SegmentationStatus", "Outcome of segment().");
@@ -114,6 +114,10 @@ void bind_perception(py::module_& root) {
           "voxel_of", [](const VoxelGridResult& r) { return int_array(r.voxel_of); },
           "Voxel of each input row, -1 when not finite.")
       .def_property_readonly("counts", [](const VoxelGridResult& r) { return int_array(r.counts); });
+}
+
+void bind_crop_and_planes(py::module_& m) {
+  using namespace perception;
   py::class_<DbscanResult>(m, "DbscanResult")
       .def_property_readonly(
           "labels", [](const DbscanResult& r) { return int_array(r.labels); }, "Cluster per row, -1 for noise.")
@@ -205,6 +209,10 @@ Parameters
         return voxel_grid(view(a), voxel_size);
       },
       py::arg("points"), py::arg("voxel_size") = 0.005, "Centroid of the points in each voxel of side voxel_size (m).");
+}
+
+void bind_voxels_and_clusters(py::module_& m) {
+  using namespace perception;
   m.def(
       "remove_outliers",
       [](const py::object& points, int neighbours, double std_ratio) {
@@ -281,6 +289,10 @@ cut apart where they meet.)doc");
       py::arg("points"), py::arg("resolution") = 0.005, py::arg("config") = SegmentationConfig(),
       py::arg("colors") = py::none(),
       "Supervoxels (voxel `resolution`, seeds config.supervoxel_seed apart) joined by LCCP; colour-aware with colors.");
+}
+
+void bind_segment(py::module_& m) {
+  using namespace perception;
   m.def(
       "segment",
       [](const py::object& scene, const SegmentationConfig& config, const py::object& background,
@@ -314,6 +326,17 @@ Parameters
 Returns
 -------
     SegmentationResult with objects (largest first), per-step counts and timings, the plane found.)doc");
+}
+
+}  // namespace
+
+void bind_perception(py::module_& root) {
+  using namespace perception;
+  py::module_ m = root.def_submodule("perception", "From a scene cloud to one clean cloud per object.");
+  bind_result_types(m);
+  bind_crop_and_planes(m);
+  bind_voxels_and_clusters(m);
+  bind_segment(m);
 }
 
 }  // namespace graspxfer::bindings

@@ -125,10 +125,9 @@ options : ArmOptions, optional)doc")
       "rest): what the arm's links must not touch.");
 }
 
-void bind_planner(py::module_& root) {
-  bind_arm(root);
-  py::module_ m =
-      root.def_submodule("planner", "The planner: from an object's cloud (or a scene) to one executable grasp.");
+namespace {
+
+void bind_plan_types(py::module_& m) {
   bind_str_enum<RankBy>(m, "RankBy", "Metric ordering the candidates (PlannerConfig.rank_by).");
   bind_str_enum<PlanStatus>(m, "PlanStatus",
                             "Why plan() produced no executable grasp (Ok when it did); GraspPlan.status.");
@@ -212,7 +211,9 @@ every field optional and unknown keys rejected.)doc");
         return std::string("GraspPlan(status='") + to_string(p.status) + "', category='" + p.category + "', message='" +
                p.message + "')";
       });
+}
 
+void bind_planner_class(py::module_& m) {
   py::class_<ScenePlan>(m, "ScenePlan", "The outcome of planning a scene.")
       .def_property_readonly(
           "status", [](const ScenePlan& p) { return str_enum_value(p.status); },
@@ -274,6 +275,16 @@ config : PlannerConfig, optional)doc")
       .def_property_readonly("recognizer", &Planner::recognizer,
                              "The templates prepared for config.recognition (Recognizer).")
       .def_property_readonly("robot", &Planner::robot);
+}
+
+}  // namespace
+
+void bind_planner(py::module_& root) {
+  bind_arm(root);
+  py::module_ m =
+      root.def_submodule("planner", "The planner: from an object's cloud (or a scene) to one executable grasp.");
+  bind_plan_types(m);
+  bind_planner_class(m);
 }
 
 }  // namespace graspxfer::bindings

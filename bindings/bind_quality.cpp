@@ -51,10 +51,9 @@ Parameters
 
 }  // namespace
 
-void bind_quality(py::module_& root) {
-  py::module_ m = root.def_submodule(
-      "quality",
-      "Grasp quality (paper section IV.B): contacts, soft-finger isotropy, Ferrari-Canny epsilon, antipodal score.");
+namespace {
+
+void bind_evaluator(py::module_& m) {
   bind_str_enum<QualityStatus>(m, "QualityStatus", "Why a grasp was rejected (Ok when it was not).");
 
   py::class_<QualityOptions> qo(m, "QualityOptions", kOptionsDoc);
@@ -150,6 +149,9 @@ void bind_quality(py::module_& root) {
       },
       py::arg("contacts"), py::arg("normals"), py::arg("reference"), py::arg("characteristic_length"),
       "The (6, 8) soft-finger grasp map of two contacts (rows: force, torque / L).");
+}
+
+void bind_quality_measures(py::module_& m) {
   m.def(
       "primitive_wrenches",
       [](const py::object& contacts, const py::object& inward_normals, const Eigen::Vector3d& reference, double length,
@@ -172,6 +174,16 @@ void bind_quality(py::module_& root) {
       py::arg("friction"), py::arg("torsional_friction"), py::arg("edges"),
       py::arg("tangent") = Eigen::Vector3d::UnitX().eval(),
       "Ferrari-Canny L1 epsilon of two soft-finger contacts (0 without force closure).");
+}
+
+}  // namespace
+
+void bind_quality(py::module_& root) {
+  py::module_ m = root.def_submodule(
+      "quality",
+      "Grasp quality (paper section IV.B): contacts, soft-finger isotropy, Ferrari-Canny epsilon, antipodal score.");
+  bind_evaluator(m);
+  bind_quality_measures(m);
 }
 
 }  // namespace graspxfer::bindings

@@ -10,9 +10,9 @@ std::shared_ptr<Warp> mutable_warp(const WarpPtr& w) { return std::const_pointer
 
 }  // namespace
 
-void bind_recognition(py::module_& root) {
-  py::module_ m = root.def_submodule(
-      "recognition", "Category recognition by the CPD registration residual, and its shape signatures.");
+namespace {
+
+void bind_alignment_types(py::module_& m) {
   py::class_<AlignOptions> ao(m, "AlignOptions", "Options of align(); keyword arguments set fields.");
   bind_fields(ao);
 
@@ -63,7 +63,9 @@ void bind_recognition(py::module_& root) {
       .def_readonly("seconds_nonrigid", &AlignResult::seconds_nonrigid)
       .def_readonly("seconds_score", &AlignResult::seconds_score)
       .def_readonly("seconds", &AlignResult::seconds);
+}
 
+void bind_align(py::module_& m) {
   py::class_<TemplateScore>(m, "TemplateScore", "One template's score against the object.")
       .def_readonly("template_index", &TemplateScore::template_index)
       .def_readonly("name", &TemplateScore::name)
@@ -156,6 +158,9 @@ void bind_recognition(py::module_& root) {
       },
       py::arg("template"), py::arg("object"), py::arg("options") = AlignOptions{},
       "Aligns a template onto an object cloud (N, 3): rigid hypotheses, rigid CPD with scale, non-rigid CPD.");
+}
+
+void bind_recognizer(py::module_& m) {
   m.def(
       "recognize",
       [](const py::object& cloud, const TemplateDatabase& database, const RecognitionOptions& options) {
@@ -249,6 +254,9 @@ list of float
   m.def(
       "cloud_diameter", [](const py::object& cloud) { return cloud_diameter(view(cloud_array(cloud, "cloud"))); },
       py::arg("cloud"), "The largest distance between two points of the cloud (two farthest-point sweeps), m.");
+}
+
+void bind_shape_signatures(py::module_& m) {
   m.def(
       "dissimilarity",
       [](const py::object& A, const py::object& B) {
@@ -298,6 +306,17 @@ list of float
       "Bending-invariant canonical form: classical MDS of the geodesic distances of a farthest-point subsample.");
   m.def("shape_distance", &shape_distance, py::arg("a"), py::arg("b"),
         "Mean 1-D Wasserstein distance of the three local-shape distributions, in [0, 1] (0 if either is empty).");
+}
+
+}  // namespace
+
+void bind_recognition(py::module_& root) {
+  py::module_ m = root.def_submodule(
+      "recognition", "Category recognition by the CPD registration residual, and its shape signatures.");
+  bind_alignment_types(m);
+  bind_align(m);
+  bind_recognizer(m);
+  bind_shape_signatures(m);
 }
 
 }  // namespace graspxfer::bindings

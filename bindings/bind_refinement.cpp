@@ -25,9 +25,9 @@ IkFunction ik_of(const py::object& ik) {
 
 }  // namespace
 
-void bind_refinement(py::module_& root) {
-  py::module_ m = root.def_submodule(
-      "refinement", "Orientation search about a grasp for reachability (IK) and a collision-free gripper.");
+namespace {
+
+void bind_orientation_types(py::module_& m) {
   bind_str_enum<RefinementStatus>(m, "RefinementStatus", "Outcome of the orientation search.");
 
   py::class_<RefinementOptions> rfo(m, "RefinementOptions", R"doc(Parameters of the orientation search (eq. 21).
@@ -123,6 +123,9 @@ Parameters
       [](const Grasp& grasp, const RefinementOptions& options) { return orientation_samples(grasp, options); },
       py::arg("grasp"), py::arg("options") = RefinementOptions{},
       "The sampled orientations of one grasp, in increasing deviation (not evaluated).");
+}
+
+void bind_refine_orientation(py::module_& m) {
   m.def(
       "refine_orientation",
       [](const std::vector<Grasp>& candidates, const py::iterable& qualities, const Eigen::Matrix4d& T_base_object,
@@ -166,6 +169,15 @@ Parameters
     scene : CollisionScene or None
         Object (+ table) collision, in the object frame; None skips the collision test.
     options : RefinementOptions)doc");
+}
+
+}  // namespace
+
+void bind_refinement(py::module_& root) {
+  py::module_ m = root.def_submodule(
+      "refinement", "Orientation search about a grasp for reachability (IK) and a collision-free gripper.");
+  bind_orientation_types(m);
+  bind_refine_orientation(m);
 }
 
 }  // namespace graspxfer::bindings

@@ -77,59 +77,9 @@ constexpr const char* kCommonDoc = R"doc(
 
 }  // namespace
 
-void bind_registration(py::module_& root) {
-  py::class_<Warp, std::shared_ptr<Warp>>(root, "Warp", "A smooth map of R^3 onto itself, with its Jacobian.")
-      .def(
-          "transform",
-          [](const Warp& w, const py::object& points) {
-            const CloudArray a = cloud_array(points, "points");
-            py::gil_scoped_release nogil;
-            return w.transform(view(a));
-          },
-          py::arg("points"), "T(z) for every row of `points` (K, 3) -> (K, 3).")
-      .def(
-          "jacobian",
-          [](const Warp& w, const py::object& points) {
-            const CloudArray a = cloud_array(points, "points");
-            Matrix3dList J;
-            {
-              py::gil_scoped_release nogil;
-              J = w.jacobian(view(a));
-            }
-            return to_array(J);
-          },
-          py::arg("points"), "dT/dz at every row of `points`: (K, 3, 3), entry [k, i, j] = dT_i/dz_j.")
-      .def_property_readonly("kind", &Warp::kind);
+namespace {
 
-  py::class_<RigidWarp, Warp, std::shared_ptr<RigidWarp>>(root, "RigidWarp", "T(z) = scale * R z + t.")
-      .def(py::init<double, const Eigen::Matrix3d&, const Eigen::Vector3d&>(), py::arg("scale"), py::arg("rotation"),
-           py::arg("translation"))
-      .def_property_readonly("scale", &RigidWarp::scale)
-      .def_property_readonly("rotation", &RigidWarp::rotation)
-      .def_property_readonly("translation", &RigidWarp::translation)
-      .def_property_readonly("matrix", &RigidWarp::matrix);
-  py::class_<AffineWarp, Warp, std::shared_ptr<AffineWarp>>(root, "AffineWarp", "T(z) = B z + t.")
-      .def(py::init<const Eigen::Matrix3d&, const Eigen::Vector3d&>(), py::arg("B"), py::arg("translation"))
-      .def_property_readonly("B", &AffineWarp::B)
-      .def_property_readonly("translation", &AffineWarp::translation);
-  py::class_<NonrigidWarp, Warp, std::shared_ptr<NonrigidWarp>>(root, "NonrigidWarp",
-                                                                "The CPD Gaussian-kernel displacement field.")
-      .def_property_readonly("centres", &NonrigidWarp::centres)
-      .def_property_readonly("coefficients", &NonrigidWarp::coefficients)
-      .def_property_readonly("beta", &NonrigidWarp::beta);
-  py::class_<ComposedWarp, Warp, std::shared_ptr<ComposedWarp>>(root, "ComposedWarp", "Stages applied in order.")
-      .def_property_readonly("stages", [](const ComposedWarp& c) {
-        std::vector<std::shared_ptr<Warp>> out;
-        for (const auto& s : c.stages()) out.push_back(std::const_pointer_cast<Warp>(s));
-        return out;
-      });
-  root.def(
-      "compose",
-      [](std::shared_ptr<Warp> a, std::shared_ptr<Warp> b) { return std::const_pointer_cast<Warp>(compose(a, b)); },
-      py::arg("first"), py::arg("second"), "The warp z -> second(first(z)).");
-
-  py::module_ m = root.def_submodule("cpd", "Coherent Point Drift registration.");
-
+void bind_cpd_rigid_affine(py::module_& m) {
   m.def("kernel_isa", &cpd::kernel_isa,
         "The instruction set of the CPD kernels picked for this CPU: 'avx512', 'avx2' or 'generic'.");
 
@@ -218,6 +168,9 @@ Parameters
         The source moves onto the target.)doc") +
        kCommonDoc)
           .c_str());
+}
+
+void bind_cpd_nonrigid(py::module_& m) {
   m.def(
       "nonrigid",
       [](const py::object& source, const py::object& target, double beta, double lam, bool low_rank,
@@ -258,6 +211,64 @@ Parameters
         Cap on the rank of the kernel factor.)doc") +
        kCommonDoc)
           .c_str());
+}
+
+}  // namespace
+
+void bind_registration(py::module_& root) {
+  py::class_<Warp, std::shared_ptr<Warp>>(root, "Warp", "A smooth map of R^3 onto itself, with its Jacobian.")
+      .def(
+          "transform",
+          [](const Warp& w, const py::object& points) {
+            const CloudArray a = cloud_array(points, "points");
+            py::gil_scoped_release nogil;
+            return w.transform(view(a));
+          },
+          py::arg("points"), "T(z) for every row of `points` (K, 3) -> (K, 3).")
+      .def(
+          "jacobian",
+          [](const Warp& w, const py::object& points) {
+            const CloudArray a = cloud_array(points, "points");
+            Matrix3dList J;
+            {
+              py::gil_scoped_release nogil;
+              J = w.jacobian(view(a));
+            }
+            return to_array(J);
+          },
+          py::arg("points"), "dT/dz at every row of `points`: (K, 3, 3), entry [k, i, j] = dT_i/dz_j.")
+      .def_property_readonly("kind", &Warp::kind);
+
+  py::class_<RigidWarp, Warp, std::shared_ptr<RigidWarp>>(root, "RigidWarp", "T(z) = scale * R z + t.")
+      .def(py::init<double, const Eigen::Matrix3d&, const Eigen::Vector3d&>(), py::arg("scale"), py::arg("rotation"),
+           py::arg("translation"))
+      .def_property_readonly("scale", &RigidWarp::scale)
+      .def_property_readonly("rotation", &RigidWarp::rotation)
+      .def_property_readonly("translation", &RigidWarp::translation)
+      .def_property_readonly("matrix", &RigidWarp::matrix);
+  py::class_<AffineWarp, Warp, std::shared_ptr<AffineWarp>>(root, "AffineWarp", "T(z) = B z + t.")
+      .def(py::init<const Eigen::Matrix3d&, const Eigen::Vector3d&>(), py::arg("B"), py::arg("translation"))
+      .def_property_readonly("B", &AffineWarp::B)
+      .def_property_readonly("translation", &AffineWarp::translation);
+  py::class_<NonrigidWarp, Warp, std::shared_ptr<NonrigidWarp>>(root, "NonrigidWarp",
+                                                                "The CPD Gaussian-kernel displacement field.")
+      .def_property_readonly("centres", &NonrigidWarp::centres)
+      .def_property_readonly("coefficients", &NonrigidWarp::coefficients)
+      .def_property_readonly("beta", &NonrigidWarp::beta);
+  py::class_<ComposedWarp, Warp, std::shared_ptr<ComposedWarp>>(root, "ComposedWarp", "Stages applied in order.")
+      .def_property_readonly("stages", [](const ComposedWarp& c) {
+        std::vector<std::shared_ptr<Warp>> out;
+        for (const auto& s : c.stages()) out.push_back(std::const_pointer_cast<Warp>(s));
+        return out;
+      });
+  root.def(
+      "compose",
+      [](std::shared_ptr<Warp> a, std::shared_ptr<Warp> b) { return std::const_pointer_cast<Warp>(compose(a, b)); },
+      py::arg("first"), py::arg("second"), "The warp z -> second(first(z)).");
+
+  py::module_ m = root.def_submodule("cpd", "Coherent Point Drift registration.");
+  bind_cpd_rigid_affine(m);
+  bind_cpd_nonrigid(m);
 }
 
 }  // namespace graspxfer::bindings

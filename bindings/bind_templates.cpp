@@ -20,9 +20,9 @@ Cloud cloud_from(const py::object& obj, const char* name) {
 
 }  // namespace
 
-void bind_templates(py::module_& root) {
-  py::module_ m = root.def_submodule(
-      "templates", "Category templates (one example object with its taught grasps) and their database.");
+namespace {
+
+void bind_template_classes(py::module_& m) {
   py::class_<Template>(m, "Template", "One example object of a category with the grasps taught on it.")
       .def(py::init([](const std::string& category, const std::string& name, const py::object& cloud,
                        const py::object& normals, const std::vector<Grasp>& grasps) {
@@ -122,7 +122,9 @@ grasps : list of Grasp
       });
 
   m.attr("TEMPLATE_SCHEMA_VERSION") = kTemplateSchemaVersion;
+}
 
+void bind_teach(py::module_& m) {
   m.def(
       "teach_template",
       [](const std::string& category, const std::string& name, const py::object& cloud,
@@ -157,6 +159,15 @@ Returns
 -------
 Template
     Object frame = camera axes at the cloud centroid; grasps as T_object_grasp.)doc");
+}
+
+}  // namespace
+
+void bind_templates(py::module_& root) {
+  py::module_ m = root.def_submodule(
+      "templates", "Category templates (one example object with its taught grasps) and their database.");
+  bind_template_classes(m);
+  bind_teach(m);
 }
 
 }  // namespace graspxfer::bindings

@@ -3,15 +3,14 @@
 # only headers of L itself and of the layers L may use below it. Run by ctest ("layering"):
 #   cmake -DROOT=<source dir> -P tests/check_layering.cmake
 # The table repeats the layer links of CMakeLists.txt, which the linker sees; this checks the headers.
-set(allowed_common core common)
-set(allowed_core core common)
-set(allowed_registration registration core common)
-set(allowed_perception perception core common)
-set(allowed_recognition recognition registration core common)
-set(allowed_grasping grasping recognition registration core common)
-set(allowed_robot robot core common)
-set(allowed_planner planner robot grasping recognition perception registration core common)
-set(layers common core registration perception recognition grasping robot planner)
+set(allowed_core core)
+set(allowed_registration registration core)
+set(allowed_perception perception core)
+set(allowed_recognition recognition registration core)
+set(allowed_grasping grasping recognition registration core)
+set(allowed_robot robot core)
+set(allowed_planner planner robot grasping recognition perception registration core)
+set(layers core registration perception recognition grasping robot planner)
 
 if(NOT ROOT)
   get_filename_component(ROOT "${CMAKE_CURRENT_LIST_DIR}/.." ABSOLUTE)

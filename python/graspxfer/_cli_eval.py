@@ -142,40 +142,15 @@ def _is_cloud_file(f: Path) -> bool:
 
 
 def run(args) -> int:
-    from . import Planner, PlannerConfig, batch, report
+    """``graspxfer eval``: plan every object of --objects at --yaws poses, print the tables, write the report."""
+    from . import batch
 
     root = Path(args.objects)
     if not root.is_dir():
         raise CliError(f"{args.objects}: not a folder")
     db = _database(args.templates)
-    config = PlannerConfig.load(args.config) if args.config else PlannerConfig()
-    T_bc = _matrix(args.T_base_camera, "--T-base-camera")
-    if T_bc is None:
-        if args.config and _sets_key(args.config, "T_base_camera"):
-            T_bc = np.asarray(config.T_base_camera)
-        else:
-            from . import demo, sim
-
-            # The demo cell: the table in front of the robot, the camera above it looking down at 45 deg.
-            T_bc = demo.T_BASE_TABLE @ np.linalg.inv(sim.default_T_camera_table())
-    config.T_base_camera = T_bc
-    # The table: z = 0 of the base frame (the robot stands on it), objects at --table-xy.
-    T_base_table = np.eye(4)
-    T_base_table[:2, 3] = args.table_xy
-    T_camera_table = np.linalg.inv(T_bc) @ T_base_table
-    n_cam = T_camera_table[:3, :3] @ np.array([0.0, 0.0, 1.0])
-    config.table_plane = np.r_[n_cam, -n_cam @ T_camera_table[:3, 3]]
-    workers = batch.check_executor(
-        args.executor, args.workers, args.ray_address
-    )  # a bad executor fails before any work
-    if args.threads is not None:
-        config.num_threads = args.threads
-    elif args.executor != "serial":
-        config.num_threads = 1  # one core per worker
-    robot = _robot(args)
-    if args.executor != "serial":
-        # Bad inputs fail here, once, in words (not as a worker that died building its Planner).
-        Planner(db, robot, config)
+    config, T_bc, T_camera_table = _eval_config(args)
+    workers = _eval_workers(args, db, config)
     known = sorted({t.category for t in db.templates})
     files = _eval_files(root)
     if args.skip_clouds:
@@ -187,18 +162,7 @@ def run(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     sim_options = _sim_options(args) if args.physics else None
-    # One task per trial (object and yaw). The random draws are made here, in the order of a serial
-    # run, so that every executor plans the same clouds: per trial the yaw, then (a mesh sampled
-    # over its whole surface) the sampling seed. A file that cannot be read uses its draws too, so
-    # it does not shift the other objects' poses.
-    rng = np.random.default_rng(args.seed)
-    tasks = []
-    for i, f in enumerate(files):
-        sampled = not _is_cloud_file(f) and args.view != "partial"
-        for trial in range(args.yaws):
-            a = float(rng.uniform(0, 2 * np.pi))
-            seed = int(rng.integers(1 << 31)) if sampled else None
-            tasks.append((i, str(f), truth_of[f.parent.name], trial, a, seed, trial == 0 and not args.no_pictures))
+    tasks = _eval_tasks(args, files, truth_of)
     total_trials = len(tasks)
     where = "serial" if args.executor == "serial" else f"{args.executor}, {workers} workers"
     print(
@@ -231,6 +195,72 @@ def run(args) -> int:
         progress=tick,
     )
     labels = known + sorted({truth_of[f] for f in folders} - set(known))
+    confusion, held_total, results = _eval_results(files, tasks, outcomes, truth_of, labels, out)
+    _eval_report(args, root, out, T_bc, known, truth_of, labels, confusion, held_total, results)
+    return 0
+
+
+def _eval_config(args):
+    """(config, T_base_camera, T_camera_table) of eval: --config with the cell's camera and table plane."""
+    from . import PlannerConfig
+
+    config = PlannerConfig.load(args.config) if args.config else PlannerConfig()
+    T_bc = _matrix(args.T_base_camera, "--T-base-camera")
+    if T_bc is None:
+        if args.config and _sets_key(args.config, "T_base_camera"):
+            T_bc = np.asarray(config.T_base_camera)
+        else:
+            from . import demo, sim
+
+            # The demo cell: the table in front of the robot, the camera above it looking down at 45 deg.
+            T_bc = demo.T_BASE_TABLE @ np.linalg.inv(sim.default_T_camera_table())
+    config.T_base_camera = T_bc
+    # The table: z = 0 of the base frame (the robot stands on it), objects at --table-xy.
+    T_base_table = np.eye(4)
+    T_base_table[:2, 3] = args.table_xy
+    T_camera_table = np.linalg.inv(T_bc) @ T_base_table
+    n_cam = T_camera_table[:3, :3] @ np.array([0.0, 0.0, 1.0])
+    config.table_plane = np.r_[n_cam, -n_cam @ T_camera_table[:3, 3]]
+    return config, T_bc, T_camera_table
+
+
+def _eval_workers(args, db, config) -> int:
+    """Check --executor and the inputs before any work, set the Planner threads; the number of workers."""
+    from . import Planner, batch
+
+    workers = batch.check_executor(
+        args.executor, args.workers, args.ray_address
+    )  # a bad executor fails before any work
+    if args.threads is not None:
+        config.num_threads = args.threads
+    elif args.executor != "serial":
+        config.num_threads = 1  # one core per worker
+    robot = _robot(args)
+    if args.executor != "serial":
+        # Bad inputs fail here, once, in words (not as a worker that died building its Planner).
+        Planner(db, robot, config)
+    return workers
+
+
+def _eval_tasks(args, files: list[Path], truth_of: dict[str, str]) -> list[tuple]:
+    """eval's batch tasks: (file index, path, true category, trial, yaw, sampling seed, picture?)."""
+    # One task per trial (object and yaw). The random draws are made here, in the order of a serial
+    # run, so that every executor plans the same clouds: per trial the yaw, then (a mesh sampled
+    # over its whole surface) the sampling seed. A file that cannot be read uses its draws too, so
+    # it does not shift the other objects' poses.
+    rng = np.random.default_rng(args.seed)
+    tasks = []
+    for i, f in enumerate(files):
+        sampled = not _is_cloud_file(f) and args.view != "partial"
+        for trial in range(args.yaws):
+            a = float(rng.uniform(0, 2 * np.pi))
+            seed = int(rng.integers(1 << 31)) if sampled else None
+            tasks.append((i, str(f), truth_of[f.parent.name], trial, a, seed, trial == 0 and not args.no_pictures))
+    return tasks
+
+
+def _eval_results(files, tasks, outcomes, truth_of, labels, out):
+    """(confusion, grasps held, eval.json entry per object) of the outcomes; writes the pictures into `out`."""
     # Square over every category seen (template categories first), plus "unknown".
     col = {c: i for i, c in enumerate(labels)}
     confusion = np.zeros((len(labels), len(labels) + 1), dtype=int)
@@ -255,35 +285,17 @@ def run(args) -> int:
                 pic.write_bytes(o["picture"])
                 entry["picture"] = str(pic)
         results.append(entry)
-    # ---- tables
-    rows = []
-    for e in results:
-        tr = e["trials"]
-        if "error" in e:
-            rows.append(
-                [e["object"], e["category"], "error", "-"] + (["-"] if args.physics else []) + [e["error"][:60]]
-            )
-            continue
-        reasons = sorted({x["status"] for x in tr if not x["executable"]})
-        row = [
-            e["object"],
-            e["category"],
-            f"{sum(x['correct'] for x in tr)}/{len(tr)}",
-            f"{sum(x['executable'] for x in tr)}/{len(tr)}",
-            ", ".join(reasons) or "-",
-        ]
-        if args.physics:
-            row.insert(4, f"{sum(x.get('physics', {}).get('held', False) for x in tr)}/{len(tr)}")
-        rows.append(row)
+    return confusion, held_total, results
+
+
+def _eval_report(args, root, out, T_bc, known, truth_of, labels, confusion, held_total, results) -> None:
+    """Print eval's tables and rates; write eval.json, --json and confusion.png."""
+    from . import report
+
     print()
-    _print_table(
-        ["object", "category", "recognised", "executable"]
-        + (["held (physics)"] if args.physics else [])
-        + ["failures"],
-        rows,
-    )
+    _print_object_table(results, args.physics)
     # Rows: the true categories of the objects; columns: the template categories and unknown.
-    truths = [c for c in labels if c in {truth_of[f] for f in folders}]
+    truths = [c for c in labels if c in set(truth_of.values())]
     table = np.array(
         [
             [confusion[labels.index(t), labels.index(c)] for c in known] + [confusion[labels.index(t), len(labels)]]
@@ -294,17 +306,7 @@ def run(args) -> int:
     print("\nConfusion matrix (rows: true category, columns: recognised)")
     _print_table(["true \\ recognised", *known, "unknown"], [[t, *table[i].tolist()] for i, t in enumerate(truths)])
     trials = [x for e in results for x in e["trials"]]
-    why: dict[str, dict] = {}
-    for x in trials:
-        if not x["executable"]:
-            w = why.setdefault(x["status"], {"trials": 0, "example": x["recognition_reason"] or x["reason"]})
-            w["trials"] += 1
-    if why:
-        print("\nWhy plans failed (per status: trials, and the first one's reason)")
-        _print_table(
-            ["status", "trials", "example"],
-            sorted(([k, v["trials"], v["example"][:110]] for k, v in why.items()), key=lambda r: -r[1]),
-        )
+    why = _failure_reasons(trials)
     correct = sum(x["correct"] for x in trials)
     executable = sum(x["executable"] for x in trials)
     n = max(1, len(trials))
@@ -338,7 +340,47 @@ def run(args) -> int:
         _write_json(args.json, _without_timings(summary))
     report.plot_confusion(out / "confusion.png", confusion, labels, title="graspxfer eval")
     print(f"report: {out / 'eval.json'}" + ("" if args.no_pictures else f" and pictures in {out}"), file=sys.stderr)
-    return 0
+
+
+def _print_object_table(results: list, physics: bool) -> None:
+    """Print eval's table of objects: recognised, executable (held in physics) and failures."""
+    rows = []
+    for e in results:
+        tr = e["trials"]
+        if "error" in e:
+            rows.append([e["object"], e["category"], "error", "-"] + (["-"] if physics else []) + [e["error"][:60]])
+            continue
+        reasons = sorted({x["status"] for x in tr if not x["executable"]})
+        row = [
+            e["object"],
+            e["category"],
+            f"{sum(x['correct'] for x in tr)}/{len(tr)}",
+            f"{sum(x['executable'] for x in tr)}/{len(tr)}",
+            ", ".join(reasons) or "-",
+        ]
+        if physics:
+            row.insert(4, f"{sum(x.get('physics', {}).get('held', False) for x in tr)}/{len(tr)}")
+        rows.append(row)
+    _print_table(
+        ["object", "category", "recognised", "executable"] + (["held (physics)"] if physics else []) + ["failures"],
+        rows,
+    )
+
+
+def _failure_reasons(trials: list) -> dict[str, dict]:
+    """Print and return, per status of the failed trials, their number and the first one's reason."""
+    why: dict[str, dict] = {}
+    for x in trials:
+        if not x["executable"]:
+            w = why.setdefault(x["status"], {"trials": 0, "example": x["recognition_reason"] or x["reason"]})
+            w["trials"] += 1
+    if why:
+        print("\nWhy plans failed (per status: trials, and the first one's reason)")
+        _print_table(
+            ["status", "trials", "example"],
+            sorted(([k, v["trials"], v["example"][:110]] for k, v in why.items()), key=lambda r: -r[1]),
+        )
+    return why
 
 
 class _EvalState:

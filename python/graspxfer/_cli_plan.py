@@ -38,6 +38,16 @@ def add_parser(sub) -> None:
         "--T-base-camera table --picture plan.png --out plan.json",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    _add_input_args(pl)
+    _add_planning_args(pl)
+    _add_output_args(pl)
+    add_robot_args(pl)
+    add_gripper_args(pl)
+    pl.set_defaults(func=run)
+
+
+def _add_input_args(pl) -> None:
+    """Add plan's input arguments: the scene, depth image or bag, and one object's mesh."""
     pl.add_argument("--scene", help="scene cloud (.pcd/.ply), camera frame (with --object: one segmented object)")
     pl.add_argument(
         "--depth",
@@ -73,6 +83,10 @@ def add_parser(sub) -> None:
         "integer images, 1 for float images)",
     )
     add_mesh_args(pl, "one object (with --object)")
+
+
+def _add_planning_args(pl) -> None:
+    """Add plan's planning arguments: templates, config, camera pose, background, region of interest, --object."""
     pl.add_argument(
         "--templates",
         required=True,
@@ -113,6 +127,10 @@ def add_parser(sub) -> None:
         help="frame of --roi: the robot base (default; placed by the camera pose) or the camera",
     )
     pl.add_argument("--object", action="store_true", help="the input is one segmented object (--scene or --mesh)")
+
+
+def _add_output_args(pl) -> None:
+    """Add plan's output arguments: the plan JSON (or MoveIt fields), the picture and the rerun recording."""
     pl.add_argument("--out", help="write the plan JSON here (default: stdout); keys: docs/plan_json.md")
     pl.add_argument(
         "--format",
@@ -150,9 +168,6 @@ def add_parser(sub) -> None:
         "candidate grasp by score, the gripper at the chosen grasp, the flange); needs "
         "pip install 'graspxfer[viz]'; --camera-frame applies",
     )
-    add_robot_args(pl)
-    add_gripper_args(pl)
-    pl.set_defaults(func=run)
 
 
 def run(args) -> int:

@@ -17,6 +17,8 @@ from typing import Any, Callable, Optional
 import numpy as np
 
 from . import sim
+from ._demo_tables import STAGES, category_table, physics_table, quality_table, timing_table
+from ._demo_tables import result_records as result_records  # graspxfer.demo.result_records, as before
 from .kinematics import Robot
 from .planner import Planner, PlannerConfig
 from .templates import TemplateDatabase
@@ -24,8 +26,6 @@ from .templates import TemplateDatabase
 #: Where the table's origin sits in the robot base frame for the demo cell (metres): in front of
 #: the robot, table surface level with the base.
 T_BASE_TABLE = np.array([[1.0, 0, 0, 0.45], [0, 1.0, 0, 0.0], [0, 0, 1.0, 0.0], [0, 0, 0, 1.0]])
-
-STAGES = ("recognition", "transfer", "completion", "quality", "refinement", "total")
 
 
 def demo_database(templates: list[sim.TemplateSpec]) -> TemplateDatabase:
@@ -115,17 +115,8 @@ def run_demo(
     same files the serial run draws after its batch). `threads`: the Planner's threads per worker
     (default: all cores for serial, 1 otherwise). `gripper`: a preset name of graspxfer.grippers
     (None: the default box model); planning and physics use it."""
-    from . import batch
-
     t0 = time.perf_counter()
-    # What make_demo checked before the objects are made on the workers.
-    if n_per_category < 0:
-        raise ValueError(f"n_per_category: expected a non-negative count, got {n_per_category}")
-    if view not in sim.VIEWS:
-        raise ValueError(f"view: expected one of {sim.VIEWS}, got {view!r}")
-    T_camera_table = sim.default_T_camera_table()
-    # The templates of make_demo(seed): made once, here, and sent to every worker.
-    templates = tuple(sim.make_template(c, seed, T_camera_table=T_camera_table) for c in sim.CATEGORIES)
+    T_camera_table, templates = _demo_templates(n_per_category, seed, view)
     if threads is None:
         threads = 0 if executor == "serial" else 1
     if gripper is not None:
@@ -145,8 +136,6 @@ def run_demo(
         gripper,
     )
     cats = tuple(sim.CATEGORIES)
-    index = {c: i for i, c in enumerate(cats)}
-    confusion = np.zeros((len(cats), len(cats) + 1), dtype=int)
     # Object i of category c is sim.make_test_set(c, n, seed)[i]: in the order of make_demo.
     tasks = [(c, i) for c in cats for i in range(n_per_category)]
 
@@ -156,20 +145,44 @@ def run_demo(
 
     folder = None if report_dir is None else Path(report_dir).resolve()
     if folder is not None:
-        # The pages of an earlier run go first: a run that fails part-way (a killed worker) must
-        # not leave them beside pictures they do not describe.
-        for page in ("index.md", "index.html"):
-            stale = folder / page
-            if stale.is_file() and not stale.is_symlink():
-                stale.unlink()
+        _remove_stale_pages(folder)
     # On processes or Ray the driver would only wait: it draws the report's object pictures while the
     # workers run, as their objects come back (the serial run draws them after, in write_demo_report).
     pictures = None if folder is None or executor == "serial" else _Pictures(folder, tasks, T_camera_table)
     # In task order, no cost estimate: the objects take about the same time (0.25-0.35 s of planning
     # each, whatever their points, benchmarks/README.md), so ordering them gains nothing measurable.
     t_batch = time.perf_counter()
+    outputs = _demo_batch(state_args, tasks, executor, workers, ray_address, tick, pictures)
+    drawn = None if pictures is None else pictures.finish()
+    t_done = time.perf_counter()
+    res, objects, plans = _demo_result(cats, outputs, physics)
+    if folder is not None:
+        demo = sim.DemoSet(templates, tuple(objects), T_camera_table)
+        res.report = write_demo_report(folder, res, demo, plans, drawn)
+    res.seconds = time.perf_counter() - t0
+    res.phases = {"setup": t_batch - t0, "batch": t_done - t_batch, "report": time.perf_counter() - t_done}
+    return res
+
+
+def _demo_templates(n_per_category: int, seed: int, view: str) -> tuple:
+    """(T_camera_table, the templates of make_demo(seed)), after make_demo's checks of the arguments."""
+    # What make_demo checked before the objects are made on the workers.
+    if n_per_category < 0:
+        raise ValueError(f"n_per_category: expected a non-negative count, got {n_per_category}")
+    if view not in sim.VIEWS:
+        raise ValueError(f"view: expected one of {sim.VIEWS}, got {view!r}")
+    T_camera_table = sim.default_T_camera_table()
+    # The templates of make_demo(seed): made once, here, and sent to every worker.
+    templates = tuple(sim.make_template(c, seed, T_camera_table=T_camera_table) for c in sim.CATEGORIES)
+    return T_camera_table, templates
+
+
+def _demo_batch(state_args: tuple, tasks: list, executor, workers, ray_address, tick, pictures) -> list:
+    """The demo's batch: (ObjectResult, PlanSummary, object) per task; stops the picture pool on failure."""
+    from . import batch
+
     try:
-        outputs = batch.run_batch(
+        return batch.run_batch(
             _demo_state,
             state_args,
             _demo_object,
@@ -184,8 +197,22 @@ def run_demo(
         if pictures is not None:
             pictures.pool.shutdown(wait=True, cancel_futures=True)
         raise
-    drawn = None if pictures is None else pictures.finish()
-    t_done = time.perf_counter()
+
+
+def _remove_stale_pages(folder: Path) -> None:
+    """Deletes the pages of an earlier run in the report folder."""
+    # The pages of an earlier run go first: a run that fails part-way (a killed worker) must
+    # not leave them beside pictures they do not describe.
+    for page in ("index.md", "index.html"):
+        stale = folder / page
+        if stale.is_file() and not stale.is_symlink():
+            stale.unlink()
+
+
+def _demo_result(cats: tuple[str, ...], outputs: list, physics: bool):
+    """(DemoResult without report and times, the objects, (object, PlanSummary) pairs) of the batch's outputs."""
+    index = {c: i for i, c in enumerate(cats)}
+    confusion = np.zeros((len(cats), len(cats) + 1), dtype=int)
     results: list[ObjectResult] = [r for r, _, _ in outputs]
     objects = [obj for _, _, obj in outputs]
     plans = [(obj, summary) for _, summary, obj in outputs]
@@ -210,12 +237,7 @@ def run_demo(
     if example is None and plans:
         example = {"object": plans[0][0], "plan": plans[0][1]}
     res.example = example
-    if folder is not None:
-        demo = sim.DemoSet(templates, tuple(objects), T_camera_table)
-        res.report = write_demo_report(folder, res, demo, plans, drawn)
-    res.seconds = time.perf_counter() - t0
-    res.phases = {"setup": t_batch - t0, "batch": t_done - t_batch, "report": time.perf_counter() - t_done}
-    return res
+    return res, objects, plans
 
 
 @dataclass
@@ -337,116 +359,11 @@ def _demo_object(state: _DemoState, task) -> tuple[ObjectResult, PlanSummary, si
     return r, PlanSummary.of(plan), obj
 
 
-def result_records(res: DemoResult) -> list[dict]:
-    """Every object's outcome as plain data without timings: what must not depend on the executor."""
-    keys = ("category", "name", "predicted", "status", "points", "grasps", "executable", "physics", "physics_message")
-    return [{k: getattr(r, k) for k in keys} for r in res.objects]
-
-
 def _simulate(obj, T_camera_table, plan, gripper, sim_options):
     """The chosen grasp of `plan` in physics on the object's true mesh and pose (None: no grasp)."""
     from .sim import plans as sim_plans
 
     return sim_plans.simulate_plan(obj.mesh, obj.T_camera_object, T_camera_table, plan, gripper, sim_options)
-
-
-def category_table(res: DemoResult) -> tuple[list[str], list[list]]:
-    """Table II: per category objects, mean points, mean CPD (recognition) time, grasps found, executable;
-    with physics also the grasp success in simulation (held / objects), and an "all" row."""
-    physics = res.physics_rate is not None
-    headers = ["category", "objects", "mean points", "mean CPD time (s)", "grasps found", "executable", "accuracy"]
-    if physics:
-        headers.append("grasp success (physics)")
-    rows = []
-    for c in res.categories:
-        rs = [r for r in res.objects if r.category == c]
-        if not rs:
-            continue
-        rows.append(
-            [
-                c,
-                len(rs),
-                round(float(np.mean([r.points for r in rs])), 1),
-                round(float(np.mean([r.cpd_seconds for r in rs])), 3),
-                sum(r.grasps for r in rs),
-                sum(r.executable for r in rs),
-                f"{100.0 * sum(r.predicted == c for r in rs) / len(rs):.1f}%",
-            ]
-        )
-        if physics:
-            held = sum(r.physics == "success" for r in rs)
-            rows[-1].append(f"{held}/{len(rs)} ({100.0 * held / len(rs):.1f}%)")
-    if physics and res.objects:
-        rs = res.objects
-        held = sum(r.physics == "success" for r in rs)
-        rows.append(
-            [
-                "all",
-                len(rs),
-                round(float(np.mean([r.points for r in rs])), 1),
-                round(float(np.mean([r.cpd_seconds for r in rs])), 3),
-                sum(r.grasps for r in rs),
-                sum(r.executable for r in rs),
-                f"{100.0 * res.accuracy:.1f}%",
-                f"{held}/{len(rs)} ({100.0 * held / len(rs):.1f}%)",
-            ]
-        )
-    return headers, rows
-
-
-def physics_table(res: DemoResult) -> tuple[list[str], list[list]]:
-    """Simulated outcomes per category (success and each failure), with the paper's real-robot figure."""
-    headers = [
-        "category",
-        "objects",
-        "success",
-        "collision",
-        "missed",
-        "slipped",
-        "dropped",
-        "no grasp",
-        "per 20 trials",
-    ]
-    rows = []
-    for c in list(res.categories) + ["all"]:
-        rs = [r for r in res.objects if c == "all" or r.category == c]
-        if not rs:
-            continue
-        counts = [
-            sum(r.physics == k for r in rs)
-            for k in ("success", "collision", "missed", "slipped", "dropped", "no grasp")
-        ]
-        rows.append([c, len(rs), *counts, f"{20.0 * counts[0] / len(rs):.1f}/20"])
-    return headers, rows
-
-
-def quality_table(plan) -> tuple[list[str], list[list]]:
-    """Table I: one object's transferred grasps with their qualities."""
-    headers = ["grasp", "isotropy Q", "epsilon", "antipodal", "distortion", "status"]
-    rows = []
-    for i, c in enumerate(plan.candidates):
-        q = c.quality
-        rows.append(
-            [
-                c.grasp.name + (" (chosen)" if i == plan.chosen else ""),
-                round(q.isotropy, 4),
-                round(q.epsilon, 4),
-                round(q.antipodal_score, 4),
-                round(float(c.transferred.distortion), 3),
-                "ok" if c.rank_score >= 0 else c.rejection.split(":")[0],
-            ]
-        )
-    return headers, rows
-
-
-def timing_table(res: DemoResult) -> tuple[list[str], list[list]]:
-    headers = ["stage", "median (ms)", "p90 (ms)"]
-    rows = []
-    for s in STAGES:
-        v = [r.timings[s] for r in res.objects if s in r.timings]
-        if v:
-            rows.append([s, round(1e3 * float(np.median(v)), 1), round(1e3 * float(np.percentile(v, 90)), 1)])
-    return headers, rows
 
 
 def _object_picture(folder: Path, obj, plan, T_table_camera: np.ndarray) -> Path:

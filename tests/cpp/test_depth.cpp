@@ -1,5 +1,5 @@
 #include <gtest/gtest.h>
-#include <graspxfer/planner/depth.hpp>
+#include <graspxfer/core/depth.hpp>
 
 #include <cmath>
 #include <cstdio>

@@ -1,5 +1,5 @@
-// detail::parallel_for, the library's one parallel loop (cpp/src/common/parallel.hpp).
-#include "../../cpp/src/common/parallel.hpp"
+// detail::parallel_for, the library's one parallel loop (cpp/src/core/detail/parallel.hpp).
+#include "../../cpp/src/core/detail/parallel.hpp"
 
 #include <gtest/gtest.h>
 #include <omp.h>

@@ -1,6 +1,6 @@
 #include "graspxfer/core/visibility.hpp"
 
-#include "common/point_search.hpp"
+#include "core/detail/point_search.hpp"
 #include "core/visibility_rays.hpp"
 
 #include <Eigen/Eigenvalues>

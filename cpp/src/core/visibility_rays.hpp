@@ -1,6 +1,6 @@
 #pragma once
 // Private: points indexed by their direction from a viewpoint, to find what lies on a ray.
-#include "common/point_search.hpp"
+#include "core/detail/point_search.hpp"
 
 #include <graspxfer/core/types.hpp>
 

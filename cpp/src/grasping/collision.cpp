@@ -1,6 +1,6 @@
 // Gripper boxes against an FCL octree of the object cloud, and against a table half-space.
 #include "graspxfer/grasping/collision.hpp"
-#include "common/parallel.hpp"
+#include "core/detail/parallel.hpp"
 #include "grasping/enum_names.hpp"
 
 #include <fcl/geometry/octree/octree.h>

@@ -1,6 +1,6 @@
 #include "graspxfer/grasping/completion.hpp"
 
-#include "common/point_search.hpp"
+#include "core/detail/point_search.hpp"
 #include "core/visibility_rays.hpp"
 
 #include <Eigen/LU>

@@ -1,10 +1,10 @@
 #pragma once
-// Private: the name tables of the grasping layer's enums (common/enum_names.hpp).
+// Private: the name tables of the grasping layer's enums (core/detail/enum_names.hpp).
 #include <graspxfer/grasping/collision.hpp>
 #include <graspxfer/grasping/quality.hpp>
 #include <graspxfer/grasping/refinement.hpp>
 
-#include "common/enum_names.hpp"
+#include "core/detail/enum_names.hpp"
 
 namespace graspxfer::enums {
 

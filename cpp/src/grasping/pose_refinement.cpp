@@ -44,6 +44,48 @@ void check_pose_refinement_options(const PoseRefinementOptions& o, const char* n
     fail("displacement_weight", o.displacement_weight, ">= 0");
 }
 
+namespace {
+
+// Scans from the chosen pose along the approach in half grid steps each way to the first invalid
+// pose (at most four times the bound) and moves `out` to the middle of the valid run, within bounds.
+void centre_along_approach(const GraspEvaluator& evaluator, const PoseRefinementOptions& o, const ContactCheck& accept,
+                           PoseRefinement& out) {
+  const double h = o.max_approach_shift / (o.approach_steps - 1);
+  const double reach = 4.0 * o.max_approach_shift;
+  const Grasp base = out.grasp;
+  auto valid_at = [&](double dz) {
+    Grasp g = base;
+    g.pose = base.pose * Eigen::Translation3d(0.0, 0.0, dz);
+    const GraspQuality qz = evaluator.evaluate(g);
+    ++out.evaluations;
+    return qz.ok() && (!accept || accept(qz));
+  };
+  double extent[2] = {0.0, 0.0};
+  for (int dir = 0; dir < 2; ++dir) {
+    const double sign = dir == 0 ? 1.0 : -1.0;
+    for (double d = h; d <= reach + 1e-12; d += h) {
+      if (!valid_at(sign * d)) break;
+      extent[dir] = d;
+    }
+  }
+  const double shift =
+      std::clamp(out.approach_shift + 0.5 * (extent[0] - extent[1]), -o.max_approach_shift, o.max_approach_shift) -
+      out.approach_shift;
+  if (std::abs(shift) > 1e-12) {
+    Grasp g = base;
+    g.pose = base.pose * Eigen::Translation3d(0.0, 0.0, shift);
+    const GraspQuality qz = evaluator.evaluate(g);
+    ++out.evaluations;
+    if (qz.ok() && (!accept || accept(qz))) {
+      out.grasp = g;
+      out.quality = qz;
+      out.approach_shift += shift;
+    }
+  }
+}
+
+}  // namespace
+
 PoseRefinement refine_grasp_pose(const GraspEvaluator& evaluator, const Grasp& grasp, const PoseRefinementOptions& o,
                                  const ContactCheck& accept) {
   check_pose_refinement_options(o, "options");
@@ -148,42 +190,8 @@ PoseRefinement refine_grasp_pose(const GraspEvaluator& evaluator, const Grasp& g
   out.tilt = value(3, i[3]);
 
   // Centre along the approach: the pads should sit in the middle of the band of the faces they
-  // press on, not at its edge. Scan from the chosen pose in half grid steps each way to the first
-  // invalid pose (at most four times the bound) and move to the middle of the valid run, within bounds.
-  if (n[1] > 1 && o.max_approach_shift > 0.0) {
-    const double h = o.max_approach_shift / (n[1] - 1);
-    const double reach = 4.0 * o.max_approach_shift;
-    const Grasp base = out.grasp;
-    auto valid_at = [&](double dz) {
-      Grasp g = base;
-      g.pose = base.pose * Eigen::Translation3d(0.0, 0.0, dz);
-      const GraspQuality qz = evaluator.evaluate(g);
-      ++out.evaluations;
-      return qz.ok() && (!accept || accept(qz));
-    };
-    double extent[2] = {0.0, 0.0};
-    for (int dir = 0; dir < 2; ++dir) {
-      const double sign = dir == 0 ? 1.0 : -1.0;
-      for (double d = h; d <= reach + 1e-12; d += h) {
-        if (!valid_at(sign * d)) break;
-        extent[dir] = d;
-      }
-    }
-    const double shift =
-        std::clamp(out.approach_shift + 0.5 * (extent[0] - extent[1]), -o.max_approach_shift, o.max_approach_shift) -
-        out.approach_shift;
-    if (std::abs(shift) > 1e-12) {
-      Grasp g = base;
-      g.pose = base.pose * Eigen::Translation3d(0.0, 0.0, shift);
-      const GraspQuality qz = evaluator.evaluate(g);
-      ++out.evaluations;
-      if (qz.ok() && (!accept || accept(qz))) {
-        out.grasp = g;
-        out.quality = qz;
-        out.approach_shift += shift;
-      }
-    }
-  }
+  // press on, not at its edge.
+  if (n[1] > 1 && o.max_approach_shift > 0.0) centre_along_approach(evaluator, o, accept, out);
   out.moved = !out.grasp.pose.isApprox(grasp.pose, 0.0);
   return out;
 }

@@ -1,7 +1,7 @@
 // Grasp quality: contacts by a line search along the closing axis, the soft-finger grasp map and
 // its isotropy (eq. 20), the Ferrari-Canny L1 epsilon and an antipodal score.
 #include "graspxfer/grasping/quality.hpp"
-#include "common/parallel.hpp"
+#include "core/detail/parallel.hpp"
 #include "grasping/enum_names.hpp"
 
 #include <omp.h>

@@ -1,8 +1,8 @@
 // Model-free grasp sampling (sampling.hpp): support completion and antipodal candidates.
 #include "graspxfer/grasping/sampling.hpp"
 
-#include "common/point_search.hpp"
-#include "common/timer.hpp"
+#include "core/detail/point_search.hpp"
+#include "core/detail/timer.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -53,6 +53,31 @@ void plane_basis(const Eigen::Vector3d& n, Eigen::Vector3d& u, Eigen::Vector3d& 
   const Eigen::Vector3d a = std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
   u = n.cross(a).normalized();
   v = n.cross(u);
+}
+
+// Along the closing direction y from the seed p: the distance to the nearest model point within
+// [min_width, reach] that lies within `radius` of the axis and whose normal is within the friction
+// cone (|n . y| >= cos_cone); -1 when there is none. Balls of the search radius along the axis
+// (at most 200 of them, whatever the options).
+double far_contact(const detail::KdTree& tree, const Cloud& P, const Cloud& N, const Eigen::Vector3d& p,
+                   const Eigen::Vector3d& y, double min_width, double reach, double radius, double cos_cone) {
+  double t_far = -1.0;
+  const double r2 = radius * radius;
+  const double step = std::max(radius, reach / 200.0);
+  for (double t = std::max(min_width, radius); t <= reach + step && t_far < 0.0; t += step) {
+    const Eigen::RowVector3d c = (p + t * y).transpose();
+    double best_t = std::numeric_limits<double>::infinity();
+    tree.for_each_within(c, std::max(r2, 0.25 * step * step), [&](Eigen::Index r) {
+      const Eigen::Vector3d x = P.row(r).transpose();
+      const double tt = (x - p).dot(y);
+      if (tt < min_width || tt > reach) return;
+      if (((x - p) - tt * y).norm() > radius) return;
+      if (std::abs(N.row(r).dot(y.transpose())) < cos_cone) return;
+      best_t = std::min(best_t, tt);
+    });
+    if (std::isfinite(best_t)) t_far = best_t;
+  }
+  return t_far;
 }
 
 }  // namespace
@@ -240,23 +265,7 @@ SampledGrasps sample_grasps(const SupportModel& model, const GraspEvaluator& eva
     if (up && std::abs(n.dot(*up)) > max_tilt_sin) continue;
     const Eigen::Vector3d y = -n;
     // The far contact: the nearest model point along +y, within the opening, facing +y.
-    double t_far = -1.0;
-    const double r2 = radius * radius;
-    // Balls of the search radius along the axis (at most 200 of them, whatever the options).
-    const double step = std::max(radius, reach / 200.0);
-    for (double t = std::max(o.min_width, radius); t <= reach + step && t_far < 0.0; t += step) {
-      const Eigen::RowVector3d c = (p + t * y).transpose();
-      double best_t = std::numeric_limits<double>::infinity();
-      tree.for_each_within(c, std::max(r2, 0.25 * step * step), [&](Eigen::Index r) {
-        const Eigen::Vector3d x = P.row(r).transpose();
-        const double tt = (x - p).dot(y);
-        if (tt < o.min_width || tt > reach) return;
-        if (((x - p) - tt * y).norm() > radius) return;
-        if (std::abs(N.row(r).dot(y.transpose())) < cos_cone) return;
-        best_t = std::min(best_t, tt);
-      });
-      if (std::isfinite(best_t)) t_far = best_t;
-    }
+    const double t_far = far_contact(tree, P, N, p, y, o.min_width, reach, radius, cos_cone);
     if (t_far < 0.0) continue;
     Eigen::Vector3d centre = p + 0.5 * t_far * y;
     // Approach: perpendicular to y, nearest straight down (or away from the camera).

@@ -1,8 +1,8 @@
 #pragma once
-// Private: the name tables of the perception layer's enums (common/enum_names.hpp).
+// Private: the name tables of the perception layer's enums (core/detail/enum_names.hpp).
 #include <graspxfer/perception/perception.hpp>
 
-#include "common/enum_names.hpp"
+#include "core/detail/enum_names.hpp"
 
 namespace graspxfer::enums {
 

@@ -1,8 +1,8 @@
 #pragma once
 // Private to the perception layer: the helpers its files share (steps.cpp, lccp.cpp, segment.cpp,
 // internal.cpp).
-#include "common/pcl_bridge.hpp"
-#include "common/timer.hpp"
+#include "core/detail/pcl_bridge.hpp"
+#include "core/detail/timer.hpp"
 #include "graspxfer/perception/perception.hpp"
 
 #include <pcl/kdtree/kdtree_flann.h>

@@ -1,8 +1,9 @@
 #pragma once
-// Private: the tables of every layer below, and the name tables of the planner layer's enums (common/enum_names.hpp).
+// Private: the tables of every layer below, and the name tables of the planner layer's enums
+// (core/detail/enum_names.hpp).
 #include <graspxfer/planner/planner.hpp>
 
-#include "common/enum_names.hpp"
+#include "core/detail/enum_names.hpp"
 #include "grasping/enum_names.hpp"
 #include "perception/enum_names.hpp"
 #include "recognition/enum_names.hpp"

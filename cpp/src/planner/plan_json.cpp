@@ -15,16 +15,9 @@ json pose_json(const Eigen::Isometry3d& T) {
   for (int r = 0; r < 4; ++r) a.push_back(json::array({T(r, 0), T(r, 1), T(r, 2), T(r, 3)}));
   return a;
 }
-json plan_json(const GraspPlan& p) {
-  json j;
-  j["status"] = to_string(p.status);
-  j["message"] = p.message;
-  j["category"] = p.category;
-  j["template_index"] = p.template_index;
-  j["source"] = to_string(p.source);
-  j["object_points"] = p.object_points;
+json recognition_json(const RecognitionResult& r) {
   json scores = json::array();
-  for (const auto& s : p.recognition.scores)
+  for (const auto& s : r.scores)
     scores.push_back({{"template", s.name},
                       {"category", s.category},
                       {"dissimilarity", s.dissimilarity},
@@ -45,22 +38,22 @@ json plan_json(const GraspPlan& p) {
                       {"unexplained", std::isfinite(s.unexplained) ? json(s.unexplained) : json(nullptr)}});
   // One meaning per name: a template's normalized_score is its own; what "known" is decided on
   // (the lowest over all templates, the intrinsic score included) is the known_score.
-  const double chosen_normalized =
-      p.recognition.template_index >= 0 &&
-              static_cast<std::size_t>(p.recognition.template_index) < p.recognition.scores.size()
-          ? p.recognition.scores[static_cast<std::size_t>(p.recognition.template_index)].normalized_score
-          : std::numeric_limits<double>::quiet_NaN();
-  j["recognition"] = {
-      {"known", p.recognition.known},
-      {"category", p.recognition.category},
-      {"nearest_category", p.recognition.nearest_category},
-      {"template_index", p.recognition.template_index},
-      {"template_normalized_score", std::isfinite(chosen_normalized) ? json(chosen_normalized) : json(nullptr)},
-      {"known_score", p.recognition.normalized_score},
-      {"reason", p.recognition.reason},
-      {"scores", scores}};
+  const double chosen_normalized = r.template_index >= 0 && static_cast<std::size_t>(r.template_index) < r.scores.size()
+                                       ? r.scores[static_cast<std::size_t>(r.template_index)].normalized_score
+                                       : std::numeric_limits<double>::quiet_NaN();
+  return {{"known", r.known},
+          {"category", r.category},
+          {"nearest_category", r.nearest_category},
+          {"template_index", r.template_index},
+          {"template_normalized_score", std::isfinite(chosen_normalized) ? json(chosen_normalized) : json(nullptr)},
+          {"known_score", r.normalized_score},
+          {"reason", r.reason},
+          {"scores", scores}};
+}
+
+json candidates_json(const std::vector<CandidateGrasp>& candidates) {
   json cands = json::array();
-  for (const auto& c : p.candidates)
+  for (const auto& c : candidates)
     cands.push_back(
         {{"name", c.transferred.grasp.name},
          {"T_camera_grasp", pose_json(c.grasp.pose)},
@@ -85,52 +78,43 @@ json plan_json(const GraspPlan& p) {
          {"antipodal_score", c.quality.antipodal_score},
          {"rank_score", c.rank_score},
          {"rejection", c.rejection}});
-  j["candidates"] = cands;
-  j["completion"] = {{"observed_points", p.completion.observed_count},
-                     {"predicted_points", p.completion.predicted_count},
-                     {"carved", p.completion.carved},
-                     {"duplicates", p.completion.duplicates},
-                     {"untrusted", p.completion.untrusted},
-                     {"template_normals", p.completion.template_normals}};
-  j["sampled_model"] = {{"observed_points", p.sampled_model.observed_count},
-                        {"completed_points", p.sampled_model.completed_count}};
-  if (p.ok()) {
-    json joints = json::array();
-    for (Eigen::Index i = 0; i < p.joints.size(); ++i) joints.push_back(p.joints[i]);
-    j["chosen"] = {{"index", p.chosen},
-                   {"name", p.grasp.name},
-                   {"source", to_string(p.source)},
-                   {"width_m", p.grasp.width},
-                   {"T_camera_grasp", pose_json(p.T_camera_grasp)},
-                   {"T_base_grasp", pose_json(p.T_base_grasp)},
-                   {"T_base_flange", pose_json(p.T_base_flange)},
-                   {"joints_rad", joints},
-                   {"rotation_about_axis_rad", p.refinement.angle},
-                   {"flipped", p.refinement.flipped},
-                   {"backoff_m", p.refinement.backoff},
-                   {"refined_as_fallback", p.refined_as_fallback}};
-  } else {
-    j["chosen"] = nullptr;
+  return cands;
+}
+
+json chosen_json(const GraspPlan& p) {
+  json joints = json::array();
+  for (Eigen::Index i = 0; i < p.joints.size(); ++i) joints.push_back(p.joints[i]);
+  return {{"index", p.chosen},
+          {"name", p.grasp.name},
+          {"source", to_string(p.source)},
+          {"width_m", p.grasp.width},
+          {"T_camera_grasp", pose_json(p.T_camera_grasp)},
+          {"T_base_grasp", pose_json(p.T_base_grasp)},
+          {"T_base_flange", pose_json(p.T_base_flange)},
+          {"joints_rad", joints},
+          {"rotation_about_axis_rad", p.refinement.angle},
+          {"flipped", p.refinement.flipped},
+          {"backoff_m", p.refinement.backoff},
+          {"refined_as_fallback", p.refined_as_fallback}};
+}
+
+json trajectory_json(const ArmTrajectory& t) {
+  json rows = json::array(), poses = json::array();
+  for (Eigen::Index r = 0; r < t.positions.rows(); ++r) {
+    json row = json::array();
+    for (Eigen::Index c = 0; c < t.positions.cols(); ++c) row.push_back(t.positions(r, c));
+    rows.push_back(std::move(row));
+    poses.push_back(pose_json(t.T_base_tcp[static_cast<std::size_t>(r)]));
   }
-  j["arm_checked"] = p.arm_checked;
-  if (!p.trajectory.empty()) {
-    const ArmTrajectory& t = p.trajectory;
-    json rows = json::array(), poses = json::array();
-    for (Eigen::Index r = 0; r < t.positions.rows(); ++r) {
-      json row = json::array();
-      for (Eigen::Index c = 0; c < t.positions.cols(); ++c) row.push_back(t.positions(r, c));
-      rows.push_back(std::move(row));
-      poses.push_back(pose_json(t.T_base_tcp[static_cast<std::size_t>(r)]));
-    }
-    j["trajectory"] = {{"joint_names", t.joint_names},
-                       {"positions_rad", rows},
-                       {"T_base_flange", poses},
-                       {"grasp_index", t.grasp_index}};
-  } else {
-    j["trajectory"] = nullptr;
-  }
+  return {{"joint_names", t.joint_names},
+          {"positions_rad", rows},
+          {"T_base_flange", poses},
+          {"grasp_index", t.grasp_index}};
+}
+
+json refinement_json(const RefinementResult& r) {
   json reasons = json::array();
-  for (const auto& c : p.refinement.candidates)
+  for (const auto& c : r.candidates)
     reasons.push_back({{"index", c.index},
                        {"feasible", c.feasible},
                        {"collisions", c.collisions},
@@ -139,8 +123,31 @@ json plan_json(const GraspPlan& p) {
                        {"arm_collisions", c.arm_collisions},
                        {"arm_reason", c.arm_reason},
                        {"reason", c.reason}});
-  j["refinement"] = {
-      {"status", to_string(p.refinement.status)}, {"message", p.refinement.message}, {"candidates", reasons}};
+  return {{"status", to_string(r.status)}, {"message", r.message}, {"candidates", reasons}};
+}
+
+json plan_json(const GraspPlan& p) {
+  json j;
+  j["status"] = to_string(p.status);
+  j["message"] = p.message;
+  j["category"] = p.category;
+  j["template_index"] = p.template_index;
+  j["source"] = to_string(p.source);
+  j["object_points"] = p.object_points;
+  j["recognition"] = recognition_json(p.recognition);
+  j["candidates"] = candidates_json(p.candidates);
+  j["completion"] = {{"observed_points", p.completion.observed_count},
+                     {"predicted_points", p.completion.predicted_count},
+                     {"carved", p.completion.carved},
+                     {"duplicates", p.completion.duplicates},
+                     {"untrusted", p.completion.untrusted},
+                     {"template_normals", p.completion.template_normals}};
+  j["sampled_model"] = {{"observed_points", p.sampled_model.observed_count},
+                        {"completed_points", p.sampled_model.completed_count}};
+  j["chosen"] = p.ok() ? chosen_json(p) : json(nullptr);
+  j["arm_checked"] = p.arm_checked;
+  j["trajectory"] = p.trajectory.empty() ? json(nullptr) : trajectory_json(p.trajectory);
+  j["refinement"] = refinement_json(p.refinement);
   json timings = json::object();
   for (const auto& [k, v] : p.timings) timings[k] = v;
   j["timings_s"] = timings;

@@ -1,6 +1,6 @@
 #include "graspxfer/planner/planner.hpp"
 
-#include "common/timer.hpp"
+#include "core/detail/timer.hpp"
 #include "planner/enum_names.hpp"
 #include "planner/stages.hpp"
 
@@ -186,18 +186,6 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
   const Cloud normals =
       normals_in ? *normals_in
                  : perception::estimate_normals(cloud, config_.segmentation.normal_radius, Eigen::Vector3d::Zero());
-  CollisionSceneOptions collision = config_.collision;
-  collision.table_plane = plane;
-  // The cell's keep-out boxes (base frame) in the frame of the cloud (camera).
-  const Eigen::Isometry3d T_camera_base = config_.T_base_camera.inverse();
-  collision.keep_out.clear();
-  for (const KeepOutBox& k : config_.keep_out) {
-    KeepOutBox c = k;
-    c.center = T_camera_base * k.center;
-    c.rotation = T_camera_base.linear() * k.rotation;
-    collision.keep_out.push_back(c);
-  }
-  collision.num_threads = 1;
   std::optional<ArmScene> arm;
   if (arm_model_) arm.emplace(*arm_model_, arm_obstacles(plane, obstacles), config_.arm);
   const detail::PlanContext ctx{config_,
@@ -207,7 +195,7 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
                                 normals,
                                 plane,
                                 detail::planner_ik(robot_, config_),
-                                collision,
+                                detail::cell_collision(config_, plane),
                                 config_.num_threads > 0 ? config_.num_threads : omp_get_max_threads(),
                                 robot_,
                                 arm ? &*arm : nullptr,
@@ -231,15 +219,8 @@ GraspPlan Planner::plan_object(const CloudRef& cloud, const Cloud* normals_in,
     detail::set_chosen(ctx, plan);
     return finish(PlanStatus::Ok, detail::describe_transferred(ctx, plan));
   }
-  if (config_.sample_on_failure) {
-    // The transferred plan's report is kept in the message; the sampled candidates replace it.
-    GraspPlan sampled = plan;
-    if (detail::plan_sampled(ctx, sampled)) {
-      plan = std::move(sampled);
-      return finish(PlanStatus::Ok, plan.category + " (" + transferred.message + "): " + plan.message);
-    }
-    transferred.message += "; no sampled grasp (sample_on_failure) was executable either (" + sampled.message + ")";
-  }
+  if (config_.sample_on_failure && detail::sample_after_transfer(ctx, plan, transferred.message))
+    return finish(PlanStatus::Ok, plan.message);
   return finish(transferred.status, transferred.message);
 }
 
@@ -257,6 +238,9 @@ ArmObstacles Planner::arm_obstacles(const std::optional<Eigen::Vector4d>& plane,
   return o;
 }
 
+// One named call per stage (planner/stages.hpp): segment, order the objects by accessibility,
+// plan each from its own cut with the rest of the scene as obstacles until the choice is final,
+// then say why each plan not chosen was not.
 ScenePlan Planner::plan_scene(const CloudRef& scene_cloud, const Cloud* background, const Colors* colors) const {
   const auto t_total = Clock::now();
   ScenePlan out;
@@ -267,47 +251,14 @@ ScenePlan Planner::plan_scene(const CloudRef& scene_cloud, const Cloud* backgrou
   if (!out.segmentation.planes.empty()) plane = out.segmentation.planes.front();
   const auto t_plan = Clock::now();
   const auto& objects = out.segmentation.objects;
-  // Accessibility from above the support: uncovered objects first, highest first.
-  std::vector<int> order(objects.size());
-  std::iota(order.begin(), order.end(), 0);
-  const bool use_access = config_.prefer_accessible && plane.has_value();
-  if (plane) {
-    std::vector<const Cloud*> clouds;
-    for (const auto& o : objects) clouds.push_back(&o.cloud);
-    detail::Accessibility a = detail::accessibility(clouds, *plane, 0.01, 0.01);
-    out.covered = std::move(a.covered);
-    out.top_height = std::move(a.top);
-  }
-  const auto is_covered = [&](int k) {
-    return use_access && out.covered[static_cast<std::size_t>(k)] > config_.max_covered;
-  };
-  if (use_access)
-    std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-      if (is_covered(a) != is_covered(b)) return !is_covered(a);
-      return out.top_height[static_cast<std::size_t>(a)] > out.top_height[static_cast<std::size_t>(b)];
-    });
-  // The choice: an uncovered object (prefer_accessible) over a covered one, then a transferred
-  // grasp (prefer_known) over a sampled one, then the higher rank score.
-  const auto choice_score = [&](const GraspPlan& p, int k) {
-    return p.candidates[static_cast<std::size_t>(p.chosen)].rank_score +
-           (config_.prefer_known && p.source == GraspSource::Transferred ? 10.0 : 0.0) + (is_covered(k) ? 0.0 : 100.0);
-  };
+  const detail::SceneOrder order = detail::scene_order(objects, plane, config_);
+  out.covered = order.covered;
+  out.top_height = order.top;
   double best = -std::numeric_limits<double>::infinity();
-  for (const int k : order) {
+  for (const int k : order.order) {
     const auto& obj = objects[static_cast<std::size_t>(k)];
     // The other objects are obstacles for the gripper and the arm.
-    Cloud others;
-    if (config_.avoid_other_objects) {
-      Eigen::Index rows = 0;
-      for (std::size_t j = 0; j < objects.size(); ++j) rows += static_cast<int>(j) == k ? 0 : objects[j].cloud.rows();
-      others.resize(rows, 3);
-      rows = 0;
-      for (std::size_t j = 0; j < objects.size(); ++j)
-        if (static_cast<int>(j) != k) {
-          others.middleRows(rows, objects[j].cloud.rows()) = objects[j].cloud;
-          rows += objects[j].cloud.rows();
-        }
-    }
+    const Cloud others = config_.avoid_other_objects ? detail::other_objects(objects, k) : Cloud();
     const std::optional<detail::LocalCut> cut =
         config_.local_cut ? detail::local_cut(scene_cloud, obj, plane, config_.segmentation, background, colors)
                           : std::nullopt;
@@ -315,7 +266,7 @@ ScenePlan Planner::plan_scene(const CloudRef& scene_cloud, const Cloud* backgrou
                       : plan_object(obj.cloud, &obj.normals, plane, &others);
     p.timings.insert(p.timings.begin(), {"segmentation", t_seg});
     if (p.ok()) {
-      const double s = choice_score(p, k);
+      const double s = detail::choice_score(config_, p, order.is_covered(k));
       if (s > best) {
         best = s;
         out.chosen_object = static_cast<int>(out.objects.size());
@@ -323,51 +274,12 @@ ScenePlan Planner::plan_scene(const CloudRef& scene_cloud, const Cloud* backgrou
     }
     out.objects.push_back(std::move(p));
     out.object_indices.push_back(k);
-    if (out.chosen_object >= 0 && !config_.plan_all_objects) {
-      const GraspPlan& c = out.objects[static_cast<std::size_t>(out.chosen_object)];
-      const int ck = out.object_indices[static_cast<std::size_t>(out.chosen_object)];
-      if ((!config_.prefer_known || c.source == GraspSource::Transferred) && !is_covered(ck)) break;
-    }
+    if (detail::choice_is_final(config_, out, order)) break;
   }
-  // Why each plan that is not the chosen one was not chosen.
-  for (std::size_t i = 0; i < out.objects.size(); ++i) {
-    const GraspPlan& p = out.objects[i];
-    const int k = out.object_indices[i];
-    std::ostringstream why;
-    if (static_cast<int>(i) == out.chosen_object) {
-    } else if (!p.ok()) {
-      why << "no executable grasp (" << to_string(p.status) << ")";
-    } else {
-      const GraspPlan& c = out.objects[static_cast<std::size_t>(out.chosen_object)];
-      const int ck = out.object_indices[static_cast<std::size_t>(out.chosen_object)];
-      if (is_covered(k) && !is_covered(ck))
-        why << "lies under another object (" << 100.0 * out.covered[static_cast<std::size_t>(k)]
-            << " % of its points covered > max_covered " << 100.0 * config_.max_covered << " %)";
-      else if (config_.prefer_known && p.source != GraspSource::Transferred && c.source == GraspSource::Transferred)
-        why << "its grasp is sampled; object " << ck << " has a transferred one (prefer_known)";
-      else
-        why << "its grasp ranks below object " << ck << "'s (rank score "
-            << p.candidates[static_cast<std::size_t>(p.chosen)].rank_score << " < "
-            << c.candidates[static_cast<std::size_t>(c.chosen)].rank_score << ")";
-    }
-    out.skipped.push_back(why.str());
-  }
+  out.skipped = detail::skip_reasons(config_, out, order);
   out.timings.emplace_back("planning", since(t_plan));
   out.timings.emplace_back("total", since(t_total));
-  if (out.segmentation.objects.empty()) {
-    out.status = PlanStatus::NoObject;
-    out.message = "segmentation found no object: " + out.segmentation.message;
-  } else if (out.chosen_object >= 0) {
-    out.status = PlanStatus::Ok;
-    out.message = "object " + std::to_string(out.object_indices[static_cast<std::size_t>(out.chosen_object)]) + " of " +
-                  std::to_string(objects.size()) + ": " + out.chosen().message;
-  } else {
-    // Report the most advanced failure: the furthest stage any object reached.
-    out.status = out.objects.front().status;
-    for (const auto& p : out.objects)
-      if (static_cast<int>(p.status) > static_cast<int>(out.status)) out.status = p.status;
-    out.message = "no executable grasp on any of the " + std::to_string(out.objects.size()) + " objects";
-  }
+  detail::set_scene_status(out);
   return out;
 }
 

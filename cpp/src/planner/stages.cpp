@@ -1,8 +1,8 @@
 // The stages of Planner::plan for one object (what each does: stages.hpp).
 #include "planner/stages.hpp"
 
-#include "common/parallel.hpp"
-#include "common/timer.hpp"
+#include "core/detail/parallel.hpp"
+#include "core/detail/timer.hpp"
 
 #include <omp.h>
 
@@ -448,67 +448,32 @@ bool plan_sampled(const PlanContext& ctx, GraspPlan& plan) {
   return true;
 }
 
-Accessibility accessibility(const std::vector<const Cloud*>& objects, const Eigen::Vector4d& plane, double radius,
-                            double clearance) {
-  Accessibility out;
-  out.covered.assign(objects.size(), 0.0);
-  out.top.assign(objects.size(), 0.0);
-  const Eigen::Vector3d n = plane.head<3>().normalized();
-  // Two axes across the plane; points binned into square cells of `radius` over them.
-  const Eigen::Vector3d u = n.unitOrthogonal(), v = n.cross(u);
-  using Cell = std::pair<std::int64_t, std::int64_t>;
-  struct Top {
-    double h[2] = {-std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
-    int obj[2] = {-1, -1};
-    void add(double height, int k) {  // the highest point and the highest of another object
-      if (k == obj[0]) {
-        h[0] = std::max(h[0], height);
-      } else if (height > h[0]) {
-        if (obj[0] >= 0) h[1] = h[0], obj[1] = obj[0];
-        h[0] = height, obj[0] = k;
-      } else if (k == obj[1]) {
-        h[1] = std::max(h[1], height);
-      } else if (height > h[1]) {
-        h[1] = height, obj[1] = k;
-      }
-    }
-    double other_than(int k) const { return obj[0] != k ? h[0] : h[1]; }
-  };
-  std::map<Cell, Top> cells;
-  const auto cell_of = [&](const Eigen::Vector3d& p) {
-    return Cell{static_cast<std::int64_t>(std::floor(u.dot(p) / radius)),
-                static_cast<std::int64_t>(std::floor(v.dot(p) / radius))};
-  };
-  const auto height = [&](const Eigen::Vector3d& p) { return n.dot(p) + plane[3] / plane.head<3>().norm(); };
-  for (std::size_t k = 0; k < objects.size(); ++k)
-    for (Eigen::Index i = 0; i < objects[k]->rows(); ++i) {
-      const Eigen::Vector3d p = objects[k]->row(i).transpose();
-      if (!p.allFinite()) continue;
-      cells[cell_of(p)].add(height(p), static_cast<int>(k));
-    }
-  for (std::size_t k = 0; k < objects.size(); ++k) {
-    const Cloud& P = *objects[k];
-    std::size_t covered = 0, counted = 0;
-    double top = -std::numeric_limits<double>::infinity();
-    for (Eigen::Index i = 0; i < P.rows(); ++i) {
-      const Eigen::Vector3d p = P.row(i).transpose();
-      if (!p.allFinite()) continue;
-      ++counted;
-      const double h = height(p);
-      top = std::max(top, h);
-      const Cell c = cell_of(p);
-      double above = -std::numeric_limits<double>::infinity();
-      for (std::int64_t a = -1; a <= 1; ++a)
-        for (std::int64_t b = -1; b <= 1; ++b) {
-          const auto it = cells.find(Cell{c.first + a, c.second + b});
-          if (it != cells.end()) above = std::max(above, it->second.other_than(static_cast<int>(k)));
-        }
-      covered += above > h + clearance;
-    }
-    out.covered[k] = counted ? static_cast<double>(covered) / static_cast<double>(counted) : 0.0;
-    out.top[k] = counted ? top : 0.0;
+CollisionSceneOptions cell_collision(const PlannerConfig& config, const std::optional<Eigen::Vector4d>& plane) {
+  CollisionSceneOptions collision = config.collision;
+  collision.table_plane = plane;
+  // The cell's keep-out boxes (base frame) in the frame of the cloud (camera).
+  const Eigen::Isometry3d T_camera_base = config.T_base_camera.inverse();
+  collision.keep_out.clear();
+  for (const KeepOutBox& k : config.keep_out) {
+    KeepOutBox c = k;
+    c.center = T_camera_base * k.center;
+    c.rotation = T_camera_base.linear() * k.rotation;
+    collision.keep_out.push_back(c);
   }
-  return out;
+  collision.num_threads = 1;
+  return collision;
+}
+
+bool sample_after_transfer(const PlanContext& ctx, GraspPlan& plan, std::string& why) {
+  // The transferred plan's report is kept in the message; the sampled candidates replace it.
+  GraspPlan sampled = plan;
+  if (plan_sampled(ctx, sampled)) {
+    plan = std::move(sampled);
+    plan.message = plan.category + " (" + why + "): " + plan.message;
+    return true;
+  }
+  why += "; no sampled grasp (sample_on_failure) was executable either (" + sampled.message + ")";
+  return false;
 }
 
 }  // namespace detail

@@ -6,10 +6,14 @@
 ///   search_orientations (eq. 21: reachability and collision) -> describe_transferred
 ///   or, for an unknown object (or sample_on_failure), plan_sampled on the object's own cloud.
 ///
+/// and of Planner::plan_scene (scene.cpp): segment -> scene_order (accessibility) -> per object:
+///   local_cut, other_objects, plan_object, choice_score until choice_is_final -> skip_reasons,
+///   set_scene_status.
+///
 /// Private to the planner layer: the inputs every stage reads are gathered once in PlanContext.
 #include "graspxfer/planner/planner.hpp"
 
-#include "common/point_search.hpp"
+#include "core/detail/point_search.hpp"
 
 #include <optional>
 #include <string>
@@ -101,6 +105,37 @@ PlanStatus search_orientations(const PlanContext& ctx, GraspPlan& plan, const Co
 /// Why an object is unknown, in words.
 std::string unknown_reason(const RecognitionResult& recognition, double unknown_threshold);
 
+/// The order in which plan_scene plans a scene's objects. Without a support plane: segmentation
+/// order, nothing covered. With one: covered and top from accessibility(); with
+/// config.prefer_accessible, objects covered by more than max_covered are `under` and come last,
+/// the rest highest first (a stable sort).
+struct SceneOrder {
+  std::vector<int> order;
+  std::vector<double> covered, top;
+  std::vector<bool> under;
+  bool is_covered(int k) const { return under[static_cast<std::size_t>(k)]; }
+};
+SceneOrder scene_order(const std::vector<perception::SegmentedObject>& objects,
+                       const std::optional<Eigen::Vector4d>& plane, const PlannerConfig& config);
+
+/// Every object's cloud but object k's, stacked: the obstacles of object k's plan.
+Cloud other_objects(const std::vector<perception::SegmentedObject>& objects, int k);
+
+/// How plan_scene chooses among executable plans: an uncovered object over a covered one, then a
+/// transferred grasp over a sampled one (prefer_known), then the higher rank score.
+double choice_score(const PlannerConfig& config, const GraspPlan& plan, bool covered);
+
+/// True when no object planned later can beat the chosen one (so plan_scene stops planning, unless
+/// plan_all_objects): an uncovered object with a transferred grasp (or any, without prefer_known).
+bool choice_is_final(const PlannerConfig& config, const ScenePlan& scene, const SceneOrder& order);
+
+/// Per plan of the scene, why it was not chosen ("" for the chosen one).
+std::vector<std::string> skip_reasons(const PlannerConfig& config, const ScenePlan& scene, const SceneOrder& order);
+
+/// The scene's status and message from its plans: Ok with the chosen object, NoObject, or the most
+/// advanced failure of any object.
+void set_scene_status(ScenePlan& scene);
+
 /// How accessible each of a scene's objects is from above the support `plane` (a, b, c, d, unit
 /// normal away from the table): covered[k] is the fraction of object k's points with a point of
 /// another object above them (within `radius` across the plane and higher by more than
@@ -145,6 +180,15 @@ void set_chosen(const PlanContext& ctx, GraspPlan& plan);
 
 /// The one-line message of a plan with an executable transferred grasp.
 std::string describe_transferred(const PlanContext& ctx, const GraspPlan& plan);
+
+/// The cell's collision options for one object: config.collision with the support `plane`, the
+/// keep-out boxes moved from the base frame into the camera's, one thread.
+CollisionSceneOptions cell_collision(const PlannerConfig& config, const std::optional<Eigen::Vector4d>& plane);
+
+/// sample_on_failure, after every transferred grasp failed (`why`): grasps sampled on the object's
+/// own cloud. True when one is executable: `plan` is then the sampled plan, its message naming the
+/// transferred failure first. Else `why` gains why the sampled grasps failed too.
+bool sample_after_transfer(const PlanContext& ctx, GraspPlan& plan, std::string& why);
 
 /// The model-free stage: samples grasps on the object's own cloud and searches them; fills the
 /// plan's candidates, refinement and (when one is executable) chosen grasp, and plan.message.

@@ -12,7 +12,7 @@
 // The recognition that uses it, and why "unknown" is decided as it is: recognizer.cpp.
 #include "graspxfer/recognition/recognition.hpp"
 
-#include "common/point_search.hpp"
+#include "core/detail/point_search.hpp"
 #include "graspxfer/core/visibility.hpp"
 #include "graspxfer/registration/registration.hpp"
 #include "recognition/alignment.hpp"

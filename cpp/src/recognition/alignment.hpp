@@ -4,8 +4,8 @@
 // Recognizer (recognizer.cpp), which prepares each template once and each object once per call.
 #include "graspxfer/recognition/recognition.hpp"
 
-#include "common/point_search.hpp"
-#include "common/timer.hpp"
+#include "core/detail/point_search.hpp"
+#include "core/detail/timer.hpp"
 
 #include <memory>
 

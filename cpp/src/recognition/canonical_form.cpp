@@ -1,6 +1,6 @@
 #include "graspxfer/recognition/canonical_form.hpp"
 
-#include "common/point_search.hpp"
+#include "core/detail/point_search.hpp"
 
 #include <Eigen/Eigenvalues>
 

@@ -18,7 +18,7 @@
 // data: benchmarks/eval_open_set.py).
 #include "graspxfer/recognition/recognition.hpp"
 
-#include "common/parallel.hpp"
+#include "core/detail/parallel.hpp"
 #include "graspxfer/core/visibility.hpp"
 #include "graspxfer/recognition/canonical_form.hpp"
 #include "graspxfer/recognition/shape_signature.hpp"

@@ -1,6 +1,6 @@
 #include "graspxfer/recognition/shape_signature.hpp"
 
-#include "common/point_search.hpp"
+#include "core/detail/point_search.hpp"
 
 #include <Eigen/Eigenvalues>
 

@@ -1,7 +1,7 @@
 // The shortlist descriptor (shortlist.hpp).
 #include "recognition/shortlist.hpp"
 
-#include "common/point_search.hpp"
+#include "core/detail/point_search.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -2,7 +2,7 @@
 // files: manifest.cpp (the JSON) and store.cpp (load and the crash-safe save).
 #include "graspxfer/recognition/templates.hpp"
 
-#include "common/pcl_bridge.hpp"
+#include "core/detail/pcl_bridge.hpp"
 #include "recognition/templates_detail.hpp"
 
 #include <pcl/features/normal_3d.h>

@@ -2,7 +2,7 @@
 // (N points). EM runs in "EM units" (normalised clouds unless options.normalize is false).
 #include "graspxfer/registration/registration.hpp"
 
-#include "common/timer.hpp"
+#include "core/detail/timer.hpp"
 #include "registration/cpd_kernels.hpp"
 #include "registration/estep.hpp"
 

@@ -1,6 +1,6 @@
 #include "graspxfer/robot/kinematics.hpp"
 
-#include "common/timer.hpp"
+#include "core/detail/timer.hpp"
 #include "robot/enum_names.hpp"
 #include "robot/robot_impl.hpp"
 
@@ -179,12 +179,10 @@ std::vector<Eigen::VectorXd> Robot::ik_solutions(const Eigen::Isometry3d& T_base
   return out;
 }
 
-IkResult Robot::solve_ik(const Eigen::Isometry3d& T_base_tcp, const std::optional<Eigen::VectorXd>& seed,
-                         const IkOptions& options) const {
-  const auto t0 = Clock::now();
-  const Impl& m = *impl_;
-  check_pose(T_base_tcp.matrix(), "T_base_tcp");
-  if (seed) check_q(m, *seed, "seed");
+namespace {
+
+// The IK options' ranges, and whether the robot has the method asked for.
+void check_ik_options(const Robot::Impl& m, const IkOptions& options) {
   if (!(options.position_tolerance > 0.0) || !(options.orientation_tolerance > 0.0))
     throw std::invalid_argument("options: position_tolerance and orientation_tolerance must be positive");
   if (!(options.position_tolerance <= kIkMaxPositionTolerance))
@@ -200,6 +198,38 @@ IkResult Robot::solve_ik(const Eigen::Isometry3d& T_base_tcp, const std::optiona
         "options.method: Analytic needs a 6R chain with joints 2 and 3 parallel and a "
         "spherical wrist; use Auto or Dls for '" +
         m.name + "'");
+}
+
+// KDL's Newton-Raphson with joint limits (IkMethod::KdlNr) from the seed s (clamped into the
+// limits): q is KDL's answer; true when it reaches the pose within the tolerances.
+bool kdl_nr(const Robot::Impl& m, Kinematics& kin, const Eigen::Isometry3d& T_base_tcp,
+            const Eigen::Isometry3d& T_base_tip, const Eigen::VectorXd& s, const Tolerances& tol, int max_iterations,
+            Eigen::VectorXd& q) {
+  KDL::JntArray qmin(m.dof), qmax(m.dof), qinit(m.dof), qout(m.dof);
+  qmin.data = m.lower;
+  qmax.data = m.upper;
+  qinit.data = s;
+  clamp_to_limits(m, qinit.data);
+  const KDL::Chain& chain = kin.chain();
+  KDL::ChainFkSolverPos_recursive fk(chain);
+  KDL::ChainIkSolverVel_pinv vik(chain);
+  // KDL compares each twist component with eps; the norm test below is the one that counts.
+  const double eps = std::min(tol.position, tol.orientation) / std::sqrt(3.0);
+  KDL::ChainIkSolverPos_NR_JL solver(chain, qmin, qmax, fk, vik, static_cast<unsigned>(max_iterations), eps);
+  solver.CartToJnt(qinit, to_kdl(T_base_tip), qout);
+  q = qout.data;
+  return within(pose_error(kin.tcp(q), T_base_tcp), tol);
+}
+
+}  // namespace
+
+IkResult Robot::solve_ik(const Eigen::Isometry3d& T_base_tcp, const std::optional<Eigen::VectorXd>& seed,
+                         const IkOptions& options) const {
+  const auto t0 = Clock::now();
+  const Impl& m = *impl_;
+  check_pose(T_base_tcp.matrix(), "T_base_tcp");
+  if (seed) check_q(m, *seed, "seed");
+  check_ik_options(m, options);
 
   const Eigen::VectorXd s = seed ? *seed : default_seed(m);
   const Tolerances tol{options.position_tolerance, options.orientation_tolerance};
@@ -259,21 +289,8 @@ IkResult Robot::solve_ik(const Eigen::Isometry3d& T_base_tcp, const std::optiona
 
   if (options.method == IkMethod::KdlNr) {
     res.method = IkMethod::KdlNr;
-    KDL::JntArray qmin(m.dof), qmax(m.dof), qinit(m.dof), qout(m.dof);
-    qmin.data = m.lower;
-    qmax.data = m.upper;
-    qinit.data = s;
-    clamp_to_limits(m, qinit.data);
-    const KDL::Chain& chain = kin.chain();
-    KDL::ChainFkSolverPos_recursive fk(chain);
-    KDL::ChainIkSolverVel_pinv vik(chain);
-    // KDL compares each twist component with eps; the norm test below is the one that counts.
-    const double eps = std::min(tol.position, tol.orientation) / std::sqrt(3.0);
-    KDL::ChainIkSolverPos_NR_JL solver(chain, qmin, qmax, fk, vik, static_cast<unsigned>(options.max_iterations), eps);
-    solver.CartToJnt(qinit, to_kdl(T_base_tip), qout);
-    Eigen::VectorXd q = qout.data;
-    const bool reached = within(pose_error(kin.tcp(q), T_base_tcp), tol);
-    if (reached && within_limits(q, kLimitSlack)) {
+    Eigen::VectorXd q;
+    if (kdl_nr(m, kin, T_base_tcp, T_base_tip, s, tol, options.max_iterations, q) && within_limits(q, kLimitSlack)) {
       clamp_to_limits(m, q);
       return finish(IkStatus::Solved, q);
     }

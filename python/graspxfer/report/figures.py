@@ -312,8 +312,43 @@ def plot_object_grasps(
         isinstance(highlight, bool) or not isinstance(highlight, numbers.Integral) or not 0 <= highlight < len(grasps)
     ):
         raise ValueError(f"highlight: expected None or an index in [0, {len(grasps)}), got {highlight!r}")
-    import matplotlib
-    from matplotlib.colors import Normalize, to_rgba
+    frames, widths, labels, values = _grasp_drawings(grasps)
+    norm, cmap, colours = _grasp_colours(values, score_range)
+
+    pts = _transform(Tp, pts)
+    frames = [f if Tp is None else Tp @ f for f in frames]
+    wires = [gripper_wireframe(f, w) for f, w in zip(frames, widths)]
+    shown = _subsample(pts, max_points)
+    extent = np.vstack([pts] + [np.vstack(w) for w in wires]) if wires else pts
+    centre, half = _bounds(extent, margin=0.1)
+
+    n = len(vs)
+    if figsize is None:
+        figsize = (4.0 * n + (1.1 if norm is not None else 0.0), 4.0)
+    fig = _figure(tuple(figsize), dpi)
+    axes, placements = _draw_grasp_views(fig, vs, shown, wires, colours, labels, highlight, show_labels, centre, half)
+    if norm is not None:
+        from matplotlib.cm import ScalarMappable
+
+        cb = fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=axes, shrink=0.75, aspect=25, pad=0.02)
+        cb.set_label(score_label, fontsize=8)
+        cb.ax.tick_params(labelsize=7)
+    heading = title or ""
+    if highlight is not None:
+        v = values[highlight]
+        what = f"chosen: {labels[highlight] or f'grasp {highlight}'}"
+        if _is_score(v):
+            what += f" ({score_label} {float(v):.3f})"
+        heading = f"{heading}\n{what}" if heading else what
+    if heading:
+        fig.suptitle(heading, fontsize=10)
+    _declutter(fig, placements)
+    return _save(fig, out)
+
+
+def _grasp_drawings(grasps: Sequence[GraspDrawing]) -> tuple[list, list, list, list]:
+    """The checked (frames, widths, labels, scores or RGBA colours) of plot_object_grasps' grasps."""
+    from matplotlib.colors import to_rgba
 
     frames, widths, labels, values = [], [], [], []
     for k, g in enumerate(grasps):
@@ -329,6 +364,14 @@ def plot_object_grasps(
             except (TypeError, ValueError) as e:
                 raise ValueError(f"grasps[{k}]: expected a score or a matplotlib colour, got {val!r}") from e
         values.append(val)
+    return frames, widths, labels, values
+
+
+def _grasp_colours(values: list, score_range: Optional[tuple[float, float]]) -> tuple[Any, Any, list]:
+    """(Normalize of the scores or None, the viridis colour map, one colour per grasp) of plot_object_grasps."""
+    import matplotlib
+    from matplotlib.colors import Normalize
+
     scores = np.array([float(v) for v in values if _is_score(v)])
     finite = scores[np.isfinite(scores)]
     norm = None
@@ -346,18 +389,11 @@ def plot_object_grasps(
     colours = [
         (_NO_SCORE if not math.isfinite(float(v)) else cmap(norm(float(v)))) if _is_score(v) else v for v in values
     ]
+    return norm, cmap, colours
 
-    pts = _transform(Tp, pts)
-    frames = [f if Tp is None else Tp @ f for f in frames]
-    wires = [gripper_wireframe(f, w) for f, w in zip(frames, widths)]
-    shown = _subsample(pts, max_points)
-    extent = np.vstack([pts] + [np.vstack(w) for w in wires]) if wires else pts
-    centre, half = _bounds(extent, margin=0.1)
 
-    n = len(vs)
-    if figsize is None:
-        figsize = (4.0 * n + (1.1 if norm is not None else 0.0), 4.0)
-    fig = _figure(tuple(figsize), dpi)
+def _draw_grasp_views(fig, vs, shown, wires, colours, labels, highlight, show_labels, centre, half):
+    """Draws plot_object_grasps' views; (their axes, the labels of each 2-D view for _declutter)."""
     order = [k for k in range(len(wires)) if k != highlight] + ([highlight] if highlight is not None else [])
     axes = _add_views(fig, vs)
     placements = []
@@ -378,23 +414,7 @@ def plot_object_grasps(
             _style_3d(ax, centre, half)
         else:
             _style_2d(ax, view, centre, half)
-    if norm is not None:
-        from matplotlib.cm import ScalarMappable
-
-        cb = fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=axes, shrink=0.75, aspect=25, pad=0.02)
-        cb.set_label(score_label, fontsize=8)
-        cb.ax.tick_params(labelsize=7)
-    heading = title or ""
-    if highlight is not None:
-        v = values[highlight]
-        what = f"chosen: {labels[highlight] or f'grasp {highlight}'}"
-        if _is_score(v):
-            what += f" ({score_label} {float(v):.3f})"
-        heading = f"{heading}\n{what}" if heading else what
-    if heading:
-        fig.suptitle(heading, fontsize=10)
-    _declutter(fig, placements)
-    return _save(fig, out)
+    return axes, placements
 
 
 # ----------------------------------------------------------------------------------------------

@@ -131,6 +131,13 @@ def build_cell(parts: list[np.ndarray], volume: float, gripper, options: SimOpti
     o = options
     mass = float(o.mass) if o.mass is not None else float(o.density * volume)
     com, inertia = mass_properties(parts, volume, mass)
+    xml = _cell_xml(parts, gripper, o, arm_links, mass, com, inertia)
+    model = mujoco.MjModel.from_xml_string(xml)
+    return _cell_model(model, xml, mass, volume, com, len(parts))
+
+
+def _cell_xml(parts: list[np.ndarray], gripper, o: SimOptions, arm_links, mass: float, com, inertia) -> str:
+    """The cell's MJCF: the table, the object's pieces (mass `mass`), the arm's links and the gripper."""
     g = gripper
     half_stroke = 0.5 * float(g.max_opening)
     fw, ft, fl, tip = float(g.finger_width), float(g.finger_thickness), float(g.finger_length), float(g.finger_tip)
@@ -140,36 +147,8 @@ def build_cell(parts: list[np.ndarray], volume: float, gripper, options: SimOpti
     fr = f"{o.friction!r} {o.torsional_friction!r} 0.0001"
     solref = f"{o.solref[0]!r} {o.solref[1]!r}"
     solimp = _f(o.solimp)
-    meshes = "\n".join(f'    <mesh name="piece{i}" vertex="{_f(p)}"/>' for i, p in enumerate(parts))
-    # The arm's links push the object like any kinematic body but ignore the table and the gripper.
-    arm_meshes = "".join(f'\n    <mesh name="{n}" vertex="{_f(v)}"/>' for n, _, _, v in arm_links)
-    arm_bodies = "".join(
-        f'\n    <body name="{n}" mocap="true" pos="0 0 -10"><geom name="{n}" type="mesh" mesh="{n}" pos="{_f(T[:3, 3])}" '
-        f'quat="{_f(_quat(T[:3, :3]))}" contype="{_ARM_BITS[0]}" conaffinity="{_ARM_BITS[1]}" '
-        f'rgba="0.9 0.75 0.1 0.5"/></body>'
-        for n, _, T, _ in arm_links
-    )
-    geoms = "\n".join(
-        f'      <geom name="object{i}" type="mesh" mesh="piece{i}" contype="{_OBJECT_BITS[0]}" '
-        f'conaffinity="{_OBJECT_BITS[1]}" condim="4" friction="{fr}" rgba="0.8 0.5 0.2 1"/>'
-        for i in range(len(parts))
-    )
-    # Servo: a stiff position loop (its force saturates at grip_force once the pad is blocked by
-    # more than grip_force / kp) and critical-ish joint damping.
-    kp = float(max(4.0 * o.grip_force / 0.01, 1000.0))
-    finger_mass = 0.05
-    damping = float(2.0 * np.sqrt(kp * finger_mass))
-    fingers = []
-    for name, sign in (("pos", 1.0), ("neg", -1.0)):
-        fingers.append(f"""
-      <body name="finger_{name}">
-        <inertial pos="0 {sign * 0.5 * ft!r} {finger_z!r}" mass="{finger_mass}" diaginertia="2e-5 2e-5 2e-5"/>
-        <joint name="finger_{name}" type="slide" axis="0 {sign} 0" range="0 {half_stroke!r}" solreflimit="0.006 1" damping="{damping!r}"
-               armature="0.01"/>
-        <geom name="pad_{name}" type="box" size="{0.5 * fw!r} {0.5 * ft!r} {0.5 * fl!r}"
-              pos="0 {sign * 0.5 * ft!r} {finger_z!r}" contype="{_GRIPPER_BITS[0]}" conaffinity="{_GRIPPER_BITS[1]}"
-              condim="4" friction="{fr}" rgba="0.2 0.2 0.25 1"/>
-      </body>""")
+    meshes, arm_meshes, arm_bodies, geoms = _object_xml(parts, arm_links, fr)
+    fingers, kp = _fingers_xml(o, fw, ft, fl, finger_z, half_stroke, fr)
     table = ""
     if o.table:
         table = (
@@ -177,7 +156,7 @@ def build_cell(parts: list[np.ndarray], volume: float, gripper, options: SimOpti
             f'conaffinity="{_TABLE_BITS[1]}" condim="4" friction="{fr}" rgba="0.6 0.6 0.55 1"/>'
         )
     I = inertia  # noqa: E741 (the inertia tensor's usual name)
-    xml = f"""<mujoco model="graspxfer_cell">
+    return f"""<mujoco model="graspxfer_cell">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{o.timestep!r}" cone="elliptic" impratio="10" integrator="implicitfast" gravity="0 0 {-o.gravity!r}"/>
   <visual><global offwidth="640" offheight="480"/></visual>
@@ -217,7 +196,52 @@ def build_cell(parts: list[np.ndarray], volume: float, gripper, options: SimOpti
   </actuator>
 </mujoco>
 """
-    model = mujoco.MjModel.from_xml_string(xml)
+
+
+def _object_xml(parts: list[np.ndarray], arm_links, fr: str) -> tuple[str, str, str, str]:
+    """MJCF of the pieces and the arm's links: (piece meshes, link meshes, link bodies, piece geoms)."""
+    meshes = "\n".join(f'    <mesh name="piece{i}" vertex="{_f(p)}"/>' for i, p in enumerate(parts))
+    # The arm's links push the object like any kinematic body but ignore the table and the gripper.
+    arm_meshes = "".join(f'\n    <mesh name="{n}" vertex="{_f(v)}"/>' for n, _, _, v in arm_links)
+    arm_bodies = "".join(
+        f'\n    <body name="{n}" mocap="true" pos="0 0 -10"><geom name="{n}" type="mesh" mesh="{n}" pos="{_f(T[:3, 3])}" '
+        f'quat="{_f(_quat(T[:3, :3]))}" contype="{_ARM_BITS[0]}" conaffinity="{_ARM_BITS[1]}" '
+        f'rgba="0.9 0.75 0.1 0.5"/></body>'
+        for n, _, T, _ in arm_links
+    )
+    geoms = "\n".join(
+        f'      <geom name="object{i}" type="mesh" mesh="piece{i}" contype="{_OBJECT_BITS[0]}" '
+        f'conaffinity="{_OBJECT_BITS[1]}" condim="4" friction="{fr}" rgba="0.8 0.5 0.2 1"/>'
+        for i in range(len(parts))
+    )
+    return meshes, arm_meshes, arm_bodies, geoms
+
+
+def _fingers_xml(o: SimOptions, fw: float, ft: float, fl: float, finger_z: float, half_stroke: float, fr: str):
+    """(MJCF of the two finger bodies, the finger servos' kp)."""
+    # Servo: a stiff position loop (its force saturates at grip_force once the pad is blocked by
+    # more than grip_force / kp) and critical-ish joint damping.
+    kp = float(max(4.0 * o.grip_force / 0.01, 1000.0))
+    finger_mass = 0.05
+    damping = float(2.0 * np.sqrt(kp * finger_mass))
+    fingers = []
+    for name, sign in (("pos", 1.0), ("neg", -1.0)):
+        fingers.append(f"""
+      <body name="finger_{name}">
+        <inertial pos="0 {sign * 0.5 * ft!r} {finger_z!r}" mass="{finger_mass}" diaginertia="2e-5 2e-5 2e-5"/>
+        <joint name="finger_{name}" type="slide" axis="0 {sign} 0" range="0 {half_stroke!r}" solreflimit="0.006 1" damping="{damping!r}"
+               armature="0.01"/>
+        <geom name="pad_{name}" type="box" size="{0.5 * fw!r} {0.5 * ft!r} {0.5 * fl!r}"
+              pos="0 {sign * 0.5 * ft!r} {finger_z!r}" contype="{_GRIPPER_BITS[0]}" conaffinity="{_GRIPPER_BITS[1]}"
+              condim="4" friction="{fr}" rgba="0.2 0.2 0.25 1"/>
+      </body>""")
+    return fingers, kp
+
+
+def _cell_model(model, xml: str, mass: float, volume: float, com: np.ndarray, n_parts: int) -> CellModel:
+    """The CellModel of the compiled `model`: the ids and addresses the grasp script uses."""
+    import mujoco
+
     name = lambda kind, n: mujoco.mj_name2id(model, kind, n)  # noqa: E731
     B, J, G = mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_GEOM
     jp, jn, jo, jh = name(J, "finger_pos"), name(J, "finger_neg"), name(J, "object"), name(J, "hand")
@@ -245,5 +269,5 @@ def build_cell(parts: list[np.ndarray], volume: float, gripper, options: SimOpti
         pad_geoms=(name(G, "pad_pos"), name(G, "pad_neg")),
         object_geoms=obj_geoms,
         gripper_boxes=boxes,
-        n_parts=len(parts),
+        n_parts=n_parts,
     )

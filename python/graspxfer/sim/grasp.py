@@ -263,6 +263,15 @@ class Simulator:
             raise ValueError(f"width: expected a number, got {width!r}") from None
         if not (np.isfinite(width) and width > 0):
             raise ValueError(f"width: expected a finite number > 0, got {width!r}")
+        t = self._start(T_wo, T_wg, width, recorder, seed)
+        for phase in (self._approach, self._close, self._lift):
+            r = phase(t)
+            if r is not None:
+                return r
+        return self._shake(t)
+
+    def _start(self, T_wo: np.ndarray, T_wg: np.ndarray, width: float, recorder, seed: Optional[int]) -> _Trial:
+        """Resets the cell for a run: the draws, the object at T_wo, the opened gripper at the pre-grasp."""
         o, m, d, c = self.options, self.model, self.data, self.cell
         mj = self.mujoco
         t0, c0 = time.perf_counter(), time.process_time()
@@ -290,113 +299,111 @@ class Simulator:
         else:
             m.opt.gravity[:] = gravity
         mj.mj_forward(m, d)
-        phases: dict[str, dict] = {}
+        t = _Trial(self, recorder, t0, c0, friction, mass, gravity)
+        t.T_wg, t.opening, t.half, t.backoff, t.T_pre = T_wg, opening, half, backoff, T_pre
+        return t
 
-        def result(outcome: str, message: str, **kw) -> SimResult:
-            m.opt.gravity[:] = gravity
-            vals = dict(lift_height=0.0, slip=float("nan"), slip_lift=float("nan"), opening=float("nan"), push=0.0)
-            vals.update(kw)
-            return SimResult(
-                outcome == "success",
-                outcome,
-                message,
-                mass=mass,
-                sim_time=float(d.time),
-                friction=friction,
-                lifted=outcome in ("success", "dropped"),
-                arm_contacts=list(self.arm.seen) if self.arm is not None else [],
-                wall_time=time.perf_counter() - t0,
-                cpu_time=time.process_time() - c0,
-                phases=phases,
-                **{k: float(v) for k, v in vals.items()},
-            )
-
-        def mark(name: str) -> None:
-            phases[name] = {"time": float(d.time), "object_z": float(self._object_pose()[2, 3])}
-            if recorder is not None:
-                recorder(name, d)
-
-        # 1. settle, 2. approach
-        corners_pre = _gripper_corners(self.gripper, opening)
+    def _approach(self, t: _Trial) -> Optional[SimResult]:
+        """1. settle, 2. approach: the ``"collision"`` result, or None when the gripper reached the grasp."""
+        o, c = self.options, self.cell
+        T_wg, backoff, half, T_pre = t.T_wg, t.backoff, t.half, t.T_pre
+        corners_pre = _gripper_corners(self.gripper, t.opening)
         if o.table:
             for s in (0.0, 0.25, 0.5, 0.75, 1.0):
                 T = T_wg @ np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, -backoff * (1 - s)], [0, 0, 0, 1.0]])
                 z = corners_pre @ T[:3, :3].T[:, 2] + T[2, 3]
                 if z.min() < -o.table_tolerance:
-                    mark("approach")
-                    return result(
+                    t.mark("approach")
+                    return t.result(
                         "collision",
                         f"the gripper reaches {1e3 * -z.min():.1f} mm into the table "
                         f"{'at the grasp' if s == 1.0 else 'on the approach'}",
                     )
-        dt = m.opt.timestep
-        n = lambda seconds: _steps(seconds, dt)  # noqa: E731
+        n = t.steps
         approach_dir = T_wg[:3, 2]
         if self.arm is not None:
-            self.arm.reset(d, T_pre)
+            self.arm.reset(self.data, T_pre)
         self._run(_hold(T_pre, n(o.durations["settle"])), half, "settle")
         T_settled = self._object_pose()
-        mark("settle")
+        t.mark("settle")
         k = n(o.durations["approach"])
         self._run(_translate(T_pre, approach_dir, backoff * _profile(k)), half, "approach")
-        mark("approach")
+        t.mark("approach")
         T_now = self._object_pose()
         push = float(
             np.linalg.norm(T_now[:3, :3] @ c.com + T_now[:3, 3] - T_settled[:3, :3] @ c.com - T_settled[:3, 3])
         )
         turn = float(np.degrees(np.arccos(np.clip((np.trace(T_settled[:3, :3].T @ T_now[:3, :3]) - 1) / 2, -1, 1))))
         if push > o.push_tolerance or turn > 10.0:
-            return result(
+            return t.result(
                 "collision",
                 f"the gripper pushed the object {1e3 * push:.1f} mm (turned {turn:.1f} deg) on the approach",
                 push=push,
             )
-        # 3. close and squeeze
+        t.push = push
+        return None
+
+    def _close(self, t: _Trial) -> Optional[SimResult]:
+        """3. close and squeeze: the ``"missed"`` result, or None when both pads touch the object."""
+        o, m, d, c = self.options, self.model, self.data, self.cell
+        T_wg, half, push, n = t.T_wg, t.half, t.push, t.steps
         k = n(o.durations["close"])
         self._run(_hold(T_wg, k), half + (_SHUT - half) * _profile(k), "close")
         self._run(_hold(T_wg, n(o.durations["squeeze"])), _SHUT, "close")
-        mark("close")
+        t.mark("close")
         opening_now = max(0.0, float(d.qpos[c.finger_joints[0]] + d.qpos[c.finger_joints[1]]))
         pos_touch, neg_touch = self._pads_touching()
         if not (pos_touch and neg_touch):
             which = "neither pad" if not (pos_touch or neg_touch) else "only one pad"
-            return result(
+            return t.result(
                 "missed",
                 f"the fingers closed to {1e3 * opening_now:.1f} mm with {which} on the object",
                 opening=opening_now,
                 push=push,
             )
         if not o.table:
-            m.opt.gravity[:] = gravity
-        p_squeeze = self._com_in_hand()
-        z0 = float(self._object_pose()[:3, :3].dot(c.com)[2] + self._object_pose()[2, 3])
+            m.opt.gravity[:] = t.gravity
+        t.opening_now = opening_now
+        t.p_squeeze = self._com_in_hand()
+        t.z0 = float(self._object_pose()[:3, :3].dot(c.com)[2] + self._object_pose()[2, 3])
+        return None
 
-        def com_z() -> float:
-            T = self._object_pose()
-            return float((T[:3, :3] @ c.com + T[:3, 3])[2])
+    def _com_z(self) -> float:
+        """The world height of the object's centre of mass."""
+        T = self._object_pose()
+        return float((T[:3, :3] @ self.cell.com + T[:3, 3])[2])
 
-        # 4. lift and hold
+    def _lift(self, t: _Trial) -> Optional[SimResult]:
+        """4. lift and hold: the ``"slipped"`` result, or None when the object rose with the gripper."""
+        o, n = self.options, t.steps
+        T_wg = t.T_wg
         k = n(o.durations["lift"])
         self._run(_translate(T_wg, np.array([0.0, 0.0, 1.0]), o.lift_height * _profile(k)), _SHUT, "lift")
         T_top = T_wg.copy()
         T_top[2, 3] += o.lift_height
         self._run(_hold(T_top, n(o.durations["hold"])), _SHUT, "lift")
-        mark("lift")
-        rise = com_z() - z0
-        slip_lift = float(np.linalg.norm(self._com_in_hand() - p_squeeze))
+        t.mark("lift")
+        rise = self._com_z() - t.z0
+        slip_lift = float(np.linalg.norm(self._com_in_hand() - t.p_squeeze))
         pos_touch, neg_touch = self._pads_touching()
         if rise < 0.5 * o.lift_height or not (pos_touch and neg_touch):
-            return result(
+            return t.result(
                 "slipped",
                 f"the object rose {1e3 * rise:.0f} mm of the gripper's {1e3 * o.lift_height:.0f} mm "
                 f"(moved {1e3 * slip_lift:.0f} mm between the fingers)",
                 lift_height=rise,
                 slip=slip_lift,
                 slip_lift=slip_lift,
-                opening=opening_now,
-                push=push,
+                opening=t.opening_now,
+                push=t.push,
             )
-        # 5. shake about each axis through the grasp centre, then the vertical jerk
+        t.T_top, t.slip_lift = T_top, slip_lift
+        return None
+
+    def _shake(self, t: _Trial) -> SimResult:
+        """5. shake about each axis through the grasp centre, then the vertical jerk: ``"dropped"`` or ``"success"``."""
+        o, n = self.options, t.steps
+        T_top = t.T_top
         k = n(1.0 / o.shake_frequency)
         angles = o.shake_angle * np.sin(2 * np.pi * np.arange(1, k + 1) / k)
         axes = {"x": np.array([1.0, 0.0, 0.0]), "y": np.array([0.0, 1.0, 0.0]), "approach": T_top[:3, 2]}
@@ -410,30 +417,72 @@ class Simulator:
             T_low[2, 3] -= o.jerk
             self._run(_translate(T_low, -down, o.jerk * _profile(k)), _SHUT)
         self._run(_hold(T_top, n(o.durations["rest"])), _SHUT)
-        mark("shake")
-        slip = float(np.linalg.norm(self._com_in_hand() - p_squeeze))
-        rise = com_z() - z0
+        t.mark("shake")
+        slip = float(np.linalg.norm(self._com_in_hand() - t.p_squeeze))
+        rise = self._com_z() - t.z0
         pos_touch, neg_touch = self._pads_touching()
         if not (pos_touch and neg_touch) or slip > o.drop_distance or rise < 0.5 * o.lift_height:
-            return result(
+            return t.result(
                 "dropped",
                 f"the object {'left the fingers' if not (pos_touch and neg_touch) else 'moved'} "
                 f"during the shake{' and jerk' if o.jerk > 0 else ''} ({1e3 * slip:.0f} mm between the fingers)",
                 lift_height=rise,
                 slip=slip,
-                slip_lift=slip_lift,
-                opening=opening_now,
-                push=push,
+                slip_lift=t.slip_lift,
+                opening=t.opening_now,
+                push=t.push,
             )
-        return result(
+        return t.result(
             "success",
             f"held: lifted {1e3 * rise:.0f} mm, {1e3 * slip:.1f} mm slip",
             lift_height=rise,
             slip=slip,
-            slip_lift=slip_lift,
-            opening=opening_now,
-            push=push,
+            slip_lift=t.slip_lift,
+            opening=t.opening_now,
+            push=t.push,
         )
+
+
+class _Trial:
+    """One ``Simulator.run`` in progress: its draws, clocks and phase records, and what its phases pass on."""
+
+    def __init__(self, sim: Simulator, recorder, t0: float, c0: float, friction: float, mass: float, gravity):
+        self.sim, self.recorder = sim, recorder
+        self.t0, self.c0 = t0, c0
+        self.friction, self.mass, self.gravity = friction, mass, gravity
+        self.phases: dict[str, dict] = {}
+
+    def steps(self, seconds: float) -> int:
+        """The number of simulation steps of `seconds`."""
+        return _steps(seconds, self.sim.model.opt.timestep)
+
+    def result(self, outcome: str, message: str, **kw) -> SimResult:
+        """The run's SimResult (gravity restored for the next run); `kw` overrides the measurements' defaults."""
+        sim = self.sim
+        sim.model.opt.gravity[:] = self.gravity
+        vals = dict(lift_height=0.0, slip=float("nan"), slip_lift=float("nan"), opening=float("nan"), push=0.0)
+        vals.update(kw)
+        return SimResult(
+            outcome == "success",
+            outcome,
+            message,
+            mass=self.mass,
+            sim_time=float(sim.data.time),
+            friction=self.friction,
+            lifted=outcome in ("success", "dropped"),
+            arm_contacts=list(sim.arm.seen) if sim.arm is not None else [],
+            wall_time=time.perf_counter() - self.t0,
+            cpu_time=time.process_time() - self.c0,
+            phases=self.phases,
+            **{k: float(v) for k, v in vals.items()},
+        )
+
+    def mark(self, name: str) -> None:
+        """Records the end of phase `name` (time, object height) and calls the recorder."""
+        sim = self.sim
+        self.phases[name] = {"time": float(sim.data.time), "object_z": float(sim._object_pose()[2, 3])}
+        if self.recorder is not None:
+            self.recorder(name, sim.data)
 
 
 def simulate_grasp(

@@ -1,6 +1,6 @@
 #include "graspxfer/core/io.hpp"
 
-#include "common/pcl_bridge.hpp"
+#include "core/detail/pcl_bridge.hpp"
 #include "core/io/io_detail.hpp"
 
 #include <pcl/PolygonMesh.h>

@@ -6,7 +6,10 @@ namespace graspxfer {
 namespace io {
 namespace detail {
 
-PcdHeader check_pcd(const std::string& path, const std::string& s) {
+namespace {
+
+// The header lines up to DATA, each checked, and the keys every file needs.
+PcdHeader read_pcd_header(const std::string& path, const std::string& s) {
   PcdHeader h;
   Lines lines(s, 0);
   std::string_view line;
@@ -89,6 +92,11 @@ PcdHeader check_pcd(const std::string& path, const std::string& s) {
     fail(path, "DATA must be ascii, binary or binary_compressed, got '" + h.data + "'");
   if (!have_fields || !have_size || !have_type || !have_width)
     fail(path, "PCD header lacks one of FIELDS, SIZE, TYPE, WIDTH");
+  return h;
+}
+
+// The fields agree with each other and with the sizes; fills point_size and values_per_point.
+void check_pcd_fields(const std::string& path, PcdHeader& h) {
   const std::size_t nf = h.names.size();
   if (h.counts.empty()) h.counts.assign(nf, 1);
   if (h.sizes.size() != nf || h.types.size() != nf || h.counts.size() != nf)
@@ -113,71 +121,93 @@ PcdHeader check_pcd(const std::string& path, const std::string& s) {
   if (h.width * h.height != h.points)
     fail(path, "PCD header: WIDTH x HEIGHT = " + std::to_string(h.width) + " x " + std::to_string(h.height) +
                    " does not match POINTS " + std::to_string(h.points));
+}
 
-  const std::uint64_t available = s.size() - std::min(s.size(), h.data_offset);
-  const std::uint64_t needed = h.points * h.point_size;
-  if (h.data == "binary") {
-    if (available < needed)
-      fail(path, "truncated binary body: the header promises " + std::to_string(h.points) + " points (" +
-                     std::to_string(needed) + " bytes) but only " + std::to_string(available) + " bytes follow");
-    // A binary_compressed body relabelled binary: its two size words announce the rest of the file.
-    if (available >= 8 && needed > 0) {
-      std::uint32_t compressed = 0, uncompressed = 0;
-      std::memcpy(&compressed, s.data() + h.data_offset, 4);
-      std::memcpy(&uncompressed, s.data() + h.data_offset + 4, 4);
-      if (uncompressed == needed && compressed + 8ull <= available && compressed + 8ull + 4096 > available &&
-          compressed < needed)
-        fail(path, "DATA binary, but the body is a binary_compressed (LZF) stream");
-    }
-    // The body must be exactly POINTS x the point size. PCL's writer adds one page of zeros less
-    // the header (its file is 4096 bytes + the data); that padding and nothing else is tolerated:
-    // any other size means SIZE, COUNT or POINTS lie.
-    if (available != needed) {
-      const char* tail = s.data() + h.data_offset + needed;
-      const bool zero_tail = std::all_of(tail, s.data() + s.size(), [](char c) { return c == 0; });
-      const bool page_padding = zero_tail && s.size() == needed + 4096;
-      if (!page_padding)
-        fail(path, "binary body holds " + std::to_string(h.point_size ? available / h.point_size : 0) +
-                       " points of data but the header says POINTS " + std::to_string(h.points) + " (" +
-                       std::to_string(available) + " bytes present, " + std::to_string(needed) +
-                       " = POINTS x SIZE x COUNT expected)");
-    }
-  } else if (h.data == "binary_compressed") {
-    if (h.points == 0) return h;
-    if (available < 8) fail(path, "truncated binary_compressed body (no size words)");
+// A binary body: exactly POINTS x the point size (PCL's page of zero padding tolerated).
+void check_pcd_binary(const std::string& path, const std::string& s, const PcdHeader& h, std::uint64_t available,
+                      std::uint64_t needed) {
+  if (available < needed)
+    fail(path, "truncated binary body: the header promises " + std::to_string(h.points) + " points (" +
+                   std::to_string(needed) + " bytes) but only " + std::to_string(available) + " bytes follow");
+  // A binary_compressed body relabelled binary: its two size words announce the rest of the file.
+  if (available >= 8 && needed > 0) {
     std::uint32_t compressed = 0, uncompressed = 0;
     std::memcpy(&compressed, s.data() + h.data_offset, 4);
     std::memcpy(&uncompressed, s.data() + h.data_offset + 4, 4);
-    if (uncompressed != needed)
-      fail(path, "binary_compressed body decompresses to " + std::to_string(uncompressed) + " bytes but the header's " +
-                     std::to_string(h.points) + " points need " + std::to_string(needed));
-    if (compressed == 0 || compressed + 8ull > available)
-      fail(path, "truncated binary_compressed body: " + std::to_string(compressed) + " compressed bytes announced, " +
-                     std::to_string(available - 8) + " present");
-    // LZF cannot expand a byte by more than ~88x; a larger ratio is a corrupt size word.
-    if (uncompressed > 100ull * compressed + 1024) fail(path, "binary_compressed size words are inconsistent");
-  } else {
-    // ascii: one line per point, each with one number per value.
-    Lines body(s, h.data_offset);
-    std::uint64_t n = 0;
-    while (body.next(line)) {
-      const auto t = tokens(line);
-      if (t.empty()) continue;
-      if (n == h.points) fail(path, "ascii body has more data lines than POINTS " + std::to_string(h.points));
-      if (t.size() != h.values_per_point)
-        fail(path, "ascii point " + std::to_string(n) + " has " + std::to_string(t.size()) +
-                       " values, the header says " + std::to_string(h.values_per_point));
-      for (const auto& v : t) {
-        double x = 0;
-        if (!parse_number(v, x))
-          fail(path, "ascii point " + std::to_string(n) + ": '" + std::string(v) + "' is not a number");
-      }
-      ++n;
-    }
-    if (n < h.points)
-      fail(path, "truncated ascii body: " + std::to_string(n) + " data lines, the header says POINTS " +
-                     std::to_string(h.points));
+    if (uncompressed == needed && compressed + 8ull <= available && compressed + 8ull + 4096 > available &&
+        compressed < needed)
+      fail(path, "DATA binary, but the body is a binary_compressed (LZF) stream");
   }
+  // The body must be exactly POINTS x the point size. PCL's writer adds one page of zeros less
+  // the header (its file is 4096 bytes + the data); that padding and nothing else is tolerated:
+  // any other size means SIZE, COUNT or POINTS lie.
+  if (available != needed) {
+    const char* tail = s.data() + h.data_offset + needed;
+    const bool zero_tail = std::all_of(tail, s.data() + s.size(), [](char c) { return c == 0; });
+    const bool page_padding = zero_tail && s.size() == needed + 4096;
+    if (!page_padding)
+      fail(path, "binary body holds " + std::to_string(h.point_size ? available / h.point_size : 0) +
+                     " points of data but the header says POINTS " + std::to_string(h.points) + " (" +
+                     std::to_string(available) + " bytes present, " + std::to_string(needed) +
+                     " = POINTS x SIZE x COUNT expected)");
+  }
+}
+
+// A binary_compressed body: size words that agree with the header and the file.
+void check_pcd_compressed(const std::string& path, const std::string& s, const PcdHeader& h, std::uint64_t available,
+                          std::uint64_t needed) {
+  if (h.points == 0) return;
+  if (available < 8) fail(path, "truncated binary_compressed body (no size words)");
+  std::uint32_t compressed = 0, uncompressed = 0;
+  std::memcpy(&compressed, s.data() + h.data_offset, 4);
+  std::memcpy(&uncompressed, s.data() + h.data_offset + 4, 4);
+  if (uncompressed != needed)
+    fail(path, "binary_compressed body decompresses to " + std::to_string(uncompressed) + " bytes but the header's " +
+                   std::to_string(h.points) + " points need " + std::to_string(needed));
+  if (compressed == 0 || compressed + 8ull > available)
+    fail(path, "truncated binary_compressed body: " + std::to_string(compressed) + " compressed bytes announced, " +
+                   std::to_string(available - 8) + " present");
+  // LZF cannot expand a byte by more than ~88x; a larger ratio is a corrupt size word.
+  if (uncompressed > 100ull * compressed + 1024) fail(path, "binary_compressed size words are inconsistent");
+}
+
+// An ascii body: one line per point, each with one number per value.
+void check_pcd_ascii(const std::string& path, const std::string& s, const PcdHeader& h) {
+  std::string_view line;
+  Lines body(s, h.data_offset);
+  std::uint64_t n = 0;
+  while (body.next(line)) {
+    const auto t = tokens(line);
+    if (t.empty()) continue;
+    if (n == h.points) fail(path, "ascii body has more data lines than POINTS " + std::to_string(h.points));
+    if (t.size() != h.values_per_point)
+      fail(path, "ascii point " + std::to_string(n) + " has " + std::to_string(t.size()) + " values, the header says " +
+                     std::to_string(h.values_per_point));
+    for (const auto& v : t) {
+      double x = 0;
+      if (!parse_number(v, x))
+        fail(path, "ascii point " + std::to_string(n) + ": '" + std::string(v) + "' is not a number");
+    }
+    ++n;
+  }
+  if (n < h.points)
+    fail(path, "truncated ascii body: " + std::to_string(n) + " data lines, the header says POINTS " +
+                   std::to_string(h.points));
+}
+
+}  // namespace
+
+PcdHeader check_pcd(const std::string& path, const std::string& s) {
+  PcdHeader h = read_pcd_header(path, s);
+  check_pcd_fields(path, h);
+  const std::uint64_t available = s.size() - std::min(s.size(), h.data_offset);
+  const std::uint64_t needed = h.points * h.point_size;
+  if (h.data == "binary")
+    check_pcd_binary(path, s, h, available, needed);
+  else if (h.data == "binary_compressed")
+    check_pcd_compressed(path, s, h, available, needed);
+  else
+    check_pcd_ascii(path, s, h);
   return h;
 }
 

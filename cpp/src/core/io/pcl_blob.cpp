@@ -1,6 +1,6 @@
 #include "core/io/io_detail.hpp"
 
-#include "common/pcl_bridge.hpp"
+#include "core/detail/pcl_bridge.hpp"
 
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>

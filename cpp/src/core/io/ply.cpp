@@ -19,9 +19,8 @@ int ply_type_size(std::string_view t, bool& is_float) {
   return 0;
 }
 
-}  // namespace
-
-PlyHeader check_ply(const std::string& path, const std::string& s) {
+// The header up to end_header, every line checked; `body` is set to where the body starts.
+PlyHeader read_ply_header(const std::string& path, const std::string& s, std::size_t& body) {
   PlyHeader h;
   Lines lines(s, 0);
   std::string_view line;
@@ -84,8 +83,13 @@ PlyHeader check_ply(const std::string& path, const std::string& s) {
   }
   if (!ended) fail(path, "PLY header has no end_header");
   if (h.format.empty()) fail(path, "PLY header has no format line");
-  const std::size_t body = lines.pos();
-  const std::uint64_t body_bytes = s.size() - std::min<std::uint64_t>(s.size(), body);
+  body = lines.pos();
+  return h;
+}
+
+// Names unique, counts the body can hold, colour properties PCL can pack, an organisation that
+// matches the vertex count.
+void check_ply_elements(const std::string& path, const PlyHeader& h, std::uint64_t body_bytes) {
   std::set<std::string> element_names;
   for (const auto& e : h.elements) {
     if (!element_names.insert(e.name).second) fail(path, "PLY header declares element '" + e.name + "' twice");
@@ -125,106 +129,125 @@ PlyHeader check_ply(const std::string& path, const std::string& s) {
                        " does not match the " + std::to_string(cells) + (grid ? " range_grid cells" : " vertices"));
     }
   }
+}
 
+// An ascii body: every item of every element on its own line, numbers only, range_grid's vertex
+// indices below `vertices`, nothing after the last element.
+void check_ply_ascii_body(const std::string& path, const std::string& s, const PlyHeader& h, std::size_t body,
+                          std::uint64_t vertices) {
+  std::string_view line;
+  Lines b(s, body);
+  for (const auto& e : h.elements) {
+    const bool grid = e.name == "range_grid";
+    for (std::uint64_t i = 0; i < e.count; ++i) {
+      std::vector<std::string_view> t;
+      do {
+        if (!b.next(line))
+          fail(path, "truncated ascii body: element '" + e.name + "' ends after " + std::to_string(i) + " of " +
+                         std::to_string(e.count) + " items");
+        t = tokens(line);
+      } while (t.empty());
+      std::size_t k = 0;
+      for (const auto& p : e.props) {
+        std::uint64_t n = 1;
+        if (p.list) {
+          if (k >= t.size() || !parse_size(t[k], n))
+            fail(path, e.name + " " + std::to_string(i) + ": bad list length for '" + p.name + "'");
+          ++k;
+        }
+        if (k > t.size() || n > t.size() - k)
+          fail(path, e.name + " " + std::to_string(i) + ": too few values on line " + std::to_string(b.number()));
+        if (grid && p.list && n > 1) fail(path, "range_grid " + std::to_string(i) + ": more than one vertex per cell");
+        for (std::uint64_t j = 0; j < n; ++j, ++k) {
+          double x = 0;
+          if (!parse_number(t[k], x))
+            fail(path, e.name + " " + std::to_string(i) + ": '" + std::string(t[k]) + "' is not a number");
+          if (grid && p.list && !(x >= 0 && x < static_cast<double>(vertices)))
+            fail(path, "range_grid " + std::to_string(i) + ": vertex index " + std::string(t[k]) + " is not below " +
+                           std::to_string(vertices));
+        }
+      }
+      if (k != t.size())
+        fail(path, e.name + " " + std::to_string(i) + ": " + std::to_string(t.size()) + " values on line " +
+                       std::to_string(b.number()) + ", expected " + std::to_string(k));
+    }
+  }
+  while (b.next(line))
+    if (!tokens(line).empty())
+      fail(path, "data after the last declared element (line " + std::to_string(b.number()) + ")");
+}
+
+// A binary body: every list length within the file, range_grid's vertex indices below `vertices`,
+// nothing after the last element but a newline.
+void check_ply_binary_body(const std::string& path, const std::string& s, const PlyHeader& h, std::size_t body,
+                           std::uint64_t vertices) {
+  const bool swap = (h.format == "binary_big_endian");
+  std::uint64_t pos = body;
+  const std::uint64_t end = s.size();
+  for (const auto& e : h.elements) {
+    const bool fixed = std::none_of(e.props.begin(), e.props.end(), [](const PlyProperty& p) { return p.list; });
+    const auto truncated = [&](std::uint64_t i) {
+      fail(path, "truncated binary body: element '" + e.name + "' ends after " + std::to_string(i) + " of " +
+                     std::to_string(e.count) + " items");
+    };
+    if (fixed) {
+      std::uint64_t item = 0;
+      for (const auto& p : e.props) item += static_cast<std::uint64_t>(p.size);
+      if (item > 0 && e.count > (end - pos) / item) truncated((end - pos) / item);
+      pos += item * e.count;
+      continue;
+    }
+    for (std::uint64_t i = 0; i < e.count; ++i) {
+      for (const auto& p : e.props) {
+        if (!p.list) {
+          if (pos + static_cast<std::uint64_t>(p.size) > end) truncated(i);
+          pos += static_cast<std::uint64_t>(p.size);
+          continue;
+        }
+        if (pos + static_cast<std::uint64_t>(p.count_size) > end) truncated(i);
+        unsigned char b[8] = {0};
+        std::memcpy(b, s.data() + pos, static_cast<std::size_t>(p.count_size));
+        if (swap) std::reverse(b, b + p.count_size);
+        std::uint64_t n = 0;
+        for (int k = p.count_size - 1; k >= 0; --k) n = (n << 8) | b[k];  // little-endian value
+        pos += static_cast<std::uint64_t>(p.count_size);
+        if (n > (end - pos) / static_cast<std::uint64_t>(p.size)) truncated(i);
+        if (e.name == "range_grid") {
+          if (n > 1 || p.is_float)
+            fail(path, "range_grid " + std::to_string(i) + ": expected at most one integer vertex index");
+          if (n == 1) {
+            unsigned char v[8] = {0};
+            std::memcpy(v, s.data() + pos, static_cast<std::size_t>(p.size));
+            if (swap) std::reverse(v, v + p.size);
+            std::uint64_t idx = 0;
+            for (int k = p.size - 1; k >= 0; --k) idx = (idx << 8) | v[k];
+            const bool negative = (v[p.size - 1] & 0x80) != 0;  // signed types: any index is >= 0 here
+            if (negative || idx >= vertices)
+              fail(path, "range_grid " + std::to_string(i) + ": vertex index is not below " + std::to_string(vertices));
+          }
+        }
+        pos += n * static_cast<std::uint64_t>(p.size);
+      }
+    }
+  }
+  // Binary bodies end where the last element ends (a trailing newline is tolerated).
+  if (end > pos && !(end - pos == 1 && s[pos] == '\n') && !(end - pos == 2 && s[pos] == '\r' && s[pos + 1] == '\n'))
+    fail(path, "binary body has " + std::to_string(end - pos) + " bytes after the last declared element");
+}
+
+}  // namespace
+
+PlyHeader check_ply(const std::string& path, const std::string& s) {
+  std::size_t body = 0;
+  const PlyHeader h = read_ply_header(path, s, body);
+  check_ply_elements(path, h, s.size() - std::min<std::uint64_t>(s.size(), body));
   // PCL follows range_grid's vertex indices without checking them.
   const PlyElement* vertex_element = h.find("vertex");
   const std::uint64_t vertices = vertex_element ? vertex_element->count : 0;
-  if (h.format == "ascii") {
-    Lines b(s, body);
-    for (const auto& e : h.elements) {
-      const bool grid = e.name == "range_grid";
-      for (std::uint64_t i = 0; i < e.count; ++i) {
-        std::vector<std::string_view> t;
-        do {
-          if (!b.next(line))
-            fail(path, "truncated ascii body: element '" + e.name + "' ends after " + std::to_string(i) + " of " +
-                           std::to_string(e.count) + " items");
-          t = tokens(line);
-        } while (t.empty());
-        std::size_t k = 0;
-        for (const auto& p : e.props) {
-          std::uint64_t n = 1;
-          if (p.list) {
-            if (k >= t.size() || !parse_size(t[k], n))
-              fail(path, e.name + " " + std::to_string(i) + ": bad list length for '" + p.name + "'");
-            ++k;
-          }
-          if (k > t.size() || n > t.size() - k)
-            fail(path, e.name + " " + std::to_string(i) + ": too few values on line " + std::to_string(b.number()));
-          if (grid && p.list && n > 1)
-            fail(path, "range_grid " + std::to_string(i) + ": more than one vertex per cell");
-          for (std::uint64_t j = 0; j < n; ++j, ++k) {
-            double x = 0;
-            if (!parse_number(t[k], x))
-              fail(path, e.name + " " + std::to_string(i) + ": '" + std::string(t[k]) + "' is not a number");
-            if (grid && p.list && !(x >= 0 && x < static_cast<double>(vertices)))
-              fail(path, "range_grid " + std::to_string(i) + ": vertex index " + std::string(t[k]) + " is not below " +
-                             std::to_string(vertices));
-          }
-        }
-        if (k != t.size())
-          fail(path, e.name + " " + std::to_string(i) + ": " + std::to_string(t.size()) + " values on line " +
-                         std::to_string(b.number()) + ", expected " + std::to_string(k));
-      }
-    }
-    while (b.next(line))
-      if (!tokens(line).empty())
-        fail(path, "data after the last declared element (line " + std::to_string(b.number()) + ")");
-  } else {
-    const bool swap = (h.format == "binary_big_endian");
-    std::uint64_t pos = body;
-    const std::uint64_t end = s.size();
-    for (const auto& e : h.elements) {
-      const bool fixed = std::none_of(e.props.begin(), e.props.end(), [](const PlyProperty& p) { return p.list; });
-      const auto truncated = [&](std::uint64_t i) {
-        fail(path, "truncated binary body: element '" + e.name + "' ends after " + std::to_string(i) + " of " +
-                       std::to_string(e.count) + " items");
-      };
-      if (fixed) {
-        std::uint64_t item = 0;
-        for (const auto& p : e.props) item += static_cast<std::uint64_t>(p.size);
-        if (item > 0 && e.count > (end - pos) / item) truncated((end - pos) / item);
-        pos += item * e.count;
-        continue;
-      }
-      for (std::uint64_t i = 0; i < e.count; ++i) {
-        for (const auto& p : e.props) {
-          if (!p.list) {
-            if (pos + static_cast<std::uint64_t>(p.size) > end) truncated(i);
-            pos += static_cast<std::uint64_t>(p.size);
-            continue;
-          }
-          if (pos + static_cast<std::uint64_t>(p.count_size) > end) truncated(i);
-          unsigned char b[8] = {0};
-          std::memcpy(b, s.data() + pos, static_cast<std::size_t>(p.count_size));
-          if (swap) std::reverse(b, b + p.count_size);
-          std::uint64_t n = 0;
-          for (int k = p.count_size - 1; k >= 0; --k) n = (n << 8) | b[k];  // little-endian value
-          pos += static_cast<std::uint64_t>(p.count_size);
-          if (n > (end - pos) / static_cast<std::uint64_t>(p.size)) truncated(i);
-          if (e.name == "range_grid") {
-            if (n > 1 || p.is_float)
-              fail(path, "range_grid " + std::to_string(i) + ": expected at most one integer vertex index");
-            if (n == 1) {
-              unsigned char v[8] = {0};
-              std::memcpy(v, s.data() + pos, static_cast<std::size_t>(p.size));
-              if (swap) std::reverse(v, v + p.size);
-              std::uint64_t idx = 0;
-              for (int k = p.size - 1; k >= 0; --k) idx = (idx << 8) | v[k];
-              const bool negative = (v[p.size - 1] & 0x80) != 0;  // signed types: any index is >= 0 here
-              if (negative || idx >= vertices)
-                fail(path,
-                     "range_grid " + std::to_string(i) + ": vertex index is not below " + std::to_string(vertices));
-            }
-          }
-          pos += n * static_cast<std::uint64_t>(p.size);
-        }
-      }
-    }
-    // Binary bodies end where the last element ends (a trailing newline is tolerated).
-    if (end > pos && !(end - pos == 1 && s[pos] == '\n') && !(end - pos == 2 && s[pos] == '\r' && s[pos + 1] == '\n'))
-      fail(path, "binary body has " + std::to_string(end - pos) + " bytes after the last declared element");
-  }
+  if (h.format == "ascii")
+    check_ply_ascii_body(path, s, h, body, vertices);
+  else
+    check_ply_binary_body(path, s, h, body, vertices);
   return h;
 }
 

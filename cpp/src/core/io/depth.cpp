@@ -1,6 +1,6 @@
-#include "graspxfer/planner/depth.hpp"
+#include "graspxfer/core/depth.hpp"
 
-#include "planner/config_tree.hpp"
+#include "core/config_tree.hpp"
 
 #include <cmath>
 #include <limits>
