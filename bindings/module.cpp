@@ -16,6 +16,27 @@ void bind_templates(py::module_& m);
 void bind_recognition(py::module_& m);
 void bind_transfer(py::module_& m);
 void bind_planner(py::module_& m);
+
+namespace {
+// Sets __all__ of `m` and of every submodule below it to their public names (not modules, no
+// leading underscore), sorted: each Python module re-exports its binding module's names from
+// there, so a name is listed once, where it is bound.
+void set_all(py::module_ m) {
+  py::list names;
+  std::vector<py::module_> subs;
+  for (const auto& item : py::reinterpret_borrow<py::dict>(m.attr("__dict__"))) {
+    const std::string key = py::str(item.first);
+    if (key.empty() || key[0] == '_') continue;
+    if (PyModule_Check(item.second.ptr()))
+      subs.push_back(py::reinterpret_borrow<py::module_>(item.second));
+    else
+      names.append(key);
+  }
+  names.attr("sort")();
+  m.attr("__all__") = names;
+  for (const auto& s : subs) set_all(s);
+}
+}  // namespace
 }  // namespace graspxfer::bindings
 
 PYBIND11_MODULE(_core, m) {
@@ -35,4 +56,5 @@ PYBIND11_MODULE(_core, m) {
   graspxfer::bindings::bind_recognition(m);
   graspxfer::bindings::bind_transfer(m);
   graspxfer::bindings::bind_planner(m);
+  graspxfer::bindings::set_all(m);
 }

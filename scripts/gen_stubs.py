@@ -47,7 +47,10 @@ def generate(out: Path) -> list[Path]:
         written = []
         for src in sorted(produced.glob("*.pyi")):
             dst = out / src.name
-            dst.write_text(HEADER + src.read_text(encoding="utf-8"), encoding="utf-8")
+            text = src.read_text(encoding="utf-8")
+            # Each binding module sets its own __all__ (bindings/module.cpp): a list of names.
+            text = text.replace("\n__all__: list = [", "\n__all__: list[str] = [")
+            dst.write_text(HEADER + text, encoding="utf-8")
             written.append(dst)
     return written
 

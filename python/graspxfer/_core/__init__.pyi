@@ -20,7 +20,7 @@ from . import recognition
 from . import transfer
 from . import arm
 from . import planner
-__all__: list[str] = ['AffineWarp', 'ComposedWarp', 'ConfigError', 'Error', 'FileFormatError', 'Grasp', 'NonrigidWarp', 'RigidWarp', 'UnknownOptionError', 'Warp', 'arm', 'collision', 'completion', 'compose', 'cpd', 'io', 'kinematics', 'perception', 'planner', 'quality', 'recognition', 'refinement', 'templates', 'transfer']
+__all__: list[str] = ['AffineWarp', 'ComposedWarp', 'ConfigError', 'Error', 'FileFormatError', 'Grasp', 'NonrigidWarp', 'RigidWarp', 'UnknownOptionError', 'Warp', 'compose']
 class Error(RuntimeError):
     pass
 class FileFormatError(Error, OSError):
