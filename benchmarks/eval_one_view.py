@@ -346,6 +346,7 @@ def untaught(args, db: gx.TemplateDatabase, robot: gx.Robot, rng: np.random.Gene
     physics = args.physics and sim.available()
     if args.physics and not physics:
         print("physics skipped: MuJoCo is not installed (pip install 'graspxfer[sim]')")
+    sim_options = sim.SimOptions.strict() if args.strict and physics else None
     totals = {"unknown": 0, "sampled": 0, "executable": 0, "held": 0, "simulated": 0, "held_sampled": 0, "trials": 0}
     sampling_ms = []
     for path in sorted(folder.glob("*.obj")):
@@ -371,7 +372,7 @@ def untaught(args, db: gx.TemplateDatabase, robot: gx.Robot, rng: np.random.Gene
                 fails.append(plan.status)
             if physics and plan.ok():
                 T_world_grasp = np.linalg.inv(T_ct) @ plan.T_camera_grasp
-                r = sim.simulate_grasp(mesh, T_table_mesh, T_world_grasp, plan.grasp.width, config.gripper)
+                r = sim.simulate_grasp(mesh, T_table_mesh, T_world_grasp, plan.grasp.width, config.gripper, sim_options)
                 row["held"] += bool(r.success)
                 row["held_sampled"] += bool(r.success) and plan.source == "sampled"
                 row["simulated"] += 1
@@ -399,7 +400,8 @@ def untaught(args, db: gx.TemplateDatabase, robot: gx.Robot, rng: np.random.Gene
     if physics:
         m = max(1, totals["simulated"])
         print(
-            f"physics: {totals['held']}/{totals['simulated']} executable plans held = {100.0 * totals['held'] / m:.1f} %; "
+            f"physics ({'strict (SimOptions.strict())' if sim_options is not None else 'default SimOptions'}): "
+            f"{totals['held']}/{totals['simulated']} executable plans held = {100.0 * totals['held'] / m:.1f} %; "
             f"of all trials {totals['held']}/{n} = {100.0 * totals['held'] / n:.1f} %; sampled plans held "
             f"{totals['held_sampled']}/{totals['sampled']}, transferred {totals['held'] - totals['held_sampled']}/"
             f"{totals['simulated'] - totals['sampled']}"
