@@ -45,6 +45,18 @@ auto keyword_init(const char* type, std::function<void(const T&)> check = nullpt
   });
 }
 
+/// `options` (an S, or None for the defaults) with the keyword arguments `overrides` set on a copy:
+/// f(x, options=None, **overrides). An unknown name raises UnknownOptionError naming `call`.
+template <class T>
+T with_overrides(const py::object& options, const py::kwargs& overrides, const char* call) {
+  if (!options.is_none() && !py::isinstance<T>(options))
+    throw py::type_error(std::string(call) + ": options must be a " + fields::Fields<T>::name + " or None, got " +
+                         std::string(py::str(py::repr(options))));
+  py::object self = py::cast(options.is_none() ? T{} : options.cast<T>());
+  set_fields<T>(self, overrides, call);
+  return self.cast<T>();
+}
+
 /// Python-side class of a string enum (bind_str_enum), by C++ type.
 template <class E>
 py::handle& str_enum_class() {
@@ -111,7 +123,9 @@ struct FieldBinder {
             out.matrix() = T;
             s.*member = out;
           });
-    } else if constexpr (std::is_same_v<M, RankBy> || std::is_same_v<M, UnknownObjects>) {
+    } else if constexpr (std::is_same_v<M, RankBy> || std::is_same_v<M, UnknownObjects> ||
+                         std::is_same_v<M, cpd::Stop> || std::is_same_v<M, cpd::EStep> ||
+                         std::is_same_v<M, cpd::Precision>) {
       // a string enum: str values (and the enum's members, which are str)
       cls.def_property(
           name, [member](const S& s) { return str_enum_value(s.*member); },

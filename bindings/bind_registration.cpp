@@ -1,53 +1,12 @@
 #include <graspxfer/core/warp.hpp>
 #include <graspxfer/registration/registration.hpp>
 
-#include "common.hpp"
+#include "bind_fields.hpp"
 
 namespace graspxfer::bindings {
 namespace {
 
-cpd::EStep parse_estep(const std::string& s) {
-  if (s == "auto") return cpd::EStep::Auto;
-  if (s == "exact") return cpd::EStep::Exact;
-  if (s == "truncated") return cpd::EStep::Truncated;
-  throw std::invalid_argument("estep: expected 'auto', 'exact' or 'truncated', got '" + s + "'");
-}
-
-cpd::Precision parse_precision(const std::string& s) {
-  if (s == "single") return cpd::Precision::Single;
-  if (s == "double") return cpd::Precision::Double;
-  throw std::invalid_argument("precision: expected 'single' or 'double', got '" + s + "'");
-}
-
-const char* precision_name(cpd::Precision p) { return p == cpd::Precision::Single ? "single" : "double"; }
-
-cpd::Stop parse_stop(const std::string& s) {
-  if (s == "objective") return cpd::Stop::Objective;
-  if (s == "sigma2") return cpd::Stop::Sigma2;
-  throw std::invalid_argument("stop: expected 'objective' or 'sigma2', got '" + s + "'");
-}
-
-void fill(cpd::Options& o, double w, double tol, const std::string& stop, int max_iterations, bool normalize,
-          double sigma2, int num_threads, const std::string& estep, double truncation, const std::string& precision) {
-  o.w = w;
-  o.tol = tol;
-  o.stop = parse_stop(stop);
-  o.max_iterations = max_iterations;
-  o.normalize = normalize;
-  o.sigma2 = sigma2;
-  o.num_threads = num_threads;
-  o.estep = parse_estep(estep);
-  o.truncation = truncation;
-  o.precision = parse_precision(precision);
-}
-
-#define GX_COMMON_ARGS                                                                                        \
-  py::arg("w") = cpd::Options{}.w, py::arg("tol") = cpd::Options{}.tol, py::arg("stop") = "objective",        \
-  py::arg("max_iterations") = cpd::Options{}.max_iterations, py::arg("normalize") = cpd::Options{}.normalize, \
-  py::arg("sigma2") = cpd::Options{}.sigma2, py::arg("num_threads") = cpd::Options{}.num_threads,             \
-  py::arg("estep") = "auto", py::arg("truncation") = cpd::Options{}.truncation,                               \
-  py::arg("precision") = precision_name(cpd::Options{}.precision)
-
+// The fields every CPD variant shares, as a numpy-style parameter list.
 constexpr const char* kCommonDoc = R"doc(
     w : float
         Weight of the uniform outlier component, in [0, 1).
@@ -78,6 +37,18 @@ constexpr const char* kCommonDoc = R"doc(
 }  // namespace
 
 namespace {
+
+void bind_cpd_options(py::module_& m) {
+  bind_str_enum<cpd::Stop>(m, "Stop", "When EM stops (options.stop).");
+  bind_str_enum<cpd::EStep>(m, "EStep", "How the E-step evaluates the Gaussian mixture (options.estep).");
+  bind_str_enum<cpd::Precision>(m, "Precision", "Arithmetic of the E-step's kernel values (options.precision).");
+  py::class_<cpd::RigidOptions> ro(m, "RigidOptions", "Options of rigid(); keyword arguments set fields.");
+  bind_fields(ro);
+  py::class_<cpd::AffineOptions> ao(m, "AffineOptions", "Options of affine(); keyword arguments set fields.");
+  bind_fields(ao);
+  py::class_<cpd::NonrigidOptions> no(m, "NonrigidOptions", "Options of nonrigid(); keyword arguments set fields.");
+  bind_fields(no);
+}
 
 void bind_cpd_rigid_affine(py::module_& m) {
   m.def("kernel_isa", &cpd::kernel_isa,
@@ -127,45 +98,46 @@ void bind_cpd_rigid_affine(py::module_& m) {
 
   m.def(
       "rigid",
-      [](const py::object& source, const py::object& target, bool scale, double w, double tol, const std::string& stop,
-         int max_iterations, bool normalize, double sigma2, int num_threads, const std::string& estep,
-         double truncation, const std::string& precision) {
+      [](const py::object& source, const py::object& target, const py::object& options, const py::kwargs& overrides) {
+        const cpd::RigidOptions o = with_overrides<cpd::RigidOptions>(options, overrides, "rigid");
         const CloudArray s = cloud_array(source, "source"), t = cloud_array(target, "target");
-        cpd::RigidOptions o;
-        o.scale = scale;
-        fill(o, w, tol, stop, max_iterations, normalize, sigma2, num_threads, estep, truncation, precision);
         py::gil_scoped_release nogil;
         return cpd::rigid(view(s), view(t), o);
       },
-      py::arg("source"), py::arg("target"), py::arg("scale") = cpd::RigidOptions{}.scale, GX_COMMON_ARGS,
+      py::arg("source"), py::arg("target"), py::arg("options") = py::none(),
       (std::string(R"doc(Rigid CPD: rotation, translation and (optionally) a uniform scale.
+
+rigid(source, target, options=None, **overrides): the RigidOptions `options` (default
+RigidOptions()) with any of its fields set by keyword, e.g. rigid(X, Y, w=0.1, scale=False).
 
 Parameters
 ----------
     source, target : (M, 3), (N, 3) arrays
         The source moves onto the target.
+    options : RigidOptions, optional
     scale : bool
         Also estimate a uniform scale.)doc") +
        kCommonDoc)
           .c_str());
   m.def(
       "affine",
-      [](const py::object& source, const py::object& target, double w, double tol, const std::string& stop,
-         int max_iterations, bool normalize, double sigma2, int num_threads, const std::string& estep,
-         double truncation, const std::string& precision) {
+      [](const py::object& source, const py::object& target, const py::object& options, const py::kwargs& overrides) {
+        const cpd::AffineOptions o = with_overrides<cpd::AffineOptions>(options, overrides, "affine");
         const CloudArray s = cloud_array(source, "source"), t = cloud_array(target, "target");
-        cpd::AffineOptions o;
-        fill(o, w, tol, stop, max_iterations, normalize, sigma2, num_threads, estep, truncation, precision);
         py::gil_scoped_release nogil;
         return cpd::affine(view(s), view(t), o);
       },
-      py::arg("source"), py::arg("target"), GX_COMMON_ARGS,
+      py::arg("source"), py::arg("target"), py::arg("options") = py::none(),
       (std::string(R"doc(Affine CPD.
+
+affine(source, target, options=None, **overrides): the AffineOptions `options` (default
+AffineOptions()) with any of its fields set by keyword.
 
 Parameters
 ----------
     source, target : (M, 3), (N, 3) arrays
-        The source moves onto the target.)doc") +
+        The source moves onto the target.
+    options : AffineOptions, optional)doc") +
        kCommonDoc)
           .c_str());
 }
@@ -173,31 +145,23 @@ Parameters
 void bind_cpd_nonrigid(py::module_& m) {
   m.def(
       "nonrigid",
-      [](const py::object& source, const py::object& target, double beta, double lam, bool low_rank,
-         double low_rank_tol, int max_rank, double w, double tol, const std::string& stop, int max_iterations,
-         bool normalize, double sigma2, int num_threads, const std::string& estep, double truncation,
-         const std::string& precision) {
+      [](const py::object& source, const py::object& target, const py::object& options, const py::kwargs& overrides) {
+        const cpd::NonrigidOptions o = with_overrides<cpd::NonrigidOptions>(options, overrides, "nonrigid");
         const CloudArray s = cloud_array(source, "source"), t = cloud_array(target, "target");
-        cpd::NonrigidOptions o;
-        o.beta = beta;
-        o.lambda = lam;
-        o.low_rank = low_rank;
-        o.low_rank_tol = low_rank_tol;
-        o.max_rank = max_rank;
-        fill(o, w, tol, stop, max_iterations, normalize, sigma2, num_threads, estep, truncation, precision);
         py::gil_scoped_release nogil;
         return cpd::nonrigid(view(s), view(t), o);
       },
-      py::arg("source"), py::arg("target"), py::arg("beta") = cpd::NonrigidOptions{}.beta,
-      py::arg("lam") = cpd::NonrigidOptions{}.lambda, py::arg("low_rank") = cpd::NonrigidOptions{}.low_rank,
-      py::arg("low_rank_tol") = cpd::NonrigidOptions{}.low_rank_tol,
-      py::arg("max_rank") = cpd::NonrigidOptions{}.max_rank, GX_COMMON_ARGS,
+      py::arg("source"), py::arg("target"), py::arg("options") = py::none(),
       (std::string(R"doc(Non-rigid CPD (Gaussian kernel of width beta, smoothness lam).
+
+nonrigid(source, target, options=None, **overrides): the NonrigidOptions `options` (default
+NonrigidOptions()) with any of its fields set by keyword, e.g. nonrigid(X, Y, beta=3, lam=10).
 
 Parameters
 ----------
     source, target : (M, 3), (N, 3) arrays
         The source moves onto the target.
+    options : NonrigidOptions, optional
     beta : float
         Kernel width (EM units). Paper default 2.
     lam : float
@@ -267,6 +231,7 @@ void bind_registration(py::module_& root) {
       py::arg("first"), py::arg("second"), "The warp z -> second(first(z)).");
 
   py::module_ m = root.def_submodule("cpd", "Coherent Point Drift registration.");
+  bind_cpd_options(m);
   bind_cpd_rigid_affine(m);
   bind_cpd_nonrigid(m);
 }

@@ -7,6 +7,10 @@
 
 from __future__ import annotations
 
-from ._core.cpd import AffineResult, NonrigidResult, Result, RigidResult, affine, kernel_isa, nonrigid, rigid
+from ._core import AffineWarp, ComposedWarp, NonrigidWarp, RigidWarp, Warp, compose
+from ._core import cpd as _core_cpd
+from ._core.cpd import *  # noqa: F403
 
-__all__ = ["AffineResult", "NonrigidResult", "Result", "RigidResult", "affine", "kernel_isa", "nonrigid", "rigid"]
+# The warps a registration returns (Result.warp()) are bound in the extension's root because
+# recognition, transfer and completion take them too; this module is their public home.
+__all__ = _core_cpd.__all__ + ["AffineWarp", "ComposedWarp", "NonrigidWarp", "RigidWarp", "Warp", "compose"]

@@ -120,9 +120,9 @@ def test_single_and_double_precision_agree():
 def test_warp_composition():
     X = mug(300, 11)
     R = rot(0.1, 0.2, 0.3)
-    rigid = graspxfer.RigidWarp(2.0, R, np.array([1.0, 0.0, 0.0]))
-    affine = graspxfer.AffineWarp(np.diag([1.0, 2.0, 3.0]), np.zeros(3))
-    both = graspxfer.compose(rigid, affine)
+    rigid = graspxfer.cpd.RigidWarp(2.0, R, np.array([1.0, 0.0, 0.0]))
+    affine = graspxfer.cpd.AffineWarp(np.diag([1.0, 2.0, 3.0]), np.zeros(3))
+    both = graspxfer.cpd.compose(rigid, affine)
     np.testing.assert_allclose(both.transform(X), affine.transform(rigid.transform(X)), atol=1e-12)
     np.testing.assert_allclose(both.jacobian(X[:1])[0], np.diag([1.0, 2.0, 3.0]) @ (2.0 * R), atol=1e-12)
     assert both.kind == "composed" and len(both.stages) == 2
@@ -166,3 +166,39 @@ def test_bad_clouds_raise():
     # Non-contiguous and integer inputs are accepted (converted once).
     res = cpd.rigid(np.asfortranarray(X), np.round(X * 1e6).astype(np.int64) / 1e6)
     assert res.scale == pytest.approx(1.0, abs=1e-3)
+
+
+def test_options_objects_and_keyword_overrides_are_the_same_registration():
+    X = mug(150, 21)
+    Y = 0.9 * X @ rot(0.2, 0.1, -0.3).T + 0.01
+    opts = cpd.RigidOptions(w=0.1, scale=False, max_iterations=40, stop="sigma2")
+    a = cpd.rigid(X, Y, opts)
+    b = cpd.rigid(X, Y, w=0.1, scale=False, max_iterations=40, stop="sigma2")
+    c = cpd.rigid(X, Y, cpd.RigidOptions(w=0.1), scale=False, max_iterations=40, stop=cpd.Stop.Sigma2)
+    np.testing.assert_array_equal(a.warped, b.warped)
+    np.testing.assert_array_equal(a.warped, c.warped)
+    assert a.scale == 1.0 and a.iterations <= 40
+    # The overrides act on a copy: the options object is unchanged.
+    cpd.rigid(X, Y, opts, w=0.3)
+    assert opts.w == 0.1 and opts.stop == "sigma2"
+    n1 = cpd.nonrigid(X, Y, cpd.NonrigidOptions(beta=3.0, lam=10.0, max_iterations=15))
+    n2 = cpd.nonrigid(X, Y, beta=3.0, lam=10.0, max_iterations=15)
+    np.testing.assert_array_equal(n1.warped, n2.warped)
+    assert cpd.NonrigidOptions().lam == 50.0 and cpd.NonrigidOptions().beta == 2.0
+    e1 = cpd.affine(X, Y, cpd.AffineOptions(precision="double", max_iterations=20))
+    e2 = cpd.affine(X, Y, precision="double", max_iterations=20)
+    np.testing.assert_array_equal(e1.warped, e2.warped)
+
+
+def test_unknown_overrides_and_wrong_options_are_named():
+    X = mug(50, 22)
+    with pytest.raises(graspxfer.UnknownOptionError, match="rigid: unknown option 'sclae'"):
+        cpd.rigid(X, X, sclae=False)
+    with pytest.raises(graspxfer.UnknownOptionError, match="nonrigid: unknown option 'lambda_'"):
+        cpd.nonrigid(X, X, lambda_=3.0)
+    with pytest.raises(TypeError, match="rigid: options must be a RigidOptions or None"):
+        cpd.rigid(X, X, True)
+    with pytest.raises(TypeError, match="nonrigid: options must be a NonrigidOptions or None"):
+        cpd.nonrigid(X, X, cpd.RigidOptions())
+    with pytest.raises(ValueError, match="stop: expected 'objective' or 'sigma2', got 'bogus'"):
+        cpd.rigid(X, X, stop="bogus")

@@ -7,6 +7,7 @@
 #include "grasping/enum_names.hpp"
 #include "perception/enum_names.hpp"
 #include "recognition/enum_names.hpp"
+#include "registration/enum_names.hpp"
 #include "robot/enum_names.hpp"
 
 namespace graspxfer::enums {

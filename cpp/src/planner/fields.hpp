@@ -20,9 +20,11 @@
 #include <graspxfer/planner/arm.hpp>
 #include <graspxfer/planner/planner.hpp>
 #include <graspxfer/recognition/recognition.hpp>
+#include <graspxfer/registration/registration.hpp>
 #include <graspxfer/robot/kinematics.hpp>
 
 #include <type_traits>
+#include <utility>
 
 namespace graspxfer::fields {
 
@@ -54,8 +56,10 @@ template <class S>
 constexpr bool has_fields_v = has_fields<S>::value;
 
 // Inside a visit() whose struct is `S`: GX_FIELD(member), or GX_FIELD_AS(member, python name, use).
-#define GX_FIELD(member) f(::graspxfer::fields::Field{#member}, &S::member)
-#define GX_FIELD_AS(member, python, use) f(::graspxfer::fields::Field{#member, python, use}, &S::member)
+// The member pointer is always one of S, also for a member S inherits (cpd::RigidOptions::w).
+#define GX_MEMBER(member) static_cast<decltype(std::declval<S&>().member) S::*>(&S::member)
+#define GX_FIELD(member) f(::graspxfer::fields::Field{#member}, GX_MEMBER(member))
+#define GX_FIELD_AS(member, python, use) f(::graspxfer::fields::Field{#member, python, use}, GX_MEMBER(member))
 
 template <>
 struct Fields<perception::OrientedBox> {
@@ -144,6 +148,57 @@ struct Fields<perception::DbscanOptions> {
     GX_FIELD_AS(crease_fraction, nullptr, kPython);
   }
 };
+
+// The options every CPD variant shares (cpd::Options), listed in each variant's visit().
+#define GX_CPD_OPTIONS                        \
+  GX_FIELD(w);                                \
+  GX_FIELD(tol);                              \
+  GX_FIELD(stop);                             \
+  GX_FIELD(max_iterations);                   \
+  GX_FIELD(normalize);                        \
+  GX_FIELD(sigma2);                           \
+  GX_FIELD_AS(num_threads, nullptr, kPython); \
+  GX_FIELD(estep);                            \
+  GX_FIELD(truncation);                       \
+  GX_FIELD(precision)
+
+template <>
+struct Fields<cpd::RigidOptions> {
+  using S = cpd::RigidOptions;
+  static constexpr const char* name = "RigidOptions";
+  template <class F>
+  static void visit(F&& f) {
+    GX_FIELD(scale);
+    GX_CPD_OPTIONS;
+  }
+};
+
+template <>
+struct Fields<cpd::AffineOptions> {
+  using S = cpd::AffineOptions;
+  static constexpr const char* name = "AffineOptions";
+  template <class F>
+  static void visit(F&& f) {
+    GX_CPD_OPTIONS;
+  }
+};
+
+template <>
+struct Fields<cpd::NonrigidOptions> {
+  using S = cpd::NonrigidOptions;
+  static constexpr const char* name = "NonrigidOptions";
+  template <class F>
+  static void visit(F&& f) {
+    GX_FIELD(beta);
+    GX_FIELD_AS(lambda, "lam", kBoth);  // `lambda` is a Python keyword
+    GX_FIELD(low_rank);
+    GX_FIELD(low_rank_tol);
+    GX_FIELD(max_rank);
+    GX_CPD_OPTIONS;
+  }
+};
+
+#undef GX_CPD_OPTIONS
 
 template <>
 struct Fields<AlignOptions> {
@@ -441,5 +496,6 @@ struct Fields<PlannerConfig> {
 
 #undef GX_FIELD
 #undef GX_FIELD_AS
+#undef GX_MEMBER
 
 }  // namespace graspxfer::fields

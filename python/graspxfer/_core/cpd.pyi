@@ -3,11 +3,491 @@
 Coherent Point Drift registration.
 """
 from __future__ import annotations
+import builtins
+import enum
 import graspxfer._core
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AffineResult', 'NonrigidResult', 'Result', 'RigidResult', 'affine', 'kernel_isa', 'nonrigid', 'rigid']
+__all__: list[str] = ['AffineOptions', 'AffineResult', 'EStep', 'NonrigidOptions', 'NonrigidResult', 'Precision', 'Result', 'RigidOptions', 'RigidResult', 'Stop', 'affine', 'kernel_isa', 'nonrigid', 'rigid']
+class Stop(str, enum.Enum):
+    """
+    When EM stops (options.stop).
+    
+    Members are str, equal to their value:
+      Objective = 'objective': relative change of the objective (Myronenko's rule)
+      Sigma2 = 'sigma2': absolute change of sigma^2 in EM units (pycpd's rule)
+    """
+    Objective: typing.ClassVar[Stop]
+    Sigma2: typing.ClassVar[Stop]
+    _member_map_: typing.ClassVar[dict]
+    _member_names_: typing.ClassVar[list] = ['Objective', 'Sigma2']
+    _unhashable_values_: typing.ClassVar[list] = list()
+    _use_args_: typing.ClassVar[bool] = True
+    _value2member_map_: typing.ClassVar[dict]
+    _member_type_ = builtins.str
+    @staticmethod
+    def _generate_next_value_(name, start, count, last_values):
+        """
+                Generate the next value when not given.
+        
+                name: the name of the member
+                start: the initial start value or None
+                count: the number of existing members
+                last_values: the list of values assigned
+                
+        """
+    @staticmethod
+    def _new_member_(type, *args, **kwargs):
+        """
+        Create and return a new object.  See help(type) for accurate signature.
+        """
+    @classmethod
+    def __new__(cls, value):
+        ...
+    def __format__(self, format_spec):
+        """
+        Return a formatted version of the string as described by format_spec.
+        """
+    def __hash__(self):
+        """
+        Return hash(self).
+        """
+    def __repr__(self):
+        ...
+    def __str__(self):
+        """
+        Return str(self).
+        """
+    def _value_repr_(self):
+        """
+        Return repr(self).
+        """
+class EStep(str, enum.Enum):
+    """
+    How the E-step evaluates the Gaussian mixture (options.estep).
+    
+    Members are str, equal to their value:
+      Auto = 'auto': truncated once the cut-off radius is below a third of the cloud's extent
+      Exact = 'exact': every kernel value
+      Truncated = 'truncated': kernel values below `truncation` skipped
+    """
+    Auto: typing.ClassVar[EStep]
+    Exact: typing.ClassVar[EStep]
+    Truncated: typing.ClassVar[EStep]
+    _member_map_: typing.ClassVar[dict]
+    _member_names_: typing.ClassVar[list] = ['Auto', 'Exact', 'Truncated']
+    _unhashable_values_: typing.ClassVar[list] = list()
+    _use_args_: typing.ClassVar[bool] = True
+    _value2member_map_: typing.ClassVar[dict]
+    _member_type_ = builtins.str
+    @staticmethod
+    def _generate_next_value_(name, start, count, last_values):
+        """
+                Generate the next value when not given.
+        
+                name: the name of the member
+                start: the initial start value or None
+                count: the number of existing members
+                last_values: the list of values assigned
+                
+        """
+    @staticmethod
+    def _new_member_(type, *args, **kwargs):
+        """
+        Create and return a new object.  See help(type) for accurate signature.
+        """
+    @classmethod
+    def __new__(cls, value):
+        ...
+    def __format__(self, format_spec):
+        """
+        Return a formatted version of the string as described by format_spec.
+        """
+    def __hash__(self):
+        """
+        Return hash(self).
+        """
+    def __repr__(self):
+        ...
+    def __str__(self):
+        """
+        Return str(self).
+        """
+    def _value_repr_(self):
+        """
+        Return repr(self).
+        """
+class Precision(str, enum.Enum):
+    """
+    Arithmetic of the E-step's kernel values (options.precision).
+    
+    Members are str, equal to their value:
+      Double = 'double': float64 throughout
+      Single = 'single': kernel values in float32, sums in float64 (registration.hpp's bound)
+    """
+    Double: typing.ClassVar[Precision]
+    Single: typing.ClassVar[Precision]
+    _member_map_: typing.ClassVar[dict]
+    _member_names_: typing.ClassVar[list] = ['Double', 'Single']
+    _unhashable_values_: typing.ClassVar[list] = list()
+    _use_args_: typing.ClassVar[bool] = True
+    _value2member_map_: typing.ClassVar[dict]
+    _member_type_ = builtins.str
+    @staticmethod
+    def _generate_next_value_(name, start, count, last_values):
+        """
+                Generate the next value when not given.
+        
+                name: the name of the member
+                start: the initial start value or None
+                count: the number of existing members
+                last_values: the list of values assigned
+                
+        """
+    @staticmethod
+    def _new_member_(type, *args, **kwargs):
+        """
+        Create and return a new object.  See help(type) for accurate signature.
+        """
+    @classmethod
+    def __new__(cls, value):
+        ...
+    def __format__(self, format_spec):
+        """
+        Return a formatted version of the string as described by format_spec.
+        """
+    def __hash__(self):
+        """
+        Return hash(self).
+        """
+    def __repr__(self):
+        ...
+    def __str__(self):
+        """
+        Return str(self).
+        """
+    def _value_repr_(self):
+        """
+        Return repr(self).
+        """
+class RigidOptions:
+    """
+    Options of rigid(); keyword arguments set fields.
+    """
+    _field_keys: typing.ClassVar[dict] = {'scale': 'scale', 'w': 'w', 'tol': 'tol', 'stop': 'stop', 'max_iterations': 'max_iterations', 'normalize': 'normalize', 'sigma2': 'sigma2', 'num_threads': 'num_threads', 'estep': 'estep', 'truncation': 'truncation', 'precision': 'precision'}
+    def __init__(self, **kwargs) -> None:
+        ...
+    @property
+    def estep(self) -> typing.Any:
+        """
+        E-step mode
+        """
+    @estep.setter
+    def estep(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def max_iterations(self) -> int:
+        """
+        EM iteration cap
+        """
+    @max_iterations.setter
+    def max_iterations(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def normalize(self) -> bool:
+        """
+        run EM on clouds moved to zero mean, unit RMS radius; results in caller units
+        """
+    @normalize.setter
+    def normalize(self, arg0: bool) -> None:
+        ...
+    @property
+    def num_threads(self) -> int:
+        """
+        E-step threads; 0 = OpenMP's default
+        """
+    @num_threads.setter
+    def num_threads(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def precision(self) -> typing.Any:
+        """
+        E-step kernel values in float32 (sums in float64; bound above) or float64
+        """
+    @precision.setter
+    def precision(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def scale(self) -> bool:
+        """
+        also estimate a uniform scale
+        """
+    @scale.setter
+    def scale(self, arg0: bool) -> None:
+        ...
+    @property
+    def sigma2(self) -> float:
+        """
+        initial sigma^2 in EM units; 0 = from the data (sum of all squared distances / DMN)
+        """
+    @sigma2.setter
+    def sigma2(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def stop(self) -> typing.Any:
+        """
+        stopping rule
+        """
+    @stop.setter
+    def stop(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def tol(self) -> float:
+        """
+        stopping tolerance (see `stop`); tighter rarely lowers the error of noisy clouds (benchmarks/README.md)
+        """
+    @tol.setter
+    def tol(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def truncation(self) -> float:
+        """
+        truncated E-step: kernel values below this are skipped
+        """
+    @truncation.setter
+    def truncation(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def w(self) -> float:
+        """
+        weight of the uniform outlier component, in [0, 1)
+        """
+    @w.setter
+    def w(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class AffineOptions:
+    """
+    Options of affine(); keyword arguments set fields.
+    """
+    _field_keys: typing.ClassVar[dict] = {'w': 'w', 'tol': 'tol', 'stop': 'stop', 'max_iterations': 'max_iterations', 'normalize': 'normalize', 'sigma2': 'sigma2', 'num_threads': 'num_threads', 'estep': 'estep', 'truncation': 'truncation', 'precision': 'precision'}
+    def __init__(self, **kwargs) -> None:
+        ...
+    @property
+    def estep(self) -> typing.Any:
+        """
+        E-step mode
+        """
+    @estep.setter
+    def estep(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def max_iterations(self) -> int:
+        """
+        EM iteration cap
+        """
+    @max_iterations.setter
+    def max_iterations(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def normalize(self) -> bool:
+        """
+        run EM on clouds moved to zero mean, unit RMS radius; results in caller units
+        """
+    @normalize.setter
+    def normalize(self, arg0: bool) -> None:
+        ...
+    @property
+    def num_threads(self) -> int:
+        """
+        E-step threads; 0 = OpenMP's default
+        """
+    @num_threads.setter
+    def num_threads(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def precision(self) -> typing.Any:
+        """
+        E-step kernel values in float32 (sums in float64; bound above) or float64
+        """
+    @precision.setter
+    def precision(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def sigma2(self) -> float:
+        """
+        initial sigma^2 in EM units; 0 = from the data (sum of all squared distances / DMN)
+        """
+    @sigma2.setter
+    def sigma2(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def stop(self) -> typing.Any:
+        """
+        stopping rule
+        """
+    @stop.setter
+    def stop(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def tol(self) -> float:
+        """
+        stopping tolerance (see `stop`); tighter rarely lowers the error of noisy clouds (benchmarks/README.md)
+        """
+    @tol.setter
+    def tol(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def truncation(self) -> float:
+        """
+        truncated E-step: kernel values below this are skipped
+        """
+    @truncation.setter
+    def truncation(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def w(self) -> float:
+        """
+        weight of the uniform outlier component, in [0, 1)
+        """
+    @w.setter
+    def w(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class NonrigidOptions:
+    """
+    Options of nonrigid(); keyword arguments set fields.
+    """
+    _field_keys: typing.ClassVar[dict] = {'beta': 'beta', 'lam': 'lambda', 'low_rank': 'low_rank', 'low_rank_tol': 'low_rank_tol', 'max_rank': 'max_rank', 'w': 'w', 'tol': 'tol', 'stop': 'stop', 'max_iterations': 'max_iterations', 'normalize': 'normalize', 'sigma2': 'sigma2', 'num_threads': 'num_threads', 'estep': 'estep', 'truncation': 'truncation', 'precision': 'precision'}
+    def __init__(self, **kwargs) -> None:
+        ...
+    @property
+    def beta(self) -> float:
+        """
+        Gaussian kernel width (EM units)
+        """
+    @beta.setter
+    def beta(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def estep(self) -> typing.Any:
+        """
+        E-step mode
+        """
+    @estep.setter
+    def estep(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def lam(self) -> float:
+        """
+        smoothness weight
+        """
+    @lam.setter
+    def lam(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def lambda(self) -> ...:
+        """
+        Deprecated alias of lam.
+        """
+    @lambda.setter
+    def lambda(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def low_rank(self) -> bool:
+        """
+        low-rank kernel (pivoted Cholesky factor) with a Woodbury solve; false = dense G (M x M memory)
+        """
+    @low_rank.setter
+    def low_rank(self, arg0: bool) -> None:
+        ...
+    @property
+    def low_rank_tol(self) -> float:
+        """
+        the discarded trace of G is below low_rank_tol * M
+        """
+    @low_rank_tol.setter
+    def low_rank_tol(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def max_iterations(self) -> int:
+        """
+        EM iteration cap
+        """
+    @max_iterations.setter
+    def max_iterations(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def max_rank(self) -> int:
+        """
+        cap on the rank of the kernel factor
+        """
+    @max_rank.setter
+    def max_rank(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def normalize(self) -> bool:
+        """
+        run EM on clouds moved to zero mean, unit RMS radius; results in caller units
+        """
+    @normalize.setter
+    def normalize(self, arg0: bool) -> None:
+        ...
+    @property
+    def num_threads(self) -> int:
+        """
+        E-step threads; 0 = OpenMP's default
+        """
+    @num_threads.setter
+    def num_threads(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def precision(self) -> typing.Any:
+        """
+        E-step kernel values in float32 (sums in float64; bound above) or float64
+        """
+    @precision.setter
+    def precision(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def sigma2(self) -> float:
+        """
+        initial sigma^2 in EM units; 0 = from the data (sum of all squared distances / DMN)
+        """
+    @sigma2.setter
+    def sigma2(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def stop(self) -> typing.Any:
+        """
+        stopping rule
+        """
+    @stop.setter
+    def stop(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def tol(self) -> float:
+        """
+        stopping tolerance (see `stop`); tighter rarely lowers the error of noisy clouds (benchmarks/README.md)
+        """
+    @tol.setter
+    def tol(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def truncation(self) -> float:
+        """
+        truncated E-step: kernel values below this are skipped
+        """
+    @truncation.setter
+    def truncation(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def w(self) -> float:
+        """
+        weight of the uniform outlier component, in [0, 1)
+        """
+    @w.setter
+    def w(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
 class Result:
     """
     What every CPD registration returns.
@@ -93,14 +573,18 @@ class NonrigidResult(Result):
         """
         rank of the kernel factor (M when dense)
         """
-def affine(source: typing.Any, target: typing.Any, w: typing.SupportsFloat | typing.SupportsIndex = 0.0, tol: typing.SupportsFloat | typing.SupportsIndex = 0.0001, stop: str = 'objective', max_iterations: typing.SupportsInt | typing.SupportsIndex = 150, normalize: bool = True, sigma2: typing.SupportsFloat | typing.SupportsIndex = 0.0, num_threads: typing.SupportsInt | typing.SupportsIndex = 0, estep: str = 'auto', truncation: typing.SupportsFloat | typing.SupportsIndex = 1e-10, precision: str = 'single') -> AffineResult:
+def affine(source: typing.Any, target: typing.Any, options: typing.Any = None, **kwargs) -> AffineResult:
     """
     Affine CPD.
+    
+    affine(source, target, options=None, **overrides): the AffineOptions `options` (default
+    AffineOptions()) with any of its fields set by keyword.
     
     Parameters
     ----------
         source, target : (M, 3), (N, 3) arrays
             The source moves onto the target.
+        options : AffineOptions, optional
         w : float
             Weight of the uniform outlier component, in [0, 1).
         tol : float
@@ -130,14 +614,18 @@ def kernel_isa() -> str:
     """
     The instruction set of the CPD kernels picked for this CPU: 'avx512', 'avx2' or 'generic'.
     """
-def nonrigid(source: typing.Any, target: typing.Any, beta: typing.SupportsFloat | typing.SupportsIndex = 2.0, lam: typing.SupportsFloat | typing.SupportsIndex = 50.0, low_rank: bool = True, low_rank_tol: typing.SupportsFloat | typing.SupportsIndex = 1e-06, max_rank: typing.SupportsInt | typing.SupportsIndex = 400, w: typing.SupportsFloat | typing.SupportsIndex = 0.0, tol: typing.SupportsFloat | typing.SupportsIndex = 0.0001, stop: str = 'objective', max_iterations: typing.SupportsInt | typing.SupportsIndex = 150, normalize: bool = True, sigma2: typing.SupportsFloat | typing.SupportsIndex = 0.0, num_threads: typing.SupportsInt | typing.SupportsIndex = 0, estep: str = 'auto', truncation: typing.SupportsFloat | typing.SupportsIndex = 1e-10, precision: str = 'single') -> NonrigidResult:
+def nonrigid(source: typing.Any, target: typing.Any, options: typing.Any = None, **kwargs) -> NonrigidResult:
     """
     Non-rigid CPD (Gaussian kernel of width beta, smoothness lam).
+    
+    nonrigid(source, target, options=None, **overrides): the NonrigidOptions `options` (default
+    NonrigidOptions()) with any of its fields set by keyword, e.g. nonrigid(X, Y, beta=3, lam=10).
     
     Parameters
     ----------
         source, target : (M, 3), (N, 3) arrays
             The source moves onto the target.
+        options : NonrigidOptions, optional
         beta : float
             Kernel width (EM units). Paper default 2.
         lam : float
@@ -174,14 +662,18 @@ def nonrigid(source: typing.Any, target: typing.Any, beta: typing.SupportsFloat 
             relative error (see registration.hpp for the full bound).
             "double": float64 throughout (with estep="exact", the reference arithmetic).
     """
-def rigid(source: typing.Any, target: typing.Any, scale: bool = True, w: typing.SupportsFloat | typing.SupportsIndex = 0.0, tol: typing.SupportsFloat | typing.SupportsIndex = 0.0001, stop: str = 'objective', max_iterations: typing.SupportsInt | typing.SupportsIndex = 150, normalize: bool = True, sigma2: typing.SupportsFloat | typing.SupportsIndex = 0.0, num_threads: typing.SupportsInt | typing.SupportsIndex = 0, estep: str = 'auto', truncation: typing.SupportsFloat | typing.SupportsIndex = 1e-10, precision: str = 'single') -> RigidResult:
+def rigid(source: typing.Any, target: typing.Any, options: typing.Any = None, **kwargs) -> RigidResult:
     """
     Rigid CPD: rotation, translation and (optionally) a uniform scale.
+    
+    rigid(source, target, options=None, **overrides): the RigidOptions `options` (default
+    RigidOptions()) with any of its fields set by keyword, e.g. rigid(X, Y, w=0.1, scale=False).
     
     Parameters
     ----------
         source, target : (M, 3), (N, 3) arrays
             The source moves onto the target.
+        options : RigidOptions, optional
         scale : bool
             Also estimate a uniform scale.
         w : float
