@@ -52,16 +52,14 @@ IkMethod parse_method(const py::handle& obj) {
   throw std::invalid_argument(expected + ", got '" + s + "'");
 }
 
-IkOptions make_options(const py::handle& method, double position_tolerance, double orientation_tolerance,
-                       double timeout, int max_iterations, std::uint64_t random_seed) {
-  IkOptions o;
-  o.method = parse_method(method);
-  o.position_tolerance = position_tolerance;
-  o.orientation_tolerance = orientation_tolerance;
-  o.timeout = timeout;
-  o.max_iterations = max_iterations;
-  o.random_seed = random_seed;
-  return o;
+// ik / solve_ik: the IkOptions `options` (default IkOptions()) with any of its fields set by
+// keyword; `method` may also be given by name ("dls").
+IkOptions ik_options(const py::object& options, const py::kwargs& overrides, const char* call) {
+  if (!overrides.contains("method")) return with_overrides<IkOptions>(options, overrides, call);
+  py::kwargs named;
+  for (const auto& item : overrides) named[item.first] = item.second;
+  named["method"] = py::cast(parse_method(overrides["method"]));
+  return with_overrides<IkOptions>(options, named, call);
 }
 
 std::optional<Eigen::VectorXd> seed_arg(const py::object& seed) {
@@ -78,10 +76,7 @@ auto call_ik(Solve solve, const Robot& r, const py::object& T, const py::object&
   return (r.*solve)(target, s, o);
 }
 
-#define GX_IK_ARGS                                                                                      \
-  py::arg("T_base_tcp"), py::arg("seed") = py::none(), py::arg("method") = "auto",                      \
-                         py::arg("position_tolerance") = 1e-8, py::arg("orientation_tolerance") = 1e-8, \
-                         py::arg("timeout") = 0.005, py::arg("max_iterations") = 100, py::arg("random_seed") = 0
+#define GX_IK_ARGS py::arg("T_base_tcp"), py::arg("seed") = py::none(), py::arg("options") = py::none()
 
 constexpr const char* kIkParams = R"doc(
 Parameters
@@ -91,6 +86,9 @@ T_base_tcp : (4, 4) array
 seed : (dof,) array, optional
     Preferred configuration: among several solutions the one closest to it is returned. It may lie
     outside the limits. Default: zero, clamped into the limits.
+options : IkOptions, optional
+    The solver's settings (default IkOptions()); any of its fields may also be given by keyword
+    (they override `options`, which is not changed): ik(T, method="dls", timeout=0.01).
 method : str or IkMethod
     "auto" (closed form when the chain allows it, else damped least squares), "analytic", "dls"
     (damped least squares with joint-limit projection and random restarts) or "kdl_nr" (plain KDL
@@ -279,20 +277,18 @@ void bind_robot_kinematics(py::class_<Robot>& robot) {
           py::arg("q"), py::arg("tol") = 0.0, "True when every joint value lies within its limits widened by tol.")
       .def(
           "ik",
-          [](const Robot& r, const py::object& T, const py::object& seed, const py::object& method, double ptol,
-             double rtol, double timeout, int max_iterations, std::uint64_t random_seed) {
-            return call_ik(&Robot::ik, r, T, seed,
-                           make_options(method, ptol, rtol, timeout, max_iterations, random_seed));
+          [](const Robot& r, const py::object& T, const py::object& seed, const py::object& options,
+             const py::kwargs& overrides) {
+            return call_ik(&Robot::ik, r, T, seed, ik_options(options, overrides, "ik"));
           },
           GX_IK_ARGS,
           (std::string("A joint configuration (dof,) within the limits reaching T_base_tcp, or None.\n") + kIkParams)
               .c_str())
       .def(
           "solve_ik",
-          [](const Robot& r, const py::object& T, const py::object& seed, const py::object& method, double ptol,
-             double rtol, double timeout, int max_iterations, std::uint64_t random_seed) {
-            return call_ik(&Robot::solve_ik, r, T, seed,
-                           make_options(method, ptol, rtol, timeout, max_iterations, random_seed));
+          [](const Robot& r, const py::object& T, const py::object& seed, const py::object& options,
+             const py::kwargs& overrides) {
+            return call_ik(&Robot::solve_ik, r, T, seed, ik_options(options, overrides, "solve_ik"));
           },
           GX_IK_ARGS,
           (std::string("Like ik, returning an IkResult (status, q, iterations, errors, time).\n") + kIkParams).c_str())

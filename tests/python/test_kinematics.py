@@ -325,3 +325,27 @@ def test_bad_urdfs_raise_config_error(tmp_path):
     with pytest.raises(graspxfer.ConfigError, match=r"joint \[j1\]"):
         Robot.from_urdf_string(chain_urdf([("revolute", "0 0 0", "0 0 0", "0 0 1", "nan", 1)]), "base", "l1")
     assert issubclass(graspxfer.ConfigError, graspxfer.Error)
+
+
+def test_ik_takes_an_options_object_and_keyword_overrides(fanuc):
+    from graspxfer.kinematics import IkOptions
+
+    T = fanuc.fk(fanuc.random_configuration(3))
+    opts = IkOptions(method=IkMethod.Dls, timeout=0.05, position_tolerance=1e-7, orientation_tolerance=1e-7)
+    a = fanuc.solve_ik(T, None, opts)
+    b = fanuc.solve_ik(T, method="dls", timeout=0.05, position_tolerance=1e-7, orientation_tolerance=1e-7)
+    c = fanuc.solve_ik(
+        T, options=IkOptions(timeout=0.05), method=IkMethod.Dls, position_tolerance=1e-7, orientation_tolerance=1e-7
+    )
+    assert a.method == b.method == c.method == IkMethod.Dls
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_array_equal(a.q, c.q)
+    # The overrides act on a copy: the options object is unchanged.
+    fanuc.ik(T, options=opts, method="kdl_nr")
+    assert opts.method == IkMethod.Dls
+    with pytest.raises(graspxfer.UnknownOptionError, match="ik: unknown option 'tolerance'"):
+        fanuc.ik(T, tolerance=1e-6)
+    with pytest.raises(TypeError, match="solve_ik: options must be a IkOptions or None"):
+        fanuc.solve_ik(T, None, "dls")
+    with pytest.raises(ValueError, match="method: expected"):
+        fanuc.ik(T, method="newton")

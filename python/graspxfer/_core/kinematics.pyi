@@ -420,7 +420,7 @@ class Robot:
         """
         T_base_tcp (4, 4) at q (dof,). q is not checked against the limits (see within_limits); wrong length or non-finite values raise ValueError.
         """
-    def ik(self, T_base_tcp: typing.Any, seed: typing.Any = None, method: typing.Any = 'auto', position_tolerance: typing.SupportsFloat | typing.SupportsIndex = 1e-08, orientation_tolerance: typing.SupportsFloat | typing.SupportsIndex = 1e-08, timeout: typing.SupportsFloat | typing.SupportsIndex = 0.005, max_iterations: typing.SupportsInt | typing.SupportsIndex = 100, random_seed: typing.SupportsInt | typing.SupportsIndex = 0) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"] | None:
+    def ik(self, T_base_tcp: typing.Any, seed: typing.Any = None, options: typing.Any = None, **kwargs) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"] | None:
         """
         A joint configuration (dof,) within the limits reaching T_base_tcp, or None.
         
@@ -431,6 +431,9 @@ class Robot:
         seed : (dof,) array, optional
             Preferred configuration: among several solutions the one closest to it is returned. It may lie
             outside the limits. Default: zero, clamped into the limits.
+        options : IkOptions, optional
+            The solver's settings (default IkOptions()); any of its fields may also be given by keyword
+            (they override `options`, which is not changed): ik(T, method="dls", timeout=0.01).
         method : str or IkMethod
             "auto" (closed form when the chain allows it, else damped least squares), "analytic", "dls"
             (damped least squares with joint-limit projection and random restarts) or "kdl_nr" (plain KDL
@@ -454,7 +457,7 @@ class Robot:
         """
         A configuration drawn uniformly within the limits (continuous joints in [-pi, pi)); `seed` (int) makes it reproducible.
         """
-    def solve_ik(self, T_base_tcp: typing.Any, seed: typing.Any = None, method: typing.Any = 'auto', position_tolerance: typing.SupportsFloat | typing.SupportsIndex = 1e-08, orientation_tolerance: typing.SupportsFloat | typing.SupportsIndex = 1e-08, timeout: typing.SupportsFloat | typing.SupportsIndex = 0.005, max_iterations: typing.SupportsInt | typing.SupportsIndex = 100, random_seed: typing.SupportsInt | typing.SupportsIndex = 0) -> IkResult:
+    def solve_ik(self, T_base_tcp: typing.Any, seed: typing.Any = None, options: typing.Any = None, **kwargs) -> IkResult:
         """
         Like ik, returning an IkResult (status, q, iterations, errors, time).
         
@@ -465,6 +468,9 @@ class Robot:
         seed : (dof,) array, optional
             Preferred configuration: among several solutions the one closest to it is returned. It may lie
             outside the limits. Default: zero, clamped into the limits.
+        options : IkOptions, optional
+            The solver's settings (default IkOptions()); any of its fields may also be given by keyword
+            (they override `options`, which is not changed): ik(T, method="dls", timeout=0.01).
         method : str or IkMethod
             "auto" (closed form when the chain allows it, else damped least squares), "analytic", "dls"
             (damped least squares with joint-limit projection and random restarts) or "kdl_nr" (plain KDL
