@@ -4,7 +4,8 @@ take the lifted object away, let the rest settle, look again, repeat.
 ``clear_pile(scene, planner)`` starts from a ``pile_scene``. Each attempt:
 
 1. ``planner.plan_scene`` on the current render's points and colours; its chosen plan is the
-   grasp tried (none: the attempt fails with ``"no plan"`` and the clearing stops).
+   grasp tried (none: the attempt fails with ``"no plan"`` and the clearing stops), unless an
+   earlier attempt failed (``retry_elsewhere``, below).
 2. The grasp is on the pile object whose label covers most of the chosen segment's points (the
    segment's indices are rows of ``PileScene.points()``, one row per pixel, row-major, so they
    index ``label_array()`` directly); a segment mostly on the table fails as
@@ -29,9 +30,32 @@ take the lifted object away, let the rest settle, look again, repeat.
    push or slip is not carried back).
 6. The pile is rendered again (``render_pile``: the sensor model of ``pile_scene``, fresh noise).
 
+Retrying elsewhere (``retry_elsewhere``, the default). A failed grasp leaves the pile as it was,
+so the planner would choose the same object and grasp again. As a cell that remembers where a
+pick failed, the clearing keeps a camera-frame point for each failed attempt (any reason but
+``"no plan"``): the centroid of its chosen segment (``avoid_by="segment"``, the default) or the
+planned grasp's position (``"grasp"``: another grasp on the same object may be tried). While it
+holds any, the plan tried is ``choose_plan``'s: every object planned (the planner's own when its
+config has ``plan_all_objects``, the default, else a copy with it on), the plans whose point
+lies within ``avoid_radius`` (``AVOID_RADIUS``, 3 cm) of a failure's passed over
+(``Attempt.avoided``), and among the rest the planner's own choice rule (uncovered before
+covered, transferred before sampled, then the rank score). Only the planner's outputs decide: no
+pile label enters the choice. A pick forgets the failures within the radius of its own point
+(that place is empty now) and keeps the others: the resettle leaves an object that it did not
+disturb as it was when it failed, and moves one that it did away from its entry (which is then
+tried again); forgetting them all at a pick would let the same plan fail again after every
+pick. When every executable plan lies near a failure, the failures are forgotten and the
+planner's choice is tried (``Attempt.exhausted``: fresh noise may segment and plan it
+differently).
+``retry_elsewhere=False`` is the clearing before: the planner's choice every time, attempt for
+attempt.
+
 It stops when the table is empty, after ``max_attempts`` (default: objects + 3), after
-``max_failures`` consecutive failed attempts (default 2), or when nothing is planned. Same scene,
-planner and options: same result.
+``max_failures`` consecutive failed attempts, or when nothing is planned. Without the retry two
+failures in a row (the default there) are the same plan failing twice. With it each one in a row
+is on another target, and the default is 3: on the tuning piles (benchmarks/pile_clearing.py,
+seeds 0-9) 2 cleared 65 of 121 objects, 3 cleared 86, and no failure stop at all (the attempt
+limit alone) 91, with 14 more attempts. Same scene, planner and options: same result.
 """
 
 from __future__ import annotations
@@ -42,22 +66,28 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from ._retry import AVOID_BY, AVOID_RADIUS, choose_plan, target_point
+from ._retry import planning_everything as _planning_everything
 from .decompose import DecompositionOptions, decompose
 from .grasp import SimOptions, Simulator, _mesh_arrays, _mesh_volume, _require_mujoco
 from .pile import PileObject, PileScene, _colour_image, _sensor_depth, render_depth
 
 __all__ = [
+    "AVOID_BY",
+    "AVOID_RADIUS",
     "LEAN_TOLERANCE",
     "PICKED",
     "REASONS",
     "Attempt",
     "ClearingResult",
+    "choose_plan",
     "clear_pile",
     "neighbour_hits",
     "pile_pieces",
     "leans",
     "render_pile",
     "resettle",
+    "target_point",
     "surface_points",
     "table_depth",
 ]
@@ -88,6 +118,8 @@ class Attempt:
     neighbours: list = field(default_factory=list)  #: names of the objects the gripper boxes reach into
     lifted: bool = False  #: the simulated object rose with the gripper (held after the lift)
     leaning: bool = False  #: it leaned on a neighbour: simulated without the table (see the module docstring)
+    avoided: int = 0  #: executable plans passed over as near an earlier failure (retry_elsewhere)
+    exhausted: bool = False  #: all were: the failures forgotten, the planner's own choice taken
     plan_seconds: float = 0.0  #: wall time of plan_scene
     sim_seconds: float = 0.0  #: wall time of the grasp's physics (the model's build included)
 
@@ -371,9 +403,15 @@ def _attempt(
     clouds: dict,
     pieces: dict,
     neighbour_depth: float,
-) -> Attempt:
+    failed: Optional[list] = None,
+    radius: float = AVOID_RADIUS,
+    by: str = "segment",
+) -> tuple[Attempt, Optional[np.ndarray]]:
     """Plans on `scene` and executes the chosen grasp; `sims` caches one Simulator per label,
-    `clouds` each object's surface points, `pieces` holds the pile's convex pieces per label."""
+    `clouds` each object's surface points, `pieces` holds the pile's convex pieces per label.
+    `failed`: camera-frame points (``target_point`` with `by`) of earlier failed attempts
+    (retry_elsewhere; None or empty: the planner's choice); emptied here when every executable
+    plan lies near one. Returns the attempt and its chosen plan's point (None: nothing chosen)."""
     lab = scene.label_array()
     seen = sorted(int(x) for x in np.unique(lab[np.isfinite(scene.points()[:, 2]) & (lab > 0)]))
     att = Attempt(k, len(objects), seen, "no plan", "")
@@ -381,9 +419,18 @@ def _attempt(
     r = planner.plan_scene(scene.points(), colors=scene.colors())
     att.plan_seconds = time.perf_counter() - t0
     c = int(r.chosen_object) if r.ok() else -1
+    if c >= 0 and failed:
+        c, att.avoided = choose_plan(r, planner.config, failed, radius, by)
+        if c < 0:
+            # Everything executable has failed once where it lies: start over from the planner's
+            # choice (fresh noise may plan it differently) rather than give up.
+            att.avoided, att.exhausted = 0, True
+            failed.clear()
+            c = int(r.chosen_object)
     if c < 0 or c >= len(r.objects) or not r.objects[c].ok():
         att.message = f"plan_scene chose nothing: {r.message}"
-        return att
+        return att, None
+    point = target_point(r, c, by)
     plan = r.objects[c]
     att.category, att.source = str(plan.category), str(plan.source)
     att.label, att.share = _target(scene, r.segmentation.objects[r.object_indices[c]].indices)
@@ -391,7 +438,7 @@ def _attempt(
     if att.label not in by_label:
         att.reason = "grasp on the table"
         att.message = f"{100 * att.share:.0f} % of the chosen segment's points are on the table"
-        return att
+        return att, point
     obj = by_label[att.label]
     att.target = obj.name
     T_world_grasp = scene.T_world_camera @ np.asarray(plan.T_camera_grasp)
@@ -405,7 +452,7 @@ def _attempt(
     if att.neighbours:
         att.reason = "collided with a neighbour"
         att.message = f"the gripper reaches into {', '.join(att.neighbours)}"
-        return att
+        return att, point
     t0 = time.perf_counter()
     att.leaning = leans(obj, pieces.get(obj.label))
     if att.leaning:
@@ -414,7 +461,7 @@ def _attempt(
             att.sim_seconds = time.perf_counter() - t0
             att.reason = "collision"
             att.message = f"the gripper reaches {1e3 * below:.1f} mm into the table (object leaning on a neighbour)"
-            return att
+            return att, point
     key = (obj.label, att.leaning)
     if key not in sims:
         opts = replace(options, table=False) if att.leaning else options
@@ -424,7 +471,7 @@ def _attempt(
     att.lifted = bool(res.lifted)
     att.reason = PICKED if res.success else res.outcome
     att.message = res.message
-    return att
+    return att, point
 
 
 # ----------------------------------------------------------------------------------------------
@@ -439,10 +486,13 @@ def clear_pile(
     gripper=None,
     options=None,
     max_attempts: Optional[int] = None,
-    max_failures: int = 2,
+    max_failures: Optional[int] = None,
     neighbour_depth: float = 0.002,
     settle: bool = True,
     noise_seed: int = 0,
+    retry_elsewhere: bool = True,
+    avoid_radius: float = AVOID_RADIUS,
+    avoid_by: str = "segment",
     progress: Optional[Callable[[Attempt], None]] = None,
 ) -> ClearingResult:
     """Clears `scene` (a ``pile_scene``) with `planner` (a graspxfer.Planner whose config places the
@@ -454,9 +504,15 @@ def clear_pile(
     a large real mesh, and the pieces differ slightly from the pile's).
     gripper: the planner's GripperModel (default GripperModel()). options: SimOptions (default:
     SimOptions(density=400), the pile's density). max_attempts: default objects + 3.
+    max_failures: failed attempts in a row that end the clearing; default 3 with retry_elsewhere
+    (each one on another target), 2 without (the same plan again).
     neighbour_depth: m a neighbour's surface must reach into a gripper box to count.
     settle: resettle the pile after each pick (False: the others keep their poses).
     noise_seed: the re-renders' sensor noise is drawn from [noise_seed, 31, attempt].
+    retry_elsewhere: remember where attempts failed and try the best plan away from there
+    (``choose_plan``; `avoid_by`: what marks a target, ``target_point``; `avoid_radius`: m
+    between such points for the same target). False: always the planner's choice (the clearing
+    before this option, attempt for attempt).
     progress: called with each Attempt as it ends."""
     from .. import GripperModel
 
@@ -466,19 +522,41 @@ def clear_pile(
     objects = list(scene.objects)
     out = ClearingResult(len(objects))
     limit = len(objects) + 3 if max_attempts is None else int(max_attempts)
+    if max_failures is None:
+        max_failures = 3 if retry_elsewhere else 2
     if limit < 0 or max_failures < 1:
         raise ValueError(f"max_attempts >= 0 and max_failures >= 1 expected, got {max_attempts!r}, {max_failures!r}")
+    if not avoid_radius >= 0.0 or avoid_by not in AVOID_BY:
+        raise ValueError(f"avoid_radius >= 0 and avoid_by in {AVOID_BY} expected, got {avoid_radius!r}, {avoid_by!r}")
     sims: dict = {}
     clouds: dict = {}
     pieces = pile_pieces(objects, meshes) if meshes is not None else {}
     failures = 0
+    failed: list = []  # camera-frame points of the failed attempts (retry_elsewhere)
+    everything = None  # the planner that plans every object, made at the first failure
     current = scene
     out.stopped = f"{limit} attempts made"
     for k in range(limit):
         if not objects:
             out.stopped = "the table is empty"
             break
-        att = _attempt(k, current, objects, planner, gripper, options, sims, clouds, pieces, neighbour_depth)
+        if failed and everything is None:
+            everything = _planning_everything(planner)
+        att, point = _attempt(
+            k,
+            current,
+            objects,
+            everything if failed else planner,
+            gripper,
+            options,
+            sims,
+            clouds,
+            pieces,
+            neighbour_depth,
+            failed,
+            avoid_radius,
+            avoid_by,
+        )
         out.attempts.append(att)
         if progress is not None:
             progress(att)
@@ -489,12 +567,18 @@ def clear_pile(
             failures = 0
             out.removed.append((att.target, att.label))
             objects = [o for o in objects if o.label != att.label]
+            # Where the pick was is empty now; whatever settles there is a new target. The other
+            # failures stay: a target the resettle left in place is as it was when it failed,
+            # and one it moved is no longer near its entry, so it is tried again.
+            failed[:] = [f for f in failed if np.linalg.norm(f - point) > avoid_radius]
             if settle:
                 settled = resettle(objects, pieces=pieces)
                 out.fell += [o.name for o in settled if not _on_table(o)]
                 objects = [o for o in settled if _on_table(o)]
         else:
             failures += 1
+            if retry_elsewhere:
+                failed.append(point)
             if failures >= max_failures:
                 out.stopped = f"{failures} failed attempts in a row"
                 break
