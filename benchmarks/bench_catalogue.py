@@ -91,8 +91,10 @@ def timing_curve(cat: list, threads: int, per_category: int) -> dict:
     rows = {}
     for n in SIZES:
         db = database(cat[:n])
-        ex = graspxfer.Recognizer(db, graspxfer.RecognitionOptions(num_threads=threads, shortlist=False))
-        sl = graspxfer.Recognizer(db, graspxfer.RecognitionOptions(num_threads=threads))
+        ex = graspxfer.recognition.Recognizer(
+            db, graspxfer.recognition.RecognitionOptions(num_threads=threads, shortlist=False)
+        )
+        sl = graspxfer.recognition.Recognizer(db, graspxfer.recognition.RecognitionOptions(num_threads=threads))
         te, ts, agree, aligned = [], [], 0, []
         for k, Y in enumerate(objs):
             order = (ex, sl) if k % 2 == 0 else (sl, ex)  # drift in the machine's load hits both alike
@@ -114,8 +116,10 @@ def timing_curve(cat: list, threads: int, per_category: int) -> dict:
 
 def classification(cat: list, per_category: int, threads: int) -> None:
     db = database(cat)
-    ex = graspxfer.Recognizer(db, graspxfer.RecognitionOptions(num_threads=threads, shortlist=False))
-    sl = graspxfer.Recognizer(db, graspxfer.RecognitionOptions(num_threads=threads))
+    ex = graspxfer.recognition.Recognizer(
+        db, graspxfer.recognition.RecognitionOptions(num_threads=threads, shortlist=False)
+    )
+    sl = graspxfer.recognition.Recognizer(db, graspxfer.recognition.RecognitionOptions(num_threads=threads))
     print(f"\n2. classification, {len(db)} templates, {per_category} per category, seeds 0-3")
     print(
         f"   {'view':8s} {'objects':>7s} {'agree':>6s} {'exhaustive right':>17s} {'shortlist right':>16s} "

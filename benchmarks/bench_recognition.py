@@ -41,8 +41,8 @@ def main() -> int:
         db.add(graspxfer.Template(name, name, X, None, grasps))
     names = list(S.SHAPES)
     rng = np.random.default_rng(0)
-    options = graspxfer.RecognitionOptions(num_threads=args.threads)
-    plain = graspxfer.RecognitionOptions(num_threads=args.threads, intrinsic_weight=0.0)
+    options = graspxfer.recognition.RecognitionOptions(num_threads=args.threads)
+    plain = graspxfer.recognition.RecognitionOptions(num_threads=args.threads, intrinsic_weight=0.0)
     plain_walls = []
 
     walls, cpus, correct = [], [], 0
@@ -56,16 +56,16 @@ def main() -> int:
         Y = (Y0 - Y0.mean(axis=0)) @ R.T + rng.uniform(-0.3, 0.3, 3)
         if run % 2:  # the peer first every other run, so drift in the machine's load hits both alike
             p0 = time.perf_counter()
-            graspxfer.recognize(Y, db, plain)
+            graspxfer.recognition.recognize(Y, db, plain)
             plain_wall = time.perf_counter() - p0
         w0, c0 = time.perf_counter(), time.process_time()
-        res = graspxfer.recognize(Y, db, options)
+        res = graspxfer.recognition.recognize(Y, db, options)
         t1 = time.perf_counter()
-        moved = graspxfer.transfer_grasps(db[res.template_index].grasps, res.warp)
+        moved = graspxfer.transfer.transfer_grasps(db[res.template_index].grasps, res.warp)
         w1, c1 = time.perf_counter(), time.process_time()
         if not run % 2:
             p0 = time.perf_counter()
-            graspxfer.recognize(Y, db, plain)
+            graspxfer.recognition.recognize(Y, db, plain)
             plain_wall = time.perf_counter() - p0
         if run == 0:
             continue  # warm-up

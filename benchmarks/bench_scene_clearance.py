@@ -46,7 +46,9 @@ def main() -> None:
             mine = np.asarray(p.segmentation.objects[p.chosen_object].indices)
             own = np.bincount(labels[mine][labels[mine] >= 0]).argmax()  # the true object it mostly is
             others = np.asarray(sc.cloud)[(labels >= 0) & (labels != own)]
-            check = gx.CollisionScene(np.zeros((0, 3)), cfg.gripper, gx.CollisionSceneOptions(), scene_points=others)
+            check = gx.collision.CollisionScene(
+                np.zeros((0, 3)), cfg.gripper, gx.collision.CollisionSceneOptions(), scene_points=others
+            )
             res[avoid][1] += check.collides(
                 np.asarray(best.T_camera_grasp), best.grasp.width, cfg.refinement.approach_distance
             )

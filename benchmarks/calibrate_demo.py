@@ -3,7 +3,7 @@
 A category taught from one part cannot know how far its other parts bend or articulate; the
 demo's generator can show it some: n parts per category from a calibration seed that no test,
 benchmark or demo run uses (1000 by default), seen partially and whole, through
-graspxfer.calibrate_rigid_coverage (the least rigid coverage of the template's fit to any of
+graspxfer.recognition.calibrate_rigid_coverage (the least rigid coverage of the template's fit to any of
 them, less the margin). The floors printed are what graspxfer.sim.dataset.RIGID_COVERAGE_FLOOR
 holds (rounded down to 0.01), so that the demo's templates carry them without recomputing.
 
@@ -37,7 +37,7 @@ def main(argv: Optional[list[str]] = None) -> int:
         for spec in d.templates:
             t = spec.template
             clouds = [np.ascontiguousarray(o.cloud) for o in d.test_objects if o.category == spec.category]
-            cov = gx.calibrate_rigid_coverage(t, clouds, options, args.margin)
+            cov = gx.recognition.calibrate_rigid_coverage(t, clouds, options, args.margin)
             floors[spec.category] = min(floors.get(spec.category, 1.0), t.min_rigid_coverage)
             print(
                 f"{view:7s} {spec.category:16s} rigid coverage min {min(cov):.3f} median {np.median(cov):.3f} "

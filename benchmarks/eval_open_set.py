@@ -148,7 +148,7 @@ def main(argv: Optional[list[str]] = None) -> int:
             out = []
             for name, cloud, _normals, T_ct in views(mesh, args.poses, orng):
                 config = demo_config(T_ct)
-                recognizer = gx.Recognizer(db, config.recognition)
+                recognizer = gx.recognition.Recognizer(db, config.recognition)
                 res = recognizer.recognize(np.ascontiguousarray(cloud))
                 f = features(res)
                 f.update(
@@ -169,7 +169,9 @@ def main(argv: Optional[list[str]] = None) -> int:
 
         for view in ("partial", "full"):
             d = sim.make_demo(seed=args.seed, n_per_category=args.demo, view=view)
-            recognizer = gx.Recognizer(demo_database(d.templates), demo_config(d.T_camera_table).recognition)
+            recognizer = gx.recognition.Recognizer(
+                demo_database(d.templates), demo_config(d.T_camera_table).recognition
+            )
             out = []
             for i, obj in enumerate(d.test_objects):
                 f = features(recognizer.recognize(np.ascontiguousarray(obj.cloud)))

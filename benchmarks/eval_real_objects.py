@@ -126,7 +126,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     best_scores: list[float] = []
     times: list[float] = []
     transfer_lines: list[str] = []
-    options = graspxfer.RecognitionOptions(num_threads=args.threads)
+    options = graspxfer.recognition.RecognitionOptions(num_threads=args.threads)
     if args.shape_weight is not None:
         options.shape_weight = args.shape_weight
     if args.intrinsic_weight is not None:
@@ -142,7 +142,7 @@ def main(argv: Optional[list[str]] = None) -> int:
             Y0 = sample_surface(mesh, args.points, rng)
             Y = Y0 @ R.T + t
             t0 = time.perf_counter()
-            res = graspxfer.recognize(Y, db, options)
+            res = graspxfer.recognition.recognize(Y, db, options)
             times.append(time.perf_counter() - t0)
             conf[cats.index(cat), labels.index(res.category)] += 1
             alt = int(np.argmin([s.dissimilarity for s in res.scores]))
@@ -150,7 +150,7 @@ def main(argv: Optional[list[str]] = None) -> int:
             best_scores.append(res.normalized_score)
             row.append(res.category)
             if k == 0 and res.category == cat and cat in taught and G_own is not None:
-                moved = graspxfer.transfer_grasps(db[res.template_index].grasps, res.warp)[0]
+                moved = graspxfer.transfer.transfer_grasps(db[res.template_index].grasps, res.warp)[0]
                 own = G_own[:3, 3] @ R.T + t
                 transfer_lines.append(
                     f"  {path.name:45s} transferred human grasp lands {1000 * np.linalg.norm(moved.grasp.position - own):.0f} mm "

@@ -53,7 +53,9 @@ def executed_pose(candidate, config, scene):
     the planner does; None when every orientation collides."""
     opts = config.refinement
     opts.T_grasp_tcp = np.linalg.inv(config.T_flange_grasp)
-    r = graspxfer.refine_orientation([candidate.grasp], [1.0], config.T_base_camera, lambda T: np.zeros(6), scene, opts)
+    r = graspxfer.refinement.refine_orientation(
+        [candidate.grasp], [1.0], config.T_base_camera, lambda T: np.zeros(6), scene, opts
+    )
     return np.asarray(r.grasp.pose) if r.ok else None
 
 
@@ -190,7 +192,7 @@ def demo_study(
             model = np.asarray(plan.completion.points) if len(plan.completion.points) else np.asarray(obj.cloud)
             copt = config.collision
             copt.table_plane = config.table_plane
-            scene = graspxfer.CollisionScene(model, config.gripper, copt)
+            scene = graspxfer.collision.CollisionScene(model, config.gripper, copt)
             if terms:
                 mn = np.asarray(plan.completion.normals) if len(plan.completion.points) else np.asarray(obj.normals)
                 qopt = config.quality

@@ -233,7 +233,8 @@ list of float
             py::gil_scoped_release nogil;
             return r.recognize(view(a));
           },
-          py::arg("cloud"), "Recognises an object cloud (N, 3), metres; the same result as graspxfer.recognize.")
+          py::arg("cloud"),
+          "Recognises an object cloud (N, 3), metres; the same result as graspxfer.recognition.recognize.")
       .def_property_readonly(
           "database", [](const Recognizer& r) { return r.database(); }, "The templates (a copy).")
       .def_property_readonly(

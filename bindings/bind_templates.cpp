@@ -53,7 +53,7 @@ grasps : list of Grasp
       .def_readwrite("min_rigid_coverage", &Template::min_rigid_coverage,
                      "The fraction of an object this template's rigid fit must cover for it to call the object "
                      "known; negative (the default): RecognitionOptions.min_rigid_coverage applies. Set by "
-                     "graspxfer.calibrate_rigid_coverage from example scans of the category.")
+                     "graspxfer.recognition.calibrate_rigid_coverage from example scans of the category.")
       .def(py::pickle(
           [](const Template& t) {
             return py::make_tuple(t.category, t.name, t.cloud, t.normals, t.grasps, t.min_rigid_coverage);

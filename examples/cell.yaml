@@ -292,8 +292,9 @@ recognition:
   max_size_ratio: 2.5
   # A template explains an object (may call it known) only when its rigid fit alone covers at least
   # this fraction of the object's points; a template's own min_rigid_coverage (calibrated from example
-  # scans of its category: graspxfer.calibrate_rigid_coverage) replaces it. 0.7: the least-covered
-  # correctly recognised tuning object of the real meshes (0.81) less 0.1. 0 turns the check off.
+  # scans of its category: graspxfer.recognition.calibrate_rigid_coverage) replaces it. 0.7: the
+  # least-covered correctly recognised tuning object of the real meshes (0.81) less 0.1. 0 turns the
+  # check off.
   min_rigid_coverage: 0.7
   # Neighbourhood radius of the shape signatures, metres (raised to 3 point spacings on sparse
   # clouds): the scale of a gripper jaw's contact, where a cable is a line and a wrench a plate.

@@ -6,6 +6,11 @@ refinement, kinematics, arm (the whole arm: link collision and the pick path), g
 presets and gripper URDFs), planner, demo, report, cli; sim (the demo's synthetic objects, sensor and
 data sets, and grasp execution in physics, the optional [sim] extra; imported on its own:
 ``from graspxfer import sim``).
+
+The top level holds the submodules and the everyday names (Planner and its config and results,
+Grasp, Template, TemplateDatabase, teach_template, Robot, GripperModel, the errors); everything else
+lives in its submodule: ``graspxfer.recognition.recognize``, ``graspxfer.quality.QualityOptions``.
+The names the top level used to re-export still resolve, with a DeprecationWarning, until 0.3.
 """
 
 from __future__ import annotations
@@ -28,72 +33,12 @@ from . import (
     templates,
     transfer,
 )
-from ._core import (
-    AffineWarp,
-    ComposedWarp,
-    ConfigError,
-    Error,
-    FileFormatError,
-    Grasp,
-    NonrigidWarp,
-    RigidWarp,
-    UnknownOptionError,
-    Warp,
-    compose,
-)
+from ._core import ConfigError, Error, FileFormatError, Grasp, UnknownOptionError
 from ._deps import MissingDependencyError
-from .collision import CollisionScene, CollisionSceneOptions, GripperModel, GripperPart, KeepOutBox, Obstacle
-from .completion import (
-    CompletedObject,
-    CompletionOptions,
-    PoseRefinement,
-    PoseRefinementOptions,
-    SampledGrasps,
-    SamplingOptions,
-    SupportModel,
-    VisibilityOptions,
-    complete_object,
-    is_single_view,
-    refine_grasp_pose,
-    sample_grasps,
-    support_completion,
-    visible_points,
-)
+from .collision import GripperModel
 from .kinematics import Robot
-from .planner import (
-    CandidateGrasp,
-    GraspPlan,
-    GraspSource,
-    Planner,
-    PlannerConfig,
-    PlanStatus,
-    RankBy,
-    ScenePlan,
-    UnknownObjects,
-)
-from .quality import GraspEvaluator, GraspQuality, QualityOptions, QualityStatus, evaluate_grasp, evaluate_grasps
-from .recognition import (
-    AlignOptions,
-    AlignResult,
-    Criterion,
-    RecognitionOptions,
-    RecognitionResult,
-    Recognizer,
-    ShapeSignature,
-    TemplateScore,
-    align,
-    calibrate_rigid_coverage,
-    canonical_form,
-    cloud_diameter,
-    dissimilarity,
-    geodesic_distances,
-    recognize,
-    shape_distance,
-    shape_signature,
-)
-from .refinement import RefinementOptions, RefinementResult, RefinementStatus, refine_orientation
-from .templates import TEMPLATE_SCHEMA_VERSION, Template, TemplateDatabase, teach_template
-from .transfer import TransferredGrasp, transfer_grasps
+from .planner import GraspPlan, GraspSource, Planner, PlannerConfig, PlanStatus, ScenePlan
+from .templates import Template, TemplateDatabase, teach_template
 
 __version__: str = _core.__version__
 
@@ -136,7 +81,70 @@ def _document_fields() -> None:
 _document_fields()
 
 
+__all__ = [
+    # submodules
+    "arm",
+    "cell",
+    "collision",
+    "completion",
+    "cpd",
+    "grippers",
+    "io",
+    "kinematics",
+    "perception",
+    "planner",
+    "quality",
+    "recognition",
+    "refinement",
+    "templates",
+    "transfer",
+    # the everyday names
+    "ConfigError",
+    "Error",
+    "FileFormatError",
+    "Grasp",
+    "GraspPlan",
+    "GraspSource",
+    "GripperModel",
+    "MissingDependencyError",
+    "PlanStatus",
+    "Planner",
+    "PlannerConfig",
+    "Robot",
+    "ScenePlan",
+    "Template",
+    "TemplateDatabase",
+    "UnknownOptionError",
+    "teach_template",
+    "__version__",
+]
+
+
+def _moved() -> dict[str, str]:
+    """Old top-level name -> the module that is its home now. Up to 0.2 the top level re-exported
+    the bound names of these stages, and the warps and compose of the extension's root (now at home
+    in cpd); the table comes from the bindings' __all__, so it follows them."""
+    moved: dict[str, str] = {}
+    for stage in "collision completion planner quality recognition refinement templates transfer".split():
+        moved.update(dict.fromkeys(getattr(_core, stage).__all__, f"graspxfer.{stage}"))
+    moved.update(dict.fromkeys((n for n in _core.__all__ if n in cpd.__all__), "graspxfer.cpd"))
+    for name in __all__:
+        moved.pop(name, None)
+    return moved
+
+
+_MOVED = _moved()
+
+
 def __getattr__(name: str):
+    # Deprecated aliases: the names the top level re-exported before it was curated (see _moved).
+    home = _MOVED.get(name)
+    if home is not None:
+        import importlib
+        import warnings
+
+        warnings.warn(f"graspxfer.{name} is deprecated: use {home}.{name}", DeprecationWarning, stacklevel=2)
+        return getattr(importlib.import_module(home), name)
     # graspxfer.IOError: the old name of FileFormatError, kept as a deprecated alias outside __all__
     # (it shadowed the builtin IOError on ``from graspxfer import *``).
     if name == "IOError":
@@ -151,96 +159,8 @@ def __getattr__(name: str):
     raise AttributeError(f"module 'graspxfer' has no attribute {name!r}")
 
 
-__all__ = [
-    "AffineWarp",
-    "AlignOptions",
-    "AlignResult",
-    "CandidateGrasp",
-    "CollisionScene",
-    "CollisionSceneOptions",
-    "CompletedObject",
-    "CompletionOptions",
-    "PoseRefinement",
-    "PoseRefinementOptions",
-    "VisibilityOptions",
-    "SampledGrasps",
-    "SamplingOptions",
-    "SupportModel",
-    "sample_grasps",
-    "support_completion",
-    "GraspSource",
-    "UnknownObjects",
-    "cloud_diameter",
-    "complete_object",
-    "completion",
-    "is_single_view",
-    "refine_grasp_pose",
-    "visible_points",
-    "ComposedWarp",
-    "ConfigError",
-    "Criterion",
-    "Error",
-    "Grasp",
-    "GraspEvaluator",
-    "GraspPlan",
-    "GraspQuality",
-    "GripperModel",
-    "GripperPart",
-    "KeepOutBox",
-    "FileFormatError",
-    "MissingDependencyError",
-    "NonrigidWarp",
-    "Obstacle",
-    "PlanStatus",
-    "Planner",
-    "PlannerConfig",
-    "QualityOptions",
-    "QualityStatus",
-    "RankBy",
-    "RecognitionOptions",
-    "RecognitionResult",
-    "Recognizer",
-    "RefinementOptions",
-    "RefinementResult",
-    "RefinementStatus",
-    "RigidWarp",
-    "Robot",
-    "ScenePlan",
-    "ShapeSignature",
-    "TEMPLATE_SCHEMA_VERSION",
-    "Template",
-    "TemplateDatabase",
-    "TemplateScore",
-    "TransferredGrasp",
-    "UnknownOptionError",
-    "Warp",
-    "align",
-    "calibrate_rigid_coverage",
-    "canonical_form",
-    "collision",
-    "compose",
-    "arm",
-    "cell",
-    "cpd",
-    "dissimilarity",
-    "evaluate_grasp",
-    "evaluate_grasps",
-    "geodesic_distances",
-    "grippers",
-    "io",
-    "kinematics",
-    "perception",
-    "planner",
-    "quality",
-    "recognition",
-    "recognize",
-    "refine_orientation",
-    "refinement",
-    "shape_distance",
-    "shape_signature",
-    "teach_template",
-    "templates",
-    "transfer",
-    "transfer_grasps",
-    "__version__",
-]
+def __dir__() -> list[str]:
+    # The curated names, the module's dunders and the public submodules imported so far (sim, demo,
+    # ...); not the deprecated aliases or private helpers.
+    loaded = (n for n, v in globals().items() if not n.startswith("_") and isinstance(v, type(_core)))
+    return sorted({*__all__, *loaded, *(n for n in globals() if n.startswith("__"))})

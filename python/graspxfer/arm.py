@@ -7,7 +7,7 @@ The built-in FANUC LR Mate 200iD/7L carries ROS-Industrial's link collision mesh
 >>> import numpy as np, graspxfer as gx
 >>> robot = gx.Robot.fanuc_lr_mate_200id_7l()
 >>> model = gx.arm.ArmModel(robot)                      # FCL geometry of every link + the gripper
->>> box = gx.KeepOutBox(center=np.array([0.45, 0.25, 0.3]), extents=np.array([0.1, 0.1, 0.6]))
+>>> box = gx.collision.KeepOutBox(center=np.array([0.45, 0.25, 0.3]), extents=np.array([0.1, 0.1, 0.6]))
 >>> scene = gx.arm.ArmScene(model, table_plane=np.array([0, 0, 1, 0.0]), keep_out=[box])
 >>> bool(scene.check(np.zeros(robot.dof)))              # the zero configuration is free
 False
@@ -15,26 +15,5 @@ False
 
 from __future__ import annotations
 
-from ._core.arm import (
-    ArmCheck,
-    ArmModel,
-    ArmOptions,
-    ArmPathResult,
-    ArmScene,
-    ArmTrajectory,
-    LinkPair,
-    arm_path,
-    held_part_points,
-)
-
-__all__ = [
-    "ArmCheck",
-    "ArmModel",
-    "ArmOptions",
-    "ArmPathResult",
-    "ArmScene",
-    "ArmTrajectory",
-    "LinkPair",
-    "arm_path",
-    "held_part_points",
-]
+from ._core.arm import *  # noqa: F403
+from ._core.arm import __all__  # noqa: F401 (the binding's own list, set in C++)

@@ -15,45 +15,23 @@ file raises graspxfer.FileFormatError naming the file and what is wrong.
 
 from __future__ import annotations
 
-from ._core.io import (
-    CloudData,
-    Intrinsics,
-    Mesh,
-    cloud_from_depth,
-    read_cloud,
-    read_cloud_data,
-    read_intrinsics,
-    read_mesh,
-    sample_surface,
-    write_cloud,
-    write_cloud_data,
-    write_mesh,
-)
+from ._core import io as _core_io
+from ._core.io import *  # noqa: F403
+from ._core.io import CloudData, Intrinsics, Mesh, cloud_from_depth, read_intrinsics, read_mesh, sample_surface
 
-__all__ = [
-    "CloudData",
+# The binding's names, then the Python-level readers and writers below.
+__all__ = _core_io.__all__ + [
     "DepthFrame",
-    "Intrinsics",
-    "Mesh",
-    "cloud_from_depth",
+    "default_mesh_scale",
+    "mesh_cloud",
+    "mesh_signed_volume",
     "read_camera_matrix",
     "read_depth",
     "read_depth_cloud",
     "read_depth_frame",
-    "read_intrinsics",
     "read_rgb",
-    "write_depth_png",
-    "default_mesh_scale",
-    "mesh_cloud",
-    "mesh_signed_volume",
     "stable_pose",
-    "read_cloud",
-    "read_cloud_data",
-    "read_mesh",
-    "sample_surface",
-    "write_cloud",
-    "write_cloud_data",
-    "write_mesh",
+    "write_depth_png",
 ]
 
 

@@ -14,16 +14,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ._core.kinematics import (
-    IkMethod,
-    IkOptions,
-    IkResult,
-    IkStatus,
-    LinkGeometry,
-    LinkShape,
-    LinkSimplification,
-    Robot,
-)
+from ._core import kinematics as _core_kinematics
+from ._core.kinematics import *  # noqa: F403
 
 _HERE = Path(__file__).resolve().parent
 #: Folder of the URDFs shipped with graspxfer: the wheel's copy of the repository's data/robots,
@@ -34,15 +26,4 @@ if not ROBOTS_DIR.is_dir() and (_HERE.parents[1] / "data" / "robots").is_dir():
 #: The FANUC LR Mate 200iD/7L (base_link -> tool0); the same text is compiled into the C++ library.
 FANUC_LR_MATE_200ID_7L_URDF: Path = ROBOTS_DIR / "fanuc_lrmate200id7l.urdf"
 
-__all__ = [
-    "FANUC_LR_MATE_200ID_7L_URDF",
-    "IkMethod",
-    "IkOptions",
-    "IkResult",
-    "IkStatus",
-    "LinkGeometry",
-    "LinkShape",
-    "LinkSimplification",
-    "ROBOTS_DIR",
-    "Robot",
-]
+__all__ = _core_kinematics.__all__ + ["FANUC_LR_MATE_200ID_7L_URDF", "ROBOTS_DIR"]

@@ -15,56 +15,5 @@ back to pixels.
 
 from __future__ import annotations
 
-from ._core.perception import (
-    ClusterMethod,
-    DbscanOptions,
-    DbscanResult,
-    Frame,
-    LccpResult,
-    OrientedBox,
-    PlaneOptions,
-    PlaneResult,
-    SegmentationConfig,
-    SegmentationResult,
-    SegmentationStatus,
-    SegmentedObject,
-    Step,
-    VoxelGridResult,
-    crop_box,
-    dbscan,
-    estimate_normals,
-    lccp,
-    oriented_bounding_box,
-    remove_background,
-    remove_outliers,
-    remove_plane,
-    segment,
-    voxel_grid,
-)
-
-__all__ = [
-    "ClusterMethod",
-    "DbscanOptions",
-    "DbscanResult",
-    "Frame",
-    "OrientedBox",
-    "PlaneOptions",
-    "PlaneResult",
-    "SegmentationConfig",
-    "SegmentationResult",
-    "SegmentationStatus",
-    "SegmentedObject",
-    "Step",
-    "VoxelGridResult",
-    "LccpResult",
-    "crop_box",
-    "dbscan",
-    "estimate_normals",
-    "lccp",
-    "oriented_bounding_box",
-    "remove_background",
-    "remove_outliers",
-    "remove_plane",
-    "segment",
-    "voxel_grid",
-]
+from ._core.perception import *  # noqa: F403
+from ._core.perception import __all__  # noqa: F401 (the binding's own list, set in C++)

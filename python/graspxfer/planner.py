@@ -8,33 +8,11 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from ._core.planner import (
-    CandidateGrasp,
-    GraspPlan,
-    GraspSource,
-    Planner,
-    PlannerConfig,
-    PlanStatus,
-    RankBy,
-    ScenePlan,
-    UnknownObjects,
-)
+from ._core import planner as _core_planner
+from ._core.planner import *  # noqa: F403
+from ._core.planner import GraspPlan, PlannerConfig, ScenePlan  # used below
 
-__all__ = [
-    "CandidateGrasp",
-    "GraspPlan",
-    "GraspSource",
-    "PlanStatus",
-    "Planner",
-    "PlannerConfig",
-    "RankBy",
-    "ScenePlan",
-    "UnknownObjects",
-    "config_to_dict",
-    "config_from_dict",
-    "config_yaml",
-    "field_doc",
-]
+__all__ = _core_planner.__all__ + ["config_from_dict", "config_to_dict", "config_yaml", "field_doc"]
 
 
 def config_to_dict(config: PlannerConfig) -> dict[str, Any]:

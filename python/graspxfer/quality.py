@@ -9,26 +9,5 @@ the soft-finger grasp map's isotropy, the Ferrari-Canny L1 epsilon and an antipo
 
 from __future__ import annotations
 
-from ._core.quality import (
-    GraspEvaluator,
-    GraspQuality,
-    QualityOptions,
-    QualityStatus,
-    evaluate_grasp,
-    evaluate_grasps,
-    ferrari_canny_l1,
-    grasp_map,
-    primitive_wrenches,
-)
-
-__all__ = [
-    "GraspEvaluator",
-    "GraspQuality",
-    "QualityOptions",
-    "QualityStatus",
-    "evaluate_grasp",
-    "evaluate_grasps",
-    "ferrari_canny_l1",
-    "grasp_map",
-    "primitive_wrenches",
-]
+from ._core.quality import *  # noqa: F403
+from ._core.quality import __all__  # noqa: F401 (the binding's own list, set in C++)

@@ -2,29 +2,12 @@
 without collision, candidates best quality first; IK is any callable (e.g. robot.ik).
 
 >>> import graspxfer
->>> res = graspxfer.refine_orientation(grasps, qualities, T_base_object,            # doctest: +SKIP
-...                                    ik=robot.ik, scene=graspxfer.CollisionScene(cloud))
+>>> res = graspxfer.refinement.refine_orientation(grasps, qualities, T_base_object,  # doctest: +SKIP
+...     ik=robot.ik, scene=graspxfer.collision.CollisionScene(cloud))
 >>> res.ok, res.grasp.pose, res.joints, [c.reason for c in res.candidates]         # doctest: +SKIP
 """
 
 from __future__ import annotations
 
-from ._core.refinement import (
-    CandidateReport,
-    OrientationSample,
-    RefinementOptions,
-    RefinementResult,
-    RefinementStatus,
-    orientation_samples,
-    refine_orientation,
-)
-
-__all__ = [
-    "CandidateReport",
-    "OrientationSample",
-    "RefinementOptions",
-    "RefinementResult",
-    "RefinementStatus",
-    "orientation_samples",
-    "refine_orientation",
-]
+from ._core.refinement import *  # noqa: F403
+from ._core.refinement import __all__  # noqa: F401 (the binding's own list, set in C++)

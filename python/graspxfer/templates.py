@@ -12,6 +12,8 @@ and names the file and field at fault; ``save`` is atomic.
 from __future__ import annotations
 
 from ._core import Grasp
-from ._core.templates import TEMPLATE_SCHEMA_VERSION, Template, TemplateDatabase, teach_template
+from ._core import templates as _core_templates
+from ._core.templates import *  # noqa: F403
 
-__all__ = ["TEMPLATE_SCHEMA_VERSION", "Grasp", "Template", "TemplateDatabase", "teach_template"]
+# Grasp is bound in the extension's root (planner and transfer use it too); exported here as before.
+__all__ = _core_templates.__all__ + ["Grasp"]

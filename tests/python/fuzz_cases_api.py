@@ -90,7 +90,7 @@ def _api_case(name: str, work: Path, rng: random.Random) -> None:
             np.ones((6, 8)), K, rgb=np.zeros(rng.choice([(8, 6, 3), (6, 8), (48, 4), (6, 8, 3, 1)]), np.uint8)
         )
     elif name == "canonical_huge":
-        graspxfer.canonical_form(cloud * big, 50)
+        graspxfer.recognition.canonical_form(cloud * big, 50)
     elif name == "template_huge":
         graspxfer.Template("c", "n", cloud * big)
     elif name == "template_nan":
@@ -115,12 +115,12 @@ def _api_case(name: str, work: Path, rng: random.Random) -> None:
             n = n * rng.choice([2.0, np.nan, 1e300, -3.0])
         else:
             n = n * 0.0
-        graspxfer.evaluate_grasps(c, n, [grasp])
+        graspxfer.quality.evaluate_grasps(c, n, [grasp])
     elif name == "recognize_huge":
         t = graspxfer.Template("c", "n", cloud)
-        graspxfer.recognize(cloud * big, graspxfer.TemplateDatabase([t]))
+        graspxfer.recognition.recognize(cloud * big, graspxfer.TemplateDatabase([t]))
     elif name == "align_huge":
-        graspxfer.align(cloud, cloud * big)
+        graspxfer.recognition.align(cloud, cloud * big)
     elif name in ("plan_huge", "plan_bad_normals"):
         t = graspxfer.Template("c", "n", cloud, None, [grasp])
         cfg = graspxfer.PlannerConfig()

@@ -204,7 +204,7 @@ def test_arm_scene_table_keep_out_points_and_self(fanuc):
     c = high.check(q0)
     assert c and c.obstacle == "table" and c.link in ("link_1", "link_2") and "against the table" in c.describe()
     # a box around the forearm (link_4 spans x 0.09..0.46 m at z ~0.8 m at zero)
-    box = gx.KeepOutBox(center=np.array([0.3, 0.0, 0.8]), extents=np.array([0.05, 0.3, 0.05]))
+    box = gx.collision.KeepOutBox(center=np.array([0.3, 0.0, 0.8]), extents=np.array([0.05, 0.3, 0.05]))
     c = ArmScene(model, keep_out=[box]).check(q0)
     assert c.link == "link_4" and c.obstacle == "keep_out[0]"
     pts = np.random.default_rng(0).uniform([0.25, -0.02, 0.79], [0.35, 0.02, 0.81], (200, 3))
@@ -249,7 +249,7 @@ def test_arm_path_is_continuous_and_reports_blocks(fanuc):
         np.testing.assert_allclose(fanuc.fk(row), pose, atol=1e-6)
         assert not scene.check(row)
     # a keep-out box over the grasp: the lift runs into it with the forearm or the wrist
-    box = gx.KeepOutBox(center=np.array([0.55, 0.0, 0.62]), extents=np.array([0.4, 0.4, 0.1]))
+    box = gx.collision.KeepOutBox(center=np.array([0.55, 0.0, 0.62]), extents=np.array([0.4, 0.4, 0.1]))
     blocked = arm_path(fanuc, ArmScene(model, keep_out=[box]), T, q, approach, 0.05, ArmOptions(lift_height=0.2))
     assert not blocked.ok and "keep_out[0]" in blocked.reason and blocked.reason.startswith(("lift", "at the grasp"))
     with pytest.raises(ValueError, match="approach: must be a unit vector"):
@@ -380,11 +380,13 @@ def test_the_gripper_keeps_clear_of_the_rest_of_the_scene():
     # A block of points where the +y finger would be: a hit on the scene, not on the object.
     g = gx.GripperModel()
     boxes = {b.part: b for b in g.boxes(0.04)}
-    finger = boxes[gx.GripperPart.FingerPositive].T_grasp_box[:3, 3]
+    finger = boxes[gx.collision.GripperPart.FingerPositive].T_grasp_box[:3, 3]
     block = finger + np.random.default_rng(1).uniform(-0.004, 0.004, (50, 3))
-    scene = gx.CollisionScene(np.zeros((0, 3)), g, gx.CollisionSceneOptions(), scene_points=block)
+    scene = gx.collision.CollisionScene(np.zeros((0, 3)), g, gx.collision.CollisionSceneOptions(), scene_points=block)
     r = scene.check(np.eye(4), 0.04)
-    assert r.collides and {(h.part, h.obstacle) for h in r.hits} == {(gx.GripperPart.FingerPositive, gx.Obstacle.Scene)}
+    assert r.collides and {(h.part, h.obstacle) for h in r.hits} == {
+        (gx.collision.GripperPart.FingerPositive, gx.collision.Obstacle.Scene)
+    }
     assert np.isnan(scene.pad_span(np.eye(4), 0.04)).all()  # the rest of the scene is not the object
     # The planner: obstacle points where the naive grasp's fingers close move the grasp.
     d = sim.make_demo(seed=0, n_per_category=1, view="full")
@@ -398,7 +400,9 @@ def test_the_gripper_keeps_clear_of_the_rest_of_the_scene():
     outside = T[:3, 3] + T[:3, 1] * (0.5 * opening + 0.004) + T[:3, 2] * (cfg.gripper.finger_tip - 0.02)
     pts = outside + np.random.default_rng(2).uniform(-0.003, 0.003, (40, 3))
     moved = planner.plan(obj.cloud, obj.normals, obstacles=pts)
-    check = gx.CollisionScene(np.zeros((0, 3)), cfg.gripper, gx.CollisionSceneOptions(), scene_points=pts)
+    check = gx.collision.CollisionScene(
+        np.zeros((0, 3)), cfg.gripper, gx.collision.CollisionSceneOptions(), scene_points=pts
+    )
     assert check.collides(T, naive.grasp.width)  # today's grasp runs a finger into the obstacle
     if moved.ok():
         assert not check.collides(np.asarray(moved.T_camera_grasp), moved.grasp.width)

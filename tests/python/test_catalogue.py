@@ -10,7 +10,7 @@ import graspxfer
 from graspxfer import batch, demo, sim
 
 
-def same(a: graspxfer.RecognitionResult, b: graspxfer.RecognitionResult) -> None:
+def same(a: graspxfer.recognition.RecognitionResult, b: graspxfer.recognition.RecognitionResult) -> None:
     assert (a.category, a.known, a.template_index, a.reason, a.aligned) == (
         b.category,
         b.known,
@@ -76,23 +76,23 @@ def test_the_recognizer_gives_the_convenience_paths_results_bit_for_bit(catalogu
     db = graspxfer.TemplateDatabase()
     for t in catalogue.templates[:6]:
         db.add(t)
-    options = graspxfer.RecognitionOptions(num_threads=2)
-    rec = graspxfer.Recognizer(db, options)
+    options = graspxfer.recognition.RecognitionOptions(num_threads=2)
+    rec = graspxfer.recognition.Recognizer(db, options)
     assert len(rec) == 6 and len(rec.database) == 6 and rec.options.shortlist
     for cloud in objects:
-        a, b = rec.recognize(cloud), graspxfer.recognize(cloud, db, options)
+        a, b = rec.recognize(cloud), graspxfer.recognition.recognize(cloud, db, options)
         same(a, b)
         assert a.aligned == 6  # 6 templates <= shortlist_min: exhaustive, as before the shortlist existed
     # Off is exhaustive too, on any catalogue.
-    off = graspxfer.RecognitionOptions(num_threads=2, shortlist=False)
-    r = graspxfer.Recognizer(catalogue, off).recognize(objects[0])
+    off = graspxfer.recognition.RecognitionOptions(num_threads=2, shortlist=False)
+    r = graspxfer.recognition.Recognizer(catalogue, off).recognize(objects[0])
     assert r.aligned == len(catalogue) and all(s.aligned and s.descriptor_distance == 0 for s in r.scores)
 
 
 def test_the_shortlist_aligns_the_nearest_and_classifies_as_exhaustive_recognition(catalogue, objects):
-    on = graspxfer.RecognitionOptions(num_threads=2, shortlist_min=4, shortlist_margin=0.0)
-    off = graspxfer.RecognitionOptions(num_threads=2, shortlist=False)
-    short, full = graspxfer.Recognizer(catalogue, on), graspxfer.Recognizer(catalogue, off)
+    on = graspxfer.recognition.RecognitionOptions(num_threads=2, shortlist_min=4, shortlist_margin=0.0)
+    off = graspxfer.recognition.RecognitionOptions(num_threads=2, shortlist=False)
+    short, full = graspxfer.recognition.Recognizer(catalogue, on), graspxfer.recognition.Recognizer(catalogue, off)
     for cloud in objects:
         a, b = short.recognize(cloud), full.recognize(cloud)
         assert a.aligned == 4 and b.aligned == len(catalogue)
@@ -105,12 +105,14 @@ def test_the_shortlist_aligns_the_nearest_and_classifies_as_exhaustive_recogniti
             assert s.ranking == b.scores[s.template_index].ranking
         assert a.seconds_shortlist > 0
     # The margin widens the list; a huge one aligns everything.
-    wide = graspxfer.RecognitionOptions(num_threads=2, shortlist_min=1, shortlist_margin=1e9)
-    assert graspxfer.Recognizer(catalogue, wide).recognize(objects[0]).aligned == len(catalogue)
+    wide = graspxfer.recognition.RecognitionOptions(num_threads=2, shortlist_min=1, shortlist_margin=1e9)
+    assert graspxfer.recognition.Recognizer(catalogue, wide).recognize(objects[0]).aligned == len(catalogue)
 
 
 def test_the_descriptor_does_not_depend_on_the_pose(catalogue, objects):
-    rec = graspxfer.Recognizer(catalogue, graspxfer.RecognitionOptions(shortlist_min=1, num_threads=2))
+    rec = graspxfer.recognition.Recognizer(
+        catalogue, graspxfer.recognition.RecognitionOptions(shortlist_min=1, num_threads=2)
+    )
     X = objects[0]
     a, c = 1.3, np.cos(1.3)
     R = np.array([[c, -np.sin(a), 0], [np.sin(a), c, 0], [0, 0, 1.0]]) @ np.diag([1.0, -1.0, -1.0])
@@ -122,11 +124,13 @@ def test_the_descriptor_does_not_depend_on_the_pose(catalogue, objects):
 
 def test_shortlist_options_are_checked_and_round_trip_through_config_files(tmp_path, catalogue):
     with pytest.raises(ValueError, match="shortlist_min"):
-        graspxfer.Recognizer(catalogue, graspxfer.RecognitionOptions(shortlist_min=0))
+        graspxfer.recognition.Recognizer(catalogue, graspxfer.recognition.RecognitionOptions(shortlist_min=0))
     with pytest.raises(ValueError, match="shortlist_margin"):
-        graspxfer.Recognizer(catalogue, graspxfer.RecognitionOptions(shortlist_margin=float("nan")))
+        graspxfer.recognition.Recognizer(
+            catalogue, graspxfer.recognition.RecognitionOptions(shortlist_margin=float("nan"))
+        )
     with pytest.raises(ValueError, match="database"):
-        graspxfer.Recognizer(graspxfer.TemplateDatabase())
+        graspxfer.recognition.Recognizer(graspxfer.TemplateDatabase())
     c = graspxfer.PlannerConfig()
     assert (c.recognition.shortlist, c.recognition.shortlist_min, c.recognition.shortlist_margin) == (True, 8, 0.05)
     c.recognition.shortlist, c.recognition.shortlist_min, c.recognition.shortlist_margin = False, 3, 0.25

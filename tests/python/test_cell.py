@@ -376,25 +376,25 @@ def test_a_keep_out_box_is_an_obstacle_of_the_collision_scene():
 
     cloud = np.random.default_rng(0).uniform(-0.02, 0.02, (300, 3))
     box = collision.KeepOutBox(center=np.array([0.0, 0.0, -0.12]), extents=np.array([0.05, 0.05, 0.05]))
-    plain = graspxfer.CollisionScene(cloud, graspxfer.GripperModel(), collision.CollisionSceneOptions())
+    plain = graspxfer.collision.CollisionScene(cloud, graspxfer.GripperModel(), collision.CollisionSceneOptions())
     opts = collision.CollisionSceneOptions()
     opts.keep_out = [box]
-    scene = graspxfer.CollisionScene(cloud, graspxfer.GripperModel(), opts)
+    scene = graspxfer.collision.CollisionScene(cloud, graspxfer.GripperModel(), opts)
     T = np.eye(4)
     T[2, 3] = -0.06  # the palm at about z = -0.1: inside the box; the object stays between the fingers
     wide = 0.08
     free = plain.check(T, wide)
     hit = scene.check(T, wide)
-    assert not any(h.obstacle == graspxfer.Obstacle.KeepOut for h in free.hits)
-    assert hit.collides and any(h.obstacle == graspxfer.Obstacle.KeepOut for h in hit.hits), hit
+    assert not any(h.obstacle == graspxfer.collision.Obstacle.KeepOut for h in free.hits)
+    assert hit.collides and any(h.obstacle == graspxfer.collision.Obstacle.KeepOut for h in hit.hits), hit
     far = np.eye(4)
     far[:3, :3] = np.diag([1.0, -1.0, -1.0])  # approaching from the other side: away from the box
     far[2, 3] = 0.06
-    assert not any(h.obstacle == graspxfer.Obstacle.KeepOut for h in scene.check(far, wide).hits)
+    assert not any(h.obstacle == graspxfer.collision.Obstacle.KeepOut for h in scene.check(far, wide).hits)
     with pytest.raises(ValueError, match="keep_out\\[0\\].extents"):
         bad = collision.CollisionSceneOptions()
         bad.keep_out = [collision.KeepOutBox(extents=np.array([0.05, 0.0, 0.05]))]
-        graspxfer.CollisionScene(cloud, graspxfer.GripperModel(), bad)
+        graspxfer.collision.CollisionScene(cloud, graspxfer.GripperModel(), bad)
 
 
 def test_the_planner_keeps_the_gripper_out_of_the_cells_boxes(steer_demo):
@@ -426,7 +426,7 @@ def test_the_planner_keeps_the_gripper_out_of_the_cells_boxes(steer_demo):
                 extents=np.array([0.07, 0.07, 0.05]),
             )
         ]
-        scene = graspxfer.CollisionScene(np.zeros((0, 3)), config.gripper, opts)
+        scene = graspxfer.collision.CollisionScene(np.zeros((0, 3)), config.gripper, opts)
         assert not scene.collides(np.asarray(p1.T_camera_grasp), p1.grasp.width, config.refinement.approach_distance)
     else:
         assert "collision" in p1.message

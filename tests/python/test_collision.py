@@ -34,8 +34,8 @@ def pose(approach, centre) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def scene() -> collision.CollisionScene:
-    return graspxfer.CollisionScene(
-        standing_box(), graspxfer.GripperModel(), graspxfer.CollisionSceneOptions(table_plane=[0, 0, 1, 0])
+    return graspxfer.collision.CollisionScene(
+        standing_box(), graspxfer.GripperModel(), graspxfer.collision.CollisionSceneOptions(table_plane=[0, 0, 1, 0])
     )
 
 

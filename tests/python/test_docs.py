@@ -67,8 +67,8 @@ def test_every_options_field_has_a_docstring():
     ]
     assert not empty, f"fields without a docstring: {empty}"
     # the header comment is the source
-    assert "contact patch" in graspxfer.QualityOptions.contact_depth.__doc__
-    assert "fingertips" in graspxfer.RefinementOptions.min_tip_reach.__doc__
+    assert "contact patch" in graspxfer.quality.QualityOptions.contact_depth.__doc__
+    assert "fingertips" in graspxfer.refinement.RefinementOptions.min_tip_reach.__doc__
 
 
 def test_generated_docs_match_the_headers():

@@ -15,15 +15,15 @@ from graspxfer import perception
 from graspxfer.kinematics import IkMethod, IkOptions, IkStatus
 
 OPTIONS = [
-    graspxfer.AlignOptions,
-    graspxfer.RecognitionOptions,
-    graspxfer.QualityOptions,
-    graspxfer.RefinementOptions,
+    graspxfer.recognition.AlignOptions,
+    graspxfer.recognition.RecognitionOptions,
+    graspxfer.quality.QualityOptions,
+    graspxfer.refinement.RefinementOptions,
     graspxfer.GripperModel,
-    graspxfer.CollisionSceneOptions,
-    graspxfer.CompletionOptions,
-    graspxfer.PoseRefinementOptions,
-    graspxfer.VisibilityOptions,
+    graspxfer.collision.CollisionSceneOptions,
+    graspxfer.completion.CompletionOptions,
+    graspxfer.completion.PoseRefinementOptions,
+    graspxfer.completion.VisibilityOptions,
     graspxfer.PlannerConfig,
     IkOptions,
     perception.SegmentationConfig,
@@ -59,11 +59,11 @@ def test_config_keys_are_the_listed_fields():
     assert set(tree) == set(keys.values())  # every PlannerConfig field is in the file
     align = tree["recognition"]["align"]
     assert "lambda" in align and "lam" not in align and "num_threads" not in align
-    assert set(align) | {"num_threads"} == set(graspxfer.AlignOptions._field_keys.values())
+    assert set(align) | {"num_threads"} == set(graspxfer.recognition.AlignOptions._field_keys.values())
 
 
 def test_lam_is_the_python_name_and_lambda_a_deprecated_alias():
-    o = graspxfer.AlignOptions(lam=7.0)
+    o = graspxfer.recognition.AlignOptions(lam=7.0)
     assert o.lam == 7.0
     with pytest.warns(DeprecationWarning, match="use .lam"):
         assert getattr(o, "lambda") == 7.0
@@ -79,22 +79,22 @@ def test_lam_is_the_python_name_and_lambda_a_deprecated_alias():
 
 def test_enum_members_are_pascal_case_and_old_names_still_work():
     assert IkMethod.KdlNr.name == "KdlNr" and IkStatus.NotConverged.name == "NotConverged"
-    assert graspxfer.QualityStatus.OutsideFrictionCone.name == "OutsideFrictionCone"
+    assert graspxfer.quality.QualityStatus.OutsideFrictionCone.name == "OutsideFrictionCone"
     assert perception.ClusterMethod.Lccp.name == "Lccp"
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        assert graspxfer.Criterion.deformation == graspxfer.Criterion.Deformation
-        assert graspxfer.Criterion.nonrigid == graspxfer.Criterion.Nonrigid
-    assert graspxfer.Criterion.Rigid.name == "Rigid"
+        assert graspxfer.recognition.Criterion.deformation == graspxfer.recognition.Criterion.Deformation
+        assert graspxfer.recognition.Criterion.nonrigid == graspxfer.recognition.Criterion.Nonrigid
+    assert graspxfer.recognition.Criterion.Rigid.name == "Rigid"
     c = graspxfer.PlannerConfig()
     c.ik.method = IkMethod.KdlNr
-    c.recognition.criterion = graspxfer.Criterion.Rigid
+    c.recognition.criterion = graspxfer.recognition.Criterion.Rigid
     tree = json.loads(c.to_json())
     assert tree["ik"]["method"] == "kdl_nr" and tree["recognition"]["criterion"] == "rigid"
 
 
 def test_plan_status_and_rank_by_are_str_enums():
-    S, R = graspxfer.PlanStatus, graspxfer.RankBy
+    S, R = graspxfer.PlanStatus, graspxfer.planner.RankBy
     assert S.NoObject == "no_object" and isinstance(S.Ok, str) and f"{S.TooFewPoints}" == "too_few_points"
     assert json.dumps({"s": S.Ok}) == '{"s": "ok"}' and {"ok": 1}[S.Ok] == 1
     assert [m.value for m in R] == ["isotropy", "epsilon", "antipodal"]
@@ -127,8 +127,10 @@ def test_plane_and_dbscan_options_match_the_positional_calls():
 def test_every_status_is_a_str_enum_equal_to_its_value():
     import pickle
 
-    from graspxfer import PlanStatus, QualityStatus, RefinementStatus
+    from graspxfer import PlanStatus
     from graspxfer.perception import SegmentationStatus
+    from graspxfer.quality import QualityStatus
+    from graspxfer.refinement import RefinementStatus
 
     for enum in (PlanStatus, QualityStatus, RefinementStatus, SegmentationStatus, IkStatus):
         for member in enum:

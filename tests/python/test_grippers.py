@@ -349,15 +349,15 @@ def test_robotiq_preset_plans_a_demo_object():
     np.testing.assert_allclose(plan.T_base_grasp, plan.T_base_flange @ preset.T_flange_grasp, atol=1e-6)
     boxes = planner.config.gripper.boxes(plan.grasp.width)
     g = preset.gripper
-    palm = [b for b in boxes if b.part == graspxfer.GripperPart.Palm]
-    fingers = [b for b in boxes if b.part != graspxfer.GripperPart.Palm]
+    palm = [b for b in boxes if b.part == graspxfer.collision.GripperPart.Palm]
+    fingers = [b for b in boxes if b.part != graspxfer.collision.GripperPart.Palm]
     assert len(palm) == 1 and len(fingers) == 2
     np.testing.assert_allclose(palm[0].size, g.palm_size, atol=1e-12)
     for b in fingers:
         np.testing.assert_allclose(b.size, [g.finger_width, g.finger_thickness, g.finger_length], atol=1e-12)
     # the chosen grasp is free with the preset's boxes, table included
-    opts = graspxfer.CollisionSceneOptions(table_plane=cfg.table_plane)
-    scene = graspxfer.CollisionScene(np.ascontiguousarray(cup.cloud), g, opts)
+    opts = graspxfer.collision.CollisionSceneOptions(table_plane=cfg.table_plane)
+    scene = graspxfer.collision.CollisionScene(np.ascontiguousarray(cup.cloud), g, opts)
     assert not scene.collides(plan.T_camera_grasp, plan.grasp.width)
 
 

@@ -22,11 +22,11 @@ from hardening_helpers import box, expect_child_raises
 @pytest.mark.parametrize(
     "call",
     [
-        "graspxfer.canonical_form(X, 50)",
+        "graspxfer.recognition.canonical_form(X, 50)",
         "graspxfer.Template('c', 'n', X)",
-        "graspxfer.evaluate_grasps(X, N, [graspxfer.Grasp(np.eye(4), 0.05, 'g')])",
-        "graspxfer.recognize(X, db)",
-        "graspxfer.Recognizer(db).recognize(X)",
+        "graspxfer.quality.evaluate_grasps(X, N, [graspxfer.Grasp(np.eye(4), 0.05, 'g')])",
+        "graspxfer.recognition.recognize(X, db)",
+        "graspxfer.recognition.Recognizer(db).recognize(X)",
         "planner.plan(X)",
     ],
 )
@@ -134,10 +134,10 @@ def test_f15_normals_checked():
     X = box(200)
     N = X / np.linalg.norm(X, axis=1, keepdims=True)
     g = [graspxfer.Grasp(np.eye(4), 0.05, "g")]
-    graspxfer.evaluate_grasps(X, N, g)
+    graspxfer.quality.evaluate_grasps(X, N, g)
     for bad in (N * 2.0, N * np.nan, N * 0):
         with pytest.raises(ValueError, match="normals"):
-            graspxfer.evaluate_grasps(X, bad, g)
+            graspxfer.quality.evaluate_grasps(X, bad, g)
     db = graspxfer.TemplateDatabase([graspxfer.Template("c", "n", X, None, g)])
     planner = graspxfer.Planner(db, graspxfer.Robot.fanuc_lr_mate_200id_7l())
     with pytest.raises(ValueError, match="normals"):
@@ -161,5 +161,5 @@ def test_identical_points_are_called_identical_not_kilometres():
     db = graspxfer.TemplateDatabase([graspxfer.Template("c", "n", box())])
     same = np.tile([[0.1, 0.2, 0.6]], (50, 1))
     with pytest.raises(ValueError, match="the same point") as e:
-        graspxfer.recognize(same, db)
+        graspxfer.recognition.recognize(same, db)
     assert "kilometres" not in str(e.value)

@@ -65,23 +65,22 @@ def test_the_root_holds_only_the_core_types():
     public = {n for n in dir(_core) if not n.startswith("_") and not inspect.ismodule(getattr(_core, n))}
     assert public == ROOT
     assert {n for n in dir(_core) if inspect.ismodule(getattr(_core, n))} == set(STAGES)
-    # The package's top level still offers the everyday names.
+    # The package's top level still offers the everyday names (the whole curated list: test_surface.py).
     for name in (
         "Planner",
         "PlannerConfig",
         "Robot",
         "Template",
         "TemplateDatabase",
-        "QualityOptions",
         "UnknownOptionError",
     ):
-        assert hasattr(graspxfer, name)
+        assert name in graspxfer.__all__ and hasattr(graspxfer, name)
     with pytest.raises(graspxfer.UnknownOptionError, match="no_such_field"):
-        graspxfer.QualityOptions(no_such_field=1)
+        graspxfer.quality.QualityOptions(no_such_field=1)
     # one family: caught as the library's own error, and as what Python raises for a bad keyword
     for family in (graspxfer.Error, TypeError, ValueError):
         with pytest.raises(family, match="no_such_field"):
-            graspxfer.QualityOptions(no_such_field=1)
+            graspxfer.quality.QualityOptions(no_such_field=1)
 
 
 def test_grasp_pickles_exactly_and_checks_what_it_unpickles():

@@ -41,12 +41,12 @@ def camera_above(height: float = 0.6) -> np.ndarray:
 def test_cup_seen_from_straight_above_is_a_cup(database, cup_template):
     rng = np.random.default_rng(1)
     cloud, _ = view_of(cup_template, camera_above(), rng)
-    assert gx.is_single_view(cloud)
-    res = gx.recognize(cloud, database)
+    assert gx.completion.is_single_view(cloud)
+    res = gx.recognition.recognize(cloud, database)
     assert res.single_view
     assert res.category == "cup", (res.category, res.normalized_score, res.reason)
     # Scored on the whole template, the unseen walls and bottom count against the match.
-    full = gx.recognize(cloud, database, gx.RecognitionOptions(visible_only=False))
+    full = gx.recognition.recognize(cloud, database, gx.recognition.RecognitionOptions(visible_only=False))
     cup = [s for s in res.scores if s.category == "cup"][0]
     cup_full = [s for s in full.scores if s.category == "cup"][0]
     assert cup.score < cup_full.score
@@ -55,8 +55,8 @@ def test_cup_seen_from_straight_above_is_a_cup(database, cup_template):
 def test_full_views_are_scored_as_before(database):
     d = sim.make_demo(seed=0, n_per_category=1)
     obj = d.test_objects[0]
-    a = gx.recognize(obj.cloud, database)
-    b = gx.recognize(obj.cloud, database, gx.RecognitionOptions(visible_only=False))
+    a = gx.recognition.recognize(obj.cloud, database)
+    b = gx.recognition.recognize(obj.cloud, database, gx.recognition.RecognitionOptions(visible_only=False))
     assert not a.single_view
     assert [s.score for s in a.scores] == [s.score for s in b.scores]
 
@@ -67,7 +67,7 @@ def test_a_30_point_fragment_of_a_mug_is_unknown(database):
     # The 30 points nearest one point of the mug: a patch of its wall or handle.
     seed = cup.cloud[np.argmax(cup.cloud[:, 0])]
     fragment = cup.cloud[np.argsort(np.linalg.norm(cup.cloud - seed, axis=1))[:30]]
-    res = gx.recognize(np.ascontiguousarray(fragment), database)
+    res = gx.recognition.recognize(np.ascontiguousarray(fragment), database)
     assert not res.known and res.category == "unknown"
     assert "size" in res.reason and "fragment" in res.reason
     assert min(s.size_ratio for s in res.scores) > 2.5
@@ -90,13 +90,13 @@ def test_a_30_point_fragment_of_a_mug_is_unknown(database):
 def test_clouds_in_millimetres_or_kilometres_raise(database, cup_template):
     cloud = np.ascontiguousarray(cup_template.cloud + [0.0, 0.0, 0.6])
     with pytest.raises(ValueError, match="millimetres"):
-        gx.recognize(cloud * 1000.0, database)
+        gx.recognition.recognize(cloud * 1000.0, database)
     with pytest.raises(ValueError, match="kilometres"):
-        gx.recognize(cloud * 1e-3, database)
+        gx.recognition.recognize(cloud * 1e-3, database)
     planner = gx.Planner(database, gx.Robot.fanuc_lr_mate_200id_7l(), gx.PlannerConfig())
     with pytest.raises(ValueError, match="metres"):
         planner.plan(cloud * 1000.0)
-    assert gx.cloud_diameter(cloud) == pytest.approx(
+    assert gx.recognition.cloud_diameter(cloud) == pytest.approx(
         np.max(np.linalg.norm(cloud[:, None] - cloud[None], axis=2)), rel=0.05
     )
 
@@ -105,10 +105,10 @@ def test_completion_predicts_the_unseen_side(database, cup_template):
     rng = np.random.default_rng(2)
     T_ct = sim.default_T_camera_table()
     cloud, normals = view_of(cup_template, T_ct, rng)
-    res = gx.recognize(cloud, database)
+    res = gx.recognition.recognize(cloud, database)
     assert res.category == "cup"
     tmpl = database.templates[res.template_index]
-    model = gx.complete_object(cloud, tmpl, res.warp, normals)
+    model = gx.completion.complete_object(cloud, tmpl, res.warp, normals)
     assert model.observed_count == len(cloud) and model.observed[: len(cloud)].all()
     assert not model.observed[len(cloud) :].any()
     assert model.predicted_count > 0.3 * len(cloud)
@@ -126,7 +126,7 @@ def test_completion_predicts_the_unseen_side(database, cup_template):
     covered_model = np.mean(cKDTree(model.points).query(truth)[0] < 0.005)
     assert covered_model > max(covered_obs + 0.1, 0.85), (covered_obs, covered_model)
     with pytest.raises(ValueError):
-        gx.complete_object(cloud, tmpl, None)
+        gx.completion.complete_object(cloud, tmpl, None)
 
 
 def test_planner_reports_completion_and_refinement(database, cup_template):
@@ -180,8 +180,8 @@ def test_options_round_trip_and_validate(tmp_path):
     with pytest.raises(ValueError, match="sensor_noise"):
         c.validate()
     with pytest.raises(ValueError, match="unknown option"):
-        gx.CompletionOptions(noise=1.0)
-    assert gx.PoseRefinementOptions(max_tilt=0.1).max_tilt == 0.1
+        gx.completion.CompletionOptions(noise=1.0)
+    assert gx.completion.PoseRefinementOptions(max_tilt=0.1).max_tilt == 0.1
 
 
 def test_plan_cli_needs_a_camera_pose(tmp_path, database):
@@ -299,13 +299,16 @@ def test_pose_refinement_is_the_fallback_when_no_transferred_grasp_is_executable
 
     off, _ = plan(35.0, False)
     assert off.status == "no_valid_grasp" and not off.refined_as_fallback
-    assert all(c.quality.status != gx.QualityStatus.Ok for c in off.candidates)
+    assert all(c.quality.status != gx.quality.QualityStatus.Ok for c in off.candidates)
     assert all(not c.pose_refinement.moved for c in off.candidates)
     on, config = plan(35.0, True)
     assert on.ok() and on.refined_as_fallback, on.message
     assert "no transferred pose was executable" in on.message
     chosen = on.candidates[on.chosen]
-    assert chosen.pose_refinement.moved and chosen.pose_refinement.transferred_quality.status != gx.QualityStatus.Ok
+    assert (
+        chosen.pose_refinement.moved
+        and chosen.pose_refinement.transferred_quality.status != gx.quality.QualityStatus.Ok
+    )
     assert abs(chosen.pose_refinement.rotation) == pytest.approx(config.pose_refinement.max_rotation)
     assert chosen.quality.antipodal_score > 0.2
     assert json.loads(on.to_json())["chosen"]["refined_as_fallback"] is True

@@ -30,14 +30,14 @@ def database():
 
 def test_support_completion_and_sampled_grasps_on_a_box_seen_from_above():
     cloud, normals = box_top()
-    model = gx.support_completion(cloud, normals, TABLE)
+    model = gx.completion.support_completion(cloud, normals, TABLE)
     assert model.observed_count == len(cloud) and model.completed_count > 200
     walls = model.points[model.observed_count :]
     assert np.all((walls[:, 2] > 0) & (walls[:, 2] < 0.05))
     assert np.allclose(model.normals[model.observed_count :, 2], 0.0)
-    ev = gx.GraspEvaluator(model.points, model.normals)
-    res = gx.sample_grasps(model, ev, TABLE, np.array([0.0, 0.0, 0.6]))
-    assert 0 < len(res.grasps) <= gx.SamplingOptions().max_grasps
+    ev = gx.quality.GraspEvaluator(model.points, model.normals)
+    res = gx.completion.sample_grasps(model, ev, TABLE, np.array([0.0, 0.0, 0.6]))
+    assert 0 < len(res.grasps) <= gx.completion.SamplingOptions().max_grasps
     assert list(res.scores) == sorted(res.scores, reverse=True)
     best = res.grasps[0]
     R = best.pose[:3, :3]
@@ -47,9 +47,9 @@ def test_support_completion_and_sampled_grasps_on_a_box_seen_from_above():
     assert res.qualities[0].antipodal_score > 0.9
     assert res.seconds < 1.0
     # The top face alone, without the table, holds no antipodal pair.
-    top = gx.support_completion(cloud, normals, None)
+    top = gx.completion.support_completion(cloud, normals, None)
     assert top.completed_count == 0
-    assert len(gx.sample_grasps(top, gx.GraspEvaluator(top.points, top.normals), None).grasps) == 0
+    assert len(gx.completion.sample_grasps(top, gx.quality.GraspEvaluator(top.points, top.normals), None).grasps) == 0
 
 
 def test_sampling_rejects_bad_input_with_a_clear_error():
@@ -57,19 +57,19 @@ def test_sampling_rejects_bad_input_with_a_clear_error():
     bad = cloud.copy()
     bad[3, 1] = np.nan
     with pytest.raises(ValueError, match="cloud"):
-        gx.support_completion(bad, normals, TABLE)
+        gx.completion.support_completion(bad, normals, TABLE)
     with pytest.raises(ValueError, match="normals"):
-        gx.support_completion(cloud, normals[:10], TABLE)
+        gx.completion.support_completion(cloud, normals[:10], TABLE)
     with pytest.raises(ValueError, match="table_plane"):
-        gx.support_completion(cloud, normals, np.array([0.0, 0.0, 0.0, 1.0]))
-    options = gx.SamplingOptions()
+        gx.completion.support_completion(cloud, normals, np.array([0.0, 0.0, 0.0, 1.0]))
+    options = gx.completion.SamplingOptions()
     options.num_seeds = 0
     with pytest.raises(ValueError, match="num_seeds"):
-        gx.support_completion(cloud, normals, TABLE, options)
+        gx.completion.support_completion(cloud, normals, TABLE, options)
     with pytest.raises(ValueError, match="SamplingOptions.max_grasps"):
-        gx.SamplingOptions(max_grasps=-1)
+        gx.completion.SamplingOptions(max_grasps=-1)
     with pytest.raises(ValueError, match="completion_step"):
-        gx.SamplingOptions(completion_step=float("nan"))
+        gx.completion.SamplingOptions(completion_step=float("nan"))
     config = gx.PlannerConfig()
     with pytest.raises(ValueError, match="unknown_objects"):
         config.unknown_objects = "grab"
@@ -109,11 +109,11 @@ def test_an_unknown_box_is_grasped_from_its_own_cloud_and_says_so(database):
 def test_the_unknown_decision_adds_the_uncovered_fractions(database):
     d = sim.make_demo(seed=0, n_per_category=1, view="partial")
     cup = next(o for o in d.test_objects if o.category == "cup")
-    res = gx.Recognizer(database, demo.demo_config(d.T_camera_table).recognition).recognize(
+    res = gx.recognition.Recognizer(database, demo.demo_config(d.T_camera_table).recognition).recognize(
         np.ascontiguousarray(cup.cloud)
     )
     assert res.known and res.category == "cup"
-    o = gx.RecognitionOptions()
+    o = gx.recognition.RecognitionOptions()
     for s in res.scores:
         assert 0.0 <= s.object_coverage <= 1.0 and 0.0 <= s.template_coverage <= 1.0
         extrinsic = s.normalized_score + o.coverage_weight * ((1 - s.object_coverage) + (1 - s.template_coverage))
@@ -124,7 +124,7 @@ def test_the_unknown_decision_adds_the_uncovered_fractions(database):
     # coverage_weight 0: the residuals alone decide, as before.
     off = demo.demo_config(d.T_camera_table).recognition
     off.coverage_weight = 0.0
-    r0 = gx.Recognizer(database, off).recognize(np.ascontiguousarray(cup.cloud))
+    r0 = gx.recognition.Recognizer(database, off).recognize(np.ascontiguousarray(cup.cloud))
     assert r0.normalized_score == pytest.approx(
         min(min(s.normalized_score, max(0.0, s.intrinsic_score)) for s in r0.scores), abs=1e-12
     )
@@ -166,7 +166,7 @@ def test_the_rigid_coverage_floor_is_the_templates_own_and_travels_with_it(tmp_p
 
     floors = {t.category: t.min_rigid_coverage for t in database}
     assert floors == sim.dataset.RIGID_COVERAGE_FLOOR
-    assert gx.RecognitionOptions().min_rigid_coverage == 0.7
+    assert gx.recognition.RecognitionOptions().min_rigid_coverage == 0.7
     database.save(str(tmp_path / "db"))
     loaded = gx.TemplateDatabase.load(str(tmp_path / "db"))
     assert {t.category: t.min_rigid_coverage for t in loaded} == floors
@@ -197,19 +197,19 @@ def test_calibration_from_examples_keeps_a_bending_category_known(database):
     cables = [np.ascontiguousarray(o.cloud) for o in d.test_objects if o.category == "cable_adapter"]
     spec = next(t for t in d.templates if t.category == "cable_adapter")
     t = spec.template
-    cov = gx.calibrate_rigid_coverage(t, cables[:3], options, margin=0.1)
+    cov = gx.recognition.calibrate_rigid_coverage(t, cables[:3], options, margin=0.1)
     assert len(cov) == 3 and all(0.0 <= c <= 1.0 for c in cov)
     assert t.min_rigid_coverage == pytest.approx(max(0.0, min(cov) - 0.1), abs=1e-12)
     with pytest.raises(ValueError, match="examples"):
-        gx.calibrate_rigid_coverage(t, [], options)
+        gx.recognition.calibrate_rigid_coverage(t, [], options)
     with pytest.raises(ValueError, match=r"examples\[0\]"):
-        gx.calibrate_rigid_coverage(t, [np.zeros((4, 2))], options)
+        gx.recognition.calibrate_rigid_coverage(t, [np.zeros((4, 2))], options)
     # The same template held to a rigid category's floor loses the bent parts.
     rigid = gx.Template(t.category, t.name, t.cloud, t.normals, t.grasps)
     rigid.min_rigid_coverage = 0.95
     db = gx.TemplateDatabase()
     db.add(rigid)
-    strict = [gx.Recognizer(db, options).recognize(c) for c in cables]
+    strict = [gx.recognition.Recognizer(db, options).recognize(c) for c in cables]
     assert sum(not r.known for r in strict) >= 3
     assert all(r.scores[0].min_rigid_coverage == 0.95 for r in strict)
 
@@ -239,5 +239,7 @@ def test_untaught_tools_are_unknown_against_real_templates_and_the_category_mesh
     for path, want in cases.items():
         rng = np.random.default_rng([0, zlib.crc32(path.name.encode())])
         for name, cloud, _n, T_ct in views(read_mesh(path), 4, rng):
-            res = gx.Recognizer(db, demo.demo_config(T_ct).recognition).recognize(np.ascontiguousarray(cloud))
+            res = gx.recognition.Recognizer(db, demo.demo_config(T_ct).recognition).recognize(
+                np.ascontiguousarray(cloud)
+            )
             assert res.category == want, (path.name, name, res.reason)

@@ -76,7 +76,7 @@ def test_config_round_trip_and_errors(tmp_path):
         assert (d.recognition.align.nonrigid_starts, d.recognition.align.strain_weight) == (2, 0.2)
         assert (d.recognition.shape_weight, d.recognition.shape_radius) == (1.5, 0.03)
         assert (d.recognition.intrinsic_weight, d.recognition.intrinsic_points) == (0.5, 150)
-        assert d.recognition.criterion == graspxfer.Criterion.deformation
+        assert d.recognition.criterion == graspxfer.recognition.Criterion.deformation
     (tmp_path / "bad.yaml").write_text("quality:\n  frictoin: 0.3\n")
     with pytest.raises(graspxfer.ConfigError, match="unknown field 'frictoin'"):
         PlannerConfig.load(str(tmp_path / "bad.yaml"))

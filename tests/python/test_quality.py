@@ -51,12 +51,12 @@ def test_box_isotropy_closed_form_and_grasp_type():
     g = graspxfer.Grasp(top_down(), 0.06, name="centre", tags=["test"])
     assert g.width == 0.06 and g.name == "centre" and g.tags == ["test"]
     np.testing.assert_allclose(g.pose, top_down())
-    q = graspxfer.evaluate_grasp(p, n, g)
-    assert q.ok and q.status == graspxfer.QualityStatus.Ok and q.reason == ""
+    q = graspxfer.quality.evaluate_grasp(p, n, g)
+    assert q.ok and q.status == graspxfer.quality.QualityStatus.Ok and q.reason == ""
     assert q.width == pytest.approx(0.04, abs=1e-12)
     np.testing.assert_allclose(q.contacts, [[0, -0.02, 0], [0, 0.02, 0]], atol=1e-12)
     assert q.isotropy == pytest.approx(min(0.02 / L, L / 0.02), abs=1e-12)
-    q = graspxfer.evaluate_grasp(p, n, g, quality.QualityOptions(characteristic_length=0.04))
+    q = graspxfer.quality.evaluate_grasp(p, n, g, quality.QualityOptions(characteristic_length=0.04))
     assert q.isotropy == pytest.approx(0.5, abs=1e-12)
 
 

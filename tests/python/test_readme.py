@@ -44,5 +44,7 @@ def test_readme_block_runs(line, code, tmp_path):
         pytest.importorskip("mujoco", reason="the physics block needs graspxfer[sim]")
     (tmp_path / "examples").symlink_to(ROOT / "examples")
     env = dict(os.environ, MPLBACKEND="Agg", OMP_NUM_THREADS=os.environ.get("OMP_NUM_THREADS", "2"))
-    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=600, env=env)
+    # -W: the documentation uses no deprecated graspxfer name (their warnings start "graspxfer.").
+    cmd = [sys.executable, "-W", "error:graspxfer.:DeprecationWarning", "-c", code]
+    r = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600, env=env)
     assert r.returncode == 0, f"{line} failed:\n{r.stderr[-3000:]}"

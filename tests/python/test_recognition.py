@@ -62,7 +62,7 @@ def test_turned_and_flipped_mug_is_recognised_and_grasps_land_on_the_truth(db, y
     R = rot_z(yaw) @ (FLIP if flip else np.eye(3))
     t = np.array([0.2, -0.1, 0.6])
     Y = (mug(1000, 50) - MUG_CENTRE) @ R.T + t
-    res = graspxfer.recognize(Y, db)
+    res = graspxfer.recognition.recognize(Y, db)
     assert res.known and res.category == "mug" and res.template_index == res.template == 0
     assert [s.category for s in res.scores] == ["mug", "box"]
     assert res.scores[1].score > 1.3 * res.scores[0].score
@@ -72,54 +72,56 @@ def test_turned_and_flipped_mug_is_recognised_and_grasps_land_on_the_truth(db, y
     assert 0.0 <= best.strain < 0.3  # a new scan of the template's own shape barely strains it
     assert res.scores[0].alignment.hypotheses == 48
     tmpl = db[res.template_index]
-    moved = graspxfer.transfer_grasps(tmpl.grasps, res.warp)
+    moved = graspxfer.transfer.transfer_grasps(tmpl.grasps, res.warp)
     for g, m in zip(tmpl.grasps, moved):
         assert np.linalg.norm(m.grasp.position - (R @ g.position + t)) < 0.005
         assert m.source_name == g.name
 
 
 def test_unknown_object(db):
-    res = graspxfer.recognize(rod(600, 3), db)
+    res = graspxfer.recognition.recognize(rod(600, 3), db)
     assert not res.known and res.category == "unknown"
     assert res.nearest_category in ("mug", "box") and res.warp is not None
-    assert res.normalized_score > graspxfer.RecognitionOptions().unknown_threshold
-    loose = graspxfer.RecognitionOptions(unknown_threshold=100.0)
-    assert not graspxfer.recognize(rod(600, 3), db, loose).known  # the rigid fit covers too little of a rod
+    assert res.normalized_score > graspxfer.recognition.RecognitionOptions().unknown_threshold
+    loose = graspxfer.recognition.RecognitionOptions(unknown_threshold=100.0)
+    assert not graspxfer.recognition.recognize(rod(600, 3), db, loose).known  # the rigid fit covers too little of a rod
     loose.min_rigid_coverage = 0.0
-    assert graspxfer.recognize(rod(600, 3), db, loose).known
+    assert graspxfer.recognition.recognize(rod(600, 3), db, loose).known
 
 
 def test_options_and_align(db):
-    o = graspxfer.RecognitionOptions(
-        num_threads=1, criterion=graspxfer.Criterion.nonrigid, align=graspxfer.AlignOptions(yaw_steps=6, flips=True)
+    o = graspxfer.recognition.RecognitionOptions(
+        num_threads=1,
+        criterion=graspxfer.recognition.Criterion.nonrigid,
+        align=graspxfer.recognition.AlignOptions(yaw_steps=6, flips=True),
     )
-    assert o.align.yaw_steps == 6 and o.criterion == graspxfer.Criterion.nonrigid
+    assert o.align.yaw_steps == 6 and o.criterion == graspxfer.recognition.Criterion.nonrigid
     Y = (box(800, 9) - BOX_CENTRE) @ rot_z(1.0).T
-    res = graspxfer.recognize(Y, db, o)
+    res = graspxfer.recognition.recognize(Y, db, o)
     assert res.category == "box" and res.threads == 1
     assert res.scores[1].score == res.scores[1].dissimilarity
-    a = graspxfer.align(db[1], Y, graspxfer.AlignOptions(nonrigid=False))
+    a = graspxfer.recognition.align(db[1], Y, graspxfer.recognition.AlignOptions(nonrigid=False))
     assert a.nonrigid is None and a.warp.kind == "rigid"
     assert a.rigid.scale == pytest.approx(1.0, abs=0.03)
-    assert graspxfer.dissimilarity(Y, Y) == 0.0
+    assert graspxfer.recognition.dissimilarity(Y, Y) == 0.0
     with pytest.raises(ValueError, match="unknown option 'yaw'"):
-        graspxfer.AlignOptions(yaw=3)
+        graspxfer.recognition.AlignOptions(yaw=3)
     with pytest.raises(ValueError, match="cloud"):
-        graspxfer.recognize(np.zeros((10, 2)), db)
+        graspxfer.recognition.recognize(np.zeros((10, 2)), db)
     with pytest.raises(ValueError, match="no templates"):
-        graspxfer.recognize(Y, graspxfer.TemplateDatabase())
+        graspxfer.recognition.recognize(Y, graspxfer.TemplateDatabase())
 
 
 def test_shape_signature_and_the_shape_term(db):
     Y = (box(800, 9) - BOX_CENTRE) @ rot_z(1.0).T
-    a, b = graspxfer.shape_signature(Y), graspxfer.shape_signature(Y @ rot_z(2.0).T + 0.3)
+    a, b = graspxfer.recognition.shape_signature(Y), graspxfer.recognition.shape_signature(Y @ rot_z(2.0).T + 0.3)
     assert a.quantiles.shape == (64, 3) and a.points == 800 and a.radius == pytest.approx(0.02)
-    assert graspxfer.shape_distance(a, b) < 1e-9  # free of pose
-    assert graspxfer.shape_distance(a, graspxfer.shape_signature(rod(600, 3))) > 0.2
-    o = graspxfer.RecognitionOptions(shape_weight=1.5, shape_radius=0.025, intrinsic_weight=0.0)
+    assert graspxfer.recognition.shape_distance(a, b) < 1e-9  # free of pose
+    assert graspxfer.recognition.shape_distance(a, graspxfer.recognition.shape_signature(rod(600, 3))) > 0.2
+    o = graspxfer.recognition.RecognitionOptions(shape_weight=1.5, shape_radius=0.025, intrinsic_weight=0.0)
     res, plain = (
-        graspxfer.recognize(Y, db, o),
-        graspxfer.recognize(Y, db, graspxfer.RecognitionOptions(intrinsic_weight=0.0)),
+        graspxfer.recognition.recognize(Y, db, o),
+        graspxfer.recognition.recognize(Y, db, graspxfer.recognition.RecognitionOptions(intrinsic_weight=0.0)),
     )
     assert res.category == plain.category == "box"
     for s, p in zip(res.scores, plain.scores):
@@ -129,11 +131,11 @@ def test_shape_signature_and_the_shape_term(db):
         )
     assert res.known == plain.known and res.normalized_score == plain.normalized_score
     with pytest.raises(ValueError, match="radius"):
-        graspxfer.shape_signature(Y, radius=0.0)
+        graspxfer.recognition.shape_signature(Y, radius=0.0)
     with pytest.raises(ValueError, match="shape_weight"):
-        graspxfer.recognize(Y, db, graspxfer.RecognitionOptions(shape_weight=-1.0))
+        graspxfer.recognition.recognize(Y, db, graspxfer.recognition.RecognitionOptions(shape_weight=-1.0))
     with pytest.raises(ValueError, match="cloud"):
-        graspxfer.shape_signature(np.full((20, 3), np.nan))
+        graspxfer.recognition.shape_signature(np.full((20, 3), np.nan))
 
 
 REAL = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "real" / "objects"
@@ -168,7 +170,7 @@ def test_real_objects_are_never_put_in_a_wrong_category():
     for k, rel in enumerate(others):
         Y = graspxfer.io.sample_surface(_real_mesh(rel), 600, seed=100 + k)
         Y = Y @ (rot_z(1.3 * k + 0.4) @ (FLIP if k % 2 else np.eye(3))).T
-        res = graspxfer.recognize(Y, db)
+        res = graspxfer.recognition.recognize(Y, db)
         assert res.category in (rel.split("/")[0], "unknown"), rel
         known += res.known
     assert known >= len(others) - 2
@@ -178,20 +180,20 @@ def test_canonical_form_and_the_intrinsic_score(db):
     # A half circle of radius 10 cm: geodesic end to end is the arc, not the chord.
     t = np.linspace(0, np.pi, 181)
     arc = np.c_[0.1 * np.cos(t), 0.1 * np.sin(t), np.zeros_like(t)]
-    g = graspxfer.geodesic_distances(arc, neighbours=3)
+    g = graspxfer.recognition.geodesic_distances(arc, neighbours=3)
     assert g.shape == (181, 181) and np.allclose(g, g.T) and np.all(np.diag(g) == 0)
     assert g[0, -1] == pytest.approx(0.1 * np.pi, abs=1e-4)
     assert np.linalg.norm(arc[0] - arc[-1]) == pytest.approx(0.2)
     # The canonical form unrolls the arc: its pairwise distances are the geodesic ones.
-    f = graspxfer.canonical_form(arc, points=181, neighbours=3)
+    f = graspxfer.recognition.canonical_form(arc, points=181, neighbours=3)
     assert f.shape == (181, 3) and np.abs(f.mean(axis=0)).max() < 1e-12
     assert np.ptp(f[:, 0]) == pytest.approx(0.1 * np.pi, rel=0.01)
-    rec = graspxfer.Recognizer(db)
-    assert np.array_equal(rec.canonical_form(0), graspxfer.canonical_form(db[0].cloud, points=200))
+    rec = graspxfer.recognition.Recognizer(db)
+    assert np.array_equal(rec.canonical_form(0), graspxfer.recognition.canonical_form(db[0].cloud, points=200))
     with pytest.raises(IndexError):
         rec.canonical_form(len(db))
     Y = (box(800, 9) - BOX_CENTRE) @ rot_z(1.0).T
-    res = graspxfer.recognize(Y, db)
+    res = graspxfer.recognition.recognize(Y, db)
     assert res.category == "box"
     for s in res.scores:
         extrinsic = (s.score - s.sampling_dissimilarity) / res.object_rms_radius
@@ -200,13 +202,13 @@ def test_canonical_form_and_the_intrinsic_score(db):
         min(min(s.normalized_score, max(0.0, s.intrinsic_score)) for s in res.scores), abs=1e-12
     )
     with pytest.raises(ValueError, match="intrinsic_weight"):
-        graspxfer.recognize(Y, db, graspxfer.RecognitionOptions(intrinsic_weight=-1.0))
+        graspxfer.recognition.recognize(Y, db, graspxfer.recognition.RecognitionOptions(intrinsic_weight=-1.0))
     with pytest.raises(ValueError, match="intrinsic_points"):
-        graspxfer.recognize(Y, db, graspxfer.RecognitionOptions(intrinsic_points=3))
+        graspxfer.recognition.recognize(Y, db, graspxfer.recognition.RecognitionOptions(intrinsic_points=3))
     with pytest.raises(ValueError, match="cloud"):
-        graspxfer.canonical_form(np.full((20, 3), np.nan))
+        graspxfer.recognition.canonical_form(np.full((20, 3), np.nan))
     with pytest.raises(ValueError, match="neighbours"):
-        graspxfer.geodesic_distances(arc, neighbours=0)
+        graspxfer.recognition.geodesic_distances(arc, neighbours=0)
 
 
 def test_extra_starts_recognise_a_bent_one_view_manipulator():
@@ -250,6 +252,8 @@ def test_extra_starts_recognise_a_bent_one_view_manipulator():
         if s.strain <= 0.5:
             assert by["on"][cat].score == s.score and by["on"][cat].alignment.nonrigid_start < 3
     with pytest.raises(ValueError, match="extra_starts"):
-        graspxfer.align(db[0], obj.cloud, graspxfer.AlignOptions(extra_starts=-1))
+        graspxfer.recognition.align(db[0], obj.cloud, graspxfer.recognition.AlignOptions(extra_starts=-1))
     with pytest.raises(ValueError, match="extra_start_strain"):
-        graspxfer.align(db[0], obj.cloud, graspxfer.AlignOptions(extra_start_strain=float("nan")))
+        graspxfer.recognition.align(
+            db[0], obj.cloud, graspxfer.recognition.AlignOptions(extra_start_strain=float("nan"))
+        )

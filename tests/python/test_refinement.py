@@ -51,7 +51,7 @@ T_BASE_OBJECT = np.array([[1.0, 0, 0, 0.5], [0, 1, 0, 0.1], [0, 0, 1, 0], [0, 0,
 def test_reachable_rotation_replaces_the_unreachable_original():
     log = []
     g = grasp([1, 0, 0], [0, 0, 0.05], 0.04, "side")
-    res = graspxfer.refine_orientation([g], [0.5], T_BASE_OBJECT, downward_ik(35, log))
+    res = graspxfer.refinement.refine_orientation([g], [0.5], T_BASE_OBJECT, downward_ik(35, log))
     assert res.ok and res.status == refinement.RefinementStatus.Ok
     assert res.angle == pytest.approx(np.pi / 3)
     assert res.deviation == pytest.approx(1 - np.cos(np.pi / 6))
@@ -66,10 +66,12 @@ def test_reachable_rotation_replaces_the_unreachable_original():
 
 
 def test_colliding_candidate_skipped_then_reasons_when_none_feasible():
-    scene = graspxfer.CollisionScene(standing_box())
+    scene = graspxfer.collision.CollisionScene(standing_box())
     inside = grasp([0, 0, -1], [0, 0, 0.05], 0.02, "inside")
     top = grasp([0, 0, -1], [0, 0, 0.09], 0.04, "top")
-    res = graspxfer.refine_orientation([top, inside], [0.4, 0.9], T_BASE_OBJECT, downward_ik(30), scene=scene)
+    res = graspxfer.refinement.refine_orientation(
+        [top, inside], [0.4, 0.9], T_BASE_OBJECT, downward_ik(30), scene=scene
+    )
     assert res.ok and res.candidate == 0 and res.angle == 0.0
     assert res.candidates[0].index == 1 and res.candidates[0].collisions == 72
     assert "72 in collision" in res.candidates[0].reason
@@ -79,13 +81,13 @@ def test_colliding_candidate_skipped_then_reasons_when_none_feasible():
     n = np.zeros_like(p)
     n[np.isclose(np.abs(p[:, 1]), 0.02), 1] = 1.0
     n[np.all(n == 0, axis=1), 2] = 1.0
-    q = graspxfer.evaluate_grasps(p, n, [top, inside], graspxfer.QualityOptions(max_opening=0.03))
-    assert [x.status for x in q] == [graspxfer.QualityStatus.TooWide, graspxfer.QualityStatus.NoContact]
-    res = graspxfer.refine_orientation([top, inside], q, T_BASE_OBJECT, lambda T: None, scene=scene)
+    q = graspxfer.quality.evaluate_grasps(p, n, [top, inside], graspxfer.quality.QualityOptions(max_opening=0.03))
+    assert [x.status for x in q] == [graspxfer.quality.QualityStatus.TooWide, graspxfer.quality.QualityStatus.NoContact]
+    res = graspxfer.refinement.refine_orientation([top, inside], q, T_BASE_OBJECT, lambda T: None, scene=scene)
     assert res.status == refinement.RefinementStatus.NoCandidates
     assert all(c.skipped for c in res.candidates)
     assert "too_wide" in res.candidates[0].reason
-    res = graspxfer.refine_orientation([top, inside], [0.2, 0.1], T_BASE_OBJECT, lambda T: None, scene=scene)
+    res = graspxfer.refinement.refine_orientation([top, inside], [0.2, 0.1], T_BASE_OBJECT, lambda T: None, scene=scene)
     assert res.status == refinement.RefinementStatus.NoneFeasible and not res.ok
     assert [c.collisions + c.ik_failures for c in res.candidates] == [72, 72]
     assert "unreachable" in res.candidates[0].reason
@@ -98,23 +100,23 @@ def test_backoff_clears_the_table_under_a_flat_part():
     x = np.arange(-0.05, 0.0501, 0.002)
     top = np.array([[a, b, 0.006] for a in x for b in np.arange(-0.01, 0.0101, 0.002)])
     sides = np.array([[a, b, c] for a in x for b in (-0.01, 0.01) for c in (0.0, 0.002, 0.004)])
-    opts = graspxfer.CollisionSceneOptions()
+    opts = graspxfer.collision.CollisionSceneOptions()
     opts.table_plane = np.array([0.0, 0, 1, 0])
-    scene = graspxfer.CollisionScene(np.vstack([top, sides]), graspxfer.GripperModel(), opts)
+    scene = graspxfer.collision.CollisionScene(np.vstack([top, sides]), graspxfer.GripperModel(), opts)
     g = grasp([0, 0, -1], [0, 0, 0.0035], 0.03)
     o = refinement.RefinementOptions()
     assert (o.backoff_step, o.min_tip_reach) == (0.001, 0.0)
-    res = graspxfer.refine_orientation([g], [0.5], T_BASE_OBJECT, downward_ik(30), scene)
+    res = graspxfer.refinement.refine_orientation([g], [0.5], T_BASE_OBJECT, downward_ik(30), scene)
     assert res.ok and res.angle == 0.0
     assert res.backoff == pytest.approx(0.007, abs=1e-12)
     assert res.grasp.pose[2, 3] == pytest.approx(0.0105, abs=1e-12)
     assert res.candidates[0].backed_off == 1 and res.candidates[0].samples[0].backoff == res.backoff
-    none = graspxfer.refine_orientation(
+    none = graspxfer.refinement.refine_orientation(
         [g], [0.5], T_BASE_OBJECT, downward_ik(30), scene, refinement.RefinementOptions(backoff_step=0.0)
     )
     assert not none.ok and none.candidates[0].collisions == 72
     with pytest.raises(ValueError, match="backoff_step"):
-        graspxfer.refine_orientation(
+        graspxfer.refinement.refine_orientation(
             [g], [0.5], T_BASE_OBJECT, downward_ik(30), scene, refinement.RefinementOptions(backoff_step=-1.0)
         )
 
@@ -123,26 +125,26 @@ def test_options_and_samples():
     g = grasp([0, 0, -1], [0, 0, 0.09], 0.04)
     o = refinement.RefinementOptions(num_rotations=12, include_flipped=False, exhaustive=True)
     assert len(refinement.orientation_samples(g, o)) == 12
-    res = graspxfer.refine_orientation([g], [1.0], np.eye(4), downward_ik(45), options=o)
+    res = graspxfer.refinement.refine_orientation([g], [1.0], np.eye(4), downward_ik(45), options=o)
     assert res.ok and res.candidates[0].samples_evaluated == 12
     assert 12 - res.candidates[0].ik_failures == 3  # 0 and +-30 deg
     flip = np.eye(4)
     flip[:3, :3] = np.diag([1.0, -1.0, -1.0])
     o.T_grasp_tcp = flip
-    res = graspxfer.refine_orientation([g], [1.0], np.eye(4), downward_ik(1), options=o)
+    res = graspxfer.refinement.refine_orientation([g], [1.0], np.eye(4), downward_ik(1), options=o)
     assert res.ok and abs(res.angle) == pytest.approx(np.pi)
 
 
 def test_errors():
     g = grasp([0, 0, -1], [0, 0, 0.09], 0.04)
     with pytest.raises(ValueError, match="ik"):
-        graspxfer.refine_orientation([g], [1.0], np.eye(4), "not callable")
+        graspxfer.refinement.refine_orientation([g], [1.0], np.eye(4), "not callable")
     with pytest.raises(ValueError, match="ik"):
-        graspxfer.refine_orientation([g], [1.0], np.eye(4), lambda T: "joints")
+        graspxfer.refinement.refine_orientation([g], [1.0], np.eye(4), lambda T: "joints")
     with pytest.raises(ValueError, match="qualities"):
-        graspxfer.refine_orientation([g], [1.0, 2.0], np.eye(4), lambda T: None)
+        graspxfer.refinement.refine_orientation([g], [1.0, 2.0], np.eye(4), lambda T: None)
     with pytest.raises(ValueError, match="infeasible_cost"):
-        graspxfer.refine_orientation(
+        graspxfer.refinement.refine_orientation(
             [g], [1.0], np.eye(4), lambda T: None, options=refinement.RefinementOptions(infeasible_cost=0.5)
         )
 
@@ -150,4 +152,4 @@ def test_errors():
         raise KeyError("robot offline")
 
     with pytest.raises(KeyError, match="robot offline"):
-        graspxfer.refine_orientation([g], [1.0], np.eye(4), boom)
+        graspxfer.refinement.refine_orientation([g], [1.0], np.eye(4), boom)

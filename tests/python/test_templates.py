@@ -53,7 +53,7 @@ def test_round_trip_is_exact(tmp_path: Path):
             assert (ga.name, ga.width, ga.tags) == (gb.name, gb.width, gb.tags)
             np.testing.assert_allclose(ga.pose, gb.pose, atol=1e-15)
     manifest = json.loads((tmp_path / "db" / "templates.json").read_text())
-    assert manifest["schema_version"] == graspxfer.TEMPLATE_SCHEMA_VERSION == 1
+    assert manifest["schema_version"] == graspxfer.templates.TEMPLATE_SCHEMA_VERSION == 1
     assert manifest["templates"][0]["grasps"][0]["tags"] == ["task: handover"]
     assert back.find("mug b") == 1 and back[-1].name == "ball"
 

@@ -26,7 +26,7 @@ def grasps():
 
 def test_scaled_rigid_warp_is_exact():
     R, t, s = rot([0.3, -1, 0.2], 2.1), np.array([0.3, 0.1, -0.4]), 1.25
-    moved = graspxfer.transfer_grasps(grasps(), graspxfer.RigidWarp(s, R, t))
+    moved = graspxfer.transfer.transfer_grasps(grasps(), graspxfer.cpd.RigidWarp(s, R, t))
     for k, (g, m) in enumerate(zip(grasps(), moved)):
         assert (m.source_index, m.source_name, m.grasp.name, m.grasp.tags) == (k, g.name, g.name, g.tags)
         np.testing.assert_allclose(m.grasp.position, s * R @ g.position + t, atol=1e-15)
@@ -38,7 +38,7 @@ def test_scaled_rigid_warp_is_exact():
 
 def test_affine_warps_give_proper_rotations_and_report_distortion():
     for B, reflected, distortion in [(np.diag([1.0, 1.0, -1.0]), True, 1.0), (np.diag([3.0, 1.0, 1.0]), False, 3.0)]:
-        for m in graspxfer.transfer_grasps(grasps(), graspxfer.AffineWarp(B, np.zeros(3))):
+        for m in graspxfer.transfer.transfer_grasps(grasps(), graspxfer.cpd.AffineWarp(B, np.zeros(3))):
             Rm = m.grasp.rotation
             np.testing.assert_allclose(Rm.T @ Rm, np.eye(3), atol=1e-12)
             assert np.linalg.det(Rm) == pytest.approx(1.0, abs=1e-12)
@@ -56,7 +56,7 @@ def test_through_a_cpd_warp_matches_its_transform_and_jacobian():
     Y = X + 0.2 * X[:, [2, 0, 1]] ** 2
     res = graspxfer.cpd.nonrigid(X, Y, max_iterations=20)
     gs = grasps()
-    moved = graspxfer.transfer_grasps(gs, res.warp)
+    moved = graspxfer.transfer.transfer_grasps(gs, res.warp)
     centres = np.array([g.position for g in gs])
     np.testing.assert_allclose([m.grasp.position for m in moved], res.transform(centres), atol=1e-15)
     np.testing.assert_allclose([m.jacobian for m in moved], res.jacobian(centres), atol=1e-15)
@@ -64,7 +64,7 @@ def test_through_a_cpd_warp_matches_its_transform_and_jacobian():
 
 def test_bad_input():
     with pytest.raises(ValueError, match="warp: is null"):
-        graspxfer.transfer_grasps(grasps(), None)
+        graspxfer.transfer.transfer_grasps(grasps(), None)
     bad = grasps()
     with pytest.raises(ValueError, match="width"):
         bad[2].width = -1.0

@@ -787,7 +787,7 @@ class Recognizer:
         """
     def recognize(self, cloud: typing.Any) -> RecognitionResult:
         """
-        Recognises an object cloud (N, 3), metres; the same result as graspxfer.recognize.
+        Recognises an object cloud (N, 3), metres; the same result as graspxfer.recognition.recognize.
         """
     @property
     def database(self) -> graspxfer._core.templates.TemplateDatabase:
