@@ -45,7 +45,9 @@ void bind_result_types(py::module_& m) {
   py::class_<SegmentationConfig> cfg(m, "SegmentationConfig",
                                      "Settings of segment(); metres and radians. Keyword arguments set fields.");
   bind_fields(cfg);
-  cfg.def("check", &check_config, "Raises ValueError naming the first unusable field.")
+  cfg.def(
+         "check", [](const SegmentationConfig& c) { check_config(c); },
+         "Raises ValueError naming the first unusable field.")
       .def("__repr__", [](const SegmentationConfig& c) {
         std::ostringstream s;
         s << "SegmentationConfig(crop=" << (c.crop ? "True" : "False") << ", voxel_size=" << c.voxel_size

@@ -15,12 +15,17 @@ whenever the bindings change; tests/python/test_stubs.py fails while the checked
 from __future__ import annotations
 
 import argparse
+import ast
 import difflib
+import io
+import keyword
 import os
+import re
 import shutil
 import subprocess
 import sys
 import tempfile
+import tokenize
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -50,9 +55,133 @@ def generate(out: Path) -> list[Path]:
             text = src.read_text(encoding="utf-8")
             # Each binding module sets its own __all__ (bindings/module.cpp): a list of names.
             text = text.replace("\n__all__: list = [", "\n__all__: list[str] = [")
+            text = typed_keyword_constructors(drop_keyword_members(text))
             dst.write_text(HEADER + text, encoding="utf-8")
             written.append(dst)
     return written
+
+
+_KEYWORD_DEF = re.compile(r"^(?P<indent>[ \t]*)def (?P<name>\w+)\s*\(")
+_KEYWORD_ATTR = re.compile(r"^(?P<indent>[ \t]*)(?P<name>\w+)\s*:\s*\S")
+
+
+def drop_keyword_members(text: str) -> str:
+    """The stub text without the members whose names are Python keywords, which no stub can declare
+    and Python code can only reach with getattr(): pybind11-stubgen writes them as they are, e.g. the
+    deprecated alias ``def lambda(self)`` of NonrigidOptions.lam (with its decorators and body) and
+    the enum member ``None: typing.ClassVar[LinkSimplification]``. Lines inside strings are kept."""
+    lines = text.splitlines(keepends=True)
+    in_string: set[int] = set()  # 0-based lines that continue a multi-line string
+    for tok in tokenize.generate_tokens(io.StringIO(text).readline):
+        if tok.type == tokenize.STRING and tok.end[0] > tok.start[0]:
+            in_string.update(range(tok.start[0], tok.end[0]))
+    out: list[str] = []
+    skip_deeper_than = None  # the indent of a dropped def: its body lines follow, deeper
+    for i, line in enumerate(lines):
+        indent = len(line) - len(line.lstrip())
+        if skip_deeper_than is not None:
+            if i in in_string or not line.strip() or indent > skip_deeper_than:
+                continue
+            skip_deeper_than = None
+        if i in in_string:
+            out.append(line)
+            continue
+        m = _KEYWORD_DEF.match(line)
+        if m and keyword.iskeyword(m["name"]):
+            while out and out[-1].lstrip().startswith("@") and out[-1][: len(m["indent"])] == m["indent"]:
+                out.pop()  # its decorators (@property, @lambda.setter)
+            skip_deeper_than = len(m["indent"])
+            continue
+        m = _KEYWORD_ATTR.match(line)
+        if m and keyword.iskeyword(m["name"]):
+            continue
+        out.append(line)
+    return "".join(out)
+
+
+def _field_types(cls: ast.ClassDef, text: str) -> dict[str, str]:
+    """The annotation (source text) of what each attribute of the class accepts: its setter's
+    parameter type (what the constructor's keyword is set through: ``SupportsFloat``, ``ArrayLike``),
+    else its @property getter's return type or its annotated attribute (``a: str``)."""
+    getters: dict[str, str] = {}
+    setters: dict[str, str] = {}
+    for node in cls.body:
+        if isinstance(node, ast.FunctionDef):
+            for d in node.decorator_list:
+                if isinstance(d, ast.Name) and d.id == "property" and node.returns is not None:
+                    getters.setdefault(node.name, ast.get_source_segment(text, node.returns) or "typing.Any")
+                elif isinstance(d, ast.Attribute) and d.attr == "setter" and len(node.args.args) == 2:
+                    ann = node.args.args[1].annotation
+                    if ann is not None:
+                        setters.setdefault(node.name, ast.get_source_segment(text, ann) or "typing.Any")
+        elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+            getters.setdefault(node.target.id, ast.get_source_segment(text, node.annotation) or "typing.Any")
+    return {**getters, **setters}
+
+
+def _is_kwargs_only(init: ast.FunctionDef) -> bool:
+    """Whether the constructor is ``def __init__(self, **kwargs)`` (no decorator, nothing else)."""
+    a = init.args
+    return (
+        not init.decorator_list
+        and len(a.args) == 1
+        and not a.posonlyargs
+        and a.vararg is None
+        and not a.kwonlyargs
+        and a.kwarg is not None
+    )
+
+
+def typed_keyword_constructors(text: str) -> str:
+    """The stub text with the ``__init__(self, **kwargs)`` of every class that has ``_field_keys`` (the
+    options classes of bindings/bind_fields.hpp) replaced by keyword-only parameters, one per key of
+    ``_field_keys`` in its order, typed like the attribute: ``__init__(self, *, a: str = ...)``.
+
+    The runtime constructor sets each keyword argument as the attribute of that name and rejects
+    positional arguments and unknown names (UnknownOptionError), as these stubs now say. A class whose
+    constructor is anything else (overloads, explicit parameters) is left as it is."""
+    tree = ast.parse(text)
+    lines = text.splitlines(keepends=True)
+    edits: list[tuple[int, int, str]] = []  # (first line, last line, replacement), 0-based, inclusive
+    for cls in ast.walk(tree):
+        if not isinstance(cls, ast.ClassDef):
+            continue
+        keys = None
+        for node in cls.body:
+            target = node.target if isinstance(node, ast.AnnAssign) else None
+            if isinstance(node, ast.Assign) and len(node.targets) == 1:
+                target = node.targets[0]
+            if isinstance(target, ast.Name) and target.id == "_field_keys" and node.value is not None:
+                try:
+                    keys = ast.literal_eval(node.value)
+                except ValueError:
+                    keys = None
+        if not isinstance(keys, dict) or not keys:
+            continue
+        names = list(keys)
+        if not all(isinstance(n, str) and n.isidentifier() and not keyword.iskeyword(n) for n in names):
+            continue
+        inits = [n for n in cls.body if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)) and n.name == "__init__"]
+        if len(inits) != 1 or not isinstance(inits[0], ast.FunctionDef) or not _is_kwargs_only(inits[0]):
+            continue
+        init = inits[0]
+        self_name = init.args.args[0].arg
+        if self_name in names:
+            continue
+        types = _field_types(cls, text)
+        params = ", ".join(f"{n}: {types.get(n, 'typing.Any')} = ..." for n in names)
+        returns = ast.get_source_segment(text, init.returns) if init.returns is not None else "None"
+        first, body = init.lineno - 1, init.body[0]
+        indent = lines[first][: init.col_offset]
+        header = f"{indent}def __init__({self_name}, *, {params}) -> {returns}:"
+        if body.lineno - 1 > first:  # the usual layout: the body (docstring or ...) on the next lines
+            edits.append((first, body.lineno - 2, header + "\n"))
+        else:  # def __init__(self, **kwargs) -> None: ...
+            rest = lines[first].encode()[body.col_offset :].decode()
+            edits.append((first, first, f"{header} {rest}"))
+    for first, last, new in sorted(edits, reverse=True):
+        lines[first : last + 1] = [new]
+    return "".join(lines)
 
 
 def differences(expected: Path, actual: Path) -> list[str]:

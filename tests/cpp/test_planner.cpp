@@ -113,9 +113,9 @@ TEST(PlannerConfig, RejectsBadFilesNamingTheField) {
       EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
     }
   };
-  expect_error(R"({"quality": {"frictoin": 0.3}})", "cfg.json.quality: unknown field 'frictoin'");
-  expect_error(R"({"quality": {"friction": "high"}})", "cfg.json.quality.friction: expected a number");
-  expect_error(R"({"rank_by": "best"})", "cfg.json.rank_by: expected one of isotropy, epsilon, antipodal");
+  expect_error(R"({"quality": {"frictoin": 0.3}})", "cfg.json: quality: unknown field 'frictoin'");
+  expect_error(R"({"quality": {"friction": "high"}})", "cfg.json: quality.friction: expected a number");
+  expect_error(R"({"rank_by": "best"})", "cfg.json: rank_by: expected one of isotropy, epsilon, antipodal");
   expect_error(R"({"T_base_camera": [[1,0,0,0],[0,1,0,0],[0,0,2,0],[0,0,0,1]]})", "T_base_camera");
   expect_error(R"({"max_distortion": 0.5})", "max_distortion");
   expect_error(R"({"refinement": {"backoff_step": -0.001}})", "refinement.backoff_step");

@@ -2,6 +2,7 @@
 reaches its pose (every IK answer is checked by forward kinematics)."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -84,3 +85,77 @@ def test_ik_refuses_a_tolerance_that_would_miss_the_pose_and_every_answer_reache
                 assert angle <= tol + 1e-7
                 assert r.position_error <= tol and r.orientation_error <= tol
     assert solved >= 40
+
+
+# ---------------------------------------------------------------- one range per field, one message form
+def _numeric_leaves(node, path=()):
+    """(dotted path, value) of every number and list of numbers in a config tree."""
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield from _numeric_leaves(v, path + (k,))
+    elif isinstance(node, bool) or node is None or isinstance(node, str):
+        return
+    elif isinstance(node, (int, float)) or (isinstance(node, list) and node):
+        yield path, node
+
+
+def _far_outside(value):
+    """Values no range of a cell admits: huge and hugely negative, of the value's own shape."""
+    if isinstance(value, list):
+        if isinstance(value[0], list):  # a matrix: every entry scaled far out
+            return [[[x * 1e9 + 1e9 for x in row] for row in value]]
+        return [[-1e9] * len(value), [1e9] * len(value)]
+    if isinstance(value, int):
+        return [-(10**9), 10**9]
+    return [-1e9, 1e9]
+
+
+def test_every_out_of_range_value_of_the_cell_file_names_its_dotted_field_in_one_form(tmp_path):
+    """Each range is written once, in the field lists (cpp/src/*/fields.hpp), and one checker reads
+    them: for every number of examples/cell.yaml, a value far outside is refused at load as
+    "<file>: <dotted field>: must be ... (got ...)", or, for a value of the wrong kind, as
+    "<file>: <dotted field>: ..." (the reader)."""
+    from pathlib import Path
+
+    cell = Path(__file__).resolve().parents[2] / "examples" / "cell.yaml"
+    tree = json.loads(graspxfer.PlannerConfig.load(cell).to_json())
+    p = tmp_path / "c.json"
+    checked, refused, accepted = 0, 0, []
+    for path, value in _numeric_leaves(tree):
+        dotted = ".".join(path)
+        any_refused = False
+        for bad in _far_outside(value):
+            t = json.loads(json.dumps(tree))
+            node = t
+            for k in path[:-1]:
+                node = node[k]
+            node[path[-1]] = bad
+            p.write_text(json.dumps(t))
+            checked += 1
+            try:
+                graspxfer.PlannerConfig.load(p)
+            except graspxfer.ConfigError as e:
+                msg = str(e)
+                any_refused = True
+                refused += 1
+                assert msg.startswith(f"{p}: "), msg
+                field = msg[len(f"{p}: ") :].split(": ", 1)[0]
+                # The field named is the one set, or the one a rule ties it to (min <= max, the
+                # supervoxel seed above the voxel).
+                assert field == dotted or field.rsplit(".", 1)[0] == dotted.rsplit(".", 1)[0], (dotted, msg)
+                is_matrix = isinstance(value, list) and isinstance(value[0], list)  # poses: check_pose's words
+                if field == dotted and not is_matrix:
+                    assert re.fullmatch(r".+: must be .+ \(got -?[0-9.e+]+\)", msg), msg
+        if not any_refused:
+            accepted.append(dotted)
+    # Directions, viewpoints and the table plane may lie anywhere finite; everything else has a range.
+    assert set(accepted) <= {
+        "completion.viewpoint",
+        "recognition.viewpoint",
+        "refinement.approach_cone_axis",
+        "segmentation.plane_axis",
+        "segmentation.roi.center",
+        "segmentation.viewpoint",
+        "table_plane",
+    }, accepted
+    assert checked >= 250 and refused >= 175, (checked, refused)

@@ -1,6 +1,6 @@
 """One field list per options struct, one name table per enum (issue 18, move 2): the bindings'
-attributes, keyword constructors, config keys and enum spellings all come from cpp/src/fields.hpp
-and cpp/src/enum_names.hpp."""
+attributes, keyword constructors, config keys and enum spellings all come from the field lists
+(cpp/src/<layer>/fields.hpp) and the name tables (cpp/src/<layer>/enum_names.hpp)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,7 @@
 #include "graspxfer/core/visibility.hpp"
 
 #include "core/detail/point_search.hpp"
+#include "core/fields.hpp"
 #include "core/visibility_rays.hpp"
 
 #include <Eigen/Eigenvalues>
@@ -85,13 +86,7 @@ Mask visible_points(const CloudRef& points, const Cloud* normals, const Visibili
     throw std::invalid_argument(m.str());
   }
   if (normals) check_cloud(*normals, "normals");
-  if (!o.viewpoint.allFinite()) throw std::invalid_argument("options.viewpoint: must be finite");
-  if (!(o.angle >= 0.0) || !std::isfinite(o.angle) || o.angle >= M_PI / 2)
-    throw std::invalid_argument("options.angle: must be in [0, pi/2) rad (0 = from the point spacing)");
-  if (!(o.depth_tolerance >= 0.0) || !std::isfinite(o.depth_tolerance))
-    throw std::invalid_argument("options.depth_tolerance: must be >= 0 m (0 = from the point spacing)");
-  if (!std::isfinite(o.backface_cosine) || std::abs(o.backface_cosine) > 1.0)
-    throw std::invalid_argument("options.backface_cosine: must be in [-1, 1]");
+  fields::check_fields(o, "options.");
 
   const detail::RayIndex rays(points, o.viewpoint);
   const double spacing = (o.angle > 0.0 && o.depth_tolerance > 0.0) ? 0.0 : detail::mean_spacing(points);

@@ -2,6 +2,7 @@
 #include "graspxfer/grasping/collision.hpp"
 #include "core/detail/parallel.hpp"
 #include "grasping/enum_names.hpp"
+#include "grasping/fields.hpp"
 
 #include <fcl/geometry/octree/octree.h>
 #include <fcl/geometry/shape/box.h>
@@ -24,29 +25,14 @@ const char* to_string(GripperPart part) { return enums::name_of(part); }
 const char* to_string(Obstacle obstacle) { return enums::name_of(obstacle); }
 
 void check_gripper(const GripperModel& g, const char* name) {
-  // A parallel-jaw gripper for parts on a table: no length of it beyond a metre.
-  constexpr double kMaxLength = 1.0;
-  auto fail = [&](const char* field, double v, const char* want) {
-    std::ostringstream msg;
-    msg << name << "." << field << ": must be " << want << " (got " << v << ")";
-    throw std::invalid_argument(msg.str());
-  };
-  auto length = [&](double v, const char* field) {
-    if (!(v > 0.0) || !std::isfinite(v)) fail(field, v, "positive and finite");
-    if (v > kMaxLength) fail(field, v, "at most 1 m (lengths are in metres)");
-  };
-  length(g.max_opening, "max_opening");
-  length(g.finger_width, "finger_width");
-  length(g.finger_thickness, "finger_thickness");
-  length(g.finger_length, "finger_length");
-  for (int i = 0; i < 3; ++i) length(g.palm_size(i), "palm_size");
-  if (!(g.clearance >= 0.0) || !std::isfinite(g.clearance)) fail("clearance", g.clearance, ">= 0");
-  if (g.clearance > kMaxLength) fail("clearance", g.clearance, "at most 1 m (lengths are in metres)");
-  if (!std::isfinite(g.finger_tip)) fail("finger_tip", g.finger_tip, "finite");
+  fields::check_fields(g, std::string(name) + ".");
   // The grasp centre lies between the pads: the fingertips are beyond it, by at most the finger.
-  if (!(g.finger_tip >= 0.0 && g.finger_tip <= g.finger_length))
-    fail("finger_tip", g.finger_tip,
-         "in [0, finger_length] (the fingertips lie beyond the grasp centre, on the finger)");
+  if (!(g.finger_tip >= 0.0 && g.finger_tip <= g.finger_length)) {
+    std::ostringstream msg;
+    msg << name << ".finger_tip: must be in [0, finger_length] (the fingertips lie beyond the grasp centre, on the "
+        << "finger) (got " << g.finger_tip << ")";
+    throw std::invalid_argument(msg.str());
+  }
 }
 
 namespace {
@@ -200,30 +186,21 @@ CollisionScene::CollisionScene(const CloudRef& object_cloud, const GripperModel&
   check_cloud(object_cloud, "object_cloud", 0);
   if (scene_points) check_cloud(*scene_points, "scene_points", 0);
   check_gripper(gripper, "gripper");
-  if (!(options.resolution > 0.0) || !std::isfinite(options.resolution)) {
-    std::ostringstream msg;
-    msg << "options.resolution: must be positive (got " << options.resolution << ")";
-    throw std::invalid_argument(msg.str());
-  }
-  if (options.num_threads < 0) throw std::invalid_argument("options.num_threads: must be >= 0");
+  fields::check_fields(options, "options.");
   auto impl = std::make_shared<Impl>();
   impl->gripper = gripper;
   impl->options = options;
   if (options.table_plane) {
     const Eigen::Vector4d& p = *options.table_plane;
     const double len = p.head<3>().norm();
-    if (!p.allFinite() || !(len > 0.0))
-      throw std::invalid_argument("options.table_plane: needs a finite, non-zero normal (a, b, c)");
+    if (!(len > 0.0)) throw std::invalid_argument("options.table_plane: needs a non-zero normal (a, b, c)");
     impl->table_normal = p.head<3>() / len;
     impl->table_offset = p(3) / len;
   }
   for (std::size_t i = 0; i < options.keep_out.size(); ++i) {
     const KeepOutBox& k = options.keep_out[i];
     const std::string where = "options.keep_out[" + std::to_string(i) + "]";
-    if (!k.center.allFinite()) throw std::invalid_argument(where + ".center: must be finite");
     check_rotation(k.rotation, (where + ".rotation").c_str());
-    if (!(k.extents.array() > 0.0).all() || !k.extents.allFinite() || k.extents.maxCoeff() > 100.0)
-      throw std::invalid_argument(where + ".extents: every side must be positive, finite and at most 100 m");
     impl->keep_out.push_back(
         std::make_unique<fcl::CollisionObjectd>(std::make_shared<fcl::Boxd>(k.extents), k.rotation, k.center));
   }

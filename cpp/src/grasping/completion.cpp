@@ -2,6 +2,7 @@
 
 #include "core/detail/point_search.hpp"
 #include "core/visibility_rays.hpp"
+#include "grasping/fields.hpp"
 
 #include <Eigen/LU>
 #include <Eigen/SVD>
@@ -15,19 +16,7 @@
 namespace graspxfer {
 
 void check_completion_options(const CompletionOptions& o, const char* name) {
-  auto fail = [&](const char* field, double v, const char* want) {
-    std::ostringstream m;
-    m << name << "." << field << ": must be " << want << " (got " << v << ")";
-    throw std::invalid_argument(m.str());
-  };
-  if (!o.viewpoint.allFinite()) throw std::invalid_argument(std::string(name) + ".viewpoint: must be finite");
-  if (!(o.sensor_noise >= 0.0) || !std::isfinite(o.sensor_noise)) fail("sensor_noise", o.sensor_noise, ">= 0 m");
-  if (!(o.duplicate_radius >= 0.0) || !std::isfinite(o.duplicate_radius))
-    fail("duplicate_radius", o.duplicate_radius, ">= 0 m (0 = from the point spacing)");
-  if (!(o.normal_radius >= 0.0) || !std::isfinite(o.normal_radius))
-    fail("normal_radius", o.normal_radius, ">= 0 m (0 = from the point spacing)");
-  if (!(o.max_distortion >= 1.0) || !std::isfinite(o.max_distortion))
-    fail("max_distortion", o.max_distortion, "a finite s_max / s_min >= 1");
+  fields::check_fields(o, std::string(name) + ".");
 }
 
 CompletedObject complete_object(const CloudRef& observed, const CloudRef& observed_normals, const Template& tmpl,

@@ -1,5 +1,7 @@
 #include "graspxfer/grasping/pose_refinement.hpp"
 
+#include "grasping/fields.hpp"
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
@@ -10,38 +12,14 @@
 namespace graspxfer {
 
 void check_pose_refinement_options(const PoseRefinementOptions& o, const char* name) {
-  auto fail = [&](const char* field, double v, const char* want) {
+  fields::check_fields(o, std::string(name) + ".");
+  const double poses = static_cast<double>(o.closing_steps) * o.approach_steps * o.rotation_steps * o.tilt_steps;
+  if (poses > 20000) {
     std::ostringstream m;
-    m << name << "." << field << ": must be " << want << " (got " << v << ")";
+    m << name << ".closing_steps * approach_steps * rotation_steps * tilt_steps: must be at most 20000 (got " << poses
+      << ")";
     throw std::invalid_argument(m.str());
-  };
-  auto bound = [&](const char* field, double v) {
-    if (!(v >= 0.0) || !std::isfinite(v)) fail(field, v, "a finite bound >= 0");
-  };
-  bound("max_closing_shift", o.max_closing_shift);
-  bound("max_approach_shift", o.max_approach_shift);
-  bound("max_rotation", o.max_rotation);
-  bound("max_tilt", o.max_tilt);
-  if (o.max_rotation > M_PI / 2) fail("max_rotation", o.max_rotation, "at most pi/2 rad");
-  if (o.max_tilt > M_PI / 2) fail("max_tilt", o.max_tilt, "at most pi/2 rad");
-  auto steps = [&](const char* field, int n) {
-    if (n < 1 || n > 51 || n % 2 == 0)
-      fail(field, n, "an odd count in [1, 51] (the transferred pose is the middle one)");
-  };
-  steps("closing_steps", o.closing_steps);
-  steps("approach_steps", o.approach_steps);
-  steps("rotation_steps", o.rotation_steps);
-  steps("tilt_steps", o.tilt_steps);
-  if (static_cast<long>(o.closing_steps) * o.approach_steps * o.rotation_steps * o.tilt_steps > 20000)
-    fail("closing_steps * approach_steps * rotation_steps * tilt_steps",
-         static_cast<double>(o.closing_steps) * o.approach_steps * o.rotation_steps * o.tilt_steps, "at most 20000");
-  if (o.robust_steps < 1 || o.robust_steps > 25) fail("robust_steps", o.robust_steps, "in [1, 25]");
-  if (!(o.antipodal_weight >= 0.0) || !std::isfinite(o.antipodal_weight))
-    fail("antipodal_weight", o.antipodal_weight, ">= 0");
-  if (!(o.part_radius >= 0.0) || !std::isfinite(o.part_radius))
-    fail("part_radius", o.part_radius, ">= 0 m (0 = no check)");
-  if (!(o.displacement_weight >= 0.0) || !std::isfinite(o.displacement_weight))
-    fail("displacement_weight", o.displacement_weight, ">= 0");
+  }
 }
 
 namespace {

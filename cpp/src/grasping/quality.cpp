@@ -3,6 +3,7 @@
 #include "graspxfer/grasping/quality.hpp"
 #include "core/detail/parallel.hpp"
 #include "grasping/enum_names.hpp"
+#include "grasping/fields.hpp"
 
 #include <omp.h>
 #include <pcl/kdtree/kdtree_flann.h>
@@ -23,27 +24,7 @@ namespace {
 
 using Wrenches = Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor>;
 
-void check_options(const QualityOptions& o) {
-  auto fail = [](const char* name, double v, const char* want) {
-    std::ostringstream msg;
-    msg << "options." << name << ": must be " << want << " (got " << v << ")";
-    throw std::invalid_argument(msg.str());
-  };
-  if (!(o.search_radius > 0.0) || !std::isfinite(o.search_radius)) fail("search_radius", o.search_radius, "positive");
-  if (!(o.contact_depth >= 0.0) || !std::isfinite(o.contact_depth)) fail("contact_depth", o.contact_depth, ">= 0");
-  if (!(o.axis_tolerance >= 0.0) || !std::isfinite(o.axis_tolerance)) fail("axis_tolerance", o.axis_tolerance, ">= 0");
-  if (!(o.max_opening > 0.0) || !std::isfinite(o.max_opening)) fail("max_opening", o.max_opening, "positive");
-  if (!(o.friction > 0.0) || !std::isfinite(o.friction)) fail("friction", o.friction, "positive");
-  if (!(o.torsional_friction >= 0.0) || !std::isfinite(o.torsional_friction))
-    fail("torsional_friction", o.torsional_friction, ">= 0");
-  if (o.friction_cone_edges < 3 || o.friction_cone_edges > 64)
-    fail("friction_cone_edges", o.friction_cone_edges, "in [3, 64]");
-  if (!(o.characteristic_length >= 0.0) || !std::isfinite(o.characteristic_length))
-    fail("characteristic_length", o.characteristic_length, ">= 0 (0 = RMS radius)");
-  if (o.num_threads < 0) fail("num_threads", o.num_threads, ">= 0");
-  if (o.centre_of_mass && !o.centre_of_mass->allFinite())
-    throw std::invalid_argument("options.centre_of_mass: must be finite");
-}
+void check_options(const QualityOptions& o) { fields::check_fields(o, "options."); }
 
 Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
   Eigen::Matrix3d S;

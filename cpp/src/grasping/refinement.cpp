@@ -1,6 +1,7 @@
 // Orientation search of eq. 21 about the grasp axis, with IK as a callback.
 #include "graspxfer/grasping/refinement.hpp"
 #include "grasping/enum_names.hpp"
+#include "grasping/fields.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -13,44 +14,8 @@ namespace graspxfer {
 namespace {
 
 void check_options(const RefinementOptions& o) {
-  if (o.num_rotations < 1 || o.num_rotations > 3600)
-    throw std::invalid_argument("options.num_rotations: must be in [1, 3600] (got " + std::to_string(o.num_rotations) +
-                                ")");
-  if (!(o.infeasible_cost > 1.0) || !std::isfinite(o.infeasible_cost)) {
-    std::ostringstream msg;
-    msg << "options.infeasible_cost: must exceed 1, the largest deviation (got " << o.infeasible_cost << ")";
-    throw std::invalid_argument(msg.str());
-  }
-  if (o.max_candidates < 0) throw std::invalid_argument("options.max_candidates: must be >= 0");
-  if (!(o.backoff_step >= 0.0) || !std::isfinite(o.backoff_step)) {
-    std::ostringstream msg;
-    msg << "options.backoff_step: must be >= 0 and finite (got " << o.backoff_step << ")";
-    throw std::invalid_argument(msg.str());
-  }
-  if (!(std::abs(o.min_tip_reach) <= 1.0))
-    throw std::invalid_argument("options.min_tip_reach: must be finite and within +- 1 m (metres)");
-  if (!(o.min_pad_cover >= 0.0) || !(o.min_pad_cover <= 1.0)) {
-    std::ostringstream msg;
-    msg << "options.min_pad_cover: must be in [0, 1] (got " << o.min_pad_cover << ")";
-    throw std::invalid_argument(msg.str());
-  }
-  if (!(o.approach_distance >= 0.0) || !std::isfinite(o.approach_distance)) {
-    std::ostringstream msg;
-    msg << "options.approach_distance: must be >= 0 and finite (got " << o.approach_distance << ")";
-    throw std::invalid_argument(msg.str());
-  }
+  fields::check_fields(o, "options.");
   check_pose(o.T_grasp_tcp.matrix(), "options.T_grasp_tcp");
-  if (!o.approach_cone_axis.allFinite()) throw std::invalid_argument("options.approach_cone_axis: must be finite");
-  if (!(o.approach_cone_angle > 0.0 && o.approach_cone_angle <= M_PI)) {
-    std::ostringstream msg;
-    msg << "options.approach_cone_angle: must be in (0, pi] rad (got " << o.approach_cone_angle << ")";
-    throw std::invalid_argument(msg.str());
-  }
-  if (!(o.min_approach_elevation >= -M_PI / 2 && o.min_approach_elevation <= M_PI / 2)) {
-    std::ostringstream msg;
-    msg << "options.min_approach_elevation: must be in [-pi/2, pi/2] rad (got " << o.min_approach_elevation << ")";
-    throw std::invalid_argument(msg.str());
-  }
 }
 
 // Whether the gripper's approach (its +z, in the base frame) is within the cell's limits.

@@ -3,6 +3,7 @@
 
 #include "core/detail/point_search.hpp"
 #include "core/detail/timer.hpp"
+#include "grasping/fields.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -18,10 +19,6 @@ namespace {
 
 // More swept points than this is no object on a table (a 1 m tall 1 m wide box at 4 mm is ~4e5).
 constexpr double kMaxCompletionPoints = 4e6;
-
-void fail(const char* name, const std::string& field, const std::string& what) {
-  throw std::invalid_argument(std::string(name) + "." + field + ": " + what);
-}
 
 // Indices of a farthest-point subsample of at most k rows (starts from the point farthest from
 // the centroid: the result depends only on the points).
@@ -83,20 +80,7 @@ double far_contact(const detail::KdTree& tree, const Cloud& P, const Cloud& N, c
 }  // namespace
 
 void check_sampling_options(const SamplingOptions& o, const char* name) {
-  if (o.num_seeds < 1 || o.num_seeds > 100000)
-    fail(name, "num_seeds", "must be in [1, 100000] (got " + std::to_string(o.num_seeds) + ")");
-  if (o.max_grasps < 1 || o.max_grasps > 10000)
-    fail(name, "max_grasps", "must be in [1, 10000] (got " + std::to_string(o.max_grasps) + ")");
-  if (!(o.min_width >= 0.0) || !std::isfinite(o.min_width)) fail(name, "min_width", "must be >= 0 and finite");
-  if (!(o.min_separation >= 0.0) || !std::isfinite(o.min_separation))
-    fail(name, "min_separation", "must be >= 0 and finite");
-  if (!(o.max_axis_tilt >= 0.0 && o.max_axis_tilt <= M_PI / 2)) fail(name, "max_axis_tilt", "must be in [0, pi/2] rad");
-  if (!(o.com_weight >= 0.0) || !std::isfinite(o.com_weight)) fail(name, "com_weight", "must be >= 0 and finite");
-  if (!(o.completion_step >= 5e-4 && o.completion_step <= 0.1))
-    fail(name, "completion_step", "must be in [0.0005, 0.1] m (got " + std::to_string(o.completion_step) + ")");
-  if (!(o.tip_clearance >= 0.0) || !std::isfinite(o.tip_clearance))
-    fail(name, "tip_clearance", "must be >= 0 and finite");
-  if (!(o.finger_tip >= 0.0) || !std::isfinite(o.finger_tip)) fail(name, "finger_tip", "must be >= 0 and finite");
+  fields::check_fields(o, std::string(name) + ".");
 }
 
 SupportModel support_completion(const CloudRef& cloud, const CloudRef& normals,

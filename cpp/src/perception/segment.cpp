@@ -1,4 +1,5 @@
 // The whole chain: segment().
+#include "perception/fields.hpp"
 #include "perception/internal.hpp"
 
 #include <pcl/ModelCoefficients.h>
@@ -33,55 +34,22 @@ namespace perception {
 using namespace internal;
 // ------------------------------------------------------------------ the chain
 
-void check_config(const SegmentationConfig& c) {
+void check_config(const SegmentationConfig& c, const std::string& prefix) {
+  fields::check_fields(c, prefix);
   if (c.crop) {
-    check_rotation(c.roi.rotation, "roi.rotation");
-    if (!c.roi.center.allFinite()) throw std::invalid_argument("roi.center: must be finite");
-    if (!c.roi.extents.allFinite() || (c.roi.extents.array() <= 0).any())
-      throw std::invalid_argument("roi.extents: every side must be positive and finite");
-    check_pose(c.T_base_camera.matrix(), "T_base_camera");
+    check_rotation(c.roi.rotation, (prefix + "roi.rotation").c_str());
+    if (!(c.roi.extents.array() > 0).all())
+      bad(prefix + "roi.extents", "must be positive on every side where it crops", c.roi.extents.minCoeff());
+    check_pose(c.T_base_camera.matrix(), (prefix + "T_base_camera").c_str());
   }
-  check_positive(c.background_distance, "background_distance");
-  check_positive(c.plane_distance, "plane_distance");
-  check_non_negative(c.plane_noise_sigmas, "plane_noise_sigmas");
-  check_non_negative(c.low_part_sigmas, "low_part_sigmas");
-  if (c.max_planes < 0) bad("max_planes", "must be non-negative", c.max_planes);
-  if (c.plane_iterations < 1) bad("plane_iterations", "must be at least 1", c.plane_iterations);
-  if (!(c.plane_min_fraction >= 0 && c.plane_min_fraction <= 1))
-    bad("plane_min_fraction", "must be in [0, 1]", c.plane_min_fraction);
-  if (!c.plane_axis.allFinite()) throw std::invalid_argument("plane_axis: must be finite");
-  check_non_negative(c.plane_angle, "plane_angle");
-  check_non_negative(c.voxel_size, "voxel_size");
-  if (c.outlier_neighbours < 0) bad("outlier_neighbours", "must be non-negative", c.outlier_neighbours);
-  check_non_negative(c.outlier_std_ratio, "outlier_std_ratio");
-  check_positive(c.cluster_eps, "cluster_eps");
-  check_non_negative(c.crease_angle, "crease_angle");
-  if (!(c.crease_fraction >= 0 && c.crease_fraction <= 1))
-    bad("crease_fraction", "must be in [0, 1]", c.crease_fraction);
-  if (c.cluster_min_points < 1) bad("cluster_min_points", "must be at least 1", c.cluster_min_points);
-  if (c.min_cluster_points < 1) bad("min_cluster_points", "must be at least 1", c.min_cluster_points);
   if (c.max_cluster_points < c.min_cluster_points)
-    bad("max_cluster_points", "must be >= min_cluster_points", c.max_cluster_points);
-  check_positive(c.normal_radius, "normal_radius");
-  if (!c.viewpoint.allFinite()) throw std::invalid_argument("viewpoint: must be finite");
+    bad(prefix + "max_cluster_points", "must be >= min_cluster_points", c.max_cluster_points);
   if (c.method != ClusterMethod::Dbscan && c.method != ClusterMethod::Lccp)
-    bad("method", "must be ClusterMethod.Dbscan or ClusterMethod.Lccp", static_cast<int>(c.method));
-  check_positive(c.supervoxel_seed, "supervoxel_seed");
+    bad(prefix + "method", "must be ClusterMethod.Dbscan or ClusterMethod.Lccp", static_cast<int>(c.method));
   const double resolution = c.voxel_size > 0 ? c.voxel_size : kSupervoxelVoxel;
   if (c.method == ClusterMethod::Lccp && c.supervoxel_seed <= resolution)
-    bad("supervoxel_seed", "must be larger than the supervoxel voxel (voxel_size, or 5 mm when it is 0)",
+    bad(prefix + "supervoxel_seed", "must be larger than the supervoxel voxel (voxel_size, or 5 mm when it is 0)",
         c.supervoxel_seed);
-  check_non_negative(c.color_importance, "color_importance");
-  check_non_negative(c.spatial_importance, "spatial_importance");
-  check_non_negative(c.normal_importance, "normal_importance");
-  if (!(c.concavity_tolerance >= 0 && c.concavity_tolerance <= M_PI))
-    bad("concavity_tolerance", "must be in [0, pi] rad", c.concavity_tolerance);
-  if (c.min_segment_supervoxels < 0) bad("min_segment_supervoxels", "must be non-negative", c.min_segment_supervoxels);
-  // A mean of (c - p).n over rms |c - p| with unit normals: within [-1, 1].
-  if (!(c.container_score >= -1.0 && c.container_score <= 1.0))
-    bad("container_score", "must be in [-1, 1]", c.container_score);
-  check_non_negative(c.container_distance, "container_distance");
-  check_non_negative(c.seam_color_distance, "seam_color_distance");
 }
 
 namespace {

@@ -1,6 +1,8 @@
 // The arm's links against the cell and themselves (FCL), and the pick path (what: arm.hpp).
 #include "graspxfer/planner/arm.hpp"
 
+#include "planner/fields.hpp"
+
 #include <fcl/geometry/bvh/BVH_model.h>
 #include <fcl/geometry/octree/octree.h>
 #include <fcl/geometry/shape/box.h>
@@ -151,27 +153,9 @@ std::vector<Eigen::Isometry3d> part_poses(const std::vector<Part>& parts,
   return out;
 }
 
-void check_finite_range(double v, double lo, double hi, const std::string& field, const char* want) {
-  if (!(v >= lo && v <= hi)) {
-    std::ostringstream msg;
-    msg << field << ": must be " << want << " (got " << v << ")";
-    throw std::invalid_argument(msg.str());
-  }
-}
-
 }  // namespace
 
-void check_arm_options(const ArmOptions& o, const char* name) {
-  const std::string n(name);
-  check_finite_range(o.lift_height, 0.0, 2.0, n + ".lift_height", "in [0, 2] m");
-  check_finite_range(o.path_step, 1e-4, 0.5, n + ".path_step", "in [0.0001, 0.5] m");
-  check_finite_range(o.max_joint_step, 1e-3, M_PI, n + ".max_joint_step", "in [0.001, pi] rad");
-  check_finite_range(o.max_deviation, 1e-5, 0.5, n + ".max_deviation", "in [0.00001, 0.5] m");
-  check_finite_range(o.obstacle_resolution, 1e-3, 1.0, n + ".obstacle_resolution", "in [0.001, 1] m");
-  if (o.allowed_collisions.size() > 1000)
-    throw std::invalid_argument(n + ".allowed_collisions: at most 1000 pairs (got " +
-                                std::to_string(o.allowed_collisions.size()) + ")");
-}
+void check_arm_options(const ArmOptions& o, const char* name) { fields::check_fields(o, std::string(name) + "."); }
 
 std::string ArmCheck::describe() const {
   if (!collides) return "";

@@ -20,12 +20,6 @@ namespace {
 using detail::Clock;
 const auto since = detail::seconds_since;
 
-template <class T>
-void check_positive(T v, const char* name) {
-  if (!(v > T(0)))
-    throw std::invalid_argument(std::string(name) + ": must be positive (got " + std::to_string(v) + ")");
-}
-
 }  // namespace
 
 const char* to_string(RankBy rank) { return enums::name_of(rank, "?"); }
@@ -44,49 +38,11 @@ void check_config_values(const PlannerConfig& c);  // planner_config.cpp
 constexpr Eigen::Index kMaxObjectPoints = 200000;
 
 void PlannerConfig::validate() const {
+  // Every range of the field lists, named by its dotted key, and the rules between fields.
   detail::check_config_values(*this);
-  perception::check_config(segmentation);
+  perception::check_config(segmentation, "segmentation.");
   check_gripper(gripper, "gripper");
-  check_pose(T_base_camera.matrix(), "T_base_camera");
-  check_pose(T_flange_grasp.matrix(), "T_flange_grasp");
-  if (!ik_seed.allFinite()) throw std::invalid_argument("ik_seed: must be finite");
-  check_positive(max_distortion, "max_distortion");
-  if (max_distortion < 1.0)
-    throw std::invalid_argument("max_distortion: s_max / s_min is at least 1 (got " + std::to_string(max_distortion) +
-                                ")");
-  if (num_threads < 0) throw std::invalid_argument("num_threads: must be >= 0 (0 = all cores)");
-  if (template_fallbacks < 0)
-    throw std::invalid_argument("template_fallbacks: must be >= 0 (got " + std::to_string(template_fallbacks) + ")");
-  if (!(max_covered >= 0.0 && max_covered <= 1.0))
-    throw std::invalid_argument("max_covered: must be a fraction in [0, 1] (got " + std::to_string(max_covered) + ")");
-  check_positive(recognition.unknown_threshold, "recognition.unknown_threshold");
-  check_positive(quality.search_radius, "quality.search_radius");
-  check_positive(quality.friction, "quality.friction");
-  check_positive(collision.resolution, "collision.resolution");
-  check_positive(refinement.num_rotations, "refinement.num_rotations");
-  if (refinement.backoff_step < 0.0 || !std::isfinite(refinement.backoff_step))
-    throw std::invalid_argument("refinement.backoff_step: must be >= 0 (0 = never back off)");
-  if (!std::isfinite(refinement.min_tip_reach)) throw std::invalid_argument("refinement.min_tip_reach: must be finite");
-  if (!(refinement.min_pad_cover >= 0.0 && refinement.min_pad_cover <= 1.0))
-    throw std::invalid_argument("refinement.min_pad_cover: must be in [0, 1]");
-  if (!(level_near_table >= 0.0 && level_near_table <= M_PI / 2))
-    throw std::invalid_argument("level_near_table: must be in [0, pi/2] rad");
-  if (!(refinement.approach_distance >= 0.0) || !std::isfinite(refinement.approach_distance))
-    throw std::invalid_argument("refinement.approach_distance: must be >= 0 and finite");
-  if (refinement.infeasible_cost <= 1.0)
-    throw std::invalid_argument("refinement.infeasible_cost: must exceed 1, the largest deviation");
-  check_positive(ik.timeout, "ik.timeout");
-  check_completion_options(completion, "completion");
   check_pose_refinement_options(pose_refinement, "pose_refinement");
-  check_sampling_options(sampling, "sampling");
-  check_arm_options(arm, "arm");
-  if (refinement.approach_distance > 2.0)
-    throw std::invalid_argument("refinement.approach_distance: must be at most 2 m");
-  if (min_object_points < static_cast<int>(kMinTemplatePoints))
-    throw std::invalid_argument("min_object_points: must be at least " + std::to_string(kMinTemplatePoints) + " (got " +
-                                std::to_string(min_object_points) + ")");
-  if (table_plane && (!table_plane->allFinite() || table_plane->head<3>().norm() < 1e-9))
-    throw std::invalid_argument("table_plane: (a, b, c, d) needs a finite, non-zero normal (a, b, c)");
 }
 
 double GraspPlan::seconds(const std::string& stage) const {

@@ -83,12 +83,12 @@ void from_j(const json& j, int& v, const std::string& where) {
   if (!j.is_number_integer()) config_error(where, "expected an integer, got " + brief(j));
   const bool fits = j.is_number_unsigned() ? j.get<std::uint64_t>() <= static_cast<std::uint64_t>(INT_MAX)
                                            : j.get<std::int64_t>() >= INT_MIN && j.get<std::int64_t>() <= INT_MAX;
-  if (!fits) config_error(where, "integer " + brief(j) + " is out of range (at most " + std::to_string(INT_MAX) + ")");
+  if (!fits) config_error(where, "must be an integer within +-" + std::to_string(INT_MAX) + " (got " + brief(j) + ")");
   v = j.get<int>();
 }
 void from_j(const json& j, std::uint64_t& v, const std::string& where) {
   if (!j.is_number_unsigned() && !(j.is_number_integer() && j.get<std::int64_t>() >= 0))
-    config_error(where, "expected a non-negative integer, got " + brief(j));
+    config_error(where, "must be a non-negative integer (got " + brief(j) + ")");
   v = j.get<std::uint64_t>();
 }
 void from_j(const json& j, double& v, const std::string& where) { v = number(j, where); }
@@ -201,21 +201,24 @@ json write_struct(const S& s) {
   return j;
 }
 
+// `where` names the mapping in errors: the file (at the top), then the dotted field,
+// "cell.yaml: recognition.align" (config_error adds ": <what>").
 template <class S>
-void read_struct(const json& j, S& s, const std::string& where);
+void read_struct(const json& j, S& s, const std::string& where, bool top = false);
 
 template <class S>
 struct Reader {
   const json& in;
   S& out;
   const std::string& where;
+  bool top;
   std::set<std::string>& known;
   template <class T>
   void operator()(const Field& field, T S::*member) {
     if (!field.in_config()) return;
     known.insert(field.key);
     if (!in.contains(field.key)) return;
-    const std::string here = where + "." + field.key;
+    const std::string here = where + (top ? ": " : ".") + field.key;
     if constexpr (has_fields_v<T>) {
       read_struct(in[field.key], out.*member, here);
     } else if constexpr (is_struct_list<T>::value) {
@@ -232,17 +235,17 @@ struct Reader {
 };
 
 template <class S>
-void read_struct(const json& j, S& s, const std::string& where) {
+void read_struct(const json& j, S& s, const std::string& where, bool top) {
   if (!j.is_object()) config_error(where, "expected a mapping of fields");
   std::set<std::string> known;
-  fields::Fields<S>::visit(Reader<S>{j, s, where, known});
+  fields::Fields<S>::visit(Reader<S>{j, s, where, top, known});
   for (const auto& item : j.items())
     if (!known.count(item.key())) config_error(where, "unknown field '" + item.key() + "'");
 }
 
 PlannerConfig from_tree(const json& j, const std::string& source) {
   PlannerConfig c;
-  read_struct(j, c, source);
+  read_struct(j, c, source, /*top=*/true);
   try {
     c.validate();
   } catch (const std::invalid_argument& e) {
@@ -260,118 +263,32 @@ namespace detail {
 // Every option whose nonsense value would only fail in the middle of the first plan() (or wrap
 // silently into a different value) is checked here, named by its key in the config file.
 void check_config_values(const PlannerConfig& c) {
-  constexpr double kMaxCoarseSigma2 = 100.0;
-  constexpr double kMaxIkPositionTolerance = kIkMaxPositionTolerance;
-  constexpr double kMaxIkOrientationTolerance = kIkMaxOrientationTolerance;
+  fields::check_fields(c, "", fields::kConfig);
   auto fail = [](const std::string& key, const std::string& want, double v) {
-    std::ostringstream m;
-    m << key << ": must be " << want << " (got " << v << ")";
-    throw std::invalid_argument(m.str());
+    throw std::invalid_argument(key + ": must be " + want + " (got " + fields::format_number(v) + ")");
   };
-  auto positive = [&](double v, const std::string& key) {
-    if (!(v > 0.0) || !std::isfinite(v)) fail(key, "positive and finite", v);
-  };
-  auto non_negative = [&](double v, const std::string& key) {
-    if (!(v >= 0.0) || !std::isfinite(v)) fail(key, ">= 0 and finite", v);
-  };
-  auto between = [&](double v, double lo, double hi, const std::string& key, const char* want) {
-    if (!(v >= lo && v <= hi)) fail(key, want, v);
-  };
-  auto in_range = [&](int v, int lo, int hi, const std::string& key) {
-    if (v < lo || v > hi) fail(key, "in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]", v);
-  };
+  // The rules that tie fields together, or that a range of one number cannot say.
   if (c.ik_seed.size() > 64) fail("ik_seed", "at most 64 joint values long", static_cast<double>(c.ik_seed.size()));
-  in_range(c.num_threads, 0, 4096, "num_threads");
-  in_range(c.template_fallbacks, 0, 1000000, "template_fallbacks");
-  between(c.max_covered, 0.0, 1.0, "max_covered", "in [0, 1]");
-
-  const AlignOptions& a = c.recognition.align;
-  const std::string al = "recognition.align.";
-  in_range(a.yaw_steps, 1, 3600, al + "yaw_steps");
-  in_range(a.coarse_points, 10, 1000000, al + "coarse_points");
-  in_range(a.fine_points, 10, 1000000, al + "fine_points");
-  in_range(a.nonrigid_points, 10, 1000000, al + "nonrigid_points");
-  in_range(a.nonrigid_target_points, 10, 1000000, al + "nonrigid_target_points");
-  in_range(a.coarse_iterations, 1, 1000000, al + "coarse_iterations");
-  in_range(a.fine_iterations, 0, 1000000, al + "fine_iterations");
-  in_range(a.nonrigid_iterations, 1, 1000000, al + "nonrigid_iterations");
-  in_range(a.keep, 1, 10000, al + "keep");
-  in_range(a.nonrigid_starts, 1, 10000, al + "nonrigid_starts");
-  in_range(a.extra_starts, 0, 10000, al + "extra_starts");
-  non_negative(a.extra_start_strain, al + "extra_start_strain");
-  non_negative(a.strain_weight, al + "strain_weight");
-  positive(a.coarse_sigma2, al + "coarse_sigma2");
-  if (a.coarse_sigma2 > kMaxCoarseSigma2)
-    fail(al + "coarse_sigma2", "at most 100 (units of the object's squared RMS radius)", a.coarse_sigma2);
-  positive(a.beta, al + "beta");
-  positive(a.lambda, al + "lambda");
-  if (!(a.w >= 0.0 && a.w < 1.0)) fail(al + "w", "in [0, 1)", a.w);
-  positive(a.tol, al + "tol");
-
-  const RecognitionOptions& r = c.recognition;
-  positive(r.unknown_threshold, "recognition.unknown_threshold");
-  between(r.min_rigid_coverage, 0.0, 1.0, "recognition.min_rigid_coverage", "in [0, 1]");
-  non_negative(r.shape_weight, "recognition.shape_weight");
-  positive(r.shape_radius, "recognition.shape_radius");
-  non_negative(r.intrinsic_weight, "recognition.intrinsic_weight");
-  in_range(r.intrinsic_points, 10, 1000000, "recognition.intrinsic_points");
-  in_range(r.shortlist_min, 1, 1000000, "recognition.shortlist_min");
-  if (!(r.max_size_ratio == 0.0 || (r.max_size_ratio >= 1.0 && std::isfinite(r.max_size_ratio))))
-    fail("recognition.max_size_ratio", "0 (no size check) or a finite ratio >= 1", r.max_size_ratio);
-  non_negative(r.shortlist_margin, "recognition.shortlist_margin");
-
-  const QualityOptions& q = c.quality;
-  positive(q.search_radius, "quality.search_radius");
-  non_negative(q.contact_depth, "quality.contact_depth");
-  non_negative(q.axis_tolerance, "quality.axis_tolerance");
-  positive(q.friction, "quality.friction");
-  non_negative(q.torsional_friction, "quality.torsional_friction");
-  in_range(q.friction_cone_edges, 3, 64, "quality.friction_cone_edges");
-  non_negative(q.characteristic_length, "quality.characteristic_length");
-  if (q.centre_of_mass && !q.centre_of_mass->allFinite())
-    throw std::invalid_argument("quality.centre_of_mass: must be finite");
-
-  const RefinementOptions& f = c.refinement;
-  in_range(f.num_rotations, 1, 3600, "refinement.num_rotations");
-  if (!(f.infeasible_cost > 1.0) || !std::isfinite(f.infeasible_cost))
-    fail("refinement.infeasible_cost", "finite and above 1, the largest deviation", f.infeasible_cost);
-  in_range(f.max_candidates, 0, 1000000000, "refinement.max_candidates");
-  non_negative(f.backoff_step, "refinement.backoff_step");
-  if (!(std::abs(f.min_tip_reach) <= c.gripper.finger_length))
-    fail("refinement.min_tip_reach", "finite and within +- gripper.finger_length", f.min_tip_reach);
-  between(f.min_pad_cover, 0.0, 1.0, "refinement.min_pad_cover", "in [0, 1]");
-  non_negative(f.approach_distance, "refinement.approach_distance");
-  if (!f.approach_cone_axis.allFinite()) throw std::invalid_argument("refinement.approach_cone_axis: must be finite");
-  if (!(f.approach_cone_angle > 0.0 && f.approach_cone_angle <= M_PI))
-    fail("refinement.approach_cone_angle", "in (0, pi] rad", f.approach_cone_angle);
-  between(f.min_approach_elevation, -M_PI / 2, M_PI / 2, "refinement.min_approach_elevation", "in [-pi/2, pi/2] rad");
-  positive(c.collision.resolution, "collision.resolution");
-  if (c.keep_out.size() > 1000) fail("keep_out", "at most 1000 boxes", static_cast<double>(c.keep_out.size()));
+  if (c.recognition.max_size_ratio != 0.0 && c.recognition.max_size_ratio < 1.0)
+    fail("recognition.max_size_ratio", "0 (no size check) or a finite ratio >= 1", c.recognition.max_size_ratio);
+  if (!(std::abs(c.refinement.min_tip_reach) <= c.gripper.finger_length))
+    fail("refinement.min_tip_reach", "finite and within +- gripper.finger_length", c.refinement.min_tip_reach);
   for (std::size_t i = 0; i < c.keep_out.size(); ++i) {
     const KeepOutBox& k = c.keep_out[i];
     const std::string where = "keep_out[" + std::to_string(i) + "]";
-    if (!k.center.allFinite() || !(k.center.norm() <= 100.0))
-      fail(where + ".center", "finite and within 100 m of the robot base (metres)", k.center.norm());
-    for (int a = 0; a < 3; ++a)
-      if (!(k.extents[a] > 0.0 && k.extents[a] <= 100.0))
-        fail(where + ".extents", "positive and at most 100 m on every side", k.extents[a]);
+    if (!(k.center.norm() <= 100.0))
+      fail(where + ".center", "within 100 m of the robot base (metres)", k.center.norm());
     check_rotation(k.rotation, (where + ".rotation").c_str());
   }
-
-  const IkOptions& k = c.ik;
-  positive(k.position_tolerance, "ik.position_tolerance");
-  positive(k.orientation_tolerance, "ik.orientation_tolerance");
-  if (k.position_tolerance > kMaxIkPositionTolerance)
-    fail("ik.position_tolerance", "at most 0.001 m (a grasp pose missed by more is not the planned grasp)",
-         k.position_tolerance);
-  between(k.orientation_tolerance, 0.0, kMaxIkOrientationTolerance, "ik.orientation_tolerance", "at most 0.01 rad");
   // Frames: a camera or a tool further away than this is a unit mistake, not a cell.
+  check_pose(c.T_base_camera.matrix(), "T_base_camera");
+  check_pose(c.T_flange_grasp.matrix(), "T_flange_grasp");
   if (!(c.T_base_camera.translation().norm() <= 100.0))
     fail("T_base_camera", "a pose within 100 m of the robot base (metres)", c.T_base_camera.translation().norm());
   if (!(c.T_flange_grasp.translation().norm() <= 2.0))
     fail("T_flange_grasp", "a tool offset of at most 2 m (metres)", c.T_flange_grasp.translation().norm());
-  non_negative(k.timeout, "ik.timeout");
-  in_range(k.max_iterations, 1, 100000000, "ik.max_iterations");
+  if (c.table_plane && !(c.table_plane->head<3>().norm() >= 1e-9))
+    fail("table_plane", "(a, b, c, d) with a non-zero normal (a, b, c)", c.table_plane->head<3>().norm());
 }
 
 }  // namespace detail

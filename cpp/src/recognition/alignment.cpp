@@ -16,6 +16,7 @@
 #include "graspxfer/core/visibility.hpp"
 #include "graspxfer/registration/registration.hpp"
 #include "recognition/alignment.hpp"
+#include "recognition/fields.hpp"
 
 #include <Eigen/SVD>
 
@@ -218,35 +219,7 @@ std::unique_ptr<ObjectData> prepare_object(const CloudRef& cloud, const AlignOpt
   return d;
 }
 
-void check_options(const AlignOptions& o) {
-  auto fail = [](const std::string& what, double v) {
-    std::ostringstream m;
-    m << "options." << what << " (got " << v << ")";
-    throw std::invalid_argument(m.str());
-  };
-  if (o.yaw_steps < 1) fail("yaw_steps: must be at least 1", o.yaw_steps);
-  if (o.coarse_points < 10) fail("coarse_points: must be at least 10", o.coarse_points);
-  if (o.fine_points < 10) fail("fine_points: must be at least 10", o.fine_points);
-  if (o.nonrigid_points < 10) fail("nonrigid_points: must be at least 10", o.nonrigid_points);
-  if (o.nonrigid_target_points < 10) fail("nonrigid_target_points: must be at least 10", o.nonrigid_target_points);
-  if (o.coarse_iterations < 1) fail("coarse_iterations: must be at least 1", o.coarse_iterations);
-  if (o.fine_iterations < 0) fail("fine_iterations: must be >= 0", o.fine_iterations);
-  if (o.nonrigid_iterations < 1) fail("nonrigid_iterations: must be at least 1", o.nonrigid_iterations);
-  if (o.keep < 1) fail("keep: must be at least 1", o.keep);
-  if (o.nonrigid_starts < 1) fail("nonrigid_starts: must be at least 1", o.nonrigid_starts);
-  if (o.extra_starts < 0) fail("extra_starts: must be >= 0", o.extra_starts);
-  if (!(o.extra_start_strain >= 0.0) || !std::isfinite(o.extra_start_strain))
-    fail("extra_start_strain: must be >= 0", o.extra_start_strain);
-  if (!(o.strain_weight >= 0.0) || !std::isfinite(o.strain_weight))
-    fail("strain_weight: must be >= 0", o.strain_weight);
-  if (!(o.coarse_sigma2 > 0.0) || !(o.coarse_sigma2 <= 100.0))
-    fail("coarse_sigma2: must be positive and at most 100 (units of the object's squared RMS radius)", o.coarse_sigma2);
-  if (!(o.beta > 0.0) || !std::isfinite(o.beta)) fail("beta: must be positive", o.beta);
-  if (!(o.lambda > 0.0) || !std::isfinite(o.lambda)) fail("lambda: must be positive", o.lambda);
-  if (!(o.w >= 0.0 && o.w < 1.0)) fail("w: must be in [0, 1)", o.w);
-  if (!(o.tol > 0.0) || !std::isfinite(o.tol)) fail("tol: must be positive", o.tol);
-  if (o.num_threads < 0) fail("num_threads: must be >= 0", o.num_threads);
-}
+void check_options(const AlignOptions& o) { fields::check_fields(o, "options."); }
 
 TemplateData prepare_template(const Template& tmpl, const AlignOptions& o) {
   TemplateData d;

@@ -23,6 +23,7 @@
 #include "graspxfer/recognition/canonical_form.hpp"
 #include "graspxfer/recognition/shape_signature.hpp"
 #include "recognition/alignment.hpp"
+#include "recognition/fields.hpp"
 #include "recognition/shortlist.hpp"
 
 #include <omp.h>
@@ -40,43 +41,15 @@ using namespace recognition_detail;
 
 namespace {
 
-// Everything of RecognitionOptions but the alignment's own options (check_options).
+// The ranges of RecognitionOptions (its alignment's included), and the one rule a range cannot say.
 void check_recognition_options(const RecognitionOptions& options) {
-  if (!(options.unknown_threshold > 0.0)) {
+  fields::check_fields(options, "options.");
+  if (!(options.max_size_ratio == 0.0 || options.max_size_ratio >= 1.0)) {
     std::ostringstream m;
-    m << "options.unknown_threshold: must be positive (got " << options.unknown_threshold << ")";
+    m << "options.max_size_ratio: must be 0 (no size check) or a finite ratio >= 1 (got " << options.max_size_ratio
+      << ")";
     throw std::invalid_argument(m.str());
   }
-  auto check_finite = [](double v, bool ok, const char* what) {
-    if (ok && std::isfinite(v)) return;
-    std::ostringstream m;
-    m << "options." << what << " (got " << v << ")";
-    throw std::invalid_argument(m.str());
-  };
-  check_finite(options.shape_weight, options.shape_weight >= 0.0, "shape_weight: must be a finite number >= 0");
-  check_finite(options.shape_radius, options.shape_radius > 0.0, "shape_radius: must be a positive number of metres");
-  check_finite(options.intrinsic_weight, options.intrinsic_weight >= 0.0,
-               "intrinsic_weight: must be a finite number >= 0");
-  check_finite(options.coverage_weight, options.coverage_weight >= 0.0,
-               "coverage_weight: must be a finite number >= 0");
-  check_finite(options.min_rigid_coverage, options.min_rigid_coverage >= 0.0 && options.min_rigid_coverage <= 1.0,
-               "min_rigid_coverage: must be a fraction in [0, 1]");
-  if (options.intrinsic_points < 10) {
-    std::ostringstream m;
-    m << "options.intrinsic_points: must be at least 10 (got " << options.intrinsic_points << ")";
-    throw std::invalid_argument(m.str());
-  }
-  if (options.num_threads < 0) throw std::invalid_argument("options.num_threads: must be >= 0");
-  check_finite(options.max_size_ratio, options.max_size_ratio == 0.0 || options.max_size_ratio >= 1.0,
-               "max_size_ratio: must be 0 (no check) or a finite ratio >= 1");
-  if (!options.viewpoint.allFinite()) throw std::invalid_argument("options.viewpoint: must be finite");
-  if (options.shortlist_min < 1) {
-    std::ostringstream m;
-    m << "options.shortlist_min: must be at least 1 (got " << options.shortlist_min << ")";
-    throw std::invalid_argument(m.str());
-  }
-  check_finite(options.shortlist_margin, options.shortlist_margin >= 0.0,
-               "shortlist_margin: must be a finite number >= 0");
 }
 
 // The canonical forms are registered rigidly: bending is what they have already taken out.
@@ -362,9 +335,8 @@ struct Recognizer::Impl {
 };
 
 Recognizer::Recognizer(TemplateDatabase database, RecognitionOptions options) {
-  check_options(options.align);
-  if (database.empty()) throw std::invalid_argument("database: has no templates");
   check_recognition_options(options);
+  if (database.empty()) throw std::invalid_argument("database: has no templates");
   auto impl = std::make_shared<Impl>();
   impl->database = std::move(database);
   impl->options = options;

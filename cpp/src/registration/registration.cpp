@@ -5,6 +5,7 @@
 #include "core/detail/timer.hpp"
 #include "registration/cpd_kernels.hpp"
 #include "registration/estep.hpp"
+#include "registration/fields.hpp"
 
 #include <omp.h>
 #include <Eigen/Cholesky>
@@ -55,17 +56,7 @@ void validate(const CloudRef& source, const CloudRef& target, const Options& o, 
       throw std::invalid_argument(msg.str());
     }
   }
-  auto fail = [](const char* what, double v) {
-    std::ostringstream msg;
-    msg << what << " (got " << v << ")";
-    throw std::invalid_argument(msg.str());
-  };
-  if (!(o.w >= 0.0 && o.w < 1.0)) fail("w: the outlier weight must be in [0, 1)", o.w);
-  if (!(o.tol > 0.0) || !std::isfinite(o.tol)) fail("tol: must be positive and finite", o.tol);
-  if (o.max_iterations < 1) fail("max_iterations: must be at least 1", o.max_iterations);
-  if (!(o.sigma2 >= 0.0) || !std::isfinite(o.sigma2)) fail("sigma2: must be >= 0 (0 = from the data)", o.sigma2);
-  if (o.num_threads < 0) fail("num_threads: must be >= 0 (0 = default)", o.num_threads);
-  if (!(o.truncation > 0.0 && o.truncation < 1.0)) fail("truncation: must be in (0, 1)", o.truncation);
+  fields::check_fields(o, "");
 }
 
 double initial_sigma2(const Cloud& X, const Cloud& Y) {
@@ -347,13 +338,7 @@ NonrigidResult nonrigid(const CloudRef& source, const CloudRef& target, const No
     msg << what << " (got " << v << ")";
     throw std::invalid_argument(msg.str());
   };
-  if (!(options.beta > 0.0) || !std::isfinite(options.beta))
-    fail("beta: the kernel width must be positive", options.beta);
-  if (!(options.lambda > 0.0) || !std::isfinite(options.lambda))
-    fail("lambda: the smoothness weight must be positive", options.lambda);
-  if (options.low_rank && !(options.low_rank_tol > 0.0 && options.low_rank_tol < 1.0))
-    fail("low_rank_tol: must be in (0, 1)", options.low_rank_tol);
-  if (options.low_rank && options.max_rank < 1) fail("max_rank: must be at least 1", options.max_rank);
+  fields::check_fields(options, "");
   if (!options.low_rank && source.rows() > 15000)
     fail("low_rank=false forms the dense M x M kernel; source has too many points for it (limit 15000)",
          static_cast<double>(source.rows()));

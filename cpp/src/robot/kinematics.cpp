@@ -2,6 +2,7 @@
 
 #include "core/detail/timer.hpp"
 #include "robot/enum_names.hpp"
+#include "robot/fields.hpp"
 #include "robot/robot_impl.hpp"
 
 #include <kdl/chainiksolverpos_nr_jl.hpp>
@@ -183,16 +184,7 @@ namespace {
 
 // The IK options' ranges, and whether the robot has the method asked for.
 void check_ik_options(const Robot::Impl& m, const IkOptions& options) {
-  if (!(options.position_tolerance > 0.0) || !(options.orientation_tolerance > 0.0))
-    throw std::invalid_argument("options: position_tolerance and orientation_tolerance must be positive");
-  if (!(options.position_tolerance <= kIkMaxPositionTolerance))
-    throw std::invalid_argument("options.position_tolerance: must be at most 0.001 m (got " +
-                                std::to_string(options.position_tolerance) + ")");
-  if (!(options.orientation_tolerance <= kIkMaxOrientationTolerance))
-    throw std::invalid_argument("options.orientation_tolerance: must be at most 0.01 rad (got " +
-                                std::to_string(options.orientation_tolerance) + ")");
-  if (!(options.timeout >= 0.0)) throw std::invalid_argument("options.timeout: must be >= 0 s");
-  if (options.max_iterations < 1) throw std::invalid_argument("options.max_iterations: must be >= 1");
+  fields::check_fields(options, "options.");
   if (options.method == IkMethod::Analytic && !m.analytic)
     throw std::invalid_argument(
         "options.method: Analytic needs a 6R chain with joints 2 and 3 parallel and a "

@@ -17,14 +17,14 @@ class LinkPair:
     _field_keys: typing.ClassVar[dict] = {'a': 'a', 'b': 'b'}
     a: str
     b: str
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, *, a: str = ..., b: str = ...) -> None:
         ...
 class ArmOptions:
     """
     The arm check and the pick path (PlannerConfig.arm); keyword arguments set fields.
     """
     _field_keys: typing.ClassVar[dict] = {'enabled': 'enabled', 'self_collision': 'self_collision', 'lift_height': 'lift_height', 'path_step': 'path_step', 'max_joint_step': 'max_joint_step', 'max_deviation': 'max_deviation', 'obstacle_resolution': 'obstacle_resolution', 'allowed_collisions': 'allowed_collisions'}
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, *, enabled: bool = ..., self_collision: bool = ..., lift_height: typing.SupportsFloat | typing.SupportsIndex = ..., path_step: typing.SupportsFloat | typing.SupportsIndex = ..., max_joint_step: typing.SupportsFloat | typing.SupportsIndex = ..., max_deviation: typing.SupportsFloat | typing.SupportsIndex = ..., obstacle_resolution: typing.SupportsFloat | typing.SupportsIndex = ..., allowed_collisions: collections.abc.Sequence[LinkPair] = ...) -> None:
         ...
     @property
     def allowed_collisions(self) -> list[LinkPair]:

@@ -136,7 +136,7 @@ class GripperModel:
     10 mm beyond the grasp centre, palm 60 x 130 x 70 mm behind them, 5 mm clearance per side.
     """
     _field_keys: typing.ClassVar[dict] = {'max_opening': 'max_opening', 'clearance': 'clearance', 'finger_width': 'finger_width', 'finger_thickness': 'finger_thickness', 'finger_length': 'finger_length', 'finger_tip': 'finger_tip', 'palm_size': 'palm_size'}
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, *, max_opening: typing.SupportsFloat | typing.SupportsIndex = ..., clearance: typing.SupportsFloat | typing.SupportsIndex = ..., finger_width: typing.SupportsFloat | typing.SupportsIndex = ..., finger_thickness: typing.SupportsFloat | typing.SupportsIndex = ..., finger_length: typing.SupportsFloat | typing.SupportsIndex = ..., finger_tip: typing.SupportsFloat | typing.SupportsIndex = ..., palm_size: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ...) -> None:
         ...
     def boxes(self, width: typing.SupportsFloat | typing.SupportsIndex, approach_sweep: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> list[GripperBox]:
         """
@@ -207,7 +207,7 @@ class KeepOutBox:
     A box the gripper must stay out of (centre, rotation, extents; m).
     """
     _field_keys: typing.ClassVar[dict] = {'center': 'center', 'rotation': 'rotation', 'extents': 'extents'}
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, *, center: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ..., rotation: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 3]"] = ..., extents: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ...) -> None:
         ...
     @property
     def center(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
@@ -238,7 +238,7 @@ class CollisionSceneOptions:
     Options of a CollisionScene.
     """
     _field_keys: typing.ClassVar[dict] = {'resolution': 'resolution', 'table_plane': 'table_plane', 'num_threads': 'num_threads', 'keep_out': 'keep_out'}
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, *, resolution: typing.SupportsFloat | typing.SupportsIndex = ..., table_plane: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 1]"] | None = ..., num_threads: typing.SupportsInt | typing.SupportsIndex = ..., keep_out: collections.abc.Sequence[KeepOutBox] = ...) -> None:
         ...
     @property
     def keep_out(self) -> list[KeepOutBox]:

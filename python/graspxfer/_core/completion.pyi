@@ -14,7 +14,7 @@ class VisibilityOptions:
     Options of visible_points(); keyword arguments set fields.
     """
     _field_keys: typing.ClassVar[dict] = {'viewpoint': 'viewpoint', 'angle': 'angle', 'depth_tolerance': 'depth_tolerance', 'backface_cosine': 'backface_cosine'}
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, *, viewpoint: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ..., angle: typing.SupportsFloat | typing.SupportsIndex = ..., depth_tolerance: typing.SupportsFloat | typing.SupportsIndex = ..., backface_cosine: typing.SupportsFloat | typing.SupportsIndex = ...) -> None:
         ...
     @property
     def angle(self) -> float:
@@ -53,7 +53,7 @@ class CompletionOptions:
     Shape completion by the warped template; keyword arguments set fields.
     """
     _field_keys: typing.ClassVar[dict] = {'enabled': 'enabled', 'viewpoint': 'viewpoint', 'sensor_noise': 'sensor_noise', 'duplicate_radius': 'duplicate_radius', 'normal_radius': 'normal_radius', 'max_distortion': 'max_distortion'}
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, *, enabled: bool = ..., viewpoint: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ..., sensor_noise: typing.SupportsFloat | typing.SupportsIndex = ..., duplicate_radius: typing.SupportsFloat | typing.SupportsIndex = ..., normal_radius: typing.SupportsFloat | typing.SupportsIndex = ..., max_distortion: typing.SupportsFloat | typing.SupportsIndex = ...) -> None:
         ...
     @property
     def duplicate_radius(self) -> float:
@@ -169,7 +169,7 @@ class PoseRefinementOptions:
     Bounds of the local search about a transferred grasp; keyword arguments set fields.
     """
     _field_keys: typing.ClassVar[dict] = {'enabled': 'enabled', 'fallback': 'fallback', 'max_closing_shift': 'max_closing_shift', 'max_approach_shift': 'max_approach_shift', 'max_rotation': 'max_rotation', 'max_tilt': 'max_tilt', 'closing_steps': 'closing_steps', 'approach_steps': 'approach_steps', 'rotation_steps': 'rotation_steps', 'tilt_steps': 'tilt_steps', 'robust_steps': 'robust_steps', 'antipodal_weight': 'antipodal_weight', 'displacement_weight': 'displacement_weight', 'part_radius': 'part_radius'}
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, *, enabled: bool = ..., fallback: bool = ..., max_closing_shift: typing.SupportsFloat | typing.SupportsIndex = ..., max_approach_shift: typing.SupportsFloat | typing.SupportsIndex = ..., max_rotation: typing.SupportsFloat | typing.SupportsIndex = ..., max_tilt: typing.SupportsFloat | typing.SupportsIndex = ..., closing_steps: typing.SupportsInt | typing.SupportsIndex = ..., approach_steps: typing.SupportsInt | typing.SupportsIndex = ..., rotation_steps: typing.SupportsInt | typing.SupportsIndex = ..., tilt_steps: typing.SupportsInt | typing.SupportsIndex = ..., robust_steps: typing.SupportsInt | typing.SupportsIndex = ..., antipodal_weight: typing.SupportsFloat | typing.SupportsIndex = ..., displacement_weight: typing.SupportsFloat | typing.SupportsIndex = ..., part_radius: typing.SupportsFloat | typing.SupportsIndex = ...) -> None:
         ...
     @property
     def antipodal_weight(self) -> float:
@@ -288,7 +288,7 @@ class SamplingOptions:
     Model-free grasp sampling (sample_grasps, support_completion); keyword arguments set fields.
     """
     _field_keys: typing.ClassVar[dict] = {'num_seeds': 'num_seeds', 'max_grasps': 'max_grasps', 'min_width': 'min_width', 'min_separation': 'min_separation', 'max_axis_tilt': 'max_axis_tilt', 'com_weight': 'com_weight', 'support_completion': 'support_completion', 'completion_step': 'completion_step', 'tip_clearance': 'tip_clearance', 'finger_tip': 'finger_tip'}
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, *, num_seeds: typing.SupportsInt | typing.SupportsIndex = ..., max_grasps: typing.SupportsInt | typing.SupportsIndex = ..., min_width: typing.SupportsFloat | typing.SupportsIndex = ..., min_separation: typing.SupportsFloat | typing.SupportsIndex = ..., max_axis_tilt: typing.SupportsFloat | typing.SupportsIndex = ..., com_weight: typing.SupportsFloat | typing.SupportsIndex = ..., support_completion: bool = ..., completion_step: typing.SupportsFloat | typing.SupportsIndex = ..., tip_clearance: typing.SupportsFloat | typing.SupportsIndex = ..., finger_tip: typing.SupportsFloat | typing.SupportsIndex = ...) -> None:
         ...
     @property
     def com_weight(self) -> float:

@@ -176,7 +176,7 @@ class RigidOptions:
     Options of rigid(); keyword arguments set fields.
     """
     _field_keys: typing.ClassVar[dict] = {'scale': 'scale', 'w': 'w', 'tol': 'tol', 'stop': 'stop', 'max_iterations': 'max_iterations', 'normalize': 'normalize', 'sigma2': 'sigma2', 'num_threads': 'num_threads', 'estep': 'estep', 'truncation': 'truncation', 'precision': 'precision'}
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, *, scale: bool = ..., w: typing.SupportsFloat | typing.SupportsIndex = ..., tol: typing.SupportsFloat | typing.SupportsIndex = ..., stop: typing.Any = ..., max_iterations: typing.SupportsInt | typing.SupportsIndex = ..., normalize: bool = ..., sigma2: typing.SupportsFloat | typing.SupportsIndex = ..., num_threads: typing.SupportsInt | typing.SupportsIndex = ..., estep: typing.Any = ..., truncation: typing.SupportsFloat | typing.SupportsIndex = ..., precision: typing.Any = ...) -> None:
         ...
     @property
     def estep(self) -> typing.Any:
@@ -271,7 +271,7 @@ class AffineOptions:
     Options of affine(); keyword arguments set fields.
     """
     _field_keys: typing.ClassVar[dict] = {'w': 'w', 'tol': 'tol', 'stop': 'stop', 'max_iterations': 'max_iterations', 'normalize': 'normalize', 'sigma2': 'sigma2', 'num_threads': 'num_threads', 'estep': 'estep', 'truncation': 'truncation', 'precision': 'precision'}
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, *, w: typing.SupportsFloat | typing.SupportsIndex = ..., tol: typing.SupportsFloat | typing.SupportsIndex = ..., stop: typing.Any = ..., max_iterations: typing.SupportsInt | typing.SupportsIndex = ..., normalize: bool = ..., sigma2: typing.SupportsFloat | typing.SupportsIndex = ..., num_threads: typing.SupportsInt | typing.SupportsIndex = ..., estep: typing.Any = ..., truncation: typing.SupportsFloat | typing.SupportsIndex = ..., precision: typing.Any = ...) -> None:
         ...
     @property
     def estep(self) -> typing.Any:
@@ -358,7 +358,7 @@ class NonrigidOptions:
     Options of nonrigid(); keyword arguments set fields.
     """
     _field_keys: typing.ClassVar[dict] = {'beta': 'beta', 'lam': 'lambda', 'low_rank': 'low_rank', 'low_rank_tol': 'low_rank_tol', 'max_rank': 'max_rank', 'w': 'w', 'tol': 'tol', 'stop': 'stop', 'max_iterations': 'max_iterations', 'normalize': 'normalize', 'sigma2': 'sigma2', 'num_threads': 'num_threads', 'estep': 'estep', 'truncation': 'truncation', 'precision': 'precision'}
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, *, beta: typing.SupportsFloat | typing.SupportsIndex = ..., lam: typing.SupportsFloat | typing.SupportsIndex = ..., low_rank: bool = ..., low_rank_tol: typing.SupportsFloat | typing.SupportsIndex = ..., max_rank: typing.SupportsInt | typing.SupportsIndex = ..., w: typing.SupportsFloat | typing.SupportsIndex = ..., tol: typing.SupportsFloat | typing.SupportsIndex = ..., stop: typing.Any = ..., max_iterations: typing.SupportsInt | typing.SupportsIndex = ..., normalize: bool = ..., sigma2: typing.SupportsFloat | typing.SupportsIndex = ..., num_threads: typing.SupportsInt | typing.SupportsIndex = ..., estep: typing.Any = ..., truncation: typing.SupportsFloat | typing.SupportsIndex = ..., precision: typing.Any = ...) -> None:
         ...
     @property
     def beta(self) -> float:
@@ -383,14 +383,6 @@ class NonrigidOptions:
         """
     @lam.setter
     def lam(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
-        ...
-    @property
-    def lambda(self) -> ...:
-        """
-        Deprecated alias of lam.
-        """
-    @lambda.setter
-    def lambda(self, arg1: typing.Any) -> None:
         ...
     @property
     def low_rank(self) -> bool:

@@ -187,7 +187,6 @@ class LinkSimplification:
       Capsule : the capsule about the principal axis that contains the mesh
     """
     Capsule: typing.ClassVar[LinkSimplification]
-    None: typing.ClassVar[LinkSimplification]
     __members__: typing.ClassVar[dict[str, LinkSimplification]]
     @typing.overload
     def __eq__(self, other: LinkSimplification) -> bool:
@@ -272,7 +271,7 @@ class IkOptions:
     Options of Robot.ik / Robot.solve_ik (PlannerConfig.ik); keyword arguments set fields.
     """
     _field_keys: typing.ClassVar[dict] = {'method': 'method', 'position_tolerance': 'position_tolerance', 'orientation_tolerance': 'orientation_tolerance', 'timeout': 'timeout', 'max_iterations': 'max_iterations', 'random_seed': 'random_seed'}
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, *, method: IkMethod = ..., position_tolerance: typing.SupportsFloat | typing.SupportsIndex = ..., orientation_tolerance: typing.SupportsFloat | typing.SupportsIndex = ..., timeout: typing.SupportsFloat | typing.SupportsIndex = ..., max_iterations: typing.SupportsInt | typing.SupportsIndex = ..., random_seed: typing.SupportsInt | typing.SupportsIndex = ...) -> None:
         ...
     @property
     def max_iterations(self) -> int:

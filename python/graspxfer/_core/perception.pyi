@@ -163,7 +163,7 @@ class OrientedBox:
     An oriented box: centre, axes (columns of rotation), full side lengths.
     """
     _field_keys: typing.ClassVar[dict] = {'center': 'center', 'rotation': 'rotation', 'extents': 'extents'}
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, *, center: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ..., rotation: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 3]"] = ..., extents: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ...) -> None:
         ...
     def __repr__(self) -> str:
         ...
@@ -205,7 +205,7 @@ class SegmentationConfig:
     Settings of segment(); metres and radians. Keyword arguments set fields.
     """
     _field_keys: typing.ClassVar[dict] = {'crop': 'crop', 'roi': 'roi', 'roi_frame': 'roi_frame', 'T_base_camera': 'T_base_camera', 'background_distance': 'background_distance', 'max_planes': 'max_planes', 'plane_distance': 'plane_distance', 'plane_noise_sigmas': 'plane_noise_sigmas', 'plane_iterations': 'plane_iterations', 'plane_min_fraction': 'plane_min_fraction', 'low_part_sigmas': 'low_part_sigmas', 'remove_below_plane': 'remove_below_plane', 'plane_axis': 'plane_axis', 'plane_angle': 'plane_angle', 'voxel_size': 'voxel_size', 'outlier_neighbours': 'outlier_neighbours', 'outlier_std_ratio': 'outlier_std_ratio', 'cluster_eps': 'cluster_eps', 'cluster_min_points': 'cluster_min_points', 'crease_angle': 'crease_angle', 'crease_fraction': 'crease_fraction', 'method': 'method', 'supervoxel_seed': 'supervoxel_seed', 'color_importance': 'color_importance', 'spatial_importance': 'spatial_importance', 'normal_importance': 'normal_importance', 'concavity_tolerance': 'concavity_tolerance', 'min_segment_supervoxels': 'min_segment_supervoxels', 'join_smooth_seams': 'join_smooth_seams', 'seam_color_distance': 'seam_color_distance', 'merge_containers': 'merge_containers', 'container_score': 'container_score', 'container_distance': 'container_distance', 'min_cluster_points': 'min_cluster_points', 'max_cluster_points': 'max_cluster_points', 'normal_radius': 'normal_radius', 'viewpoint': 'viewpoint'}
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, *, crop: bool = ..., roi: OrientedBox = ..., roi_frame: Frame = ..., T_base_camera: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"] = ..., background_distance: typing.SupportsFloat | typing.SupportsIndex = ..., max_planes: typing.SupportsInt | typing.SupportsIndex = ..., plane_distance: typing.SupportsFloat | typing.SupportsIndex = ..., plane_noise_sigmas: typing.SupportsFloat | typing.SupportsIndex = ..., plane_iterations: typing.SupportsInt | typing.SupportsIndex = ..., plane_min_fraction: typing.SupportsFloat | typing.SupportsIndex = ..., low_part_sigmas: typing.SupportsFloat | typing.SupportsIndex = ..., remove_below_plane: bool = ..., plane_axis: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ..., plane_angle: typing.SupportsFloat | typing.SupportsIndex = ..., voxel_size: typing.SupportsFloat | typing.SupportsIndex = ..., outlier_neighbours: typing.SupportsInt | typing.SupportsIndex = ..., outlier_std_ratio: typing.SupportsFloat | typing.SupportsIndex = ..., cluster_eps: typing.SupportsFloat | typing.SupportsIndex = ..., cluster_min_points: typing.SupportsInt | typing.SupportsIndex = ..., crease_angle: typing.SupportsFloat | typing.SupportsIndex = ..., crease_fraction: typing.SupportsFloat | typing.SupportsIndex = ..., method: ClusterMethod = ..., supervoxel_seed: typing.SupportsFloat | typing.SupportsIndex = ..., color_importance: typing.SupportsFloat | typing.SupportsIndex = ..., spatial_importance: typing.SupportsFloat | typing.SupportsIndex = ..., normal_importance: typing.SupportsFloat | typing.SupportsIndex = ..., concavity_tolerance: typing.SupportsFloat | typing.SupportsIndex = ..., min_segment_supervoxels: typing.SupportsInt | typing.SupportsIndex = ..., join_smooth_seams: bool = ..., seam_color_distance: typing.SupportsFloat | typing.SupportsIndex = ..., merge_containers: bool = ..., container_score: typing.SupportsFloat | typing.SupportsIndex = ..., container_distance: typing.SupportsFloat | typing.SupportsIndex = ..., min_cluster_points: typing.SupportsInt | typing.SupportsIndex = ..., max_cluster_points: typing.SupportsInt | typing.SupportsIndex = ..., normal_radius: typing.SupportsFloat | typing.SupportsIndex = ..., viewpoint: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ...) -> None:
         ...
     def __repr__(self) -> str:
         ...
@@ -660,7 +660,7 @@ class PlaneOptions:
     Parameters of remove_plane(); keyword arguments set fields.
     """
     _field_keys: typing.ClassVar[dict] = {'distance': 'distance', 'noise_sigmas': 'noise_sigmas', 'max_iterations': 'max_iterations', 'min_fraction': 'min_fraction', 'remove_below': 'remove_below', 'viewpoint': 'viewpoint', 'axis': 'axis', 'angle': 'angle'}
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, *, distance: typing.SupportsFloat | typing.SupportsIndex = ..., noise_sigmas: typing.SupportsFloat | typing.SupportsIndex = ..., max_iterations: typing.SupportsInt | typing.SupportsIndex = ..., min_fraction: typing.SupportsFloat | typing.SupportsIndex = ..., remove_below: bool = ..., viewpoint: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ..., axis: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ..., angle: typing.SupportsFloat | typing.SupportsIndex = ...) -> None:
         ...
     @property
     def angle(self) -> float:
@@ -731,7 +731,7 @@ class DbscanOptions:
     Parameters of dbscan(); keyword arguments set fields.
     """
     _field_keys: typing.ClassVar[dict] = {'eps': 'eps', 'min_points': 'min_points', 'crease_angle': 'crease_angle', 'crease_fraction': 'crease_fraction'}
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, *, eps: typing.SupportsFloat | typing.SupportsIndex = ..., min_points: typing.SupportsInt | typing.SupportsIndex = ..., crease_angle: typing.SupportsFloat | typing.SupportsIndex = ..., crease_fraction: typing.SupportsFloat | typing.SupportsIndex = ...) -> None:
         ...
     @property
     def crease_angle(self) -> float:

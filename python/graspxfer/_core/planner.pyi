@@ -199,7 +199,6 @@ class GraspSource(str, enum.Enum):
       Transferred = 'transferred': a template's taught grasps carried by the warp
       Sampled = 'sampled': sampled on the object cloud alone
     """
-    None: typing.ClassVar[GraspSource]
     Sampled: typing.ClassVar[GraspSource]
     Transferred: typing.ClassVar[GraspSource]
     _member_map_: typing.ClassVar[dict]
@@ -262,7 +261,7 @@ class PlannerConfig:
         """
         Reads .json, .yaml or .yml.
         """
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, *, T_base_camera: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"] = ..., T_flange_grasp: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"] = ..., ik_seed: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"] = ..., keep_out: collections.abc.Sequence[graspxfer._core.collision.KeepOutBox] = ..., rank_by: typing.Any = ..., max_distortion: typing.SupportsFloat | typing.SupportsIndex = ..., level_near_table: typing.SupportsFloat | typing.SupportsIndex = ..., table_plane: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 1]"] | None = ..., plan_all_objects: bool = ..., prefer_accessible: bool = ..., max_covered: typing.SupportsFloat | typing.SupportsIndex = ..., local_cut: bool = ..., avoid_other_objects: bool = ..., template_fallbacks: typing.SupportsInt | typing.SupportsIndex = ..., min_object_points: typing.SupportsInt | typing.SupportsIndex = ..., unknown_objects: typing.Any = ..., sample_on_failure: bool = ..., prefer_known: bool = ..., num_threads: typing.SupportsInt | typing.SupportsIndex = ..., segmentation: graspxfer._core.perception.SegmentationConfig = ..., recognition: graspxfer._core.recognition.RecognitionOptions = ..., quality: graspxfer._core.quality.QualityOptions = ..., gripper: graspxfer._core.collision.GripperModel = ..., collision: graspxfer._core.collision.CollisionSceneOptions = ..., completion: graspxfer._core.completion.CompletionOptions = ..., pose_refinement: graspxfer._core.completion.PoseRefinementOptions = ..., refinement: graspxfer._core.refinement.RefinementOptions = ..., arm: graspxfer._core.arm.ArmOptions = ..., sampling: graspxfer._core.completion.SamplingOptions = ..., ik: graspxfer._core.kinematics.IkOptions = ...) -> None:
         ...
     def save(self, path: typing.Any) -> None:
         """

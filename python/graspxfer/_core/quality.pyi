@@ -105,7 +105,7 @@ class QualityOptions:
             Batch threads; 0 = OpenMP's default.
     """
     _field_keys: typing.ClassVar[dict] = {'search_radius': 'search_radius', 'contact_depth': 'contact_depth', 'axis_tolerance': 'axis_tolerance', 'max_opening': 'max_opening', 'friction': 'friction', 'torsional_friction': 'torsional_friction', 'friction_cone_edges': 'friction_cone_edges', 'oriented_normals': 'oriented_normals', 'ignore_approach_tilt': 'ignore_approach_tilt', 'characteristic_length': 'characteristic_length', 'centre_of_mass': 'centre_of_mass', 'num_threads': 'num_threads'}
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, *, search_radius: typing.SupportsFloat | typing.SupportsIndex = ..., contact_depth: typing.SupportsFloat | typing.SupportsIndex = ..., axis_tolerance: typing.SupportsFloat | typing.SupportsIndex = ..., max_opening: typing.SupportsFloat | typing.SupportsIndex = ..., friction: typing.SupportsFloat | typing.SupportsIndex = ..., torsional_friction: typing.SupportsFloat | typing.SupportsIndex = ..., friction_cone_edges: typing.SupportsInt | typing.SupportsIndex = ..., oriented_normals: bool = ..., ignore_approach_tilt: bool = ..., characteristic_length: typing.SupportsFloat | typing.SupportsIndex = ..., centre_of_mass: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] | None = ..., num_threads: typing.SupportsInt | typing.SupportsIndex = ...) -> None:
         ...
     @property
     def axis_tolerance(self) -> float:

@@ -15,7 +15,7 @@ class AlignOptions:
     Options of align(); keyword arguments set fields.
     """
     _field_keys: typing.ClassVar[dict] = {'yaw_steps': 'yaw_steps', 'flips': 'flips', 'match_all_axes': 'match_all_axes', 'coarse_points': 'coarse_points', 'coarse_iterations': 'coarse_iterations', 'coarse_sigma2': 'coarse_sigma2', 'keep': 'keep', 'fine_points': 'fine_points', 'fine_iterations': 'fine_iterations', 'scale': 'scale', 'nonrigid': 'nonrigid', 'beta': 'beta', 'lam': 'lambda', 'nonrigid_points': 'nonrigid_points', 'nonrigid_target_points': 'nonrigid_target_points', 'nonrigid_iterations': 'nonrigid_iterations', 'nonrigid_starts': 'nonrigid_starts', 'extra_starts': 'extra_starts', 'extra_start_strain': 'extra_start_strain', 'strain_weight': 'strain_weight', 'w': 'w', 'tol': 'tol', 'num_threads': 'num_threads'}
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, *, yaw_steps: typing.SupportsInt | typing.SupportsIndex = ..., flips: bool = ..., match_all_axes: bool = ..., coarse_points: typing.SupportsInt | typing.SupportsIndex = ..., coarse_iterations: typing.SupportsInt | typing.SupportsIndex = ..., coarse_sigma2: typing.SupportsFloat | typing.SupportsIndex = ..., keep: typing.SupportsInt | typing.SupportsIndex = ..., fine_points: typing.SupportsInt | typing.SupportsIndex = ..., fine_iterations: typing.SupportsInt | typing.SupportsIndex = ..., scale: bool = ..., nonrigid: bool = ..., beta: typing.SupportsFloat | typing.SupportsIndex = ..., lam: typing.SupportsFloat | typing.SupportsIndex = ..., nonrigid_points: typing.SupportsInt | typing.SupportsIndex = ..., nonrigid_target_points: typing.SupportsInt | typing.SupportsIndex = ..., nonrigid_iterations: typing.SupportsInt | typing.SupportsIndex = ..., nonrigid_starts: typing.SupportsInt | typing.SupportsIndex = ..., extra_starts: typing.SupportsInt | typing.SupportsIndex = ..., extra_start_strain: typing.SupportsFloat | typing.SupportsIndex = ..., strain_weight: typing.SupportsFloat | typing.SupportsIndex = ..., w: typing.SupportsFloat | typing.SupportsIndex = ..., tol: typing.SupportsFloat | typing.SupportsIndex = ..., num_threads: typing.SupportsInt | typing.SupportsIndex = ...) -> None:
         ...
     @property
     def beta(self) -> float:
@@ -104,14 +104,6 @@ class AlignOptions:
         """
     @lam.setter
     def lam(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
-        ...
-    @property
-    def lambda(self) -> ...:
-        """
-        Deprecated alias of lam.
-        """
-    @lambda.setter
-    def lambda(self, arg1: typing.Any) -> None:
         ...
     @property
     def match_all_axes(self) -> bool:
@@ -273,7 +265,7 @@ class RecognitionOptions:
     Options of recognize(); keyword arguments set fields.
     """
     _field_keys: typing.ClassVar[dict] = {'align': 'align', 'criterion': 'criterion', 'unknown_threshold': 'unknown_threshold', 'coverage_weight': 'coverage_weight', 'min_rigid_coverage': 'min_rigid_coverage', 'shape_weight': 'shape_weight', 'shape_radius': 'shape_radius', 'intrinsic_weight': 'intrinsic_weight', 'intrinsic_points': 'intrinsic_points', 'visible_only': 'visible_only', 'viewpoint': 'viewpoint', 'max_size_ratio': 'max_size_ratio', 'shortlist': 'shortlist', 'shortlist_min': 'shortlist_min', 'shortlist_margin': 'shortlist_margin', 'num_threads': 'num_threads'}
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, *, align: AlignOptions = ..., criterion: Criterion = ..., unknown_threshold: typing.SupportsFloat | typing.SupportsIndex = ..., coverage_weight: typing.SupportsFloat | typing.SupportsIndex = ..., min_rigid_coverage: typing.SupportsFloat | typing.SupportsIndex = ..., shape_weight: typing.SupportsFloat | typing.SupportsIndex = ..., shape_radius: typing.SupportsFloat | typing.SupportsIndex = ..., intrinsic_weight: typing.SupportsFloat | typing.SupportsIndex = ..., intrinsic_points: typing.SupportsInt | typing.SupportsIndex = ..., visible_only: bool = ..., viewpoint: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ..., max_size_ratio: typing.SupportsFloat | typing.SupportsIndex = ..., shortlist: bool = ..., shortlist_min: typing.SupportsInt | typing.SupportsIndex = ..., shortlist_margin: typing.SupportsFloat | typing.SupportsIndex = ..., num_threads: typing.SupportsInt | typing.SupportsIndex = ...) -> None:
         ...
     @property
     def align(self) -> AlignOptions:

@@ -311,8 +311,9 @@ int merge_containers(const CloudRef& points, std::vector<int>& labels, const Seg
 SegmentationResult segment(const CloudRef& scene, const SegmentationConfig& config = {},
                            const Cloud* background = nullptr, const Colors* colors = nullptr);
 
-/// Throws std::invalid_argument naming the field unless every setting of `config` is usable.
-void check_config(const SegmentationConfig& config);
+/// Throws std::invalid_argument naming the field (after `prefix`, e.g. "segmentation.") unless every
+/// setting of `config` is usable.
+void check_config(const SegmentationConfig& config, const std::string& prefix = "");
 
 }  // namespace perception
 }  // namespace graspxfer
