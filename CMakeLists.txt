@@ -120,7 +120,7 @@ add_library(graspxfer_grasping
   ${GX_SRC}/grasping/completion.cpp
   ${GX_SRC}/grasping/quality.cpp
   ${GX_SRC}/grasping/collision.cpp
-  ${GX_SRC}/grasping/refinement.cpp
+  ${GX_SRC}/grasping/orientation_search.cpp
   ${GX_SRC}/grasping/pose_refinement.cpp
   ${GX_SRC}/grasping/sampling.cpp)
 graspxfer_layer(graspxfer_grasping grasping)
@@ -220,7 +220,7 @@ if(GRASPXFER_BUILD_TESTS)
   include(GoogleTest)
   set(GRASPXFER_CPP_TESTS
     arm canonical_form collision completion depth io kinematics parallel perception planner quality recognition
-    pose_refinement refinement registration sampling segment shape_signature templates transfer)
+    orientation_search pose_refinement registration sampling segment shape_signature templates transfer)
   # `cmake --build <dir> --target graspxfer_tests` builds all of them (scripts/sanitize.sh).
   add_custom_target(graspxfer_tests)
   foreach(name ${GRASPXFER_CPP_TESTS})

@@ -49,7 +49,7 @@ def main() -> None:
                 ok[enabled] += p.ok()
                 if enabled:
                     with_path += p.ok() and not p.trajectory.empty
-                    blocked += sum(c.arm_collisions for c in p.refinement.candidates)
+                    blocked += sum(c.arm_collisions for c in p.orientation_search.candidates)
                     if p.ok():
                         poses += list(np.asarray(p.trajectory.positions))
         n = len(d.test_objects)

@@ -50,7 +50,7 @@ def main() -> None:
                 np.zeros((0, 3)), cfg.gripper, gx.collision.CollisionSceneOptions(), scene_points=others
             )
             res[avoid][1] += check.collides(
-                np.asarray(best.T_camera_grasp), best.grasp.width, cfg.refinement.approach_distance
+                np.asarray(best.T_camera_grasp), best.grasp.width, cfg.orientation_search.approach_distance
             )
     for avoid in (True, False):
         print(

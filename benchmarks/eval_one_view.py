@@ -15,7 +15,7 @@ Each object is planned with several configurations side by side, in one process:
   completion  completion on, refinement off
   refinement  refinement on, completion off
   no_table_rules  the library defaults without the approach check, the pad cover and the levelling
-              near the table (refinement.approach_distance, refinement.min_pad_cover, level_near_table)
+              near the table (orientation_search.approach_distance, orientation_search.min_pad_cover, level_near_table)
   no_fallback the library defaults without the pose-refinement fallback (pose_refinement.fallback)
   no_extra_starts  the library defaults without the extra non-rigid starts for bent instances
               (recognition.align.extra_starts 0)
@@ -209,8 +209,8 @@ def configs(T_camera_table: np.ndarray) -> dict[str, gx.PlannerConfig]:
     for name in NAMES:
         c = demo_config(T_camera_table)
         if name == "no_table_rules":  # the defaults without the approach check, pad cover and levelling
-            c.refinement.approach_distance = 0.0
-            c.refinement.min_pad_cover = 0.0
+            c.orientation_search.approach_distance = 0.0
+            c.orientation_search.min_pad_cover = 0.0
             c.level_near_table = 0.0
         if name in ("before", "refinement"):
             c.completion.enabled = False

@@ -51,9 +51,9 @@ def executed_pose(candidate, config, scene):
     """The pose the planner would execute `candidate` at (camera frame), ignoring reachability
     (the simulated cell has no arm): the least-deviation collision-free orientation, backed off as
     the planner does; None when every orientation collides."""
-    opts = config.refinement
+    opts = config.orientation_search
     opts.T_grasp_tcp = np.linalg.inv(config.T_flange_grasp)
-    r = graspxfer.refinement.refine_orientation(
+    r = graspxfer.orientation_search.search_orientations(
         [candidate.grasp], [1.0], config.T_base_camera, lambda T: np.zeros(6), scene, opts
     )
     return np.asarray(r.grasp.pose) if r.ok else None

@@ -94,11 +94,12 @@ struct FieldBinder {
     const char* name = field.python_name();
     bind(name, member);
     keys[name] = field.key;
-    if (field.python) {
-      // the C++ name, still reachable with getattr(): a deprecated alias
-      const std::string warn = std::string(fields::Fields<S>::name) + "." + field.key + " is deprecated: use ." + name;
+    // the C++ name (where the attribute differs) and the old name of a renamed field: deprecated aliases
+    for (const char* alias : {field.python ? field.key : nullptr, field.was}) {
+      if (!alias) continue;
+      const std::string warn = std::string(fields::Fields<S>::name) + "." + alias + " is deprecated: use ." + name;
       cls.def_property(
-          field.key,
+          alias,
           [name, warn](py::object self) {
             if (PyErr_WarnEx(PyExc_DeprecationWarning, warn.c_str(), 1) < 0) throw py::error_already_set();
             return self.attr(name);

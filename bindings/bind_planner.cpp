@@ -179,7 +179,16 @@ every field optional and unknown keys rejected.)doc");
       .def_readonly("candidates", &GraspPlan::candidates)
       .def_readonly("completion", &GraspPlan::completion,
                     "The object model the grasps were evaluated on (observed + predicted points).")
-      .def_readonly("refinement", &GraspPlan::refinement)
+      .def_readonly("orientation_search", &GraspPlan::orientation_search)
+      .def_property_readonly(
+          "refinement",
+          [](py::object self) {
+            if (PyErr_WarnEx(PyExc_DeprecationWarning, "GraspPlan.refinement is deprecated: use .orientation_search",
+                             1) < 0)
+              throw py::error_already_set();
+            return self.attr("orientation_search");
+          },
+          "Deprecated alias of orientation_search.")
       .def_property_readonly(
           "source", [](const GraspPlan& p) { return str_enum_value(p.source); },
           "GraspSource (a str: 'transferred', 'sampled' or 'none').")

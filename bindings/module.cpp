@@ -10,7 +10,7 @@ void bind_perception(py::module_& m);
 void bind_grasp(py::module_& m);
 void bind_quality(py::module_& m);
 void bind_collision(py::module_& m);
-void bind_refinement(py::module_& m);
+void bind_orientation_search(py::module_& m);
 void bind_completion(py::module_& m);
 void bind_templates(py::module_& m);
 void bind_recognition(py::module_& m);
@@ -50,7 +50,7 @@ PYBIND11_MODULE(_core, m) {
   graspxfer::bindings::bind_grasp(m);
   graspxfer::bindings::bind_quality(m);
   graspxfer::bindings::bind_collision(m);
-  graspxfer::bindings::bind_refinement(m);
+  graspxfer::bindings::bind_orientation_search(m);
   graspxfer::bindings::bind_completion(m);
   graspxfer::bindings::bind_templates(m);
   graspxfer::bindings::bind_recognition(m);

@@ -346,7 +346,7 @@ recognition:
   # (eq. 17-18 literally).
   visible_only: true
 # eq. 21 orientation search (T_grasp_tcp is derived)
-refinement:
+orientation_search:
   # rad, half-angle of the approach cone, in (0, pi]; pi = any direction
   approach_cone_angle: 3.141592653589793
   # Direction (robot base frame) the gripper should move along into the grasp, e.g. (0, 0, -1):

@@ -2,8 +2,8 @@
 
 The pipeline lives in the C++ core (graspxfer._core); this package is a thin, typed front end.
 Submodules: cpd, completion, io, perception, templates, recognition, transfer, quality, collision,
-refinement, kinematics, arm (the whole arm: link collision and the pick path), grippers (gripper
-presets and gripper URDFs), planner, demo, report, cli; sim (the demo's synthetic objects, sensor and
+orientation_search (eq. 21; ``refinement`` is its deprecated old name), kinematics, arm (the whole
+arm: link collision and the pick path), grippers (gripper presets and gripper URDFs), planner, demo, report, cli; sim (the demo's synthetic objects, sensor and
 data sets, and grasp execution in physics, the optional [sim] extra; imported on its own:
 ``from graspxfer import sim``).
 
@@ -25,11 +25,11 @@ from . import (
     grippers,
     io,
     kinematics,
+    orientation_search,
     perception,
     planner,
     quality,
     recognition,
-    refinement,
     templates,
     transfer,
 )
@@ -91,11 +91,11 @@ __all__ = [
     "grippers",
     "io",
     "kinematics",
+    "orientation_search",
     "perception",
     "planner",
     "quality",
     "recognition",
-    "refinement",
     "templates",
     "transfer",
     # the everyday names
@@ -125,7 +125,7 @@ def _moved() -> dict[str, str]:
     the bound names of these stages, and the warps and compose of the extension's root (now at home
     in cpd); the table comes from the bindings' __all__, so it follows them."""
     moved: dict[str, str] = {}
-    for stage in "collision completion planner quality recognition refinement templates transfer".split():
+    for stage in "collision completion planner quality recognition templates transfer".split():
         moved.update(dict.fromkeys(getattr(_core, stage).__all__, f"graspxfer.{stage}"))
     moved.update(dict.fromkeys((n for n in _core.__all__ if n in cpd.__all__), "graspxfer.cpd"))
     for name in __all__:
@@ -134,6 +134,13 @@ def _moved() -> dict[str, str]:
 
 
 _MOVED = _moved()
+# Renamed with the orientation search (0.2): old top-level name -> (home, new name).
+_RENAMED = {
+    "RefinementOptions": ("graspxfer.orientation_search", "OrientationSearchOptions"),
+    "RefinementResult": ("graspxfer.orientation_search", "OrientationSearchResult"),
+    "RefinementStatus": ("graspxfer.orientation_search", "OrientationSearchStatus"),
+    "refine_orientation": ("graspxfer.orientation_search", "search_orientations"),
+}
 
 
 def __getattr__(name: str):
@@ -145,6 +152,17 @@ def __getattr__(name: str):
 
         warnings.warn(f"graspxfer.{name} is deprecated: use {home}.{name}", DeprecationWarning, stacklevel=2)
         return getattr(importlib.import_module(home), name)
+    if name in _RENAMED:
+        import importlib
+        import warnings
+
+        home, new = _RENAMED[name]
+        warnings.warn(f"graspxfer.{name} is deprecated: use {home}.{new}", DeprecationWarning, stacklevel=2)
+        return getattr(importlib.import_module(home), new)
+    if name == "refinement":  # the old module (its import warns once)
+        import importlib
+
+        return importlib.import_module("graspxfer.refinement")
     # graspxfer.IOError: the old name of FileFormatError, kept as a deprecated alias outside __all__
     # (it shadowed the builtin IOError on ``from graspxfer import *``).
     if name == "IOError":

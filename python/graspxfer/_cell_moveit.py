@@ -177,7 +177,7 @@ def to_moveit(
     the end effector's parent link) in `base_frame`; the chosen grasp's is the planner's reachable,
     collision-checked one, the other candidates' are their refined poses through
     PlannerConfig.T_flange_grasp, not searched for an orientation. ``pre_grasp_approach``: the
-    gripper's +z (graspxfer's approach axis) in `flange_frame`, ``refinement.approach_distance``
+    gripper's +z (graspxfer's approach axis) in `flange_frame`, ``orientation_search.approach_distance``
     desired and half of it minimum; ``post_grasp_retreat``: up (+z of `base_frame`) by `lift`.
     ``pre_grasp_posture`` / ``grasp_posture``: each of `finger_joints` at half the gripper's maximum
     opening / half the grasp's width (``finger_position="half_opening"``, a prismatic finger per
@@ -201,7 +201,7 @@ def to_moveit(
         raise ValueError(f"finger_position: 'half_opening' or 'opening', got {finger_position!r}")
     half = finger_position == "half_opening"
     opening = float(cfg.gripper.max_opening)
-    approach = float(cfg.refinement.approach_distance)
+    approach = float(cfg.orientation_search.approach_distance)
     approach_dir = T_flange_grasp[:3, 2]  # the grasp frame's z in the flange frame
     grasps, detections = [], []
     order = ([chosen_object] if chosen_object >= 0 else []) + [k for k in range(len(plans)) if k != chosen_object]

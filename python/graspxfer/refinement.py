@@ -1,13 +1,36 @@
-"""Orientation search of eq. 21: turn each candidate about its grasp axis until IK reaches it
-without collision, candidates best quality first; IK is any callable (e.g. robot.ik).
+"""Deprecated: the orientation search of eq. 21 is graspxfer.orientation_search (until 0.3).
 
->>> import graspxfer
->>> res = graspxfer.refinement.refine_orientation(grasps, qualities, T_base_object,  # doctest: +SKIP
-...     ik=robot.ik, scene=graspxfer.collision.CollisionScene(cloud))
->>> res.ok, res.grasp.pose, res.joints, [c.reason for c in res.candidates]         # doctest: +SKIP
+The old names still work here, each with a DeprecationWarning naming its new one:
+RefinementOptions -> OrientationSearchOptions, RefinementResult -> OrientationSearchResult,
+RefinementStatus -> OrientationSearchStatus, refine_orientation -> search_orientations; the
+other names (OrientationSample, CandidateReport, orientation_samples) are the same.
 """
 
 from __future__ import annotations
 
-from ._core.refinement import *  # noqa: F403
-from ._core.refinement import __all__  # noqa: F401 (the binding's own list, set in C++)
+import warnings as _warnings
+
+from . import orientation_search as _new
+
+_warnings.warn("graspxfer.refinement is deprecated: use graspxfer.orientation_search", DeprecationWarning, stacklevel=2)
+
+_RENAMED = {
+    "RefinementOptions": "OrientationSearchOptions",
+    "RefinementResult": "OrientationSearchResult",
+    "RefinementStatus": "OrientationSearchStatus",
+    "refine_orientation": "search_orientations",
+}
+
+__all__: list[str] = []  # nothing new lives here
+
+
+def __getattr__(name: str):
+    new = _RENAMED.get(name, name)
+    if new in _new.__all__:
+        _warnings.warn(
+            f"graspxfer.refinement.{name} is deprecated: use graspxfer.orientation_search.{new}",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return getattr(_new, new)
+    raise AttributeError(f"module 'graspxfer.refinement' has no attribute {name!r}")

@@ -84,8 +84,8 @@ TEST(PlannerConfig, JsonAndYamlRoundTrip) {
   c.rank_by = RankBy::Epsilon;
   c.ik_seed = Eigen::VectorXd::Constant(6, 0.1);
   c.quality.ignore_approach_tilt = false;
-  c.refinement.backoff_step = 0.0025;
-  c.refinement.min_tip_reach = 0.003;
+  c.orientation_search.backoff_step = 0.0025;
+  c.orientation_search.min_tip_reach = 0.003;
   const std::string dir = ::testing::TempDir();
   for (const char* ext : {".json", ".yaml"}) {
     const std::string path = dir + "/planner_config" + ext;
@@ -96,12 +96,23 @@ TEST(PlannerConfig, JsonAndYamlRoundTrip) {
     EXPECT_EQ(d.recognition.align.yaw_steps, 6);
     EXPECT_EQ(d.rank_by, RankBy::Epsilon);
     EXPECT_FALSE(d.quality.ignore_approach_tilt);
-    EXPECT_DOUBLE_EQ(d.refinement.backoff_step, 0.0025);
-    EXPECT_DOUBLE_EQ(d.refinement.min_tip_reach, 0.003);
+    EXPECT_DOUBLE_EQ(d.orientation_search.backoff_step, 0.0025);
+    EXPECT_DOUBLE_EQ(d.orientation_search.min_tip_reach, 0.003);
     ASSERT_TRUE(d.table_plane.has_value());
     EXPECT_DOUBLE_EQ((*d.table_plane)[2], 1.0);
     EXPECT_LT((d.T_base_camera.matrix() - c.T_base_camera.matrix()).cwiseAbs().maxCoeff(), 1e-15);
   }
+}
+
+TEST(PlannerConfig, TheOrientationSearchsOldSectionNameStillReads) {
+  // "refinement" was the section's name up to 0.2: it still reads; files are written with the new one.
+  const PlannerConfig c = PlannerConfig::from_json(R"({"refinement": {"num_rotations": 7, "backoff_step": 0.002}})");
+  EXPECT_EQ(c.orientation_search.num_rotations, 7);
+  EXPECT_DOUBLE_EQ(c.orientation_search.backoff_step, 0.002);
+  const std::string text = c.to_json();
+  EXPECT_NE(text.find("\"orientation_search\""), std::string::npos);
+  EXPECT_EQ(text.find("\"refinement\""), std::string::npos);
+  EXPECT_EQ(PlannerConfig::from_json(text).orientation_search.num_rotations, 7);
 }
 
 TEST(PlannerConfig, RejectsBadFilesNamingTheField) {
@@ -118,7 +129,9 @@ TEST(PlannerConfig, RejectsBadFilesNamingTheField) {
   expect_error(R"({"rank_by": "best"})", "cfg.json: rank_by: expected one of isotropy, epsilon, antipodal");
   expect_error(R"({"T_base_camera": [[1,0,0,0],[0,1,0,0],[0,0,2,0],[0,0,0,1]]})", "T_base_camera");
   expect_error(R"({"max_distortion": 0.5})", "max_distortion");
-  expect_error(R"({"refinement": {"backoff_step": -0.001}})", "refinement.backoff_step");
+  expect_error(R"({"refinement": {"backoff_step": -0.001}})", "orientation_search.backoff_step");
+  expect_error(R"({"refinement": {}, "orientation_search": {}})",
+               "orientation_search: given twice, also as 'refinement'");
   expect_error("{not json", "not valid JSON");
   EXPECT_THROW(PlannerConfig::load("/nonexistent/config.yaml"), ConfigError);
   EXPECT_THROW(PlannerConfig::load("config.toml"), ConfigError);
@@ -138,7 +151,8 @@ TEST(Planner, PlansAReachableCollisionFreeGraspOnAKnownObject) {
   const Cloud nrm = bar_normals(raw) * T_move.linear().transpose();
   const GraspPlan plan = planner.plan(obj, &nrm);
   ASSERT_TRUE(plan.ok()) << plan.message << " / "
-                         << (plan.refinement.candidates.empty() ? "" : plan.refinement.candidates[0].reason);
+                         << (plan.orientation_search.candidates.empty() ? ""
+                                                                        : plan.orientation_search.candidates[0].reason);
   EXPECT_EQ(plan.category, "bar");
   ASSERT_EQ(plan.candidates.size(), 1u);
   EXPECT_GT(plan.candidates[0].quality.isotropy, 0.0);
@@ -174,8 +188,8 @@ TEST(Planner, ReportsWhyNothingIsExecutable) {
   const Cloud obj = bar(500, 4);
   const GraspPlan plan = planner.plan(obj);
   EXPECT_EQ(plan.status, PlanStatus::NoFeasibleGrasp) << plan.message;
-  ASSERT_FALSE(plan.refinement.candidates.empty());
-  EXPECT_GT(plan.refinement.candidates[0].ik_failures, 0);
+  ASSERT_FALSE(plan.orientation_search.candidates.empty());
+  EXPECT_GT(plan.orientation_search.candidates[0].ik_failures, 0);
   EXPECT_EQ(plan.joints.size(), 0);
   // Too few points is a status, not an exception.
   EXPECT_EQ(planner.plan(obj.topRows(5)).status, PlanStatus::TooFewPoints);

@@ -308,7 +308,7 @@ def test_planner_avoids_a_tall_box_the_naive_grasps_forearm_passes_through():
     assert plan.ok() and plan.arm_checked, plan.message
     assert not np.allclose(plan.joints, naive.joints)
     assert not scene.check(plan.joints)
-    reasons = [c.arm_reason for c in plan.refinement.candidates if c.arm_collisions]
+    reasons = [c.arm_reason for c in plan.orientation_search.candidates if c.arm_collisions]
     assert reasons and any("against the scene" in r and "link_" in r for r in reasons)
     assert not plan.trajectory.empty
     assert all(not scene.check(row) for row in plan.trajectory.positions)

@@ -244,7 +244,7 @@ def test_moveit_output_validates_field_by_field_and_is_the_planned_flange_pose(d
         d = g["pre_grasp_approach"]["direction"]
         np.testing.assert_allclose([d["vector"][k] for k in "xyz"], np.asarray(config.T_flange_grasp)[:3, 2])
         assert d["header"]["frame_id"] == "link_6"
-        assert g["pre_grasp_approach"]["desired_distance"] == config.refinement.approach_distance
+        assert g["pre_grasp_approach"]["desired_distance"] == config.orientation_search.approach_distance
         assert m["detections"][0]["results"][0]["hypothesis"]["class_id"] == p.category
         size = m["detections"][0]["bbox"]["size"]
         assert 0.01 < max(size.values()) < 0.5  # the object's box, metres
@@ -318,8 +318,8 @@ def approach_in_base(plan):
 def test_an_approach_cone_keeps_every_chosen_grasp_inside_it(steer_demo):
     config = demo.demo_config(steer_demo.T_camera_table)
     free = plan_all(config, steer_demo)
-    config.refinement.approach_cone_axis = np.array([0.0, 0.0, -1.0])
-    config.refinement.approach_cone_angle = np.radians(30)
+    config.orientation_search.approach_cone_axis = np.array([0.0, 0.0, -1.0])
+    config.orientation_search.approach_cone_angle = np.radians(30)
     plans = plan_all(config, steer_demo)
     ok = [p for p in plans if p.ok()]
     assert len(ok) >= len(plans) // 2
@@ -335,20 +335,24 @@ def test_an_approach_cone_keeps_every_chosen_grasp_inside_it(steer_demo):
 
 def test_a_minimum_elevation_and_an_impossible_cone_say_why(steer_demo):
     config = demo.demo_config(steer_demo.T_camera_table)
-    config.refinement.min_approach_elevation = np.radians(45)
+    config.orientation_search.min_approach_elevation = np.radians(45)
     for p in plan_all(config, steer_demo):
         if p.ok():  # the gripper comes from at least 45 degrees above the base's xy plane
             assert -approach_in_base(p)[2] >= np.sin(np.radians(45)) - 1e-9
     config = demo.demo_config(steer_demo.T_camera_table)
-    config.refinement.approach_cone_axis = np.array([0.0, 0.0, 1.0])  # from under the table: never possible
-    config.refinement.approach_cone_angle = np.radians(10)
+    config.orientation_search.approach_cone_axis = np.array([0.0, 0.0, 1.0])  # from under the table: never possible
+    config.orientation_search.approach_cone_angle = np.radians(10)
     plans = plan_all(config, steer_demo)
     assert not any(p.ok() for p in plans)
     reasons = [
-        c.reason for p in plans if p.status == "no_feasible_grasp" for c in p.refinement.candidates if not c.skipped
+        c.reason
+        for p in plans
+        if p.status == "no_feasible_grasp"
+        for c in p.orientation_search.candidates
+        if not c.skipped
     ]
     assert reasons and all("outside the approach limits" in r for r in reasons), reasons[:3]
-    searched = [c for p in plans for c in p.refinement.candidates if not c.skipped]
+    searched = [c for p in plans for c in p.orientation_search.candidates if not c.skipped]
     assert sum(c.outside_limits for c in searched) >= 0.9 * sum(c.samples_evaluated for c in searched)
 
 
@@ -363,8 +367,8 @@ def test_a_minimum_elevation_and_an_impossible_cone_say_why(steer_demo):
 )
 def test_approach_limits_out_of_range_fail_at_load_naming_the_field(tmp_path, key, value):
     p = tmp_path / "c.yaml"
-    p.write_text(f"refinement:\n  {key}: {value}\n")
-    with pytest.raises((graspxfer.ConfigError, ValueError), match=f"refinement.{key}"):
+    p.write_text(f"orientation_search:\n  {key}: {value}\n")
+    with pytest.raises((graspxfer.ConfigError, ValueError), match=f"orientation_search.{key}"):
         graspxfer.PlannerConfig.load(p)
 
 
@@ -427,7 +431,9 @@ def test_the_planner_keeps_the_gripper_out_of_the_cells_boxes(steer_demo):
             )
         ]
         scene = graspxfer.collision.CollisionScene(np.zeros((0, 3)), config.gripper, opts)
-        assert not scene.collides(np.asarray(p1.T_camera_grasp), p1.grasp.width, config.refinement.approach_distance)
+        assert not scene.collides(
+            np.asarray(p1.T_camera_grasp), p1.grasp.width, config.orientation_search.approach_distance
+        )
     else:
         assert "collision" in p1.message
 
@@ -465,5 +471,5 @@ def test_the_steering_example_of_docs_cell_md_loads(tmp_path):
     text = (Path(__file__).resolve().parents[2] / "docs" / "cell.md").read_text()
     (tmp_path / "steer.yaml").write_text(re.findall(r"```yaml\n(.*?)```", text, re.S)[0])
     cfg = graspxfer.PlannerConfig.load(tmp_path / "steer.yaml")
-    np.testing.assert_allclose(cfg.refinement.approach_cone_axis, [0, 0, -1])
-    assert cfg.refinement.min_approach_elevation == 0.3 and len(cfg.keep_out) == 1
+    np.testing.assert_allclose(cfg.orientation_search.approach_cone_axis, [0, 0, -1])
+    assert cfg.orientation_search.min_approach_elevation == 0.3 and len(cfg.keep_out) == 1

@@ -22,7 +22,7 @@ FAR_CAMERA = [[1, 0, 0, 1e300], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
         ("gripper.clearance", 5.0, "clearance"),
         ("T_base_camera", FAR_CAMERA, "T_base_camera"),
         ("segmentation.container_score", 5.0, "container_score"),
-        ("refinement.min_tip_reach", 10.0, "min_tip_reach"),
+        ("orientation_search.min_tip_reach", 10.0, "min_tip_reach"),
         ("recognition.max_size_ratio", -1.0, "max_size_ratio"),
         ("recognition.max_size_ratio", 0.5, "max_size_ratio"),
         ("recognition.align.coarse_sigma2", 1e300, "coarse_sigma2"),
@@ -152,7 +152,7 @@ def test_every_out_of_range_value_of_the_cell_file_names_its_dotted_field_in_one
     assert set(accepted) <= {
         "completion.viewpoint",
         "recognition.viewpoint",
-        "refinement.approach_cone_axis",
+        "orientation_search.approach_cone_axis",
         "segmentation.plane_axis",
         "segmentation.roi.center",
         "segmentation.viewpoint",

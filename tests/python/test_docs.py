@@ -53,7 +53,7 @@ def test_every_options_field_has_a_docstring():
     names = {c.__name__ for c in classes}
     assert {
         "QualityOptions",
-        "RefinementOptions",
+        "OrientationSearchOptions",
         "PlannerConfig",
         "RecognitionOptions",
         "SegmentationConfig",
@@ -68,7 +68,7 @@ def test_every_options_field_has_a_docstring():
     assert not empty, f"fields without a docstring: {empty}"
     # the header comment is the source
     assert "contact patch" in graspxfer.quality.QualityOptions.contact_depth.__doc__
-    assert "fingertips" in graspxfer.refinement.RefinementOptions.min_tip_reach.__doc__
+    assert "fingertips" in graspxfer.orientation_search.OrientationSearchOptions.min_tip_reach.__doc__
 
 
 def test_generated_docs_match_the_headers():
@@ -120,7 +120,7 @@ def test_cell_yaml_sets_and_explains_every_field():
 def test_config_yaml_round_trips(tmp_path):
     cfg = graspxfer.PlannerConfig()
     cfg.quality.contact_depth = 0.0031
-    cfg.refinement.num_rotations = 24
+    cfg.orientation_search.num_rotations = 24
     (tmp_path / "c.yaml").write_text(config_yaml(cfg))
     back = graspxfer.PlannerConfig.load(tmp_path / "c.yaml")
     assert config_to_dict(back) == config_to_dict(cfg)

@@ -18,7 +18,7 @@ OPTIONS = [
     graspxfer.recognition.AlignOptions,
     graspxfer.recognition.RecognitionOptions,
     graspxfer.quality.QualityOptions,
-    graspxfer.refinement.RefinementOptions,
+    graspxfer.orientation_search.OrientationSearchOptions,
     graspxfer.GripperModel,
     graspxfer.collision.CollisionSceneOptions,
     graspxfer.completion.CompletionOptions,
@@ -128,11 +128,11 @@ def test_every_status_is_a_str_enum_equal_to_its_value():
     import pickle
 
     from graspxfer import PlanStatus
+    from graspxfer.orientation_search import OrientationSearchStatus
     from graspxfer.perception import SegmentationStatus
     from graspxfer.quality import QualityStatus
-    from graspxfer.refinement import RefinementStatus
 
-    for enum in (PlanStatus, QualityStatus, RefinementStatus, SegmentationStatus, IkStatus):
+    for enum in (PlanStatus, QualityStatus, OrientationSearchStatus, SegmentationStatus, IkStatus):
         for member in enum:
             assert isinstance(member, str) and member == member.value and f"{member}" == member.value
             assert enum(member.value) is member and pickle.loads(pickle.dumps(member)) is member

@@ -62,7 +62,7 @@ def test_f3_limit_is_generous():
         ("recognition.align.keep", -1),
         ("recognition.align.w", 1),
         ("quality.friction_cone_edges", 2),
-        ("refinement.max_candidates", -1),
+        ("orientation_search.max_candidates", -1),
         ("ik.position_tolerance", 0),
         ("recognition.intrinsic_points", 3),
         ("recognition.shortlist_min", 0),

@@ -23,7 +23,7 @@ STAGES = (
     "completion",
     "quality",
     "collision",
-    "refinement",
+    "orientation_search",
     "kinematics",
     "arm",
     "planner",

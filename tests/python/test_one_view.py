@@ -245,8 +245,8 @@ def test_a_flat_part_is_grasped_with_its_closing_axis_level_and_its_pads_on_it()
     assert all(c.levelled == 0.0 for c in before.candidates)
     assert before.ok(), before.message
     assert _closing_tilt(before, config0.table_plane) > 3.0
-    assert before.refinement.backoff == pytest.approx(config0.gripper.finger_tip)
-    assert plan.refinement.backoff < before.refinement.backoff - 0.002
+    assert before.orientation_search.backoff == pytest.approx(config0.gripper.finger_tip)
+    assert plan.orientation_search.backoff < before.orientation_search.backoff - 0.002
 
 
 def test_the_levelled_flat_part_lifts_in_physics():

@@ -57,8 +57,8 @@ def test_config_round_trip_and_errors(tmp_path):
     c.quality.friction = 0.4
     c.rank_by = "epsilon"
     c.quality.ignore_approach_tilt = False
-    c.refinement.backoff_step = 0.002
-    c.refinement.min_tip_reach = 0.001
+    c.orientation_search.backoff_step = 0.002
+    c.orientation_search.min_tip_reach = 0.001
     assert PlannerConfig().template_fallbacks == 2
     c.template_fallbacks = 0
     c.recognition.align.nonrigid_starts = 2
@@ -71,7 +71,7 @@ def test_config_round_trip_and_errors(tmp_path):
         d = PlannerConfig.load(str(tmp_path / name))
         assert d.quality.friction == pytest.approx(0.4) and d.rank_by == "epsilon"
         assert d.quality.ignore_approach_tilt is False
-        assert (d.refinement.backoff_step, d.refinement.min_tip_reach) == (0.002, 0.001)
+        assert (d.orientation_search.backoff_step, d.orientation_search.min_tip_reach) == (0.002, 0.001)
         assert d.template_fallbacks == 0
         assert (d.recognition.align.nonrigid_starts, d.recognition.align.strain_weight) == (2, 0.2)
         assert (d.recognition.shape_weight, d.recognition.shape_radius) == (1.5, 0.03)

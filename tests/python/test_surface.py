@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import subprocess
+import sys
 import warnings
 
 import pytest
@@ -22,11 +24,11 @@ SUBMODULES = {
     "grippers",
     "io",
     "kinematics",
+    "orientation_search",
     "perception",
     "planner",
     "quality",
     "recognition",
-    "refinement",
     "templates",
     "transfer",
 }
@@ -99,11 +101,17 @@ MOVED_BY_HOME = {
         "shape_distance",
         "shape_signature",
     ],
-    "refinement": ["RefinementOptions", "RefinementResult", "RefinementStatus", "refine_orientation"],
     "templates": ["TEMPLATE_SCHEMA_VERSION"],
     "transfer": ["TransferredGrasp", "transfer_grasps"],
 }
 MOVED = {name: home for home, names in MOVED_BY_HOME.items() for name in names}
+# Top-level names of 0.2.0 renamed since: old name -> (home, new name).
+RENAMED = {
+    "RefinementOptions": ("orientation_search", "OrientationSearchOptions"),
+    "RefinementResult": ("orientation_search", "OrientationSearchResult"),
+    "RefinementStatus": ("orientation_search", "OrientationSearchStatus"),
+    "refine_orientation": ("orientation_search", "search_orientations"),
+}
 # The front-end modules of the binding stages, and what each adds to the stage's own __all__.
 STAGES = {
     "arm": set(),
@@ -128,7 +136,7 @@ STAGES = {
     "planner": {"config_from_dict", "config_to_dict", "config_yaml", "field_doc"},
     "quality": set(),
     "recognition": set(),
-    "refinement": set(),
+    "orientation_search": set(),
     "templates": {"Grasp"},
     "transfer": set(),
 }
@@ -139,7 +147,7 @@ def test_the_top_level_all_is_the_curated_set():
     assert set(graspxfer.__all__) == CURATED
     assert not CURATED & set(MOVED)
     # 0.2.0's top level was exactly these two lists
-    assert len(CURATED) + len(MOVED) == 91
+    assert len(CURATED) + len(MOVED) + len(RENAMED) == 91
 
 
 def test_dir_shows_the_curated_names_only():
@@ -204,6 +212,43 @@ def test_an_old_top_level_name_still_works_with_one_deprecation_warning(name):
     assert str(caught[0].message) == f"graspxfer.{name} is deprecated: use {home}.{name}"
     assert caught[0].filename == __file__  # it points at the caller's line
     assert name not in dir(graspxfer) and name not in graspxfer.__all__
+
+
+@pytest.mark.parametrize("name", sorted(RENAMED))
+def test_a_renamed_top_level_name_still_works_naming_its_new_name(name):
+    home, new = RENAMED[name]
+    with pytest.warns(DeprecationWarning) as caught:
+        obj = getattr(graspxfer, name)
+    assert obj is getattr(importlib.import_module(f"graspxfer.{home}"), new)
+    assert str(caught[0].message) == f"graspxfer.{name} is deprecated: use graspxfer.{home}.{new}"
+    # and from the old module, graspxfer.refinement (whose import warns once)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        import graspxfer.refinement as old
+
+    with pytest.warns(DeprecationWarning, match=f"graspxfer.orientation_search.{new}"):
+        assert getattr(old, name) is obj
+    assert old.__all__ == []
+
+
+def test_the_old_module_name_of_the_orientation_search_still_resolves():
+    # its first import warns (a fresh interpreter: this one may have imported it already)
+    for code in ("import graspxfer.refinement", "import graspxfer; graspxfer.refinement"):
+        run = subprocess.run(
+            [sys.executable, "-W", "error::DeprecationWarning", "-c", code], capture_output=True, text=True
+        )
+        assert run.returncode != 0 and "use graspxfer.orientation_search" in run.stderr, (code, run.stderr)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        mod = graspxfer.refinement
+    with pytest.warns(DeprecationWarning, match="use graspxfer.orientation_search.OrientationSearchOptions"):
+        assert mod.RefinementOptions is graspxfer.orientation_search.OrientationSearchOptions
+    c = graspxfer.PlannerConfig()
+    with pytest.warns(DeprecationWarning, match=r"PlannerConfig.refinement is deprecated: use .orientation_search"):
+        assert c.refinement.num_rotations == c.orientation_search.num_rotations
+    with pytest.warns(DeprecationWarning):
+        c2 = graspxfer.PlannerConfig(refinement=graspxfer.orientation_search.OrientationSearchOptions(num_rotations=7))
+    assert c2.orientation_search.num_rotations == 7
 
 
 def test_an_old_name_imports_from_the_top_level_with_the_warning():

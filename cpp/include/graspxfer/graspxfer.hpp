@@ -20,9 +20,9 @@
 // grasping: transfer, completion, quality, collision, orientation and pose refinement
 #include <graspxfer/grasping/collision.hpp>
 #include <graspxfer/grasping/completion.hpp>
+#include <graspxfer/grasping/orientation_search.hpp>
 #include <graspxfer/grasping/pose_refinement.hpp>
 #include <graspxfer/grasping/quality.hpp>
-#include <graspxfer/grasping/refinement.hpp>
 #include <graspxfer/grasping/sampling.hpp>
 #include <graspxfer/grasping/transfer.hpp>
 // robot: URDF kinematic chain and inverse kinematics

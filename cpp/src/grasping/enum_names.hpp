@@ -1,8 +1,8 @@
 #pragma once
 // Private: the name tables of the grasping layer's enums (core/detail/enum_names.hpp).
 #include <graspxfer/grasping/collision.hpp>
+#include <graspxfer/grasping/orientation_search.hpp>
 #include <graspxfer/grasping/quality.hpp>
-#include <graspxfer/grasping/refinement.hpp>
 
 #include "core/detail/enum_names.hpp"
 
@@ -21,11 +21,11 @@ struct Names<QualityStatus> {
 };
 
 template <>
-struct Names<RefinementStatus> {
-  static constexpr Name<RefinementStatus> values[] = {
-      {RefinementStatus::Ok, "ok", nullptr},
-      {RefinementStatus::NoCandidates, "no_candidates", "nothing to search (empty, or all skipped)"},
-      {RefinementStatus::NoneFeasible, "none_feasible", "no searched candidate has a feasible orientation"},
+struct Names<OrientationSearchStatus> {
+  static constexpr Name<OrientationSearchStatus> values[] = {
+      {OrientationSearchStatus::Ok, "ok", nullptr},
+      {OrientationSearchStatus::NoCandidates, "no_candidates", "nothing to search (empty, or all skipped)"},
+      {OrientationSearchStatus::NoneFeasible, "none_feasible", "no searched candidate has a feasible orientation"},
   };
 };
 

@@ -3,9 +3,9 @@
 // (core/detail/fields.hpp says how they are used).
 #include <graspxfer/grasping/collision.hpp>
 #include <graspxfer/grasping/completion.hpp>
+#include <graspxfer/grasping/orientation_search.hpp>
 #include <graspxfer/grasping/pose_refinement.hpp>
 #include <graspxfer/grasping/quality.hpp>
-#include <graspxfer/grasping/refinement.hpp>
 #include <graspxfer/grasping/sampling.hpp>
 
 #include <cmath>
@@ -120,9 +120,9 @@ struct Fields<CollisionSceneOptions> {
 };
 
 template <>
-struct Fields<RefinementOptions> {
-  using S = RefinementOptions;
-  static constexpr const char* name = "RefinementOptions";
+struct Fields<OrientationSearchOptions> {
+  using S = OrientationSearchOptions;
+  static constexpr const char* name = "OrientationSearchOptions";
   template <class F>
   static void visit(F&& f) {
     GX_FIELD(num_rotations, in(1, 3600));

@@ -74,7 +74,7 @@ struct Fields<PlannerConfig> {
     GX_FIELD(collision);
     GX_FIELD(completion);
     GX_FIELD(pose_refinement);
-    GX_FIELD(refinement);
+    GX_FIELD_WAS(orientation_search, "refinement");  // the eq. 21 search, "refinement" up to 0.2
     GX_FIELD(arm);
     GX_FIELD(sampling);
     GX_FIELD(ik);

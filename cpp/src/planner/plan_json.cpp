@@ -92,9 +92,9 @@ json chosen_json(const GraspPlan& p) {
           {"T_base_grasp", pose_json(p.T_base_grasp)},
           {"T_base_flange", pose_json(p.T_base_flange)},
           {"joints_rad", joints},
-          {"rotation_about_axis_rad", p.refinement.angle},
-          {"flipped", p.refinement.flipped},
-          {"backoff_m", p.refinement.backoff},
+          {"rotation_about_axis_rad", p.orientation_search.angle},
+          {"flipped", p.orientation_search.flipped},
+          {"backoff_m", p.orientation_search.backoff},
           {"refined_as_fallback", p.refined_as_fallback}};
 }
 
@@ -112,7 +112,7 @@ json trajectory_json(const ArmTrajectory& t) {
           {"grasp_index", t.grasp_index}};
 }
 
-json refinement_json(const RefinementResult& r) {
+json refinement_json(const OrientationSearchResult& r) {
   json reasons = json::array();
   for (const auto& c : r.candidates)
     reasons.push_back({{"index", c.index},
@@ -147,7 +147,7 @@ json plan_json(const GraspPlan& p) {
   j["chosen"] = p.ok() ? chosen_json(p) : json(nullptr);
   j["arm_checked"] = p.arm_checked;
   j["trajectory"] = p.trajectory.empty() ? json(nullptr) : trajectory_json(p.trajectory);
-  j["refinement"] = refinement_json(p.refinement);
+  j["refinement"] = refinement_json(p.orientation_search);
   json timings = json::object();
   for (const auto& [k, v] : p.timings) timings[k] = v;
   j["timings_s"] = timings;

@@ -71,7 +71,7 @@ PlannerConfig effective_config(const TemplateDatabase& database, const Robot& ro
   config.segmentation.T_base_camera = config.T_base_camera;
   config.quality.num_threads = config.num_threads;
   config.recognition.num_threads = config.num_threads;
-  config.refinement.T_grasp_tcp = config.T_flange_grasp.inverse();
+  config.orientation_search.T_grasp_tcp = config.T_flange_grasp.inverse();
   config.sampling.finger_tip = config.gripper.finger_tip;
   return config;
 }

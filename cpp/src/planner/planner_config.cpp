@@ -217,19 +217,27 @@ struct Reader {
   void operator()(const Field& field, T S::*member) {
     if (!field.in_config()) return;
     known.insert(field.key);
-    if (!in.contains(field.key)) return;
-    const std::string here = where + (top ? ": " : ".") + field.key;
+    const char* key = field.key;
+    if (field.was) {  // a renamed field: the old key still reads, not both
+      known.insert(field.was);
+      if (in.contains(field.was) && in.contains(field.key))
+        config_error(where + (top ? ": " : ".") + field.key,
+                     std::string("given twice, also as '") + field.was + "' (its old name)");
+      if (in.contains(field.was)) key = field.was;
+    }
+    if (!in.contains(key)) return;
+    const std::string here = where + (top ? ": " : ".") + key;
     if constexpr (has_fields_v<T>) {
-      read_struct(in[field.key], out.*member, here);
+      read_struct(in[key], out.*member, here);
     } else if constexpr (is_struct_list<T>::value) {
-      const json& a = in[field.key];
+      const json& a = in[key];
       if (!a.is_array()) config_error(here, "expected a list, got " + brief(a));
       if (a.size() > kMaxListEntries) config_error(here, "more than " + std::to_string(kMaxListEntries) + " entries");
       T list(a.size());
       for (std::size_t i = 0; i < a.size(); ++i) read_struct(a[i], list[i], here + "[" + std::to_string(i) + "]");
       out.*member = std::move(list);
     } else {
-      from_j(in[field.key], out.*member, here);
+      from_j(in[key], out.*member, here);
     }
   }
 };
@@ -271,8 +279,9 @@ void check_config_values(const PlannerConfig& c) {
   if (c.ik_seed.size() > 64) fail("ik_seed", "at most 64 joint values long", static_cast<double>(c.ik_seed.size()));
   if (c.recognition.max_size_ratio != 0.0 && c.recognition.max_size_ratio < 1.0)
     fail("recognition.max_size_ratio", "0 (no size check) or a finite ratio >= 1", c.recognition.max_size_ratio);
-  if (!(std::abs(c.refinement.min_tip_reach) <= c.gripper.finger_length))
-    fail("refinement.min_tip_reach", "finite and within +- gripper.finger_length", c.refinement.min_tip_reach);
+  if (!(std::abs(c.orientation_search.min_tip_reach) <= c.gripper.finger_length))
+    fail("orientation_search.min_tip_reach", "finite and within +- gripper.finger_length",
+         c.orientation_search.min_tip_reach);
   for (std::size_t i = 0; i < c.keep_out.size(); ++i) {
     const KeepOutBox& k = c.keep_out[i];
     const std::string where = "keep_out[" + std::to_string(i) + "]";

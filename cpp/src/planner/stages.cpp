@@ -85,7 +85,7 @@ class HeldPart {
 ArmPathResult pick_path(const PlanContext& ctx, const Eigen::VectorXd& q, const Eigen::Isometry3d& T_base_flange,
                         HeldPart* held) {
   return arm_path(ctx.robot, ctx.arm, T_base_flange, q, approach_of(ctx, T_base_flange),
-                  ctx.config.refinement.approach_distance, ctx.config.arm, ctx.config.ik,
+                  ctx.config.orientation_search.approach_distance, ctx.config.arm, ctx.config.ik,
                   held ? held->at(T_base_flange) : nullptr);
 }
 
@@ -116,7 +116,7 @@ void StageTimes::append_to(std::vector<std::pair<std::string, double>>& timings)
   timings.emplace_back("transfer", transfer);
   timings.emplace_back("completion", completion);
   timings.emplace_back("quality", quality);
-  timings.emplace_back("refinement", refinement);
+  timings.emplace_back("refinement", orientation_search);  // the stage keeps its schema-2 name
 }
 
 std::vector<int> template_order(const RecognitionResult& recognition, double unknown_threshold,
@@ -238,14 +238,14 @@ PlanStatus search_orientations(const PlanContext& ctx, GraspPlan& plan, const Co
     grasps.push_back(c.grasp);
     scores.push_back(c.rank_score);
   }
-  plan.refinement =
-      refine_orientation(grasps, scores, config.T_base_camera, ctx.ik, &scene, config.refinement, arm_check(ctx));
+  plan.orientation_search = search_orientations(grasps, scores, config.T_base_camera, ctx.ik, &scene,
+                                                config.orientation_search, arm_check(ctx));
   // The local pose refinement never costs an executable grasp: when no refined pose is
   // reachable without collision (a tilt or shift can bring a finger into the table or a
   // neighbouring part), the transferred poses are searched too.
   bool any_moved = false;
   for (const auto& c : plan.candidates) any_moved = any_moved || c.pose_refinement.moved;
-  if (!plan.refinement.ok() && any_moved && try_transferred) {
+  if (!plan.orientation_search.ok() && any_moved && try_transferred) {
     std::vector<Grasp> as_transferred;
     std::vector<double> transferred_scores;
     for (const auto& c : plan.candidates) {
@@ -254,8 +254,8 @@ PlanStatus search_orientations(const PlanContext& ctx, GraspPlan& plan, const Co
       transferred_scores.push_back(c.transferred.distortion <= config.max_distortion ? metric(q0, config.rank_by)
                                                                                      : -1.0);
     }
-    RefinementResult r0 = refine_orientation(as_transferred, transferred_scores, config.T_base_camera, ctx.ik, &scene,
-                                             config.refinement, arm_check(ctx));
+    OrientationSearchResult r0 = search_orientations(as_transferred, transferred_scores, config.T_base_camera, ctx.ik,
+                                                     &scene, config.orientation_search, arm_check(ctx));
     if (r0.ok()) {
       CandidateGrasp& c = plan.candidates[static_cast<std::size_t>(r0.candidate)];
       c.grasp = c.transferred.grasp;
@@ -263,11 +263,11 @@ PlanStatus search_orientations(const PlanContext& ctx, GraspPlan& plan, const Co
       c.rank_score = transferred_scores[static_cast<std::size_t>(r0.candidate)];
       c.rejection.clear();
       c.used_transferred_pose = true;
-      plan.refinement = std::move(r0);
+      plan.orientation_search = std::move(r0);
     }
   }
-  if (plan.refinement.ok()) return PlanStatus::Ok;
-  why = plan.refinement.message;
+  if (plan.orientation_search.ok()) return PlanStatus::Ok;
+  why = plan.orientation_search.message;
   return PlanStatus::NoFeasibleGrasp;
 }
 
@@ -292,7 +292,7 @@ TransferOutcome plan_transferred(const PlanContext& ctx, const std::vector<int>&
   const int passes = !popt.enabled && popt.fallback ? 2 : 1;
   struct Unrefined {  // pass 0's report, kept when pass 1 finds nothing either
     std::vector<CandidateGrasp> candidates;
-    RefinementResult refinement;
+    OrientationSearchResult orientation_search;
     CompletedObject completion;
   };
   std::optional<Unrefined> unrefined;
@@ -304,7 +304,7 @@ TransferOutcome plan_transferred(const PlanContext& ctx, const std::vector<int>&
       const AlignResult& alignment = plan.recognition.scores[static_cast<std::size_t>(index)].alignment;
       plan.template_index = index;
       plan.candidates.clear();
-      plan.refinement = RefinementResult{};
+      plan.orientation_search = OrientationSearchResult{};
       auto t = Clock::now();
       const std::vector<TransferredGrasp> transferred = transfer_grasps(tmpl.grasps, alignment.warp);
       times.transfer += since(t);
@@ -328,20 +328,21 @@ TransferOutcome plan_transferred(const PlanContext& ctx, const std::vector<int>&
         t = Clock::now();
         status =
             search_orientations(ctx, plan, model.scene(config.gripper, ctx.collision, ctx.obstacles), pass == 0, why);
-        times.refinement += since(t);
+        times.orientation_search += since(t);
       }
       found = status == PlanStatus::Ok;
       plan.refined_as_fallback = found && pass == 1;
       if (!found && pass == 0 && attempt == 0) first = TransferOutcome{status, why};
     }
-    if (!found && pass == 0 && passes == 2) unrefined = Unrefined{plan.candidates, plan.refinement, plan.completion};
+    if (!found && pass == 0 && passes == 2)
+      unrefined = Unrefined{plan.candidates, plan.orientation_search, plan.completion};
   }
   times.append_to(plan.timings);
   plan.source = GraspSource::Transferred;
   if (found) return TransferOutcome{PlanStatus::Ok, ""};
   if (unrefined) {
     plan.candidates = std::move(unrefined->candidates);
-    plan.refinement = std::move(unrefined->refinement);
+    plan.orientation_search = std::move(unrefined->orientation_search);
     plan.completion = std::move(unrefined->completion);
   }
   if (order.size() > 1)
@@ -352,12 +353,12 @@ TransferOutcome plan_transferred(const PlanContext& ctx, const std::vector<int>&
 }
 
 void set_chosen(const PlanContext& ctx, GraspPlan& plan) {
-  plan.chosen = plan.refinement.candidate;
-  plan.grasp = plan.refinement.grasp;
-  plan.T_camera_grasp = plan.refinement.grasp.pose;
-  plan.T_base_grasp = plan.refinement.T_base_grasp;
-  plan.T_base_flange = plan.refinement.T_base_tcp;
-  plan.joints = plan.refinement.joints;
+  plan.chosen = plan.orientation_search.candidate;
+  plan.grasp = plan.orientation_search.grasp;
+  plan.T_camera_grasp = plan.orientation_search.grasp.pose;
+  plan.T_base_grasp = plan.orientation_search.T_base_grasp;
+  plan.T_base_flange = plan.orientation_search.T_base_tcp;
+  plan.joints = plan.orientation_search.joints;
   plan.arm_checked = ctx.arm != nullptr;
   // With the arm checked the search already found this path; without, it is reachability only
   // and may fail (then the trajectory stays empty).
@@ -371,9 +372,10 @@ std::string describe_transferred(const PlanContext& ctx, const GraspPlan& plan) 
   std::ostringstream msg;
   const CandidateGrasp& cg = plan.candidates[static_cast<std::size_t>(plan.chosen)];
   msg << plan.category << ": grasp '" << plan.grasp.name << "' (" << to_string(ctx.config.rank_by) << " "
-      << cg.rank_score << "), rotated " << plan.refinement.angle * 180.0 / M_PI << " deg about its axis"
-      << (plan.refinement.flipped ? ", flipped" : "");
-  if (plan.refinement.backoff > 0.0) msg << ", backed off " << plan.refinement.backoff * 1000.0 << " mm";
+      << cg.rank_score << "), rotated " << plan.orientation_search.angle * 180.0 / M_PI << " deg about its axis"
+      << (plan.orientation_search.flipped ? ", flipped" : "");
+  if (plan.orientation_search.backoff > 0.0)
+    msg << ", backed off " << plan.orientation_search.backoff * 1000.0 << " mm";
   const PoseRefinement& pr = cg.pose_refinement;
   if (cg.used_transferred_pose)
     msg << ", at its transferred pose (no refined pose was executable)";
@@ -394,7 +396,7 @@ bool plan_sampled(const PlanContext& ctx, GraspPlan& plan) {
   plan.template_index = -1;
   plan.candidates.clear();
   plan.completion = CompletedObject{};
-  plan.refinement = RefinementResult{};
+  plan.orientation_search = OrientationSearchResult{};
   plan.sampled_model = support_completion(ctx.cloud, ctx.normals, ctx.plane, config.sampling);
   QualityOptions qopt = config.quality;
   qopt.num_threads = 1;
@@ -429,21 +431,22 @@ bool plan_sampled(const PlanContext& ctx, GraspPlan& plan) {
   const CollisionScene scene(plan.sampled_model.points, config.gripper, ctx.collision, ctx.obstacles);
   std::vector<Grasp> grasps;
   for (const auto& c : plan.candidates) grasps.push_back(c.grasp);
-  plan.refinement =
-      refine_orientation(grasps, scores, config.T_base_camera, ctx.ik, &scene, config.refinement, arm_check(ctx));
+  plan.orientation_search = search_orientations(grasps, scores, config.T_base_camera, ctx.ik, &scene,
+                                                config.orientation_search, arm_check(ctx));
   plan.timings.emplace_back("refinement", since(t));
-  if (!plan.refinement.ok()) {
+  if (!plan.orientation_search.ok()) {
     plan.message =
-        std::to_string(sampled.grasps.size()) + " sampled grasps, none executable: " + plan.refinement.message;
+        std::to_string(sampled.grasps.size()) + " sampled grasps, none executable: " + plan.orientation_search.message;
     return false;
   }
   set_chosen(ctx, plan);
   std::ostringstream msg;
   const CandidateGrasp& c = plan.candidates[static_cast<std::size_t>(plan.chosen)];
   msg << "sampled grasp '" << plan.grasp.name << "' (" << to_string(config.rank_by) << " " << c.rank_score << ", of "
-      << sampled.grasps.size() << " sampled), rotated " << plan.refinement.angle * 180.0 / M_PI << " deg about its axis"
-      << (plan.refinement.flipped ? ", flipped" : "");
-  if (plan.refinement.backoff > 0.0) msg << ", backed off " << plan.refinement.backoff * 1000.0 << " mm";
+      << sampled.grasps.size() << " sampled), rotated " << plan.orientation_search.angle * 180.0 / M_PI
+      << " deg about its axis" << (plan.orientation_search.flipped ? ", flipped" : "");
+  if (plan.orientation_search.backoff > 0.0)
+    msg << ", backed off " << plan.orientation_search.backoff * 1000.0 << " mm";
   plan.message = msg.str();
   return true;
 }

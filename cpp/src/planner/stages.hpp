@@ -50,7 +50,7 @@ IkFunction planner_ik(const Robot& robot, const PlannerConfig& config);
 
 /// Seconds spent in the per-template stages, summed over templates and passes.
 struct StageTimes {
-  double transfer = 0.0, completion = 0.0, quality = 0.0, refinement = 0.0;
+  double transfer = 0.0, completion = 0.0, quality = 0.0, orientation_search = 0.0;
   void append_to(std::vector<std::pair<std::string, double>>& timings) const;
 };
 
@@ -96,7 +96,7 @@ int score_candidates(const PlanContext& ctx, int template_index, const std::vect
 std::string no_valid_grasp_message(const std::vector<CandidateGrasp>& candidates, const std::string& template_name);
 
 /// The orientation search (reachability, collision) over the plan's candidates (some valid); sets
-/// plan.refinement. When no refined pose is executable and `try_transferred`, the transferred
+/// plan.orientation_search. When no refined pose is executable and `try_transferred`, the transferred
 /// poses are searched too (the local pose refinement never costs an executable grasp). Ok, or why
 /// not in `why`.
 PlanStatus search_orientations(const PlanContext& ctx, GraspPlan& plan, const CollisionScene& scene,
@@ -172,10 +172,10 @@ struct TransferOutcome {
 /// transferred poses (refined when pose_refinement.enabled); only when no template gives an
 /// executable grasp does pass 1 (pose_refinement.fallback) plan the refined poses, so that a plan
 /// with an executable transferred grasp never changes. Fills the plan's candidates, completion,
-/// refinement, template_index, source and the stage timings; on Ok the caller sets the chosen grasp.
+/// orientation_search, template_index, source and the stage timings; on Ok the caller sets the chosen grasp.
 TransferOutcome plan_transferred(const PlanContext& ctx, const std::vector<int>& order, GraspPlan& plan);
 
-/// Sets the plan's chosen grasp, poses, joints and joint path from plan.refinement (which must be ok).
+/// Sets the plan's chosen grasp, poses, joints and joint path from plan.orientation_search (which must be ok).
 void set_chosen(const PlanContext& ctx, GraspPlan& plan);
 
 /// The one-line message of a plan with an executable transferred grasp.
@@ -191,7 +191,7 @@ CollisionSceneOptions cell_collision(const PlannerConfig& config, const std::opt
 bool sample_after_transfer(const PlanContext& ctx, GraspPlan& plan, std::string& why);
 
 /// The model-free stage: samples grasps on the object's own cloud and searches them; fills the
-/// plan's candidates, refinement and (when one is executable) chosen grasp, and plan.message.
+/// plan's candidates, orientation_search and (when one is executable) chosen grasp, and plan.message.
 /// True when executable.
 bool plan_sampled(const PlanContext& ctx, GraspPlan& plan);
 

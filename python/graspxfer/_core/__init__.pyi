@@ -13,7 +13,7 @@ from . import io
 from . import perception
 from . import quality
 from . import collision
-from . import refinement
+from . import orientation_search
 from . import completion
 from . import templates
 from . import recognition

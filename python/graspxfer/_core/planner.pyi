@@ -11,10 +11,10 @@ import graspxfer._core.arm
 import graspxfer._core.collision
 import graspxfer._core.completion
 import graspxfer._core.kinematics
+import graspxfer._core.orientation_search
 import graspxfer._core.perception
 import graspxfer._core.quality
 import graspxfer._core.recognition
-import graspxfer._core.refinement
 import graspxfer._core.templates
 import graspxfer._core.transfer
 import numpy
@@ -252,7 +252,7 @@ class PlannerConfig:
     ``config.quality.friction = 0.4``). ``load``/``save`` read and write .json, .yaml or .yml with
     every field optional and unknown keys rejected.
     """
-    _field_keys: typing.ClassVar[dict] = {'T_base_camera': 'T_base_camera', 'T_flange_grasp': 'T_flange_grasp', 'ik_seed': 'ik_seed', 'keep_out': 'keep_out', 'rank_by': 'rank_by', 'max_distortion': 'max_distortion', 'level_near_table': 'level_near_table', 'table_plane': 'table_plane', 'plan_all_objects': 'plan_all_objects', 'prefer_accessible': 'prefer_accessible', 'max_covered': 'max_covered', 'local_cut': 'local_cut', 'avoid_other_objects': 'avoid_other_objects', 'template_fallbacks': 'template_fallbacks', 'min_object_points': 'min_object_points', 'unknown_objects': 'unknown_objects', 'sample_on_failure': 'sample_on_failure', 'prefer_known': 'prefer_known', 'num_threads': 'num_threads', 'segmentation': 'segmentation', 'recognition': 'recognition', 'quality': 'quality', 'gripper': 'gripper', 'collision': 'collision', 'completion': 'completion', 'pose_refinement': 'pose_refinement', 'refinement': 'refinement', 'arm': 'arm', 'sampling': 'sampling', 'ik': 'ik'}
+    _field_keys: typing.ClassVar[dict] = {'T_base_camera': 'T_base_camera', 'T_flange_grasp': 'T_flange_grasp', 'ik_seed': 'ik_seed', 'keep_out': 'keep_out', 'rank_by': 'rank_by', 'max_distortion': 'max_distortion', 'level_near_table': 'level_near_table', 'table_plane': 'table_plane', 'plan_all_objects': 'plan_all_objects', 'prefer_accessible': 'prefer_accessible', 'max_covered': 'max_covered', 'local_cut': 'local_cut', 'avoid_other_objects': 'avoid_other_objects', 'template_fallbacks': 'template_fallbacks', 'min_object_points': 'min_object_points', 'unknown_objects': 'unknown_objects', 'sample_on_failure': 'sample_on_failure', 'prefer_known': 'prefer_known', 'num_threads': 'num_threads', 'segmentation': 'segmentation', 'recognition': 'recognition', 'quality': 'quality', 'gripper': 'gripper', 'collision': 'collision', 'completion': 'completion', 'pose_refinement': 'pose_refinement', 'orientation_search': 'orientation_search', 'arm': 'arm', 'sampling': 'sampling', 'ik': 'ik'}
     @staticmethod
     def from_json(text: str, source: str = '<json>') -> PlannerConfig:
         ...
@@ -261,7 +261,7 @@ class PlannerConfig:
         """
         Reads .json, .yaml or .yml.
         """
-    def __init__(self, *, T_base_camera: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"] = ..., T_flange_grasp: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"] = ..., ik_seed: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"] = ..., keep_out: collections.abc.Sequence[graspxfer._core.collision.KeepOutBox] = ..., rank_by: typing.Any = ..., max_distortion: typing.SupportsFloat | typing.SupportsIndex = ..., level_near_table: typing.SupportsFloat | typing.SupportsIndex = ..., table_plane: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 1]"] | None = ..., plan_all_objects: bool = ..., prefer_accessible: bool = ..., max_covered: typing.SupportsFloat | typing.SupportsIndex = ..., local_cut: bool = ..., avoid_other_objects: bool = ..., template_fallbacks: typing.SupportsInt | typing.SupportsIndex = ..., min_object_points: typing.SupportsInt | typing.SupportsIndex = ..., unknown_objects: typing.Any = ..., sample_on_failure: bool = ..., prefer_known: bool = ..., num_threads: typing.SupportsInt | typing.SupportsIndex = ..., segmentation: graspxfer._core.perception.SegmentationConfig = ..., recognition: graspxfer._core.recognition.RecognitionOptions = ..., quality: graspxfer._core.quality.QualityOptions = ..., gripper: graspxfer._core.collision.GripperModel = ..., collision: graspxfer._core.collision.CollisionSceneOptions = ..., completion: graspxfer._core.completion.CompletionOptions = ..., pose_refinement: graspxfer._core.completion.PoseRefinementOptions = ..., refinement: graspxfer._core.refinement.RefinementOptions = ..., arm: graspxfer._core.arm.ArmOptions = ..., sampling: graspxfer._core.completion.SamplingOptions = ..., ik: graspxfer._core.kinematics.IkOptions = ...) -> None:
+    def __init__(self, *, T_base_camera: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"] = ..., T_flange_grasp: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"] = ..., ik_seed: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"] = ..., keep_out: collections.abc.Sequence[graspxfer._core.collision.KeepOutBox] = ..., rank_by: typing.Any = ..., max_distortion: typing.SupportsFloat | typing.SupportsIndex = ..., level_near_table: typing.SupportsFloat | typing.SupportsIndex = ..., table_plane: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 1]"] | None = ..., plan_all_objects: bool = ..., prefer_accessible: bool = ..., max_covered: typing.SupportsFloat | typing.SupportsIndex = ..., local_cut: bool = ..., avoid_other_objects: bool = ..., template_fallbacks: typing.SupportsInt | typing.SupportsIndex = ..., min_object_points: typing.SupportsInt | typing.SupportsIndex = ..., unknown_objects: typing.Any = ..., sample_on_failure: bool = ..., prefer_known: bool = ..., num_threads: typing.SupportsInt | typing.SupportsIndex = ..., segmentation: graspxfer._core.perception.SegmentationConfig = ..., recognition: graspxfer._core.recognition.RecognitionOptions = ..., quality: graspxfer._core.quality.QualityOptions = ..., gripper: graspxfer._core.collision.GripperModel = ..., collision: graspxfer._core.collision.CollisionSceneOptions = ..., completion: graspxfer._core.completion.CompletionOptions = ..., pose_refinement: graspxfer._core.completion.PoseRefinementOptions = ..., orientation_search: graspxfer._core.orientation_search.OrientationSearchOptions = ..., arm: graspxfer._core.arm.ArmOptions = ..., sampling: graspxfer._core.completion.SamplingOptions = ..., ik: graspxfer._core.kinematics.IkOptions = ...) -> None:
         ...
     def save(self, path: typing.Any) -> None:
         """
@@ -408,6 +408,14 @@ class PlannerConfig:
     def num_threads(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
     @property
+    def orientation_search(self) -> graspxfer._core.orientation_search.OrientationSearchOptions:
+        """
+        eq. 21 orientation search (T_grasp_tcp is derived)
+        """
+    @orientation_search.setter
+    def orientation_search(self, arg0: graspxfer._core.orientation_search.OrientationSearchOptions) -> None:
+        ...
+    @property
     def plan_all_objects(self) -> bool:
         """
         plan_scene(): plan every object and take the best executable grasp (false: stop at the first).
@@ -464,12 +472,12 @@ class PlannerConfig:
     def recognition(self, arg0: graspxfer._core.recognition.RecognitionOptions) -> None:
         ...
     @property
-    def refinement(self) -> graspxfer._core.refinement.RefinementOptions:
+    def refinement(self) -> ...:
         """
-        eq. 21 orientation search (T_grasp_tcp is derived)
+        Deprecated alias of orientation_search.
         """
     @refinement.setter
-    def refinement(self, arg0: graspxfer._core.refinement.RefinementOptions) -> None:
+    def refinement(self, arg1: typing.Any) -> None:
         ...
     @property
     def sample_on_failure(self) -> bool:
@@ -637,6 +645,11 @@ class GraspPlan:
         points of the object cloud
         """
     @property
+    def orientation_search(self) -> graspxfer._core.orientation_search.OrientationSearchResult:
+        """
+        orientation search, per-candidate reasons
+        """
+    @property
     def recognition(self) -> graspxfer._core.recognition.RecognitionResult:
         """
         every template's score, the warp, timings
@@ -647,9 +660,9 @@ class GraspPlan:
         The candidates were refined by the local pose search because no transferred pose was executable (PoseRefinementOptions::fallback).
         """
     @property
-    def refinement(self) -> graspxfer._core.refinement.RefinementResult:
+    def refinement(self) -> ...:
         """
-        orientation search, per-candidate reasons
+        Deprecated alias of orientation_search.
         """
     @property
     def sampled_model(self) -> graspxfer._core.completion.SupportModel:

@@ -170,7 +170,7 @@ def _boxes_by_part(boxes: list) -> tuple[Any, Any, Any]:
 def _candidate_states(plan: Any, executed: bool) -> list[tuple[str, bool]]:
     """(status, executable) per candidate: quality's rejection first, then the orientation search.
     executed: this object's plan is the one to execute (not another object of the scene)."""
-    reports = {int(r.index): r for r in plan.refinement.candidates}
+    reports = {int(r.index): r for r in plan.orientation_search.candidates}
     chosen = int(plan.chosen)
     out = []
     for i, c in enumerate(plan.candidates):

@@ -12,9 +12,9 @@
 
 #include <graspxfer/grasping/collision.hpp>
 #include <graspxfer/grasping/completion.hpp>
+#include <graspxfer/grasping/orientation_search.hpp>
 #include <graspxfer/grasping/pose_refinement.hpp>
 #include <graspxfer/grasping/quality.hpp>
-#include <graspxfer/grasping/refinement.hpp>
 #include <graspxfer/grasping/sampling.hpp>
 #include <graspxfer/grasping/transfer.hpp>
 #include <graspxfer/perception/perception.hpp>
@@ -71,7 +71,7 @@ struct PlannerConfig {
   /// Local search about each transferred pose for the most robust grasp on the object model
   /// (pose_refinement.hpp; off by default, see there), contacts kept on the taught grasp's parts.
   PoseRefinementOptions pose_refinement;
-  RefinementOptions refinement;  ///< eq. 21 orientation search (T_grasp_tcp is derived)
+  OrientationSearchOptions orientation_search;  ///< eq. 21 orientation search (T_grasp_tcp is derived)
   /// The whole arm (arm.hpp): an orientation is executable only when the robot's links are free of
   /// the table, the keep-out boxes, the scene's other objects and each other at the grasp and along
   /// the approach and the lift; the plan carries that joint path (GraspPlan::trajectory).
@@ -207,7 +207,7 @@ struct GraspPlan {
   /// The object model of template_index the grasps were evaluated on (observed + predicted points;
   /// empty when PlannerConfig::completion is off or the plan stopped before transfer).
   CompletedObject completion;
-  RefinementResult refinement;  ///< orientation search, per-candidate reasons
+  OrientationSearchResult orientation_search;  ///< orientation search, per-candidate reasons
   /// Where the candidates came from: transferred from template_index, or sampled on the object
   /// (sampling.hpp; then candidates are the sampled grasps and completion is empty).
   GraspSource source = GraspSource::None;

@@ -123,13 +123,19 @@ struct Field {
   const char* key;     ///< config key; the C++ member name
   const char* python;  ///< Python attribute name where it differs from `key`, else null
   Use use;
-  Range range{};  ///< the valid values (check_fields)
+  Range range{};              ///< the valid values (check_fields)
+  const char* was = nullptr;  ///< the field's old name: still read from config files and a deprecated attribute
 
   constexpr explicit Field(const char* k, const char* p = nullptr, Use u = kBoth) : key(k), python(p), use(u) {}
 
   constexpr Field with(Range r) const {
     Field f = *this;
     f.range = r;
+    return f;
+  }
+  constexpr Field renamed_from(const char* old) const {
+    Field f = *this;
+    f.was = old;
     return f;
   }
   const char* python_name() const { return python ? python : key; }
@@ -149,15 +155,17 @@ struct has_fields<S, std::void_t<decltype(Fields<S>::name)>> : std::true_type {}
 template <class S>
 constexpr bool has_fields_v = has_fields<S>::value;
 
-// Inside a visit() whose struct is `S`: GX_FIELD(member[, range]), or GX_FIELD_AS(member, python
-// name, use[, range]). The member pointer is always one of S, also for a member S inherits
-// (cpd::RigidOptions::w).
+// Inside a visit() whose struct is `S`: GX_FIELD(member[, range]), GX_FIELD_AS(member, python
+// name, use[, range]), or GX_FIELD_WAS(member, old name). The member pointer is always one of S, also for a member S
+// inherits (cpd::RigidOptions::w).
 #define GX_MEMBER(member) static_cast<decltype(std::declval<S&>().member) S::*>(&S::member)
 #define GX_FIELD_IMPL(member, range, ...) f(::graspxfer::fields::Field{#member}.with(range), GX_MEMBER(member))
 #define GX_FIELD(...) GX_FIELD_IMPL(__VA_ARGS__, ::graspxfer::fields::any, 0)
 #define GX_FIELD_AS_IMPL(member, python, use, range, ...) \
   f(::graspxfer::fields::Field{#member, python, use}.with(range), GX_MEMBER(member))
 #define GX_FIELD_AS(...) GX_FIELD_AS_IMPL(__VA_ARGS__, ::graspxfer::fields::any, 0)
+// A renamed field: GX_FIELD_WAS(member, "old name") (config files may still use the old key).
+#define GX_FIELD_WAS(member, old) f(::graspxfer::fields::Field{#member}.renamed_from(old), GX_MEMBER(member))
 
 namespace detail {
 

@@ -11,8 +11,8 @@ import graspxfer._core.collision
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['CandidateReport', 'OrientationSample', 'RefinementOptions', 'RefinementResult', 'RefinementStatus', 'orientation_samples', 'refine_orientation']
-class RefinementStatus(str, enum.Enum):
+__all__: list[str] = ['CandidateReport', 'OrientationSample', 'OrientationSearchOptions', 'OrientationSearchResult', 'OrientationSearchStatus', 'orientation_samples', 'search_orientations']
+class OrientationSearchStatus(str, enum.Enum):
     """
     Outcome of the orientation search.
     
@@ -21,9 +21,9 @@ class RefinementStatus(str, enum.Enum):
       NoCandidates = 'no_candidates': nothing to search (empty, or all skipped)
       NoneFeasible = 'none_feasible': no searched candidate has a feasible orientation
     """
-    NoCandidates: typing.ClassVar[RefinementStatus]
-    NoneFeasible: typing.ClassVar[RefinementStatus]
-    Ok: typing.ClassVar[RefinementStatus]
+    NoCandidates: typing.ClassVar[OrientationSearchStatus]
+    NoneFeasible: typing.ClassVar[OrientationSearchStatus]
+    Ok: typing.ClassVar[OrientationSearchStatus]
     _member_map_: typing.ClassVar[dict]
     _member_names_: typing.ClassVar[list] = ['Ok', 'NoCandidates', 'NoneFeasible']
     _unhashable_values_: typing.ClassVar[list] = list()
@@ -67,7 +67,7 @@ class RefinementStatus(str, enum.Enum):
         """
         Return repr(self).
         """
-class RefinementOptions:
+class OrientationSearchOptions:
     """
     Parameters of the orientation search (eq. 21).
     
@@ -356,7 +356,7 @@ class CandidateReport:
         """
         not searched (negative quality)
         """
-class RefinementResult:
+class OrientationSearchResult:
     """
     The outcome of the orientation search.
     """
@@ -426,13 +426,13 @@ class RefinementResult:
     @property
     def status(self) -> typing.Any:
         """
-        RefinementStatus (a str: 'ok', 'no_candidates', ...).
+        OrientationSearchStatus (a str: 'ok', 'no_candidates', ...).
         """
-def orientation_samples(grasp: graspxfer._core.Grasp, options: RefinementOptions = ...) -> list[OrientationSample]:
+def orientation_samples(grasp: graspxfer._core.Grasp, options: OrientationSearchOptions = ...) -> list[OrientationSample]:
     """
     The sampled orientations of one grasp, in increasing deviation (not evaluated).
     """
-def refine_orientation(candidates: collections.abc.Sequence[graspxfer._core.Grasp], qualities: collections.abc.Iterable, T_base_object: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], ik: typing.Any, scene: graspxfer._core.collision.CollisionScene = None, options: RefinementOptions = ...) -> RefinementResult:
+def search_orientations(candidates: collections.abc.Sequence[graspxfer._core.Grasp], qualities: collections.abc.Iterable, T_base_object: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], ik: typing.Any, scene: graspxfer._core.collision.CollisionScene = None, options: OrientationSearchOptions = ...) -> OrientationSearchResult:
     """
     Eq. 21: the least-deviation orientation about the grasp axis that IK reaches without collision.
     
@@ -449,5 +449,5 @@ def refine_orientation(candidates: collections.abc.Sequence[graspxfer._core.Gras
             ik(T_base_tcp: (4, 4) array) -> joint array, or None when unreachable (e.g. robot.ik).
         scene : CollisionScene or None
             Object (+ table) collision, in the object frame; None skips the collision test.
-        options : RefinementOptions
+        options : OrientationSearchOptions
     """

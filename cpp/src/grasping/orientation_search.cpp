@@ -1,5 +1,5 @@
 // Orientation search of eq. 21 about the grasp axis, with IK as a callback.
-#include "graspxfer/grasping/refinement.hpp"
+#include "graspxfer/grasping/orientation_search.hpp"
 #include "grasping/enum_names.hpp"
 #include "grasping/fields.hpp"
 
@@ -13,13 +13,13 @@
 namespace graspxfer {
 namespace {
 
-void check_options(const RefinementOptions& o) {
+void check_options(const OrientationSearchOptions& o) {
   fields::check_fields(o, "options.");
   check_pose(o.T_grasp_tcp.matrix(), "options.T_grasp_tcp");
 }
 
 // Whether the gripper's approach (its +z, in the base frame) is within the cell's limits.
-bool within_approach_limits(const Eigen::Vector3d& approach, const RefinementOptions& o) {
+bool within_approach_limits(const Eigen::Vector3d& approach, const OrientationSearchOptions& o) {
   const double n = o.approach_cone_axis.norm();
   if (n > 0.0 && o.approach_cone_angle < M_PI) {
     const double c = std::clamp(approach.dot(o.approach_cone_axis) / n, -1.0, 1.0);
@@ -48,7 +48,7 @@ std::string infeasible_reason(const CandidateReport& c, bool with_scene) {
 
 // Approach-depth search: backoffs 0, step, 2 step, ... up to what keeps the fingertips reaching
 // min_tip_reach past the grasp centre (the last step shortened to land on that limit).
-std::vector<double> backoff_steps(const CollisionScene* scene, const RefinementOptions& o) {
+std::vector<double> backoff_steps(const CollisionScene* scene, const OrientationSearchOptions& o) {
   std::vector<double> backoffs{0.0};
   if (scene && o.backoff_step > 0.0) {
     const double limit = scene->gripper().finger_tip - o.min_tip_reach;
@@ -61,7 +61,7 @@ std::vector<double> backoff_steps(const CollisionScene* scene, const RefinementO
 // The sample's gripper against the scene: drawn back along its approach by the first backoff that
 // frees it (the pads still covering min_pad_cover of the part), then its straight approach checked.
 void clear_by_backing_off(OrientationSample& smp, const Grasp& g, const std::vector<double>& backoffs,
-                          const CollisionScene& scene, const RefinementOptions& o) {
+                          const CollisionScene& scene, const OrientationSearchOptions& o) {
   const Eigen::Isometry3d T0 = smp.T_object_grasp;
   const double tip = scene.gripper().finger_tip;
   double limit = std::numeric_limits<double>::infinity();  // of the backoff, set when first needed
@@ -100,7 +100,7 @@ void clear_by_backing_off(OrientationSample& smp, const Grasp& g, const std::vec
 std::optional<Eigen::VectorXd> search_candidate(const Grasp& g, CandidateReport& rep,
                                                 const std::vector<double>& backoffs,
                                                 const Eigen::Isometry3d& T_base_object, const IkFunction& ik,
-                                                const CollisionScene* scene, const RefinementOptions& o,
+                                                const CollisionScene* scene, const OrientationSearchOptions& o,
                                                 const ArmCheckFunction& arm, int& ik_calls) {
   rep.samples = orientation_samples(g, o);
   double best_cost = std::numeric_limits<double>::infinity();
@@ -160,10 +160,10 @@ std::optional<Eigen::VectorXd> search_candidate(const Grasp& g, CandidateReport&
 }
 
 // The result of the search when candidate idx (its report rep) has a feasible orientation.
-void accept(RefinementResult& res, const CandidateReport& rep, int idx, const Grasp& g, const Eigen::VectorXd& joints,
-            const Eigen::Isometry3d& T_base_object, const RefinementOptions& o) {
+void accept(OrientationSearchResult& res, const CandidateReport& rep, int idx, const Grasp& g,
+            const Eigen::VectorXd& joints, const Eigen::Isometry3d& T_base_object, const OrientationSearchOptions& o) {
   const OrientationSample& b = rep.samples[static_cast<std::size_t>(rep.best_sample)];
-  res.status = RefinementStatus::Ok;
+  res.status = OrientationSearchStatus::Ok;
   res.candidate = idx;
   res.grasp = g;
   res.grasp.pose = b.T_object_grasp;
@@ -183,10 +183,10 @@ void accept(RefinementResult& res, const CandidateReport& rep, int idx, const Gr
   res.message = msg.str();
 }
 
-RefinementResult search(const std::vector<Grasp>& candidates, const std::vector<double>& qualities,
-                        const std::vector<std::string>& skip_reasons, const Eigen::Isometry3d& T_base_object,
-                        const IkFunction& ik, const CollisionScene* scene, const RefinementOptions& o,
-                        const ArmCheckFunction& arm) {
+OrientationSearchResult search(const std::vector<Grasp>& candidates, const std::vector<double>& qualities,
+                               const std::vector<std::string>& skip_reasons, const Eigen::Isometry3d& T_base_object,
+                               const IkFunction& ik, const CollisionScene* scene, const OrientationSearchOptions& o,
+                               const ArmCheckFunction& arm) {
   const auto t0 = std::chrono::steady_clock::now();
   check_options(o);
   if (!ik) throw std::invalid_argument("ik: no IK function given");
@@ -209,7 +209,7 @@ RefinementResult search(const std::vector<Grasp>& candidates, const std::vector<
   };
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return key(a) > key(b); });
 
-  RefinementResult res;
+  OrientationSearchResult res;
   int searched = 0, skipped = 0;
   for (int idx : order) {
     CandidateReport rep;
@@ -245,13 +245,13 @@ RefinementResult search(const std::vector<Grasp>& candidates, const std::vector<
     rep.reason = infeasible_reason(rep, scene != nullptr);
     res.candidates.push_back(std::move(rep));
   }
-  if (res.status != RefinementStatus::Ok) {
+  if (res.status != OrientationSearchStatus::Ok) {
     std::ostringstream msg;
     if (searched == 0) {
-      res.status = RefinementStatus::NoCandidates;
+      res.status = OrientationSearchStatus::NoCandidates;
       msg << "no candidate to search (" << candidates.size() << " given, " << skipped << " skipped)";
     } else {
-      res.status = RefinementStatus::NoneFeasible;
+      res.status = OrientationSearchStatus::NoneFeasible;
       msg << "no feasible orientation for any of the " << searched << " searched candidate(s) (" << skipped
           << " skipped); see candidates[].reason";
     }
@@ -263,9 +263,9 @@ RefinementResult search(const std::vector<Grasp>& candidates, const std::vector<
 
 }  // namespace
 
-const char* to_string(RefinementStatus status) { return enums::name_of(status); }
+const char* to_string(OrientationSearchStatus status) { return enums::name_of(status); }
 
-std::vector<OrientationSample> orientation_samples(const Grasp& grasp, const RefinementOptions& options) {
+std::vector<OrientationSample> orientation_samples(const Grasp& grasp, const OrientationSearchOptions& options) {
   check_options(options);
   const Eigen::Quaterniond q0(grasp.pose.linear());
   std::vector<OrientationSample> out;
@@ -291,17 +291,18 @@ std::vector<OrientationSample> orientation_samples(const Grasp& grasp, const Ref
   return out;
 }
 
-RefinementResult refine_orientation(const std::vector<Grasp>& candidates, const std::vector<double>& qualities,
-                                    const Eigen::Isometry3d& T_base_object, const IkFunction& ik,
-                                    const CollisionScene* scene, const RefinementOptions& options,
-                                    const ArmCheckFunction& arm) {
+OrientationSearchResult search_orientations(const std::vector<Grasp>& candidates, const std::vector<double>& qualities,
+                                            const Eigen::Isometry3d& T_base_object, const IkFunction& ik,
+                                            const CollisionScene* scene, const OrientationSearchOptions& options,
+                                            const ArmCheckFunction& arm) {
   return search(candidates, qualities, {}, T_base_object, ik, scene, options, arm);
 }
 
-RefinementResult refine_orientation(const std::vector<Grasp>& candidates, const std::vector<GraspQuality>& qualities,
-                                    const Eigen::Isometry3d& T_base_object, const IkFunction& ik,
-                                    const CollisionScene* scene, const RefinementOptions& options,
-                                    const ArmCheckFunction& arm) {
+OrientationSearchResult search_orientations(const std::vector<Grasp>& candidates,
+                                            const std::vector<GraspQuality>& qualities,
+                                            const Eigen::Isometry3d& T_base_object, const IkFunction& ik,
+                                            const CollisionScene* scene, const OrientationSearchOptions& options,
+                                            const ArmCheckFunction& arm) {
   std::vector<double> q;
   std::vector<std::string> why;
   for (const GraspQuality& g : qualities) {

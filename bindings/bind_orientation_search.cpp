@@ -1,4 +1,4 @@
-#include <graspxfer/grasping/refinement.hpp>
+#include <graspxfer/grasping/orientation_search.hpp>
 
 #include "bind_fields.hpp"
 
@@ -28,9 +28,10 @@ IkFunction ik_of(const py::object& ik) {
 namespace {
 
 void bind_orientation_types(py::module_& m) {
-  bind_str_enum<RefinementStatus>(m, "RefinementStatus", "Outcome of the orientation search.");
+  bind_str_enum<OrientationSearchStatus>(m, "OrientationSearchStatus", "Outcome of the orientation search.");
 
-  py::class_<RefinementOptions> rfo(m, "RefinementOptions", R"doc(Parameters of the orientation search (eq. 21).
+  py::class_<OrientationSearchOptions> rfo(m, "OrientationSearchOptions",
+                                           R"doc(Parameters of the orientation search (eq. 21).
 
 Parameters
 ----------
@@ -95,41 +96,42 @@ Parameters
       .def_readonly("best_sample", &CandidateReport::best_sample)
       .def_readonly("reason", &CandidateReport::reason)
       .def_readonly("samples", &CandidateReport::samples);
-  py::class_<RefinementResult>(m, "RefinementResult", "The outcome of the orientation search.")
+  py::class_<OrientationSearchResult>(m, "OrientationSearchResult", "The outcome of the orientation search.")
       .def_property_readonly(
-          "status", [](const RefinementResult& r) { return str_enum_value(r.status); },
-          "RefinementStatus (a str: 'ok', 'no_candidates', ...).")
-      .def_readonly("message", &RefinementResult::message)
-      .def_readonly("candidate", &RefinementResult::candidate, "Input index of the chosen candidate (-1: none).")
-      .def_readonly("grasp", &RefinementResult::grasp, "The chosen candidate with its refined pose.")
-      .def_property_readonly("T_base_grasp", [](const RefinementResult& r) { return mat(r.T_base_grasp); })
-      .def_property_readonly("T_base_tcp", [](const RefinementResult& r) { return mat(r.T_base_tcp); })
-      .def_readonly("joints", &RefinementResult::joints)
-      .def_readonly("angle", &RefinementResult::angle)
-      .def_readonly("flipped", &RefinementResult::flipped)
-      .def_readonly("backoff", &RefinementResult::backoff, "m, the chosen gripper's draw-back along its approach axis.")
-      .def_readonly("deviation", &RefinementResult::deviation)
-      .def_readonly("cost", &RefinementResult::cost)
-      .def_readonly("ik_calls", &RefinementResult::ik_calls)
-      .def_readonly("candidates", &RefinementResult::candidates)
-      .def_readonly("seconds", &RefinementResult::seconds)
-      .def_property_readonly("ok", &RefinementResult::ok)
-      .def("__repr__", [](const RefinementResult& r) {
-        return "RefinementResult(status=" + std::string(to_string(r.status)) + ", message='" + r.message + "')";
+          "status", [](const OrientationSearchResult& r) { return str_enum_value(r.status); },
+          "OrientationSearchStatus (a str: 'ok', 'no_candidates', ...).")
+      .def_readonly("message", &OrientationSearchResult::message)
+      .def_readonly("candidate", &OrientationSearchResult::candidate, "Input index of the chosen candidate (-1: none).")
+      .def_readonly("grasp", &OrientationSearchResult::grasp, "The chosen candidate with its refined pose.")
+      .def_property_readonly("T_base_grasp", [](const OrientationSearchResult& r) { return mat(r.T_base_grasp); })
+      .def_property_readonly("T_base_tcp", [](const OrientationSearchResult& r) { return mat(r.T_base_tcp); })
+      .def_readonly("joints", &OrientationSearchResult::joints)
+      .def_readonly("angle", &OrientationSearchResult::angle)
+      .def_readonly("flipped", &OrientationSearchResult::flipped)
+      .def_readonly("backoff", &OrientationSearchResult::backoff,
+                    "m, the chosen gripper's draw-back along its approach axis.")
+      .def_readonly("deviation", &OrientationSearchResult::deviation)
+      .def_readonly("cost", &OrientationSearchResult::cost)
+      .def_readonly("ik_calls", &OrientationSearchResult::ik_calls)
+      .def_readonly("candidates", &OrientationSearchResult::candidates)
+      .def_readonly("seconds", &OrientationSearchResult::seconds)
+      .def_property_readonly("ok", &OrientationSearchResult::ok)
+      .def("__repr__", [](const OrientationSearchResult& r) {
+        return "OrientationSearchResult(status=" + std::string(to_string(r.status)) + ", message='" + r.message + "')";
       });
 
   m.def(
       "orientation_samples",
-      [](const Grasp& grasp, const RefinementOptions& options) { return orientation_samples(grasp, options); },
-      py::arg("grasp"), py::arg("options") = RefinementOptions{},
+      [](const Grasp& grasp, const OrientationSearchOptions& options) { return orientation_samples(grasp, options); },
+      py::arg("grasp"), py::arg("options") = OrientationSearchOptions{},
       "The sampled orientations of one grasp, in increasing deviation (not evaluated).");
 }
 
 void bind_refine_orientation(py::module_& m) {
   m.def(
-      "refine_orientation",
+      "search_orientations",
       [](const std::vector<Grasp>& candidates, const py::iterable& qualities, const Eigen::Matrix4d& T_base_object,
-         const py::object& ik, const CollisionScene* scene, const RefinementOptions& options) {
+         const py::object& ik, const CollisionScene* scene, const OrientationSearchOptions& options) {
         check_pose(T_base_object, "T_base_object");
         const Eigen::Isometry3d T(T_base_object);
         std::vector<GraspQuality> gq;
@@ -148,11 +150,11 @@ void bind_refine_orientation(py::module_& m) {
         }
         const IkFunction f = ik_of(ik);
         py::gil_scoped_release nogil;
-        return structured ? refine_orientation(candidates, gq, T, f, scene, options)
-                          : refine_orientation(candidates, dq, T, f, scene, options);
+        return structured ? search_orientations(candidates, gq, T, f, scene, options)
+                          : search_orientations(candidates, dq, T, f, scene, options);
       },
       py::arg("candidates"), py::arg("qualities"), py::arg("T_base_object"), py::arg("ik"),
-      py::arg("scene") = py::none(), py::arg("options") = RefinementOptions{},
+      py::arg("scene") = py::none(), py::arg("options") = OrientationSearchOptions{},
       R"doc(Eq. 21: the least-deviation orientation about the grasp axis that IK reaches without collision.
 
 Parameters
@@ -168,14 +170,14 @@ Parameters
         ik(T_base_tcp: (4, 4) array) -> joint array, or None when unreachable (e.g. robot.ik).
     scene : CollisionScene or None
         Object (+ table) collision, in the object frame; None skips the collision test.
-    options : RefinementOptions)doc");
+    options : OrientationSearchOptions)doc");
 }
 
 }  // namespace
 
-void bind_refinement(py::module_& root) {
+void bind_orientation_search(py::module_& root) {
   py::module_ m = root.def_submodule(
-      "refinement", "Orientation search about a grasp for reachability (IK) and a collision-free gripper.");
+      "orientation_search", "Orientation search about a grasp for reachability (IK) and a collision-free gripper.");
   bind_orientation_types(m);
   bind_refine_orientation(m);
 }

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import graspxfer
-from graspxfer import refinement
+from graspxfer import orientation_search
 
 
 def grasp(approach, centre, width, name=""):
@@ -51,8 +51,8 @@ T_BASE_OBJECT = np.array([[1.0, 0, 0, 0.5], [0, 1, 0, 0.1], [0, 0, 1, 0], [0, 0,
 def test_reachable_rotation_replaces_the_unreachable_original():
     log = []
     g = grasp([1, 0, 0], [0, 0, 0.05], 0.04, "side")
-    res = graspxfer.refinement.refine_orientation([g], [0.5], T_BASE_OBJECT, downward_ik(35, log))
-    assert res.ok and res.status == refinement.RefinementStatus.Ok
+    res = graspxfer.orientation_search.search_orientations([g], [0.5], T_BASE_OBJECT, downward_ik(35, log))
+    assert res.ok and res.status == orientation_search.OrientationSearchStatus.Ok
     assert res.angle == pytest.approx(np.pi / 3)
     assert res.deviation == pytest.approx(1 - np.cos(np.pi / 6))
     np.testing.assert_allclose(res.joints, res.T_base_tcp[:3, 2], atol=1e-12)
@@ -69,7 +69,7 @@ def test_colliding_candidate_skipped_then_reasons_when_none_feasible():
     scene = graspxfer.collision.CollisionScene(standing_box())
     inside = grasp([0, 0, -1], [0, 0, 0.05], 0.02, "inside")
     top = grasp([0, 0, -1], [0, 0, 0.09], 0.04, "top")
-    res = graspxfer.refinement.refine_orientation(
+    res = graspxfer.orientation_search.search_orientations(
         [top, inside], [0.4, 0.9], T_BASE_OBJECT, downward_ik(30), scene=scene
     )
     assert res.ok and res.candidate == 0 and res.angle == 0.0
@@ -83,12 +83,14 @@ def test_colliding_candidate_skipped_then_reasons_when_none_feasible():
     n[np.all(n == 0, axis=1), 2] = 1.0
     q = graspxfer.quality.evaluate_grasps(p, n, [top, inside], graspxfer.quality.QualityOptions(max_opening=0.03))
     assert [x.status for x in q] == [graspxfer.quality.QualityStatus.TooWide, graspxfer.quality.QualityStatus.NoContact]
-    res = graspxfer.refinement.refine_orientation([top, inside], q, T_BASE_OBJECT, lambda T: None, scene=scene)
-    assert res.status == refinement.RefinementStatus.NoCandidates
+    res = graspxfer.orientation_search.search_orientations([top, inside], q, T_BASE_OBJECT, lambda T: None, scene=scene)
+    assert res.status == orientation_search.OrientationSearchStatus.NoCandidates
     assert all(c.skipped for c in res.candidates)
     assert "too_wide" in res.candidates[0].reason
-    res = graspxfer.refinement.refine_orientation([top, inside], [0.2, 0.1], T_BASE_OBJECT, lambda T: None, scene=scene)
-    assert res.status == refinement.RefinementStatus.NoneFeasible and not res.ok
+    res = graspxfer.orientation_search.search_orientations(
+        [top, inside], [0.2, 0.1], T_BASE_OBJECT, lambda T: None, scene=scene
+    )
+    assert res.status == orientation_search.OrientationSearchStatus.NoneFeasible and not res.ok
     assert [c.collisions + c.ik_failures for c in res.candidates] == [72, 72]
     assert "unreachable" in res.candidates[0].reason
     assert res.candidate == -1
@@ -104,52 +106,61 @@ def test_backoff_clears_the_table_under_a_flat_part():
     opts.table_plane = np.array([0.0, 0, 1, 0])
     scene = graspxfer.collision.CollisionScene(np.vstack([top, sides]), graspxfer.GripperModel(), opts)
     g = grasp([0, 0, -1], [0, 0, 0.0035], 0.03)
-    o = refinement.RefinementOptions()
+    o = orientation_search.OrientationSearchOptions()
     assert (o.backoff_step, o.min_tip_reach) == (0.001, 0.0)
-    res = graspxfer.refinement.refine_orientation([g], [0.5], T_BASE_OBJECT, downward_ik(30), scene)
+    res = graspxfer.orientation_search.search_orientations([g], [0.5], T_BASE_OBJECT, downward_ik(30), scene)
     assert res.ok and res.angle == 0.0
     assert res.backoff == pytest.approx(0.007, abs=1e-12)
     assert res.grasp.pose[2, 3] == pytest.approx(0.0105, abs=1e-12)
     assert res.candidates[0].backed_off == 1 and res.candidates[0].samples[0].backoff == res.backoff
-    none = graspxfer.refinement.refine_orientation(
-        [g], [0.5], T_BASE_OBJECT, downward_ik(30), scene, refinement.RefinementOptions(backoff_step=0.0)
+    none = graspxfer.orientation_search.search_orientations(
+        [g], [0.5], T_BASE_OBJECT, downward_ik(30), scene, orientation_search.OrientationSearchOptions(backoff_step=0.0)
     )
     assert not none.ok and none.candidates[0].collisions == 72
     with pytest.raises(ValueError, match="backoff_step"):
-        graspxfer.refinement.refine_orientation(
-            [g], [0.5], T_BASE_OBJECT, downward_ik(30), scene, refinement.RefinementOptions(backoff_step=-1.0)
+        graspxfer.orientation_search.search_orientations(
+            [g],
+            [0.5],
+            T_BASE_OBJECT,
+            downward_ik(30),
+            scene,
+            orientation_search.OrientationSearchOptions(backoff_step=-1.0),
         )
 
 
 def test_options_and_samples():
     g = grasp([0, 0, -1], [0, 0, 0.09], 0.04)
-    o = refinement.RefinementOptions(num_rotations=12, include_flipped=False, exhaustive=True)
-    assert len(refinement.orientation_samples(g, o)) == 12
-    res = graspxfer.refinement.refine_orientation([g], [1.0], np.eye(4), downward_ik(45), options=o)
+    o = orientation_search.OrientationSearchOptions(num_rotations=12, include_flipped=False, exhaustive=True)
+    assert len(orientation_search.orientation_samples(g, o)) == 12
+    res = graspxfer.orientation_search.search_orientations([g], [1.0], np.eye(4), downward_ik(45), options=o)
     assert res.ok and res.candidates[0].samples_evaluated == 12
     assert 12 - res.candidates[0].ik_failures == 3  # 0 and +-30 deg
     flip = np.eye(4)
     flip[:3, :3] = np.diag([1.0, -1.0, -1.0])
     o.T_grasp_tcp = flip
-    res = graspxfer.refinement.refine_orientation([g], [1.0], np.eye(4), downward_ik(1), options=o)
+    res = graspxfer.orientation_search.search_orientations([g], [1.0], np.eye(4), downward_ik(1), options=o)
     assert res.ok and abs(res.angle) == pytest.approx(np.pi)
 
 
 def test_errors():
     g = grasp([0, 0, -1], [0, 0, 0.09], 0.04)
     with pytest.raises(ValueError, match="ik"):
-        graspxfer.refinement.refine_orientation([g], [1.0], np.eye(4), "not callable")
+        graspxfer.orientation_search.search_orientations([g], [1.0], np.eye(4), "not callable")
     with pytest.raises(ValueError, match="ik"):
-        graspxfer.refinement.refine_orientation([g], [1.0], np.eye(4), lambda T: "joints")
+        graspxfer.orientation_search.search_orientations([g], [1.0], np.eye(4), lambda T: "joints")
     with pytest.raises(ValueError, match="qualities"):
-        graspxfer.refinement.refine_orientation([g], [1.0, 2.0], np.eye(4), lambda T: None)
+        graspxfer.orientation_search.search_orientations([g], [1.0, 2.0], np.eye(4), lambda T: None)
     with pytest.raises(ValueError, match="infeasible_cost"):
-        graspxfer.refinement.refine_orientation(
-            [g], [1.0], np.eye(4), lambda T: None, options=refinement.RefinementOptions(infeasible_cost=0.5)
+        graspxfer.orientation_search.search_orientations(
+            [g],
+            [1.0],
+            np.eye(4),
+            lambda T: None,
+            options=orientation_search.OrientationSearchOptions(infeasible_cost=0.5),
         )
 
     def boom(T):
         raise KeyError("robot offline")
 
     with pytest.raises(KeyError, match="robot offline"):
-        graspxfer.refinement.refine_orientation([g], [1.0], np.eye(4), boom)
+        graspxfer.orientation_search.search_orientations([g], [1.0], np.eye(4), boom)

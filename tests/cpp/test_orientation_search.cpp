@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
-#include <graspxfer/grasping/refinement.hpp>
+#include <graspxfer/grasping/orientation_search.hpp>
+#include <graspxfer/grasping/refinement.hpp>  // the deprecated names (last test)
 
 #include <cmath>
 
@@ -67,7 +68,7 @@ Eigen::Isometry3d object_on_table() {
 
 TEST(Refinement, SamplesAreOrderedByQuaternionDeviation) {
   const Grasp g = grasp_with(Eigen::Vector3d::UnitX(), Eigen::Vector3d(0.1, 0.2, 0.3), 0.04, "g");
-  RefinementOptions o;
+  OrientationSearchOptions o;
   const auto s = orientation_samples(g, o);
   ASSERT_EQ(s.size(), 72u);
   EXPECT_EQ(s[0].angle, 0.0);
@@ -97,8 +98,8 @@ TEST(Refinement, PicksTheReachableRotationClosestToTheOriginal) {
   // so theta = +60 deg (30 deg from down) is the reachable sample of least deviation.
   const Grasp g = grasp_with(Eigen::Vector3d::UnitX(), Eigen::Vector3d(0.0, 0.0, 0.05), 0.04, "side");
   int calls = 0;
-  const RefinementResult r =
-      refine_orientation({g}, std::vector<double>{0.5}, object_on_table(), downward_ik(35.0 * M_PI / 180.0, &calls));
+  const OrientationSearchResult r =
+      search_orientations({g}, std::vector<double>{0.5}, object_on_table(), downward_ik(35.0 * M_PI / 180.0, &calls));
   ASSERT_TRUE(r.ok()) << r.message;
   EXPECT_EQ(r.candidate, 0);
   EXPECT_NEAR(r.angle, M_PI / 3.0, 1e-12);
@@ -122,10 +123,10 @@ TEST(Refinement, PicksTheReachableRotationClosestToTheOriginal) {
   EXPECT_TRUE(r.candidates[0].reason.empty());
 
   // Exhaustive evaluation gives the same choice and a full cost table.
-  RefinementOptions o;
+  OrientationSearchOptions o;
   o.exhaustive = true;
-  const RefinementResult e = refine_orientation({g}, std::vector<double>{0.5}, object_on_table(),
-                                                downward_ik(35.0 * M_PI / 180.0), nullptr, o);
+  const OrientationSearchResult e = search_orientations({g}, std::vector<double>{0.5}, object_on_table(),
+                                                        downward_ik(35.0 * M_PI / 180.0), nullptr, o);
   ASSERT_TRUE(e.ok());
   EXPECT_NEAR(e.angle, r.angle, 1e-15);
   EXPECT_EQ(e.candidates[0].samples_evaluated, 72);
@@ -140,10 +141,10 @@ TEST(Refinement, TcpOffsetIsAppliedBeforeIk) {
   // approach pointing up; the top-down grasp must turn by 180 deg about its grasp axis (flipping
   // about the approach keeps the approach, so it does not help).
   const Grasp g = grasp_with(-Eigen::Vector3d::UnitZ(), Eigen::Vector3d(0.0, 0.0, 0.05), 0.04, "top");
-  RefinementOptions o;
+  OrientationSearchOptions o;
   o.T_grasp_tcp.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
-  const RefinementResult r =
-      refine_orientation({g}, std::vector<double>{0.3}, Eigen::Isometry3d::Identity(), downward_ik(0.1), nullptr, o);
+  const OrientationSearchResult r =
+      search_orientations({g}, std::vector<double>{0.3}, Eigen::Isometry3d::Identity(), downward_ik(0.1), nullptr, o);
   ASSERT_TRUE(r.ok()) << r.message;
   EXPECT_NEAR(std::abs(r.angle), M_PI, 1e-12);
   EXPECT_LT((r.T_base_tcp.matrix() - (r.T_base_grasp * o.T_grasp_tcp).matrix()).norm(), 1e-12);
@@ -157,8 +158,8 @@ TEST(Refinement, SkipsACollidingCandidateAndTakesTheNext) {
   const Grasp top = grasp_with(-Eigen::Vector3d::UnitZ(), Eigen::Vector3d(0, 0, 0.09), 0.04, "top");
   const Grasp rejected = grasp_with(-Eigen::Vector3d::UnitZ(), Eigen::Vector3d(0, 0, 0.09), 0.04, "rejected");
   int calls = 0;
-  const RefinementResult r = refine_orientation({top, inside, rejected}, std::vector<double>{0.4, 0.9, -1.0},
-                                                object_on_table(), downward_ik(0.6, &calls), &scene);
+  const OrientationSearchResult r = search_orientations({top, inside, rejected}, std::vector<double>{0.4, 0.9, -1.0},
+                                                        object_on_table(), downward_ik(0.6, &calls), &scene);
   ASSERT_TRUE(r.ok()) << r.message;
   EXPECT_EQ(r.candidate, 0);
   EXPECT_EQ(r.grasp.name, "top");
@@ -187,9 +188,9 @@ TEST(Refinement, ReportsReasonsWhenNothingIsFeasible) {
   good.isotropy = 0.7;
   GraspQuality fine = good;
   fine.isotropy = 0.6;
-  const RefinementResult r = refine_orientation({inside, top, top}, std::vector<GraspQuality>{good, fine, bad},
-                                                object_on_table(), never, &scene);
-  EXPECT_EQ(r.status, RefinementStatus::NoneFeasible);
+  const OrientationSearchResult r = search_orientations({inside, top, top}, std::vector<GraspQuality>{good, fine, bad},
+                                                        object_on_table(), never, &scene);
+  EXPECT_EQ(r.status, OrientationSearchStatus::NoneFeasible);
   EXPECT_FALSE(r.ok());
   EXPECT_STREQ(to_string(r.status), "none_feasible");
   EXPECT_NE(r.message.find("2 searched"), std::string::npos) << r.message;
@@ -205,11 +206,11 @@ TEST(Refinement, ReportsReasonsWhenNothingIsFeasible) {
   EXPECT_EQ(r.candidate, -1);
 
   // Nothing to search at all.
-  const RefinementResult none = refine_orientation({top}, std::vector<double>{-1.0}, object_on_table(), never);
-  EXPECT_EQ(none.status, RefinementStatus::NoCandidates);
+  const OrientationSearchResult none = search_orientations({top}, std::vector<double>{-1.0}, object_on_table(), never);
+  EXPECT_EQ(none.status, OrientationSearchStatus::NoCandidates);
   EXPECT_TRUE(none.candidates[0].skipped);
-  EXPECT_EQ(refine_orientation({}, std::vector<double>{}, object_on_table(), never).status,
-            RefinementStatus::NoCandidates);
+  EXPECT_EQ(search_orientations({}, std::vector<double>{}, object_on_table(), never).status,
+            OrientationSearchStatus::NoCandidates);
 }
 
 TEST(Refinement, BacksOffAlongTheApproachToClearTheTableUnderAFlatPart) {
@@ -224,8 +225,8 @@ TEST(Refinement, BacksOffAlongTheApproachToClearTheTableUnderAFlatPart) {
   const Grasp g = grasp_with(-Eigen::Vector3d::UnitZ(), Eigen::Vector3d(0, 0, 0.0035), 0.03, "across");
   ASSERT_TRUE(scene.collides(g.pose, g.width));
 
-  const RefinementResult r =
-      refine_orientation({g}, std::vector<double>{0.5}, object_on_table(), downward_ik(0.6), &scene);
+  const OrientationSearchResult r =
+      search_orientations({g}, std::vector<double>{0.5}, object_on_table(), downward_ik(0.6), &scene);
   ASSERT_TRUE(r.ok()) << r.message;
   EXPECT_EQ(r.angle, 0.0);
   EXPECT_NEAR(r.backoff, 0.007, 1e-12);
@@ -238,11 +239,11 @@ TEST(Refinement, BacksOffAlongTheApproachToClearTheTableUnderAFlatPart) {
   EXPECT_NE(r.message.find("backed off 7 mm"), std::string::npos) << r.message;
 
   // The fingertips must still reach 5 mm past the centre: at most 5 mm back, not enough.
-  RefinementOptions o;
+  OrientationSearchOptions o;
   o.min_tip_reach = 0.005;
-  const RefinementResult shallow =
-      refine_orientation({g}, std::vector<double>{0.5}, object_on_table(), downward_ik(0.6), &scene, o);
-  EXPECT_EQ(shallow.status, RefinementStatus::NoneFeasible);
+  const OrientationSearchResult shallow =
+      search_orientations({g}, std::vector<double>{0.5}, object_on_table(), downward_ik(0.6), &scene, o);
+  EXPECT_EQ(shallow.status, OrientationSearchStatus::NoneFeasible);
   EXPECT_EQ(shallow.candidates[0].collisions, 72);
   EXPECT_EQ(shallow.candidates[0].backed_off, 0);
   EXPECT_NEAR(shallow.candidates[0].samples[0].backoff, 0.005, 1e-12);  // the last depth tried
@@ -251,8 +252,8 @@ TEST(Refinement, BacksOffAlongTheApproachToClearTheTableUnderAFlatPart) {
   // No backoff search at all.
   o = {};
   o.backoff_step = 0.0;
-  EXPECT_EQ(refine_orientation({g}, std::vector<double>{0.5}, object_on_table(), downward_ik(0.6), &scene, o).status,
-            RefinementStatus::NoneFeasible);
+  EXPECT_EQ(search_orientations({g}, std::vector<double>{0.5}, object_on_table(), downward_ik(0.6), &scene, o).status,
+            OrientationSearchStatus::NoneFeasible);
 }
 
 TEST(Refinement, BackingOffKeepsThePadsOnThePart) {
@@ -275,32 +276,32 @@ TEST(Refinement, BackingOffKeepsThePadsOnThePart) {
   const double tip = GripperModel{}.finger_tip;
   auto bound = [&](double c) { return tip - span(0) - c * (std::min(span(1), tip) - span(0)); };
 
-  RefinementOptions free_pads;
+  OrientationSearchOptions free_pads;
   free_pads.min_pad_cover = 0.0;
-  const RefinementResult loose =
-      refine_orientation({g}, std::vector<double>{0.5}, object_on_table(), downward_ik(0.6), &scene, free_pads);
+  const OrientationSearchResult loose =
+      search_orientations({g}, std::vector<double>{0.5}, object_on_table(), downward_ik(0.6), &scene, free_pads);
   ASSERT_TRUE(loose.ok()) << loose.message;
   const OrientationSample& s0 = loose.candidates[0].samples[0];
   ASSERT_FALSE(s0.collides);
   ASSERT_GT(s0.backoff, bound(0.5));   // this far back the pads cover under half of the bar
   ASSERT_LE(s0.backoff, bound(0.25));  // but more than a quarter of it
-  const RefinementResult held =
-      refine_orientation({g}, std::vector<double>{0.5}, object_on_table(), downward_ik(0.6), &scene);
+  const OrientationSearchResult held =
+      search_orientations({g}, std::vector<double>{0.5}, object_on_table(), downward_ik(0.6), &scene);
   const OrientationSample& h0 = held.candidates[0].samples[0];
   EXPECT_TRUE(h0.collides);
   EXPECT_NEAR(h0.backoff, bound(0.5), 1e-9);  // the last depth tried lands on the bound
-  RefinementOptions quarter;
+  OrientationSearchOptions quarter;
   quarter.min_pad_cover = 0.25;
-  const RefinementResult q =
-      refine_orientation({g}, std::vector<double>{0.5}, object_on_table(), downward_ik(0.6), &scene, quarter);
+  const OrientationSearchResult q =
+      search_orientations({g}, std::vector<double>{0.5}, object_on_table(), downward_ik(0.6), &scene, quarter);
   ASSERT_TRUE(q.ok()) << q.message;
   EXPECT_EQ(q.candidates[0].samples[0].backoff, s0.backoff);
-  EXPECT_THROW(refine_orientation({g}, std::vector<double>{0.5}, object_on_table(), downward_ik(0.6), &scene,
-                                  [] {
-                                    RefinementOptions b;
-                                    b.min_pad_cover = 1.5;
-                                    return b;
-                                  }()),
+  EXPECT_THROW(search_orientations({g}, std::vector<double>{0.5}, object_on_table(), downward_ik(0.6), &scene,
+                                   [] {
+                                     OrientationSearchOptions b;
+                                     b.min_pad_cover = 1.5;
+                                     return b;
+                                   }()),
                std::invalid_argument);
 }
 
@@ -319,13 +320,13 @@ TEST(Refinement, AnOrientationWhoseApproachStartsInTheTableIsNotTaken) {
   const IkFunction any = [](const Eigen::Isometry3d&) -> std::optional<Eigen::VectorXd> {
     return Eigen::VectorXd::Zero(6);
   };
-  RefinementOptions unchecked;
+  OrientationSearchOptions unchecked;
   unchecked.approach_distance = 0.0;
-  const RefinementResult as_before =
-      refine_orientation({g}, std::vector<double>{0.5}, object_on_table(), any, &scene, unchecked);
+  const OrientationSearchResult as_before =
+      search_orientations({g}, std::vector<double>{0.5}, object_on_table(), any, &scene, unchecked);
   ASSERT_TRUE(as_before.ok());
   EXPECT_EQ(as_before.angle, 0.0);
-  const RefinementResult r = refine_orientation({g}, std::vector<double>{0.5}, object_on_table(), any, &scene);
+  const OrientationSearchResult r = search_orientations({g}, std::vector<double>{0.5}, object_on_table(), any, &scene);
   ASSERT_TRUE(r.ok()) << r.message;
   EXPECT_NE(r.angle, 0.0);
   EXPECT_GE(r.candidates[0].approach_collisions, 1);
@@ -337,13 +338,13 @@ TEST(Refinement, AnOrientationWhoseApproachStartsInTheTableIsNotTaken) {
 
 TEST(Refinement, RejectsInvalidInput) {
   const Grasp g = grasp_with(-Eigen::Vector3d::UnitZ(), Eigen::Vector3d(0, 0, 0.09), 0.04, "g");
-  EXPECT_THROW(refine_orientation({g}, std::vector<double>{}, object_on_table(), downward_ik(1.0)),
+  EXPECT_THROW(search_orientations({g}, std::vector<double>{}, object_on_table(), downward_ik(1.0)),
                std::invalid_argument);
-  EXPECT_THROW(refine_orientation({g}, std::vector<double>{1.0}, object_on_table(), IkFunction{}),
+  EXPECT_THROW(search_orientations({g}, std::vector<double>{1.0}, object_on_table(), IkFunction{}),
                std::invalid_argument);
-  RefinementOptions o;
+  OrientationSearchOptions o;
   o.infeasible_cost = 0.5;
-  EXPECT_THROW(refine_orientation({g}, std::vector<double>{1.0}, object_on_table(), downward_ik(1.0), nullptr, o),
+  EXPECT_THROW(search_orientations({g}, std::vector<double>{1.0}, object_on_table(), downward_ik(1.0), nullptr, o),
                std::invalid_argument);
   o = {};
   o.num_rotations = 0;
@@ -352,3 +353,24 @@ TEST(Refinement, RejectsInvalidInput) {
   o.backoff_step = -0.001;
   EXPECT_THROW(orientation_samples(g, o), std::invalid_argument);
 }
+
+// The names before 0.2's rename still compile (deprecated) and are the same types and function.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wdeprecated-declarations"
+TEST(OrientationSearch, TheOldNamesAreDeprecatedAliases) {
+  static_assert(std::is_same_v<RefinementOptions, OrientationSearchOptions>);
+  static_assert(std::is_same_v<RefinementResult, OrientationSearchResult>);
+  static_assert(std::is_same_v<RefinementStatus, OrientationSearchStatus>);
+  Grasp g;
+  g.pose = Eigen::Isometry3d::Identity();
+  g.width = 0.03;
+  RefinementOptions o;
+  o.num_rotations = 8;
+  const RefinementResult old =
+      refine_orientation({g}, std::vector<double>{1.0}, Eigen::Isometry3d::Identity(), downward_ik(0.3), nullptr, o);
+  const OrientationSearchResult now =
+      search_orientations({g}, std::vector<double>{1.0}, Eigen::Isometry3d::Identity(), downward_ik(0.3), nullptr, o);
+  EXPECT_EQ(old.status, now.status);
+  EXPECT_EQ(old.angle, now.angle);
+}
+#pragma GCC diagnostic pop
