@@ -38,6 +38,23 @@ constexpr const char* kCommonDoc = R"doc(
 
 namespace {
 
+// cpd.<name>(source, target, options=None, **overrides): the options object (default Options())
+// with the keyword overrides set on a copy, then the registration without the GIL.
+template <class Options, class Result>
+void def_cpd(py::module_& m, const char* name, Result (*run)(const CloudRef&, const CloudRef&, const Options&),
+             const std::string& doc) {
+  m.def(
+      name,
+      [name, run](const py::object& source, const py::object& target, const py::object& options,
+                  const py::kwargs& overrides) {
+        const Options o = with_overrides<Options>(options, overrides, name);
+        const CloudArray s = cloud_array(source, "source"), t = cloud_array(target, "target");
+        py::gil_scoped_release nogil;
+        return run(view(s), view(t), o);
+      },
+      py::arg("source"), py::arg("target"), py::arg("options") = py::none(), doc.c_str());
+}
+
 void bind_cpd_options(py::module_& m) {
   bind_str_enum<cpd::Stop>(m, "Stop", "When EM stops (options.stop).");
   bind_str_enum<cpd::EStep>(m, "EStep", "How the E-step evaluates the Gaussian mixture (options.estep).");
@@ -96,16 +113,8 @@ void bind_cpd_rigid_affine(py::module_& m) {
       .def_readonly("rank", &cpd::NonrigidResult::rank, "Rank of the kernel factor (M when dense).")
       .def_readonly("eigenvalues", &cpd::NonrigidResult::eigenvalues);
 
-  m.def(
-      "rigid",
-      [](const py::object& source, const py::object& target, const py::object& options, const py::kwargs& overrides) {
-        const cpd::RigidOptions o = with_overrides<cpd::RigidOptions>(options, overrides, "rigid");
-        const CloudArray s = cloud_array(source, "source"), t = cloud_array(target, "target");
-        py::gil_scoped_release nogil;
-        return cpd::rigid(view(s), view(t), o);
-      },
-      py::arg("source"), py::arg("target"), py::arg("options") = py::none(),
-      (std::string(R"doc(Rigid CPD: rotation, translation and (optionally) a uniform scale.
+  def_cpd(m, "rigid", &cpd::rigid,
+          std::string(R"doc(Rigid CPD: rotation, translation and (optionally) a uniform scale.
 
 rigid(source, target, options=None, **overrides): the RigidOptions `options` (default
 RigidOptions()) with any of its fields set by keyword, e.g. rigid(X, Y, w=0.1, scale=False).
@@ -117,18 +126,9 @@ Parameters
     options : RigidOptions, optional
     scale : bool
         Also estimate a uniform scale.)doc") +
-       kCommonDoc)
-          .c_str());
-  m.def(
-      "affine",
-      [](const py::object& source, const py::object& target, const py::object& options, const py::kwargs& overrides) {
-        const cpd::AffineOptions o = with_overrides<cpd::AffineOptions>(options, overrides, "affine");
-        const CloudArray s = cloud_array(source, "source"), t = cloud_array(target, "target");
-        py::gil_scoped_release nogil;
-        return cpd::affine(view(s), view(t), o);
-      },
-      py::arg("source"), py::arg("target"), py::arg("options") = py::none(),
-      (std::string(R"doc(Affine CPD.
+              kCommonDoc);
+  def_cpd(m, "affine", &cpd::affine,
+          std::string(R"doc(Affine CPD.
 
 affine(source, target, options=None, **overrides): the AffineOptions `options` (default
 AffineOptions()) with any of its fields set by keyword.
@@ -138,21 +138,12 @@ Parameters
     source, target : (M, 3), (N, 3) arrays
         The source moves onto the target.
     options : AffineOptions, optional)doc") +
-       kCommonDoc)
-          .c_str());
+              kCommonDoc);
 }
 
 void bind_cpd_nonrigid(py::module_& m) {
-  m.def(
-      "nonrigid",
-      [](const py::object& source, const py::object& target, const py::object& options, const py::kwargs& overrides) {
-        const cpd::NonrigidOptions o = with_overrides<cpd::NonrigidOptions>(options, overrides, "nonrigid");
-        const CloudArray s = cloud_array(source, "source"), t = cloud_array(target, "target");
-        py::gil_scoped_release nogil;
-        return cpd::nonrigid(view(s), view(t), o);
-      },
-      py::arg("source"), py::arg("target"), py::arg("options") = py::none(),
-      (std::string(R"doc(Non-rigid CPD (Gaussian kernel of width beta, smoothness lam).
+  def_cpd(m, "nonrigid", &cpd::nonrigid,
+          std::string(R"doc(Non-rigid CPD (Gaussian kernel of width beta, smoothness lam).
 
 nonrigid(source, target, options=None, **overrides): the NonrigidOptions `options` (default
 NonrigidOptions()) with any of its fields set by keyword, e.g. nonrigid(X, Y, beta=3, lam=10).
@@ -173,8 +164,7 @@ Parameters
         The discarded trace of G is below low_rank_tol * M.
     max_rank : int
         Cap on the rank of the kernel factor.)doc") +
-       kCommonDoc)
-          .c_str());
+              kCommonDoc);
 }
 
 }  // namespace
