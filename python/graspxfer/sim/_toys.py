@@ -166,6 +166,20 @@ _HUMANOID_TEMPLATE = dict(
 )
 
 
+def _limb_plan(
+    name: str, limb: str, start: np.ndarray, end: np.ndarray, direction: np.ndarray, radius: float, up: float
+) -> _GraspPlan:
+    """The humanoid's top grasp on a limb segment (a tube of `radius` from start to end along the
+    unit `direction`): at its middle, closing across it level with the table, approaching down."""
+    ez = np.array([0.0, 0.0, 1.0])
+    return (
+        name,
+        (limb, "limb", "top"),
+        2 * radius + 2 * GRIPPER_CLEARANCE,
+        [(0.5 * (start + end), _unit(np.cross(direction, ez)), -up * ez)],
+    )
+
+
 def _build_humanoid(p: dict[str, float], up: float) -> tuple[Mesh, list[_GraspPlan]]:
     """A toy lying on its back (up = +1) or front (up = -1): head towards +x, left towards +y."""
     s = p["scale"]
@@ -213,15 +227,7 @@ def _build_humanoid(p: dict[str, float], up: float) -> tuple[Mesh, list[_GraspPl
             _sphere(1.35 * ra, hand, k=12),
             _sphere(1.1 * ra, sh, k=12),
         ]
-        mid = 0.5 * (sh + el)
-        plans.append(
-            (
-                f"{name}_upper_arm",
-                ("arm", "limb", "top"),
-                2 * ra + 2 * GRIPPER_CLEARANCE,
-                [(mid, _unit(np.cross(u, ez)), -up * ez)],
-            )
-        )
+        plans.append(_limb_plan(f"{name}_upper_arm", "arm", sh, el, u, ra, up))
         # Leg: hip abduction, flexion off the table, a knee bend back towards the table that stops
         # before the ankle would go below a shin radius above it.
         hip = np.array([-0.72 * lt, sy * 0.24 * wt, zc])
@@ -243,13 +249,5 @@ def _build_humanoid(p: dict[str, float], up: float) -> tuple[Mesh, list[_GraspPl
             _tube(np.array([knee, ankle]), 0.85 * rl, k=12),
             _box([0.008 * s, 1.6 * rl, 2.4 * rl], _pose(_rot(ez, np.arctan2(w[1], w[0])), ankle + 0.003 * s * w)),
         ]
-        mid = 0.5 * (hip + knee)
-        plans.append(
-            (
-                f"{name}_thigh",
-                ("leg", "limb", "top"),
-                2 * rl + 2 * GRIPPER_CLEARANCE,
-                [(mid, _unit(np.cross(v, ez)), -up * ez)],
-            )
-        )
+        plans.append(_limb_plan(f"{name}_thigh", "leg", hip, knee, v, rl, up))
     return _merge(parts), plans

@@ -25,6 +25,7 @@ from .sensor import (
     _face_eye,
     _rig_views,
     _sense,
+    _sense_alone,
     _surface_samples,
 )
 
@@ -155,20 +156,8 @@ def make_template(
     _, _, sample_rng, noise_rng = _streams(int(seed), _TEMPLATE_STREAM, ci)
     obj = make_object(category, variant="template")
     placed = _transform(obj.mesh, obj.T_table_object)
-    pts, nrm = _surface_samples(placed, sample_rng)
-    target = 0.5 * (placed.vertices.min(axis=0) + placed.vertices.max(axis=0))
-    cloud, normals, _ = _sense(
-        placed,
-        pts,
-        nrm,
-        np.zeros(len(pts), dtype=np.int64),
-        _rig_views(T_ct, target, view, baseline),
-        _inv(obj.T_table_object),
-        voxel,
-        noise,
-        noise_rng,
-        _face_eye(T_ct, view, baseline),
-    )
+    T_object_table = _inv(obj.T_table_object)
+    cloud, normals = _sense_alone(placed, T_ct, T_object_table, view, voxel, noise, baseline, sample_rng, noise_rng)
     template = Template(
         category, f"{category}_template", np.ascontiguousarray(cloud), np.ascontiguousarray(normals), list(obj.grasps)
     )
@@ -207,20 +196,7 @@ def make_test_object(
     obj = make_object(category, shape_rng)
     T_to = _place(obj, place_rng, (0.15, 0.10))
     placed = _transform(obj.mesh, T_to)
-    pts, nrm = _surface_samples(placed, sample_rng)
-    target = 0.5 * (placed.vertices.min(axis=0) + placed.vertices.max(axis=0))
-    cloud, normals, _ = _sense(
-        placed,
-        pts,
-        nrm,
-        np.zeros(len(pts), dtype=np.int64),
-        _rig_views(T_ct, target, view, baseline),
-        T_ct,
-        voxel,
-        noise,
-        noise_rng,
-        _face_eye(T_ct, view, baseline),
-    )
+    cloud, normals = _sense_alone(placed, T_ct, T_ct, view, voxel, noise, baseline, sample_rng, noise_rng)
     return TestObject(category, f"{category}_{int(i):02d}", cloud, normals, T_ct @ T_to, T_ct, obj.mesh, obj.grasps)
 
 

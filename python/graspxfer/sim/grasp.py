@@ -422,24 +422,15 @@ class Simulator:
         rise = self._com_z() - t.z0
         pos_touch, neg_touch = self._pads_touching()
         if not (pos_touch and neg_touch) or slip > o.drop_distance or rise < 0.5 * o.lift_height:
-            return t.result(
-                "dropped",
+            outcome = "dropped"
+            message = (
                 f"the object {'left the fingers' if not (pos_touch and neg_touch) else 'moved'} "
-                f"during the shake{' and jerk' if o.jerk > 0 else ''} ({1e3 * slip:.0f} mm between the fingers)",
-                lift_height=rise,
-                slip=slip,
-                slip_lift=t.slip_lift,
-                opening=t.opening_now,
-                push=t.push,
+                f"during the shake{' and jerk' if o.jerk > 0 else ''} ({1e3 * slip:.0f} mm between the fingers)"
             )
+        else:
+            outcome, message = "success", f"held: lifted {1e3 * rise:.0f} mm, {1e3 * slip:.1f} mm slip"
         return t.result(
-            "success",
-            f"held: lifted {1e3 * rise:.0f} mm, {1e3 * slip:.1f} mm slip",
-            lift_height=rise,
-            slip=slip,
-            slip_lift=t.slip_lift,
-            opening=t.opening_now,
-            push=t.push,
+            outcome, message, lift_height=rise, slip=slip, slip_lift=t.slip_lift, opening=t.opening_now, push=t.push
         )
 
 

@@ -85,8 +85,18 @@ _ESCAPE_DIRS = _unit(
 )
 
 
+# check_antipodal's defaults: m palm point behind the grasp centre, friction coefficient, m slack.
+_PALM_DEPTH, _FRICTION, _TOL = 0.05, 0.5, 0.001
+
+
 def check_antipodal(
-    mesh: Mesh, pose: np.ndarray, width: float, *, palm_depth: float = 0.05, friction: float = 0.5, tol: float = 0.001
+    mesh: Mesh,
+    pose: np.ndarray,
+    width: float,
+    *,
+    palm_depth: float = _PALM_DEPTH,
+    friction: float = _FRICTION,
+    tol: float = _TOL,
 ) -> AntipodalCheck:
     """Check a grasp (T_mesh_grasp, opening width) against the mesh it is meant for.
 
@@ -107,9 +117,9 @@ def _check_many(
     mesh: Mesh,
     poses: np.ndarray,
     widths: np.ndarray,
-    palm_depth: float = 0.05,
-    friction: float = 0.5,
-    tol: float = 0.001,
+    palm_depth: float = _PALM_DEPTH,
+    friction: float = _FRICTION,
+    tol: float = _TOL,
 ) -> list[AntipodalCheck]:
     """check_antipodal for many grasps with one ray cast."""
     g = len(poses)

@@ -138,34 +138,27 @@ def _hsv(h: float, s: float, v: float) -> np.ndarray:
     return np.array([(v, t, p), (q, v, p), (p, v, t), (p, q, v), (t, p, v), (v, p, q)][i])
 
 
-def _settle(
-    pieces: list[list[np.ndarray]],
-    masses: list[float],
-    radii: list[float],
-    rotations: list[np.ndarray],
-    xy: np.ndarray,
-    bin_size,
-    wall: float,
-    friction: float,
-    seconds: float,
-) -> list[np.ndarray]:
-    """Drops the bodies one at a time, each just above what has settled under it, and returns
-    their poses at rest. A body not yet dropped is parked far off and held still."""
+def _pile_xml(
+    model: str, bodies: Sequence[tuple[list[np.ndarray], float, str]], friction: float, bin_size=None, wall: float = 0.0
+) -> str:
+    """The MJCF of a pile's physics (pile_scene's settling, clearing's resettle): one free body
+    ``o<k>`` per (convex pieces, mass, placement attributes such as ``pos="x y z"``) in `bodies`,
+    its inertia from the pieces (``mass_properties``) and each piece a mesh geom; the 4 x 4 m
+    table box (top at z = 0) and, with `bin_size` (x, y), the bin's walls `wall` high; the pile's
+    contact settings, timestep and `friction`."""
     from .cell import _f, mass_properties
-    from .grasp import _require_mujoco
 
-    mujoco = _require_mujoco()
     fr = f"{friction!r} 0.02 0.002"
-    assets, bodies = [], []
-    for k, (parts, mass) in enumerate(zip(pieces, masses)):
+    assets, body_xml = [], []
+    for k, (parts, mass, placement) in enumerate(bodies):
         com, inertia = mass_properties(parts, 0.0, mass)
         I = inertia  # noqa: E741
         geoms = []
         for i, p in enumerate(parts):
             assets.append(f'    <mesh name="o{k}p{i}" vertex="{_f(p)}"/>')
             geoms.append(f'      <geom type="mesh" mesh="o{k}p{i}" condim="6" friction="{fr}"/>')
-        bodies.append(
-            f'    <body name="o{k}" pos="{10.0 + k!r} 0 5">\n      <freejoint/>\n'
+        body_xml.append(
+            f'    <body name="o{k}" {placement}>\n      <freejoint/>\n'
             f'      <inertial pos="{_f(com)}" mass="{mass!r}" '
             f'fullinertia="{_f([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])}"/>\n'
             + "\n".join(geoms)
@@ -184,7 +177,7 @@ def _settle(
             walls += (
                 f'\n    <geom name="{name}" type="box" pos="{_f(pos)}" size="{_f(size)}" condim="6" friction="{fr}"/>'
             )
-    xml = f"""<mujoco model="graspxfer_pile">
+    return f"""<mujoco model="{model}">
   <option timestep="0.002" cone="elliptic" integrator="implicitfast"/>
   <default><geom solref="0.004 1" solimp="0.95 0.99 0.001"/></default>
   <asset>
@@ -192,9 +185,29 @@ def _settle(
   </asset>
   <worldbody>
     <geom name="table" type="box" size="2 2 0.025" pos="0 0 -0.025" condim="6" friction="{fr}"/>{walls}
-{chr(10).join(bodies)}
+{chr(10).join(body_xml)}
   </worldbody>
 </mujoco>"""
+
+
+def _settle(
+    pieces: list[list[np.ndarray]],
+    masses: list[float],
+    radii: list[float],
+    rotations: list[np.ndarray],
+    xy: np.ndarray,
+    bin_size,
+    wall: float,
+    friction: float,
+    seconds: float,
+) -> list[np.ndarray]:
+    """Drops the bodies one at a time, each just above what has settled under it, and returns
+    their poses at rest. A body not yet dropped is parked far off and held still."""
+    from .grasp import _require_mujoco
+
+    mujoco = _require_mujoco()
+    placements = [f'pos="{10.0 + k!r} 0 5"' for k in range(len(pieces))]
+    xml = _pile_xml("graspxfer_pile", list(zip(pieces, masses, placements)), friction, bin_size, wall)
     model = mujoco.MjModel.from_xml_string(xml)
     data = mujoco.MjData(model)
     n = len(pieces)

@@ -277,6 +277,37 @@ def _face_eye(T_camera_table: np.ndarray, view: str, baseline: float) -> Optiona
     return T[:3, 3] + (0.5 * baseline * T[:3, 0] if view == "stereo" else 0.0)
 
 
+def _sense_alone(
+    placed: Mesh,
+    T_camera_table: np.ndarray,
+    T_out_table: np.ndarray,
+    view: str,
+    voxel: float,
+    noise: float,
+    baseline: float,
+    sample_rng: np.random.Generator,
+    noise_rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Cloud and normals (frame T_out_table) of one mesh alone on the table (`placed`, table frame):
+    surface samples from sample_rng, the rig's views (camera T_camera_table) aimed at the middle of
+    its bounding box, noise from noise_rng. sense_mesh, make_template and make_test_object."""
+    pts, nrm = _surface_samples(placed, sample_rng)
+    target = 0.5 * (placed.vertices.min(axis=0) + placed.vertices.max(axis=0))
+    cloud, normals, _ = _sense(
+        placed,
+        pts,
+        nrm,
+        np.zeros(len(pts), dtype=np.int64),
+        _rig_views(T_camera_table, target, view, baseline),
+        T_out_table,
+        voxel,
+        noise,
+        noise_rng,
+        _face_eye(T_camera_table, view, baseline),
+    )
+    return cloud, normals
+
+
 def sense_mesh(
     mesh: Mesh,
     T_table_mesh: np.ndarray,
@@ -297,19 +328,4 @@ def sense_mesh(
     T_ct = _camera(T_camera_table)
     ss = np.random.SeedSequence(_rng(seed).integers(2**63))
     sample_rng, noise_rng = (np.random.default_rng(s) for s in ss.spawn(2))
-    placed = _transform(mesh, T_table_mesh)
-    pts, nrm = _surface_samples(placed, sample_rng)
-    target = 0.5 * (placed.vertices.min(axis=0) + placed.vertices.max(axis=0))
-    cloud, normals, _ = _sense(
-        placed,
-        pts,
-        nrm,
-        np.zeros(len(pts), dtype=np.int64),
-        _rig_views(T_ct, target, view, baseline),
-        T_ct,
-        voxel,
-        noise,
-        noise_rng,
-        _face_eye(T_ct, view, baseline),
-    )
-    return cloud, normals
+    return _sense_alone(_transform(mesh, T_table_mesh), T_ct, T_ct, view, voxel, noise, baseline, sample_rng, noise_rng)
