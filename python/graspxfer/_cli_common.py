@@ -154,6 +154,24 @@ def _robot(args):
     return Robot.fanuc_lr_mate_200id_7l()
 
 
+def add_subcommand(sub, name: str, run, **kwargs) -> argparse.ArgumentParser:
+    """The parser of ``graspxfer NAME``, added to `sub` (the ``graspxfer`` command's subparsers):
+    `kwargs` (help, description, formatter_class) go to ``sub.add_parser``, and the parsed arguments
+    carry ``func = run``, which main() calls. Each _cli_<name>.py's ``add_parser(sub)`` starts with
+    it, then adds the subcommand's arguments to the parser it returns."""
+    p = sub.add_parser(name, **kwargs)
+    p.set_defaults(func=run)
+    return p
+
+
+def add_config_args(s, config_help: str, pose_help: str) -> None:
+    """--config and --T-base-camera, with these help texts: the planner config file to start from
+    (``args.config``) and the camera pose in the robot base frame (``args.T_base_camera``, read by
+    _matrix) (plan, eval, config)."""
+    s.add_argument("--config", help=config_help)
+    s.add_argument("--T-base-camera", help=pose_help)
+
+
 def add_robot_args(s) -> None:
     """--robot, --base, --tip: the arm's URDF and chain (teach, plan, eval)."""
     s.add_argument("--robot", help="URDF of the robot (default: the built-in FANUC LR Mate 200iD/7L)")

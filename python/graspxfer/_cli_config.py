@@ -5,17 +5,16 @@ from __future__ import annotations
 
 import sys
 
-from ._cli_common import _matrix, _write_out
+from ._cli_common import _matrix, _write_out, add_config_args, add_subcommand
 
 
 def add_parser(sub) -> None:
-    """Add the ``config`` subcommand (its arguments, help texts and ``run``) to `sub`, the
-    ``graspxfer`` command's subparsers."""
-    c = sub.add_parser("config", help="print a planner config as YAML with every field documented")
-    c.add_argument("--config", help="start from this config file (default: the defaults)")
-    c.add_argument("--T-base-camera", help="set the camera pose (16 numbers or a file)")
+    """Adds ``graspxfer config`` to `sub`: the config to start from, the camera pose, where to write it."""
+    c = add_subcommand(sub, "config", run, help="print a planner config as YAML with every field documented")
+    add_config_args(
+        c, "start from this config file (default: the defaults)", "set the camera pose (16 numbers or a file)"
+    )
     c.add_argument("--out", help="write it here (default: stdout)")
-    c.set_defaults(func=run)
 
 
 def run(args) -> int:

@@ -8,14 +8,21 @@ from pathlib import Path
 
 import numpy as np
 
-from ._cli_common import _executor_args, _non_negative, _print_table, _progress, _write_json, add_gripper_args
+from ._cli_common import (
+    _executor_args,
+    _non_negative,
+    _print_table,
+    _progress,
+    _write_json,
+    add_gripper_args,
+    add_subcommand,
+)
 from ._cli_sim import _sim_args, _sim_options
 
 
 def add_parser(sub) -> None:
-    """Add the ``demo`` subcommand (its arguments, help texts and ``run``) to `sub`, the
-    ``graspxfer`` command's subparsers."""
-    d = sub.add_parser("demo", help="the paper's experiment on the built-in data; writes a report")
+    """Adds ``graspxfer demo`` to `sub`: the test set, the recognition weights, physics, the gripper, the executor."""
+    d = add_subcommand(sub, "demo", run, help="the paper's experiment on the built-in data; writes a report")
     d.add_argument("--objects-per-category", type=int, default=20, help="test objects per category (default 20)")
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--view", choices=["full", "stereo", "partial"], default="full", help="simulated sensor view")
@@ -45,7 +52,6 @@ def add_parser(sub) -> None:
     add_gripper_args(d, urdf=False)
     _sim_args(d)
     _executor_args(d)
-    d.set_defaults(func=run)
 
 
 def run(args) -> int:

@@ -26,15 +26,17 @@ from ._cli_common import (
     _sets_key,
     _write_json,
     _write_out,
+    add_config_args,
     add_robot_args,
+    add_subcommand,
 )
 from ._cli_sim import _eval_physics, _sim_args, _sim_options
 
 
 def add_parser(sub) -> None:
-    """Add the ``eval`` subcommand (its arguments, help texts and ``run``) to `sub`, the
-    ``graspxfer`` command's subparsers."""
-    e = sub.add_parser("eval", help="classification and grasp statistics over a folder of objects")
+    """Adds ``graspxfer eval`` to `sub`: the objects and their categories, the templates, the cell, the
+    sampling, the report, physics, the arm and the executor."""
+    e = add_subcommand(sub, "eval", run, help="classification and grasp statistics over a folder of objects")
     e.add_argument(
         "--objects",
         required=True,
@@ -48,11 +50,10 @@ def add_parser(sub) -> None:
         help='JSON object mapping folder names to template categories, e.g. {"cups": "cup"}',
     )
     e.add_argument("--category", metavar="NAME", help="the true category of every object (instead of folder names)")
-    e.add_argument("--config", help="planner config (.json/.yaml)")
-    e.add_argument(
-        "--T-base-camera",
-        help="camera pose in the robot base frame (default: the demo cell's camera, "
-        "above the table looking down at 45 deg)",
+    add_config_args(
+        e,
+        "planner config (.json/.yaml)",
+        "camera pose in the robot base frame (default: the demo cell's camera, above the table looking down at 45 deg)",
     )
     e.add_argument(
         "--table-xy",
@@ -91,7 +92,6 @@ def add_parser(sub) -> None:
     _sim_args(e)
     add_robot_args(e)
     _executor_args(e)
-    e.set_defaults(func=run)
 
 
 def _category_map(args, folders: list[str], known: list[str]) -> dict[str, str]:

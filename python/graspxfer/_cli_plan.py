@@ -19,18 +19,21 @@ from ._cli_common import (
     _robot,
     _sets_key,
     _write_out,
+    add_config_args,
     add_gripper_args,
     add_mesh_args,
     add_robot_args,
+    add_subcommand,
     apply_gripper_args,
 )
 
 
 def add_parser(sub) -> None:
-    """Add the ``plan`` subcommand (its arguments, help texts and ``run``) to `sub`, the
-    ``graspxfer`` command's subparsers."""
-    pl = sub.add_parser(
+    """Adds ``graspxfer plan`` to `sub`: its input, planning and output arguments, the arm and the gripper."""
+    pl = add_subcommand(
+        sub,
         "plan",
+        run,
         help="plan a grasp on a scene (cloud or depth image) or one object and write the plan as JSON",
         description="Plan a grasp. Input: --scene CLOUD, --depth IMAGE [--intrinsics K] [--rgb C], or one object "
         "(--object with --scene CLOUD or --mesh MESH). Example, the 6-DOF GraspNet frame with the "
@@ -43,7 +46,6 @@ def add_parser(sub) -> None:
     _add_output_args(pl)
     add_robot_args(pl)
     add_gripper_args(pl)
-    pl.set_defaults(func=run)
 
 
 def _add_input_args(pl) -> None:
@@ -94,10 +96,10 @@ def _add_planning_args(pl) -> None:
         + ", ".join(("cup", "wrench", "pliers", "cable_adapter", "toy_manipulator", "toy_humanoid"))
         + ")",
     )
-    pl.add_argument("--config", help="planner config (.json/.yaml; every field: examples/cell.yaml)")
-    pl.add_argument(
-        "--T-base-camera",
-        help="camera pose in the robot base frame: 16 numbers row-major, "
+    add_config_args(
+        pl,
+        "planner config (.json/.yaml; every field: examples/cell.yaml)",
+        "camera pose in the robot base frame: 16 numbers row-major, "
         "'x y z qx qy qz qw', or a file: .json/.txt matrix, an easy_handeye2 "
         ".calib, a TransformStamped/TFMessage .yaml (graspxfer.cell); 'table': a "
         "trial pose with the robot base on the scene's table plane (no "
@@ -261,16 +263,7 @@ def _plan_input(args):
             raise CliError(f"--{flag.replace('_', '-')} goes with --depth")
     if args.depth:
         data = io.read_depth_cloud(args.depth, args.intrinsics, args.rgb, args.depth_scale)
-        pts = np.asarray(data.points)
-        valid = int(np.isfinite(pts).all(axis=1).sum())
-        print(
-            f"graspxfer plan: {args.depth}: {data.width} x {data.height} depth image, {valid} pixels with depth",
-            file=sys.stderr,
-        )
-        if valid == 0:
-            raise CliError(f"{args.depth}: no pixel has a valid depth (check --depth-scale)")
-        colors = np.asarray(data.colors) if data.colors.shape[0] == pts.shape[0] else None
-        return np.ascontiguousarray(pts), None, args.depth, colors
+        return _depth_input(data, args.depth, args.depth)
     if args.object:
         pts, nrm, what = _object_input(args)
         return pts, nrm, what, None
@@ -320,17 +313,23 @@ def _bag_input(args):
         raise CliError("--depth-topic needs --info-topic (the sensor_msgs/CameraInfo of the depth image)")
     f = bags.read_depth(args.bag, depth_topic, args.info_topic, args.rgb_topic, stamp, args.depth_scale)
     data = io.cloud_from_depth(f.depth, f.K, 1.0, f.rgb)
+    return _depth_input(data, args.bag, f"{args.bag}: {depth_topic}", f", frame {f.frame_id!r}")
+
+
+def _depth_input(data, source: str, where: str, note: str = ""):
+    """graspxfer plan's input from the organised cloud of a depth image (`data`, an io.CloudData):
+    (points, None, `source`, colours or None), after one line on stderr naming `where` the image came
+    from (with `note` at its end). Raises CliError when no pixel has a valid depth."""
     pts = np.asarray(data.points)
     valid = int(np.isfinite(pts).all(axis=1).sum())
     print(
-        f"graspxfer plan: {args.bag}: {depth_topic}: {data.width} x {data.height} depth image, {valid} pixels "
-        f"with depth, frame {f.frame_id!r}",
+        f"graspxfer plan: {where}: {data.width} x {data.height} depth image, {valid} pixels with depth{note}",
         file=sys.stderr,
     )
     if valid == 0:
-        raise CliError(f"{args.bag}: {depth_topic}: no pixel has a valid depth (check --depth-scale)")
+        raise CliError(f"{where}: no pixel has a valid depth (check --depth-scale)")
     colors = np.asarray(data.colors) if data.colors.shape[0] == pts.shape[0] else None
-    return np.ascontiguousarray(pts), None, args.bag, colors
+    return np.ascontiguousarray(pts), None, source, colors
 
 
 def _planner(args, scene: Optional[np.ndarray] = None):

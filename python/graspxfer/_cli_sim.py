@@ -9,13 +9,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ._cli_common import CliError, _matrix, _read_small_text
+from ._cli_common import CliError, _matrix, _read_small_text, add_subcommand
 
 
 def add_parser(sub) -> None:
-    """Add the ``simulate`` subcommand (its arguments, help texts and ``run``) to `sub`, the
-    ``graspxfer`` command's subparsers."""
-    si = sub.add_parser("simulate", help="replay a plan's chosen grasp in physics (graspxfer.sim)")
+    """Adds ``graspxfer simulate`` to `sub`: the mesh and its pose, the plan, the config and the physics options."""
+    si = add_subcommand(sub, "simulate", run, help="replay a plan's chosen grasp in physics (graspxfer.sim)")
     si.add_argument("--mesh", required=True, help="the object's mesh (.ply/.obj; *_mm files are scaled by 0.001)")
     si.add_argument("--plan", required=True, help="plan JSON written by graspxfer plan")
     si.add_argument(
@@ -33,7 +32,6 @@ def add_parser(sub) -> None:
     )
     si.add_argument("--json", action="store_true", help="print the SimResult as JSON")
     _sim_args(si)
-    si.set_defaults(func=run)
 
 
 def run(args) -> int:

@@ -16,13 +16,15 @@ from ._cli_common import (
     _robot,
     add_mesh_args,
     add_robot_args,
+    add_subcommand,
 )
 
 
 def add_parser(sub) -> None:
-    """Add the ``teach`` subcommand (its arguments, help texts and ``run``) to `sub`, the
-    ``graspxfer`` command's subparsers."""
-    t = sub.add_parser("teach", help="build or extend a template database from a cloud or mesh and taught grasps")
+    """Adds ``graspxfer teach`` to `sub`: the object (cloud or mesh), its taught grasps, the database and the arm."""
+    t = add_subcommand(
+        sub, "teach", run, help="build or extend a template database from a cloud or mesh and taught grasps"
+    )
     t.add_argument("--cloud", help="object cloud (.pcd/.ply), camera frame; its normals are used when it has them")
     add_mesh_args(t, "the object")
     t.add_argument("--grasps", required=True, help="JSON list of {name, pose (4x4) | joints (rad), width (m), tags}")
@@ -36,7 +38,6 @@ def add_parser(sub) -> None:
     )
     t.add_argument("--replace", action="store_true", help="replace a template of the same name")
     add_robot_args(t)
-    t.set_defaults(func=run)
 
 
 def _load_grasps(path: Path):

@@ -31,36 +31,29 @@ def category_table(res: DemoResult) -> tuple[list[str], list[list]]:
         rs = [r for r in res.objects if r.category == c]
         if not rs:
             continue
-        rows.append(
-            [
-                c,
-                len(rs),
-                round(float(np.mean([r.points for r in rs])), 1),
-                round(float(np.mean([r.cpd_seconds for r in rs])), 3),
-                sum(r.grasps for r in rs),
-                sum(r.executable for r in rs),
-                f"{100.0 * sum(r.predicted == c for r in rs) / len(rs):.1f}%",
-            ]
-        )
-        if physics:
-            held = sum(r.physics == "success" for r in rs)
-            rows[-1].append(f"{held}/{len(rs)} ({100.0 * held / len(rs):.1f}%)")
+        rows.append(_category_row(c, rs, f"{100.0 * sum(r.predicted == c for r in rs) / len(rs):.1f}%", physics))
     if physics and res.objects:
-        rs = res.objects
-        held = sum(r.physics == "success" for r in rs)
-        rows.append(
-            [
-                "all",
-                len(rs),
-                round(float(np.mean([r.points for r in rs])), 1),
-                round(float(np.mean([r.cpd_seconds for r in rs])), 3),
-                sum(r.grasps for r in rs),
-                sum(r.executable for r in rs),
-                f"{100.0 * res.accuracy:.1f}%",
-                f"{held}/{len(rs)} ({100.0 * held / len(rs):.1f}%)",
-            ]
-        )
+        rows.append(_category_row("all", res.objects, f"{100.0 * res.accuracy:.1f}%", physics))
     return headers, rows
+
+
+def _category_row(label: str, rs: list, accuracy: str, physics: bool) -> list:
+    """A row of category_table for the objects `rs` (not empty): `label`, their count, mean points,
+    mean CPD time, grasps found, executable, `accuracy` (the text of its cell) and, with `physics`,
+    how many held in simulation."""
+    row = [
+        label,
+        len(rs),
+        round(float(np.mean([r.points for r in rs])), 1),
+        round(float(np.mean([r.cpd_seconds for r in rs])), 3),
+        sum(r.grasps for r in rs),
+        sum(r.executable for r in rs),
+        accuracy,
+    ]
+    if physics:
+        held = sum(r.physics == "success" for r in rs)
+        row.append(f"{held}/{len(rs)} ({100.0 * held / len(rs):.1f}%)")
+    return row
 
 
 def physics_table(res: DemoResult) -> tuple[list[str], list[list]]:

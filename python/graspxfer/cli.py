@@ -15,30 +15,30 @@ from collections.abc import Sequence
 from typing import Optional
 
 from . import _cli_config, _cli_demo, _cli_eval, _cli_plan, _cli_sim, _cli_teach
-from ._cli_common import (  # noqa: F401  (re-exported: graspxfer.cli's names before the split)
-    _MAX_SMALL_FILE,
-    BUILTIN,
-    CliError,
-    _cloud_with_normals,
-    _database,
-    _executor_args,
-    _int_at_least,
-    _matrix,
-    _mesh_input,
-    _non_negative,
-    _non_negative_int,
-    _object_input,
-    _positive,
-    _positive_int,
-    _print_table,
-    _progress,
-    _read_small_file,
-    _read_small_text,
-    _robot,
-    _sets_key,
-    _write_json,
-    _write_out,
-)
+
+# graspxfer.cli's names before the split, re-exported (``name as name``: still importable from here).
+from ._cli_common import _MAX_SMALL_FILE as _MAX_SMALL_FILE
+from ._cli_common import BUILTIN as BUILTIN
+from ._cli_common import CliError as CliError
+from ._cli_common import _cloud_with_normals as _cloud_with_normals
+from ._cli_common import _database as _database
+from ._cli_common import _executor_args as _executor_args
+from ._cli_common import _int_at_least as _int_at_least
+from ._cli_common import _matrix as _matrix
+from ._cli_common import _mesh_input as _mesh_input
+from ._cli_common import _non_negative as _non_negative
+from ._cli_common import _non_negative_int as _non_negative_int
+from ._cli_common import _object_input as _object_input
+from ._cli_common import _positive as _positive
+from ._cli_common import _positive_int as _positive_int
+from ._cli_common import _print_table as _print_table
+from ._cli_common import _progress as _progress
+from ._cli_common import _read_small_file as _read_small_file
+from ._cli_common import _read_small_text as _read_small_text
+from ._cli_common import _robot as _robot
+from ._cli_common import _sets_key as _sets_key
+from ._cli_common import _write_json as _write_json
+from ._cli_common import _write_out as _write_out
 from ._cli_config import run as cmd_config
 from ._cli_demo import _print_physics_summary  # noqa: F401
 from ._cli_demo import run as cmd_demo

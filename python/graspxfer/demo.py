@@ -9,6 +9,7 @@ one object (Table I) and the timing per stage, as a markdown/HTML page with pict
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
@@ -299,16 +300,16 @@ class _DemoState:
 
 
 def _demo_state(
-    templates,
-    T_camera_table,
-    shape_weight,
-    intrinsic_weight,
-    threads,
-    physics,
-    sim_options,
-    seed=0,
-    view="full",
-    gripper=None,
+    templates: Sequence[sim.TemplateSpec],
+    T_camera_table: np.ndarray,
+    shape_weight: Optional[float],
+    intrinsic_weight: Optional[float],
+    threads: int,
+    physics: bool,
+    sim_options: Any,
+    seed: int = 0,
+    view: str = "full",
+    gripper: Optional[str] = None,
 ) -> _DemoState:
     """A demo worker: the Planner of the demo cell (templates prepared once), and what it needs to make
     the test objects of (seed, view)."""
