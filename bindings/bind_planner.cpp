@@ -234,6 +234,9 @@ void bind_planner_class(py::module_& m) {
       .def_readonly("object_indices", &ScenePlan::object_indices,
                     "The segmentation object of each plan (index into segmentation.objects), planning order.")
       .def_readonly("skipped", &ScenePlan::skipped, "Per plan, why it was not chosen ('' for the chosen one).")
+      .def_readonly("choice_scores", &ScenePlan::choice_scores,
+                    "Per plan, the score plan_scene chooses by (the highest, first planned on a tie); -inf: "
+                    "no executable grasp.")
       .def_readonly("covered", &ScenePlan::covered,
                     "Per segmentation object: the fraction of its points under another object's.")
       .def_readonly("top_height", &ScenePlan::top_height,

@@ -557,6 +557,7 @@ DOCS: dict[str, dict[str, str]] = {
         'tip_clearance': 'with a table: the grasp centre is raised to finger_tip + this above it',
     },
     'ScenePlan': {
+        'choice_scores': "Per plan, the score plan_scene chooses by (the highest wins, the first planned on a tie): 100 for an object not lying under another (prefer_accessible), 10 for a transferred grasp (prefer_known), plus the chosen candidate's rank score; -inf for a plan with no executable grasp. A caller that rules some plans out (sim.clear_pile's retry) chooses among the rest by it.",
         'chosen_object': 'index into objects of the plan to execute (-1 when none)',
         'object_indices': 'The segmentation object of each plan (index into segmentation.objects), same order as objects.',
         'objects': 'one per planned object, in planning order',

@@ -4,6 +4,7 @@ the picked object, resettle, re-render, repeat."""
 from __future__ import annotations
 
 import functools
+import json
 
 import numpy as np
 import pytest
@@ -110,87 +111,87 @@ def test_the_clearing_is_deterministic_for_the_seed(scene, planner, cleared, mes
         assert a.share == b.share
 
 
-def _stand_in_plan(centroids, plans, covered, order=None):
-    """A ScenePlan-like object: plans as (ok, source, rank_score) on segments with these centroids
-    (plan i on segment order[i]), each grasp 5 cm in front of its segment's centroid."""
+def _stand_in_plan(centroids, scores, order=None):
+    """A ScenePlan-like object: plans with these choice scores (-inf: nothing executable) on
+    segments with these centroids (plan i on segment order[i]), each grasp 5 cm in front of its
+    segment's centroid."""
     from types import SimpleNamespace as NS
 
-    order = list(range(len(plans))) if order is None else order
+    order = list(range(len(scores))) if order is None else order
     objects = []
-    for (ok, src, score), k in zip(plans, order):
+    for k in order:
         T = np.eye(4)
         T[:3, 3] = np.asarray(centroids[k], float) - [0.0, 0.0, 0.05]
-        objects.append(
-            NS(
-                ok=lambda ok=ok: ok,
-                source=src,
-                chosen=1,
-                candidates=[NS(rank_score=-9.0), NS(rank_score=score)],
-                T_camera_grasp=T,
-            )
-        )
+        objects.append(NS(T_camera_grasp=T))
     segs = [NS(centroid=np.asarray(c, float)) for c in centroids]
-    return NS(objects=objects, object_indices=order, covered=covered, segmentation=NS(objects=segs))
+    return NS(objects=objects, object_indices=order, choice_scores=list(scores), segmentation=NS(objects=segs))
 
 
 def test_the_retry_keeps_the_planners_order_away_from_earlier_failures():
-    from types import SimpleNamespace as NS
-
-    config = NS(prefer_accessible=True, prefer_known=True, max_covered=0.05)
     # Segment k at x = 10 cm * k; plan i is on segment order[i] (planning order is not segment order).
     centroids = [[0.1 * k, 0.0, 0.7] for k in range(5)]
     order = [4, 2, 0, 3, 1]
-    covered = [0.0, 0.5, 0.0, 0.0, 0.0]  # segment 1 lies under another
-    plans = [
-        (True, "transferred", 0.3),  # 0, segment 4
-        (True, "transferred", 0.5),  # 1, segment 2: the planner's choice
-        (True, "sampled", 0.8),  # 2, segment 0
-        (False, "none", 0.0),  # 3, segment 3: not executable, never counted
-        (True, "transferred", 0.9),  # 4, segment 1: covered
+    # plan_scene's scores (ScenePlan.choice_scores): 100 uncovered + 10 transferred + rank score
+    scores = [
+        110.3,  # 0, segment 4: transferred
+        110.5,  # 1, segment 2: transferred, the planner's choice
+        100.8,  # 2, segment 0: sampled
+        -np.inf,  # 3, segment 3: not executable, never counted
+        10.9,  # 4, segment 1: transferred but lies under another
     ]
-    r = _stand_in_plan(centroids, plans, covered, order)
+    r = _stand_in_plan(centroids, scores, order)
     for by in clearing.AVOID_BY:
-        at = [clearing.target_point(r, i, by) for i in range(len(plans))]  # plan i's point
+        at = [clearing.target_point(r, i, by) for i in range(len(scores))]  # plan i's point
         assert np.allclose(at[1], np.asarray(centroids[2]) - ([0, 0, 0.05] if by == "grasp" else 0.0))
         choose = functools.partial(clearing.choose_plan, by=by)
-        assert choose(r, config) == (1, 0)
-        assert choose(r, config, [at[1]]) == (0, 1)  # the next transferred, uncovered one
-        assert choose(r, config, [at[1], at[0]]) == (2, 2)  # uncovered but sampled before covered
-        assert choose(r, config, [at[1], at[0], at[2]]) == (4, 3)  # the covered one last
-        assert choose(r, config, [at[i] for i in (0, 1, 2, 4)]) == (-1, 4)
-        assert choose(r, config, [at[3]]) == (1, 0)  # a failure where nothing is executable changes nothing
+        assert choose(r) == (1, 0)
+        assert choose(r, [at[1]]) == (0, 1)  # the next transferred, uncovered one
+        assert choose(r, [at[1], at[0]]) == (2, 2)  # uncovered but sampled before covered
+        assert choose(r, [at[1], at[0], at[2]]) == (4, 3)  # the covered one last
+        assert choose(r, [at[i] for i in (0, 1, 2, 4)]) == (-1, 4)
+        assert choose(r, [at[3]]) == (1, 0)  # a failure where nothing is executable changes nothing
         # The radius: a failure 2.9 cm from the chosen plan's point is the same target, 3.1 cm is not.
-        assert choose(r, config, [at[1] + [0.0, 0.029, 0.0]]) == (0, 1)
-        assert choose(r, config, [at[1] + [0.0, 0.031, 0.0]]) == (1, 0)
-        assert choose(r, config, [at[1] + [0.0, 0.031, 0.0]], radius=0.04) == (0, 1)
+        assert choose(r, [at[1] + [0.0, 0.029, 0.0]]) == (0, 1)
+        assert choose(r, [at[1] + [0.0, 0.031, 0.0]]) == (1, 0)
+        assert choose(r, [at[1] + [0.0, 0.031, 0.0]], radius=0.04) == (0, 1)
     # The grasp 5 cm from the segment's centroid: a failure at one is not near the other.
     seg1 = clearing.target_point(r, 1)  # by segment, the default
     assert np.allclose(seg1, centroids[2])
-    assert clearing.choose_plan(r, config, [seg1]) == (0, 1)
-    assert clearing.choose_plan(r, config, [seg1], by="grasp") == (1, 0)
+    assert clearing.choose_plan(r, [seg1]) == (0, 1)
+    assert clearing.choose_plan(r, [seg1], by="grasp") == (1, 0)
     with pytest.raises(ValueError, match="by"):
-        clearing.choose_plan(r, config, [seg1], by="label")
-    # The planner's switches: the best score wins without prefer_known, covered counts only with
-    # prefer_accessible and a support plane (covered is empty without one).
-    choose = clearing.choose_plan
-    assert choose(r, NS(prefer_accessible=True, prefer_known=False, max_covered=0.05)) == (2, 0)
-    assert choose(r, NS(prefer_accessible=False, prefer_known=True, max_covered=0.05)) == (4, 0)
-    assert choose(_stand_in_plan(centroids, plans, [], order), config) == (4, 0)
+        clearing.choose_plan(r, [seg1], by="label")
     # A tie goes to the plan planned first, as in plan_scene.
-    tie = _stand_in_plan(centroids[:2], [(True, "sampled", 0.4), (True, "sampled", 0.4)], [0.0, 0.0])
+    tie = _stand_in_plan(centroids[:2], [100.4, 100.4])
     first = clearing.target_point(tie, 0)
-    assert choose(tie, config) == (0, 0) and choose(tie, config, [first]) == (1, 1)
+    assert clearing.choose_plan(tie) == (0, 0) and clearing.choose_plan(tie, [first]) == (1, 1)
 
 
 def test_the_retrys_choice_without_failures_is_the_planners(scene, planner):
     r = planner[0].plan_scene(scene.points(), colors=scene.colors())
     config = planner[0].config
     assert config.plan_all_objects and r.ok()
-    assert clearing.choose_plan(r, config) == (r.chosen_object, 0)
+    # plan_scene's own scores: what it chose by (the first planned of the highest), -inf where nothing
+    # is executable; 100 for an object no other lies on, 10 for a transferred grasp, plus its rank score.
+    scores = list(r.choice_scores)
+    assert len(scores) == len(r.objects) and scores.index(max(scores)) == r.chosen_object
+    for i, p in enumerate(r.objects):
+        if not p.ok():
+            assert scores[i] == -np.inf
+            continue
+        covered = bool(r.covered) and r.covered[r.object_indices[i]] > config.max_covered
+        rule = (
+            p.candidates[p.chosen].rank_score
+            + (10.0 if config.prefer_known and p.source == "transferred" else 0.0)
+            + (0.0 if config.prefer_accessible and covered else 100.0)
+        )
+        assert scores[i] == pytest.approx(rule, abs=1e-12)
+    assert json.loads(r.to_json())["objects"][r.chosen_object]["choice_score"] == pytest.approx(max(scores))
+    assert clearing.choose_plan(r) == (r.chosen_object, 0)
     c = r.chosen_object
     executable = [j for j, p in enumerate(r.objects) if p.ok()]
     for by in clearing.AVOID_BY:
-        i, avoided = clearing.choose_plan(r, config, [clearing.target_point(r, c, by)], by=by)
+        i, avoided = clearing.choose_plan(r, [clearing.target_point(r, c, by)], by=by)
         assert avoided >= 1 and i != c and (i in executable or len(executable) == avoided)
     # A planner that stops at the first good object is copied with plan_all_objects on, else as it was.
     assert clearing._planning_everything(planner[0]) is planner[0]

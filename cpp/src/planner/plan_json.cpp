@@ -178,6 +178,8 @@ std::string to_json(const ScenePlan& plan) {
       o["top_height_m"] = plan.top_height[static_cast<std::size_t>(k)];
     }
     o["skipped"] = i < plan.skipped.size() ? plan.skipped[i] : std::string();
+    if (i < plan.choice_scores.size() && std::isfinite(plan.choice_scores[i]))
+      o["choice_score"] = plan.choice_scores[i];
     objs.push_back(o);
   }
   j["objects"] = objs;

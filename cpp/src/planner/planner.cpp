@@ -221,13 +221,13 @@ ScenePlan Planner::plan_scene(const CloudRef& scene_cloud, const Cloud* backgrou
     GraspPlan p = cut ? plan_object(cut->object.cloud, &cut->object.normals, cut->plane, &others)
                       : plan_object(obj.cloud, &obj.normals, plane, &others);
     p.timings.insert(p.timings.begin(), {"segmentation", t_seg});
-    if (p.ok()) {
-      const double s = detail::choice_score(config_, p, order.is_covered(k));
-      if (s > best) {
-        best = s;
-        out.chosen_object = static_cast<int>(out.objects.size());
-      }
+    const double s =
+        p.ok() ? detail::choice_score(config_, p, order.is_covered(k)) : -std::numeric_limits<double>::infinity();
+    if (p.ok() && s > best) {
+      best = s;
+      out.chosen_object = static_cast<int>(out.objects.size());
     }
+    out.choice_scores.push_back(s);
     out.objects.push_back(std::move(p));
     out.object_indices.push_back(k);
     if (detail::choice_is_final(config_, out, order)) break;

@@ -710,6 +710,11 @@ class ScenePlan:
             as plain data (graspxfer.cell.to_moveit, which documents the mapping and the options).
         """
     @property
+    def choice_scores(self) -> list[float]:
+        """
+        Per plan, the score plan_scene chooses by (the highest wins, the first planned on a tie): 100 for an object not lying under another (prefer_accessible), 10 for a transferred grasp (prefer_known), plus the chosen candidate's rank score; -inf for a plan with no executable grasp. A caller that rules some plans out (sim.clear_pile's retry) chooses among the rest by it.
+        """
+    @property
     def chosen_object(self) -> int:
         """
         index into objects of the plan to execute (-1 when none)

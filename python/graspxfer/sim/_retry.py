@@ -1,5 +1,5 @@
 """The retry of sim.clearing (issue 29): where earlier picks failed, and which of a scene's plans to
-try instead, by the planner's own choice rule among the plans away from those failures."""
+try instead, by the planner's own choice scores among the plans away from those failures."""
 
 from __future__ import annotations
 
@@ -26,36 +26,25 @@ def target_point(r, i: int, by: str = "segment") -> np.ndarray:
     raise ValueError(f"by: one of {AVOID_BY} expected, got {by!r}")
 
 
-def choose_plan(r, config, failed=(), radius: float = AVOID_RADIUS, by: str = "segment") -> tuple[int, int]:
+def choose_plan(r, failed=(), radius: float = AVOID_RADIUS, by: str = "segment") -> tuple[int, int]:
     """The plan of ScenePlan `r` to try next when the camera-frame points `failed` are where
     earlier attempts failed (``target_point`` with `by`): (index into ``r.objects``, -1 for none;
     executable plans passed over because their own point lies within `radius` of a failed one).
 
-    Among the other executable plans it is the planner's own choice rule (``plan_scene``, with
-    `config` the planner's PlannerConfig), score for score and first in planning order on a tie:
-    an uncovered object (``covered`` over ``max_covered``, prefer_accessible; no support plane:
-    none is covered) before a covered one, a transferred grasp before a sampled one
-    (prefer_known), then the chosen candidate's higher ``rank_score``. With no failures it is
+    Among the other executable plans it is the planner's own choice: the highest of
+    ``r.choice_scores`` (``ScenePlan.choice_scores``, what ``plan_scene`` chose by; -inf for a
+    plan with nothing executable), the first in planning order on a tie. With no failures it is
     ``r.chosen_object``. Only the planner's outputs are read, so it works on stand-ins with
-    ``objects`` (``ok()``, ``source``, ``candidates``, ``chosen``, ``T_camera_grasp``),
-    ``object_indices``, ``covered`` and ``segmentation.objects[k].centroid``."""
+    ``choice_scores``, ``objects`` (``T_camera_grasp``), ``object_indices`` and
+    ``segmentation.objects[k].centroid``."""
     failed = np.asarray(list(failed), float).reshape(-1, 3)
-    covered = list(r.covered)
-    use_access = bool(config.prefer_accessible) and len(covered) > 0
     best, best_score, avoided = -1, -np.inf, 0
-    for i, p in enumerate(r.objects):
-        if not p.ok():
+    for i, score in enumerate(r.choice_scores):
+        if not np.isfinite(score):
             continue
         if len(failed) and np.linalg.norm(failed - target_point(r, i, by), axis=1).min() <= radius:
             avoided += 1
             continue
-        k = int(r.object_indices[i])
-        # The planner's sum, in its order (the same doubles: ties fall as they fall there).
-        score = (
-            float(p.candidates[int(p.chosen)].rank_score)
-            + (10.0 if config.prefer_known and str(p.source) == "transferred" else 0.0)
-            + (0.0 if use_access and covered[k] > config.max_covered else 100.0)
-        )
         if score > best_score:
             best, best_score = i, score
     return best, avoided

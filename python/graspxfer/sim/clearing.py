@@ -70,7 +70,7 @@ from ._retry import AVOID_BY, AVOID_RADIUS, choose_plan, target_point
 from ._retry import planning_everything as _planning_everything
 from .decompose import DecompositionOptions, decompose
 from .grasp import SimOptions, Simulator, _mesh_arrays, _mesh_volume, _require_mujoco
-from .pile import PileObject, PileScene, _colour_image, _sensor_depth, render_depth
+from .pile import PileObject, PileScene, _colour_image, _pile_xml, _sensor_depth, render_depth
 
 __all__ = [
     "AVOID_BY",
@@ -223,43 +223,20 @@ def resettle(
     pieces, its contact settings, timestep and friction); returns new PileObjects (same names,
     meshes, colours and labels) at the poses they came to rest in. `pieces`: label -> convex
     pieces (``pile_pieces``); an object without is cut by ``decompose``."""
-    from .cell import _f, mass_properties
+    from .cell import _f
     from .motion import _pose_from, _quat
 
     if not objects:
         return []
     mujoco = _require_mujoco()
-    fr = f"{friction!r} 0.02 0.002"
-    assets, bodies = [], []
-    for k, o in enumerate(objects):
+    bodies = []
+    for o in objects:
         v, f = np.asarray(o.mesh.vertices, float), np.asarray(o.mesh.faces, np.int64)
         parts = (pieces or {}).get(o.label) or _pieces_of(v, f)
         mass = max(density * _mesh_volume(v, f, parts), 0.005)
-        com, inertia = mass_properties(parts, 0.0, mass)
-        geoms = []
-        for i, p in enumerate(parts):
-            assets.append(f'    <mesh name="o{k}p{i}" vertex="{_f(p)}"/>')
-            geoms.append(f'      <geom type="mesh" mesh="o{k}p{i}" condim="6" friction="{fr}"/>')
         T = o.T_world_object
-        I = inertia  # noqa: E741
-        bodies.append(
-            f'    <body name="o{k}" pos="{_f(T[:3, 3])}" quat="{_f(_quat(T[:3, :3]))}">\n      <freejoint/>\n'
-            f'      <inertial pos="{_f(com)}" mass="{mass!r}" '
-            f'fullinertia="{_f([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])}"/>\n'
-            + "\n".join(geoms)
-            + "\n    </body>"
-        )
-    xml = f"""<mujoco model="graspxfer_resettle">
-  <option timestep="0.002" cone="elliptic" integrator="implicitfast"/>
-  <default><geom solref="0.004 1" solimp="0.95 0.99 0.001"/></default>
-  <asset>
-{chr(10).join(assets)}
-  </asset>
-  <worldbody>
-    <geom name="table" type="box" size="2 2 0.025" pos="0 0 -0.025" condim="6" friction="{fr}"/>
-{chr(10).join(bodies)}
-  </worldbody>
-</mujoco>"""
+        bodies.append((parts, mass, f'pos="{_f(T[:3, 3])}" quat="{_f(_quat(T[:3, :3]))}"'))
+    xml = _pile_xml("graspxfer_resettle", bodies, friction)
     model = mujoco.MjModel.from_xml_string(xml)
     data = mujoco.MjData(model)
     steps = int(round(seconds / model.opt.timestep))
@@ -420,7 +397,7 @@ def _attempt(
     att.plan_seconds = time.perf_counter() - t0
     c = int(r.chosen_object) if r.ok() else -1
     if c >= 0 and failed:
-        c, att.avoided = choose_plan(r, planner.config, failed, radius, by)
+        c, att.avoided = choose_plan(r, failed, radius, by)
         if c < 0:
             # Everything executable has failed once where it lies: start over from the planner's
             # choice (fresh noise may plan it differently) rather than give up.

@@ -250,6 +250,11 @@ struct ScenePlan {
   /// Per segmentation object: the fraction of its points under another object's, and the height
   /// of its highest point above the support plane (m); empty without a plane.
   std::vector<double> covered, top_height;
+  /// Per plan, the score plan_scene chooses by (the highest wins, the first planned on a tie):
+  /// 100 for an object not lying under another (prefer_accessible), 10 for a transferred grasp
+  /// (prefer_known), plus the chosen candidate's rank score; -inf for a plan with no executable
+  /// grasp. A caller that rules some plans out (sim.clear_pile's retry) chooses among the rest by it.
+  std::vector<double> choice_scores;
   int chosen_object = -1;                               ///< index into objects of the plan to execute (-1 when none)
   std::vector<std::pair<std::string, double>> timings;  ///< "segmentation", "planning", "total"
   bool ok() const { return status == PlanStatus::Ok; }
