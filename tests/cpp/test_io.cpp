@@ -239,17 +239,17 @@ TEST(IO, MalformedFilesRaiseIOErrorNamingTheFile) {
   io::write_cloud(temp("good.ply"), p, nullptr, true);
   const std::string bin = slurp(temp("good.pcd"));
   const std::size_t data = bin.find("DATA binary\n") + 12;
-  std::string lie = bin;
-  lie.replace(lie.find("WIDTH 100"), 9, "WIDTH 900");
-  lie.replace(lie.find("POINTS 100"), 10, "POINTS 900");
-  write_text(temp("lie_binary.pcd"), lie.substr(0, data + 1200));
+  // The file with its WIDTH and POINTS lines claiming n points instead of 100 (same length).
+  auto claiming = [](std::string pcd, const std::string& n) {
+    pcd.replace(pcd.find("WIDTH 100"), 9, "WIDTH " + n);
+    pcd.replace(pcd.find("POINTS 100"), 10, "POINTS " + n);
+    return pcd;
+  };
+  write_text(temp("lie_binary.pcd"), claiming(bin, "900").substr(0, data + 1200));
   expect_io_error(temp("lie_binary.pcd"), "truncated binary body: the header promises 900 points");
   write_text(temp("trunc_binary.pcd"), bin.substr(0, data + 600));
   expect_io_error(temp("trunc_binary.pcd"), "truncated binary body");
-  std::string less = bin;
-  less.replace(less.find("WIDTH 100"), 9, "WIDTH  10");
-  less.replace(less.find("POINTS 100"), 10, "POINTS  10");
-  write_text(temp("lie_binary_less.pcd"), less);
+  write_text(temp("lie_binary_less.pcd"), claiming(bin, " 10"));
   expect_io_error(temp("lie_binary_less.pcd"), "points of data but the header says POINTS 10");
 
   const std::string comp = slurp(temp("good_c.pcd"));
@@ -262,10 +262,7 @@ TEST(IO, MalformedFilesRaiseIOErrorNamingTheFile) {
   for (std::size_t i = cdata + 8; i < corrupt.size(); ++i) corrupt[i] = static_cast<char>(rng() & 0xff);
   write_text(temp("corrupt_c.pcd"), corrupt);
   expect_io_error(temp("corrupt_c.pcd"), "corrupt");
-  std::string lie_c = comp;
-  lie_c.replace(lie_c.find("WIDTH 100"), 9, "WIDTH 101");
-  lie_c.replace(lie_c.find("POINTS 100"), 10, "POINTS 101");
-  write_text(temp("lie_c.pcd"), lie_c);
+  write_text(temp("lie_c.pcd"), claiming(comp, "101"));
   expect_io_error(temp("lie_c.pcd"), "the header's 101 points need");
 
   const std::string ply = slurp(temp("good.ply"));

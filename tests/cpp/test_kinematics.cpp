@@ -368,13 +368,20 @@ TEST(KinematicsIk, NumericSolverOnTheFanuc) {
   EXPECT_GE(round_trip_rate(robot, 300, 13, o), 0.99);
 }
 
-TEST(KinematicsIk, GeneralChainUr5Like) {
-  const Robot robot = Robot::from_urdf_string(ur5_like(), "base", "l7");
-  EXPECT_EQ(robot.dof(), 6);
+// A chain the analytic solver does not fit: dof joints, and the numeric solver reaches at least
+// 99 % of n random reachable poses (seed) with a 50 ms timeout.
+void expect_numeric_ik_only(const Robot& robot, int dof, int n, unsigned seed) {
+  EXPECT_EQ(robot.dof(), dof);
   EXPECT_FALSE(robot.has_analytic_ik());
   IkOptions o;
   o.timeout = 0.05;
-  EXPECT_GE(round_trip_rate(robot, 300, 17, o), 0.99);
+  EXPECT_GE(round_trip_rate(robot, n, seed, o), 0.99);
+}
+
+TEST(KinematicsIk, GeneralChainUr5Like) {
+  const Robot robot = Robot::from_urdf_string(ur5_like(), "base", "l7");
+  expect_numeric_ik_only(robot, 6, 300, 17);
+  IkOptions o;
   IkOptions analytic;
   analytic.method = IkMethod::Analytic;
   EXPECT_THROW(robot.ik(robot.fk(Eigen::VectorXd::Zero(6)), std::nullopt, analytic), std::invalid_argument);
@@ -389,12 +396,7 @@ TEST(KinematicsIk, GeneralChainUr5Like) {
 }
 
 TEST(KinematicsIk, RedundantSevenDofChain) {
-  const Robot robot = Robot::from_urdf_string(seven_dof(), "base", "l7");
-  EXPECT_EQ(robot.dof(), 7);
-  EXPECT_FALSE(robot.has_analytic_ik());
-  IkOptions o;
-  o.timeout = 0.05;
-  EXPECT_GE(round_trip_rate(robot, 200, 19, o), 0.99);
+  expect_numeric_ik_only(Robot::from_urdf_string(seven_dof(), "base", "l7"), 7, 200, 19);
 }
 
 TEST(KinematicsIk, KdlNewtonRaphsonForComparison) {

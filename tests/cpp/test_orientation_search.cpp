@@ -58,6 +58,13 @@ Cloud flat_bar() {
   return bar;
 }
 
+// The flat bar with the table z = 0, for the default gripper.
+CollisionScene flat_bar_on_the_table() {
+  CollisionSceneOptions o;
+  o.table_plane = Eigen::Vector4d(0, 0, 1, 0);
+  return CollisionScene(flat_bar(), GripperModel{}, o);
+}
+
 Eigen::Isometry3d object_on_table() {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.translation() << 0.5, 0.1, 0.0;
@@ -66,7 +73,7 @@ Eigen::Isometry3d object_on_table() {
 
 }  // namespace
 
-TEST(Refinement, SamplesAreOrderedByQuaternionDeviation) {
+TEST(OrientationSearch, SamplesAreOrderedByQuaternionDeviation) {
   const Grasp g = grasp_with(Eigen::Vector3d::UnitX(), Eigen::Vector3d(0.1, 0.2, 0.3), 0.04, "g");
   OrientationSearchOptions o;
   const auto s = orientation_samples(g, o);
@@ -92,7 +99,7 @@ TEST(Refinement, SamplesAreOrderedByQuaternionDeviation) {
   EXPECT_EQ(orientation_samples(g, o).size(), 8u);
 }
 
-TEST(Refinement, PicksTheReachableRotationClosestToTheOriginal) {
+TEST(OrientationSearch, PicksTheReachableRotationClosestToTheOriginal) {
   // Approach horizontal (+x): out of reach for an IK that wants it within 35 deg of straight down.
   // Turning by theta about the grasp axis (y) points the approach at sin(theta) (-z) + cos(theta) x,
   // so theta = +60 deg (30 deg from down) is the reachable sample of least deviation.
@@ -136,7 +143,7 @@ TEST(Refinement, PicksTheReachableRotationClosestToTheOriginal) {
   EXPECT_NEAR(best.angle, M_PI / 3.0, 1e-12);
 }
 
-TEST(Refinement, TcpOffsetIsAppliedBeforeIk) {
+TEST(OrientationSearch, TcpOffsetIsAppliedBeforeIk) {
   // A TCP frame turned by pi about x: its z is the gripper's -z, so the IK now wants the gripper's
   // approach pointing up; the top-down grasp must turn by 180 deg about its grasp axis (flipping
   // about the approach keeps the approach, so it does not help).
@@ -150,7 +157,7 @@ TEST(Refinement, TcpOffsetIsAppliedBeforeIk) {
   EXPECT_LT((r.T_base_tcp.matrix() - (r.T_base_grasp * o.T_grasp_tcp).matrix()).norm(), 1e-12);
 }
 
-TEST(Refinement, SkipsACollidingCandidateAndTakesTheNext) {
+TEST(OrientationSearch, SkipsACollidingCandidateAndTakesTheNext) {
   const CollisionScene scene(standing_box());
   // Best quality: closing to 2 cm inside a 4 cm box, so the fingers are inside it at every
   // rotation about the grasp axis. Next: a top-down grasp of the box's top, 4 cm wide.
@@ -175,7 +182,7 @@ TEST(Refinement, SkipsACollidingCandidateAndTakesTheNext) {
   EXPECT_EQ(calls, 1);  // only the top grasp's first sample reached IK
 }
 
-TEST(Refinement, ReportsReasonsWhenNothingIsFeasible) {
+TEST(OrientationSearch, ReportsReasonsWhenNothingIsFeasible) {
   const CollisionScene scene(standing_box());
   const Grasp inside = grasp_with(-Eigen::Vector3d::UnitZ(), Eigen::Vector3d(0, 0, 0.05), 0.02, "inside");
   const Grasp top = grasp_with(-Eigen::Vector3d::UnitZ(), Eigen::Vector3d(0, 0, 0.09), 0.04, "top");
@@ -213,15 +220,12 @@ TEST(Refinement, ReportsReasonsWhenNothingIsFeasible) {
             OrientationSearchStatus::NoCandidates);
 }
 
-TEST(Refinement, BacksOffAlongTheApproachToClearTheTableUnderAFlatPart) {
+TEST(OrientationSearch, BacksOffAlongTheApproachToClearTheTableUnderAFlatPart) {
   // A bar 100 x 20 x 6 mm lying on the table z = 0 (its top and long sides, 2 mm grid), grasped
   // from above across its width with the grasp centre 3.5 mm above the table: the fingertips
   // (10 mm past the centre) would be 6.5 mm into the table at every orientation, so the gripper is
   // drawn back 7 mm (1 mm steps), where its tips are 0.5 mm above the table.
-  const Cloud bar = flat_bar();
-  CollisionSceneOptions copt;
-  copt.table_plane = Eigen::Vector4d(0, 0, 1, 0);
-  const CollisionScene scene(bar, GripperModel{}, copt);
+  const CollisionScene scene = flat_bar_on_the_table();
   const Grasp g = grasp_with(-Eigen::Vector3d::UnitZ(), Eigen::Vector3d(0, 0, 0.0035), 0.03, "across");
   ASSERT_TRUE(scene.collides(g.pose, g.width));
 
@@ -256,16 +260,13 @@ TEST(Refinement, BacksOffAlongTheApproachToClearTheTableUnderAFlatPart) {
             OrientationSearchStatus::NoneFeasible);
 }
 
-TEST(Refinement, BackingOffKeepsThePadsOnThePart) {
+TEST(OrientationSearch, BackingOffKeepsThePadsOnThePart) {
   // The bar of the test above (6 mm tall), grasped 4 mm above the table with the closing axis
   // tilted 6 degrees out of the table plane, as a one-view registration leaves a flat part: the
   // lower finger needs a long backoff, until the pads hold the bar by its top edges only. With
   // min_pad_cover c the backoff stays within tip - lo - c (hi - lo), [lo, hi] the bar's extent
   // along the approach between the pads.
-  const Cloud bar = flat_bar();
-  CollisionSceneOptions copt;
-  copt.table_plane = Eigen::Vector4d(0, 0, 1, 0);
-  const CollisionScene scene(bar, GripperModel{}, copt);
+  const CollisionScene scene = flat_bar_on_the_table();
   Grasp g = grasp_with(-Eigen::Vector3d::UnitZ(), Eigen::Vector3d(0, 0, 0.004), 0.03, "tilted");
   g.pose.linear() =
       g.pose.linear() * Eigen::AngleAxisd(6.0 * M_PI / 180.0, Eigen::Vector3d::UnitX()).toRotationMatrix();
@@ -305,7 +306,7 @@ TEST(Refinement, BackingOffKeepsThePadsOnThePart) {
                std::invalid_argument);
 }
 
-TEST(Refinement, AnOrientationWhoseApproachStartsInTheTableIsNotTaken) {
+TEST(OrientationSearch, AnOrientationWhoseApproachStartsInTheTableIsNotTaken) {
   // A side grasp of the standing box whose approach rises 10 degrees onto it, 55 mm up: free at
   // the grasp, but 50 mm back along the approach the palm is below the table. With the approach
   // checked the search turns the gripper about the grasp axis until the approach descends.
@@ -336,7 +337,7 @@ TEST(Refinement, AnOrientationWhoseApproachStartsInTheTableIsNotTaken) {
   EXPECT_FALSE(scene.collides(r.grasp.pose, g.width, 0.05));
 }
 
-TEST(Refinement, RejectsInvalidInput) {
+TEST(OrientationSearch, RejectsInvalidInput) {
   const Grasp g = grasp_with(-Eigen::Vector3d::UnitZ(), Eigen::Vector3d(0, 0, 0.09), 0.04, "g");
   EXPECT_THROW(search_orientations({g}, std::vector<double>{}, object_on_table(), downward_ik(1.0)),
                std::invalid_argument);

@@ -139,15 +139,20 @@ TEST(Nonrigid, LowRankMatchesDenseKernel) {
   EXPECT_LT(lr.rank, 300);
 }
 
-TEST(Nonrigid, TruncatedMatchesExactEStep) {
+// A mug registered onto a bent mug with the exact and with the truncated E-step, at `precision`.
+std::pair<cpd::NonrigidResult, cpd::NonrigidResult> exact_and_truncated(cpd::Precision precision) {
   const Cloud X = mug(800, 8);
   const Cloud Y = bend(mug(900, 9));
   cpd::NonrigidOptions o;
-  o.precision = cpd::Precision::Double;
+  o.precision = precision;
   o.estep = cpd::EStep::Exact;
-  const auto exact = cpd::nonrigid(X, Y, o);
+  auto exact = cpd::nonrigid(X, Y, o);
   o.estep = cpd::EStep::Truncated;
-  const auto trunc = cpd::nonrigid(X, Y, o);
+  return {std::move(exact), cpd::nonrigid(X, Y, o)};
+}
+
+TEST(Nonrigid, TruncatedMatchesExactEStep) {
+  const auto [exact, trunc] = exact_and_truncated(cpd::Precision::Double);
   EXPECT_EQ(exact.iterations, trunc.iterations);
   EXPECT_LT((exact.warped - trunc.warped).cwiseAbs().maxCoeff(), 1e-9);
 }
@@ -330,14 +335,7 @@ TEST(Nonrigid, PrecisionAndInstructionSetPathsAgree) {
 // Single precision: the truncated E-step (its own float32 origin per grid cell) stays within 1e-8 m
 // of the exact one (measured 2.6e-9 m; float64 agrees to 1e-9, above).
 TEST(Nonrigid, SinglePrecisionTruncatedMatchesExact) {
-  const Cloud X = mug(800, 8);
-  const Cloud Y = bend(mug(900, 9));
-  cpd::NonrigidOptions o;
-  o.precision = cpd::Precision::Single;
-  o.estep = cpd::EStep::Exact;
-  const auto exact = cpd::nonrigid(X, Y, o);
-  o.estep = cpd::EStep::Truncated;
-  const auto trunc = cpd::nonrigid(X, Y, o);
+  const auto [exact, trunc] = exact_and_truncated(cpd::Precision::Single);
   EXPECT_EQ(exact.iterations, trunc.iterations);
   EXPECT_LT((exact.warped - trunc.warped).cwiseAbs().maxCoeff(), 1e-8);
   std::printf("[ numbers  ] single precision, truncated vs exact E-step: %.2e m\n",

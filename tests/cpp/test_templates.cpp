@@ -214,86 +214,47 @@ TEST(Templates, LoadsAHandWrittenManifestWithAPlyCloudWithoutNormals) {
 }
 
 TEST(Templates, MalformedDatabasesAreRejectedNamingTheField) {
-  {
+  // One manifest part replaced by a bad one: the ConfigError names the field and says why.
+  struct Case {
+    std::string Manifest::*part;
+    const char* text;
+    const char* dir;
+    std::vector<const char*> says;
+  };
+  const Case cases[] = {
+      {&Manifest::schema, "\"schema_version\": 2", "version", {"templates.json", "schema_version", "not supported"}},
+      {&Manifest::schema, "\"schemaversion\": 1", "noversion", {"schemaversion: unknown field"}},
+      {&Manifest::rotation,
+       "\"rotation\": [[1, 0.2, 0], [0, 1, 0], [0, 0, 1]]",
+       "ortho",
+       {"templates[0].grasps[0].rotation", "not a rotation"}},
+      {&Manifest::rotation,
+       "\"rotation\": [[1, 0, 0], [0, 1, 0], [0, 0, -1]]",
+       "det",
+       {"templates[0].grasps[0].rotation", "det = -1"}},
+      {&Manifest::rotation, "\"rotation\": [[1, 0, 0], [0, 1, 0]]", "rows", {"templates[0].grasps[0].rotation"}},
+      {&Manifest::width, "\"width\": -0.01", "width", {"templates[0].grasps[0].width", "positive"}},
+      {&Manifest::width, "\"width\": 0", "width0", {"templates[0].grasps[0].width"}},
+      {&Manifest::width, "\"witdh\": 0.03", "typo", {"templates[0].grasps[0].witdh: unknown field"}},
+      {&Manifest::position, "\"position\": [0, 0]", "position", {"templates[0].grasps[0].position"}},
+      {&Manifest::position, "\"position\": [0, \"a\", 0]", "position_type", {"templates[0].grasps[0].position[1]"}},
+      {&Manifest::extra_grasp,
+       ", { \"name\": \"g\", \"width\": 0.02, \"position\": [0, 0, 0], \"rotation\": [[1, 0, 0], [0, 1, 0], [0, 0, 1]] "
+       "}",
+       "dupgrasp",
+       {"templates[0].grasps[1].name: duplicate grasp name 'g'"}},
+      {&Manifest::extra_template,
+       ", { \"name\": \"t\", \"category\": \"cup\", \"cloud\": \"t.pcd\", \"grasps\": [] }",
+       "duptemplate",
+       {"templates[1].name: duplicate template name 't'"}},
+      {&Manifest::name, "\"name\": \"\"", "emptyname", {"templates[0].name: must not be empty"}},
+      {&Manifest::cloud, "\"cloud\": \"../t.pcd\"", "escape", {"templates[0].cloud: must stay inside"}},
+  };
+  for (const Case& c : cases) {
     Manifest m;
-    m.schema = "\"schema_version\": 2";
-    const auto e = load_error<ConfigError>(m, "version");
-    EXPECT_CONTAINS(e, "templates.json");
-    EXPECT_CONTAINS(e, "schema_version");
-    EXPECT_CONTAINS(e, "not supported");
-  }
-  {
-    Manifest m;
-    m.schema = "\"schemaversion\": 1";
-    EXPECT_CONTAINS(load_error<ConfigError>(m, "noversion"), "schemaversion: unknown field");
-  }
-  {
-    Manifest m;
-    m.rotation = "\"rotation\": [[1, 0.2, 0], [0, 1, 0], [0, 0, 1]]";
-    const auto e = load_error<ConfigError>(m, "ortho");
-    EXPECT_CONTAINS(e, "templates[0].grasps[0].rotation");
-    EXPECT_CONTAINS(e, "not a rotation");
-  }
-  {
-    Manifest m;
-    m.rotation = "\"rotation\": [[1, 0, 0], [0, 1, 0], [0, 0, -1]]";
-    const auto e = load_error<ConfigError>(m, "det");
-    EXPECT_CONTAINS(e, "templates[0].grasps[0].rotation");
-    EXPECT_CONTAINS(e, "det = -1");
-  }
-  {
-    Manifest m;
-    m.rotation = "\"rotation\": [[1, 0, 0], [0, 1, 0]]";
-    EXPECT_CONTAINS(load_error<ConfigError>(m, "rows"), "templates[0].grasps[0].rotation");
-  }
-  {
-    Manifest m;
-    m.width = "\"width\": -0.01";
-    const auto e = load_error<ConfigError>(m, "width");
-    EXPECT_CONTAINS(e, "templates[0].grasps[0].width");
-    EXPECT_CONTAINS(e, "positive");
-  }
-  {
-    Manifest m;
-    m.width = "\"width\": 0";
-    EXPECT_CONTAINS(load_error<ConfigError>(m, "width0"), "templates[0].grasps[0].width");
-  }
-  {
-    Manifest m;
-    m.width = "\"witdh\": 0.03";
-    EXPECT_CONTAINS(load_error<ConfigError>(m, "typo"), "templates[0].grasps[0].witdh: unknown field");
-  }
-  {
-    Manifest m;
-    m.position = "\"position\": [0, 0]";
-    EXPECT_CONTAINS(load_error<ConfigError>(m, "position"), "templates[0].grasps[0].position");
-  }
-  {
-    Manifest m;
-    m.position = "\"position\": [0, \"a\", 0]";
-    EXPECT_CONTAINS(load_error<ConfigError>(m, "position_type"), "templates[0].grasps[0].position[1]");
-  }
-  {
-    Manifest m;
-    m.extra_grasp =
-        ", { \"name\": \"g\", \"width\": 0.02, \"position\": [0, 0, 0], \"rotation\": [[1, 0, 0], [0, 1, 0], [0, 0, "
-        "1]] }";
-    EXPECT_CONTAINS(load_error<ConfigError>(m, "dupgrasp"), "templates[0].grasps[1].name: duplicate grasp name 'g'");
-  }
-  {
-    Manifest m;
-    m.extra_template = ", { \"name\": \"t\", \"category\": \"cup\", \"cloud\": \"t.pcd\", \"grasps\": [] }";
-    EXPECT_CONTAINS(load_error<ConfigError>(m, "duptemplate"), "templates[1].name: duplicate template name 't'");
-  }
-  {
-    Manifest m;
-    m.name = "\"name\": \"\"";
-    EXPECT_CONTAINS(load_error<ConfigError>(m, "emptyname"), "templates[0].name: must not be empty");
-  }
-  {
-    Manifest m;
-    m.cloud = "\"cloud\": \"../t.pcd\"";
-    EXPECT_CONTAINS(load_error<ConfigError>(m, "escape"), "templates[0].cloud: must stay inside");
+    m.*c.part = c.text;
+    const auto e = load_error<ConfigError>(m, c.dir);
+    for (const char* s : c.says) EXPECT_CONTAINS(e, s);
   }
   {
     Manifest m;

@@ -285,16 +285,20 @@ Eigen::Matrix4d RigidResult::matrix() const {
   return T;
 }
 
+namespace {
+// Each cloud's normalisation to zero mean and unit RMS radius (identities when `normalize` is off).
+std::pair<Normalization, Normalization> normalizations(const CloudRef& source, const CloudRef& target, bool normalize) {
+  if (!normalize) return {};
+  return {normalization_of(source), normalization_of(target)};
+}
+}  // namespace
+
 RigidResult rigid(const CloudRef& source, const CloudRef& target, const RigidOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
   validate(source, target, options, 3);
-  Normalization ns, nt;
-  if (options.normalize) {
-    ns = normalization_of(source);
-    nt = normalization_of(target);
-    // Without scale estimation both clouds share one scale, or the normalisation would inject one.
-    if (!options.scale) ns.scale = nt.scale;
-  }
+  auto [ns, nt] = normalizations(source, target, options.normalize);
+  // Without scale estimation both clouds share one scale, or the normalisation would inject one.
+  if (options.normalize && !options.scale) ns.scale = nt.scale;
   const Cloud X = apply(source, ns), Y = apply(target, nt);
   RigidModel model{X, Y, options.scale};
   RigidResult res;
@@ -312,11 +316,7 @@ RigidResult rigid(const CloudRef& source, const CloudRef& target, const RigidOpt
 AffineResult affine(const CloudRef& source, const CloudRef& target, const AffineOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
   validate(source, target, options, 4);
-  Normalization ns, nt;
-  if (options.normalize) {
-    ns = normalization_of(source);
-    nt = normalization_of(target);
-  }
+  const auto [ns, nt] = normalizations(source, target, options.normalize);
   const Cloud X = apply(source, ns), Y = apply(target, nt);
   AffineModel model{X, Y};
   AffineResult res;
@@ -342,11 +342,7 @@ NonrigidResult nonrigid(const CloudRef& source, const CloudRef& target, const No
   if (!options.low_rank && source.rows() > 15000)
     fail("low_rank=false forms the dense M x M kernel; source has too many points for it (limit 15000)",
          static_cast<double>(source.rows()));
-  Normalization ns, nt;
-  if (options.normalize) {
-    ns = normalization_of(source);
-    nt = normalization_of(target);
-  }
+  const auto [ns, nt] = normalizations(source, target, options.normalize);
   const Cloud X = apply(source, ns), Y = apply(target, nt);
   NonrigidModel model(X, options);
   NonrigidResult res;
