@@ -52,6 +52,15 @@ def real_templates(points: int = 1000) -> list:
     return out
 
 
+def object_frame_template(o: sim.TestObject) -> graspxfer.Template:
+    """A generated test object as a template: its cloud and normals moved into its object frame."""
+    T = np.linalg.inv(o.T_camera_object)
+    R, t = T[:3, :3], T[:3, 3]
+    return graspxfer.Template(
+        o.category, o.name, np.ascontiguousarray(o.cloud @ R.T + t), np.ascontiguousarray(o.normals @ R.T)
+    )
+
+
 def catalogue(n: int = 100) -> list:
     templates = [t for t in demo.demo_database(sim.make_demo(seed=0, n_per_category=1).templates).templates]
     real = real_templates()
@@ -60,16 +69,7 @@ def catalogue(n: int = 100) -> list:
     instances = []
     for i in range(per_cat):
         for c in sim.CATEGORIES:
-            o = sets[c][i]
-            T = np.linalg.inv(o.T_camera_object)
-            instances.append(
-                graspxfer.Template(
-                    c,
-                    o.name,
-                    np.ascontiguousarray(o.cloud @ T[:3, :3].T + T[:3, 3]),
-                    np.ascontiguousarray(o.normals @ T[:3, :3].T),
-                )
-            )
+            instances.append(object_frame_template(sets[c][i]))
     rest = n - len(templates)
     instances = instances[: rest - len(real)]
     # The real objects spread evenly through the instances (so the larger catalogues hold some).

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from synthetic import rot_x, rot_y, rot_z
+
 BETA, LAMBDA, W = 2.0, 50.0, 0.1
 SEED = 20240611
 
@@ -50,15 +52,7 @@ def mug_surface(n: int, rng: np.random.Generator) -> np.ndarray:
     return out
 
 
-def rotation(rx: float, ry: float, rz: float) -> np.ndarray:
-    cx, sx, cy, sy, cz, sz = np.cos(rx), np.sin(rx), np.cos(ry), np.sin(ry), np.cos(rz), np.sin(rz)
-    Rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
-    Ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
-    Rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
-    return Rz @ Ry @ Rx
-
-
-WARP_ROTATION = rotation(np.radians(4.0), np.radians(-6.0), np.radians(8.0))  # about 10.7 degrees
+WARP_ROTATION = rot_z(np.radians(8.0)) @ rot_y(np.radians(-6.0)) @ rot_x(np.radians(4.0))  # about 10.7 degrees
 WARP_SCALE = 1.15
 WARP_TRANSLATION = np.array([0.030, -0.020, 0.010])
 BULGE, BULGE_WIDTH = 0.15, 0.35  # +15% radius at half height, Gaussian profile in z / H

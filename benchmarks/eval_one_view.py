@@ -54,7 +54,7 @@ from graspxfer import sim
 from graspxfer.demo import demo_config
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from eval_real_objects import REAL, human_grasp  # noqa: E402  (the real objects; GRASP_WRT_MESH)
+from eval_real_objects import REAL, human_grasp, read_mesh  # noqa: E402  (the real objects; GRASP_WRT_MESH)
 
 #: category -> the template mesh (the issue's template objects).
 TEMPLATES = {
@@ -63,10 +63,6 @@ TEMPLATES = {
     "pliers": "pliers/workshop_pliers_mesh_mm.ply",
     "clamps": "clamps/ycb_050_medium_clamp.obj",
 }
-
-
-def read_mesh(path: Path) -> gx.io.Mesh:
-    return gx.io.read_mesh(str(path), scale=1e-3 if path.name.endswith("_mm.ply") else 1.0)
 
 
 def stable_pose(mesh: gx.io.Mesh) -> np.ndarray:
@@ -115,6 +111,18 @@ def camera(elevation_deg: float, azimuth: float, target: np.ndarray, distance: f
     T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
     T[:3, 3] = eye
     return np.linalg.inv(T)
+
+
+def one_view(mesh: gx.io.Mesh, T_rest: np.ndarray, k: int, rng: np.random.Generator):
+    """Trial k of a mesh resting in T_rest: a random yaw on the table and one camera, from above (even
+    k) or at 45 degrees (odd k), at a random azimuth. (T_table_mesh, T_camera_table, cloud, normals)."""
+    elevation = 90.0 if k % 2 == 0 else 45.0
+    T_table_mesh = rot_z(rng.uniform(0, 2 * np.pi)) @ T_rest
+    T_ct = camera(elevation, rng.uniform(0, 2 * np.pi), np.array([0, 0, 0.02]))
+    cloud, normals = sim.sense_mesh(
+        mesh, T_table_mesh, view="partial", T_camera_table=T_ct, seed=int(rng.integers(1 << 31))
+    )
+    return T_table_mesh, T_ct, cloud, normals
 
 
 def auto_grasps(
@@ -276,12 +284,7 @@ def main(argv: Optional[list[str]] = None) -> int:
         held = {n: [0, 0] for n in PHYSICS}  # lifted in physics, simulated (plans with the category right)
         t0 = time.perf_counter()
         for k in range(args.poses):
-            elevation = 90.0 if k % 2 == 0 else 45.0
-            T_table_mesh = rot_z(rng.uniform(0, 2 * np.pi)) @ T_rest
-            T_ct = camera(elevation, rng.uniform(0, 2 * np.pi), np.array([0, 0, 0.02]))
-            cloud, normals = sim.sense_mesh(
-                mesh, T_table_mesh, view="partial", T_camera_table=T_ct, seed=int(rng.integers(1 << 31))
-            )
+            T_table_mesh, T_ct, cloud, normals = one_view(mesh, T_rest, k, rng)
             for n, config in configs(T_ct).items():
                 planner = gx.Planner(db, robot, config)
                 plan = planner.plan(np.ascontiguousarray(cloud), np.ascontiguousarray(normals))
@@ -355,12 +358,7 @@ def untaught(args, db: gx.TemplateDatabase, robot: gx.Robot, rng: np.random.Gene
         row = {"unknown": 0, "sampled": 0, "executable": 0, "held": 0, "simulated": 0, "held_sampled": 0}
         fails = []
         for k in range(args.poses):
-            elevation = 90.0 if k % 2 == 0 else 45.0
-            T_table_mesh = rot_z(rng.uniform(0, 2 * np.pi)) @ T_rest
-            T_ct = camera(elevation, rng.uniform(0, 2 * np.pi), np.array([0, 0, 0.02]))
-            cloud, normals = sim.sense_mesh(
-                mesh, T_table_mesh, view="partial", T_camera_table=T_ct, seed=int(rng.integers(1 << 31))
-            )
+            T_table_mesh, T_ct, cloud, normals = one_view(mesh, T_rest, k, rng)
             config = demo_config(T_ct)
             plan = gx.Planner(db, robot, config).plan(np.ascontiguousarray(cloud), np.ascontiguousarray(normals))
             row["unknown"] += plan.category == "unknown"

@@ -78,18 +78,11 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap.add_argument("--points", type=int, default=1000, help="points sampled per template and per object")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=0)
-    ap.add_argument(
-        "--shape-weight",
-        type=float,
-        default=None,
-        help="RecognitionOptions.shape_weight (default: the library default)",
-    )
-    ap.add_argument(
-        "--intrinsic-weight",
-        type=float,
-        default=None,
-        help="RecognitionOptions.intrinsic_weight (default: the library default)",
-    )
+    for weight in ("shape_weight", "intrinsic_weight"):
+        flag = "--" + weight.replace("_", "-")
+        ap.add_argument(
+            flag, type=float, default=None, help=f"RecognitionOptions.{weight} (default: the library default)"
+        )
     args = ap.parse_args(argv)
     if not REAL.is_dir():
         print(f"skipped: {REAL} is absent")

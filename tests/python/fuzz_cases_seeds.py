@@ -47,6 +47,11 @@ def make_seeds(folder: str | os.PathLike) -> list[str]:
     def add(p: Path) -> None:
         seeds.append(str(p))
 
+    def put(name: str, data: bytes) -> None:
+        """A hand-written seed file."""
+        (folder / name).write_bytes(data)
+        add(folder / name)
+
     pts = _box_cloud(40, rng)
     nrm = _normals_of(pts)
     for ext in ("pcd", "ply"):
@@ -83,28 +88,28 @@ def make_seeds(folder: str | os.PathLike) -> list[str]:
         io.write_mesh(folder / name, mesh, binary=binary)
         add(folder / name)
     # files in the style of other tools
-    (folder / "open3d_float_colours.ply").write_bytes(
+    put(
+        "open3d_float_colours.ply",
         b"ply\nformat ascii 1.0\ncomment Created by Open3D\nelement vertex 3\nproperty double x\nproperty double y\n"
         b"property double z\nproperty float red\nproperty float green\nproperty float blue\nend_header\n"
-        b"0 0 0 1 0 0\n0.1 0 0 0 1 0\n0 0.1 0 0 0 1\n"
+        b"0 0 0 1 0 0\n0.1 0 0 0 1 0\n0 0.1 0 0 0 1\n",
     )
-    add(folder / "open3d_float_colours.ply")
-    (folder / "blender.obj").write_bytes(
+    put(
+        "blender.obj",
         b"# Blender v2.93 OBJ File\nmtllib cube.mtl\no Cube\nv 0.1 0.1 -0.1\nv 0.1 -0.1 -0.1\nv 0.1 0.1 0.1\n"
-        b"v 0.1 -0.1 0.1\nvt 0.625 0.5\nvn 0 1 0\nusemtl Material\ns off\nf 1/1/1 3/1/1 4/1/1 2/1/1\nf -1 -2 -3\n"
+        b"v 0.1 -0.1 0.1\nvt 0.625 0.5\nvn 0 1 0\nusemtl Material\ns off\nf 1/1/1 3/1/1 4/1/1 2/1/1\nf -1 -2 -3\n",
     )
-    add(folder / "blender.obj")
-    (folder / "pcl_organised.pcd").write_bytes(
+    put(
+        "pcl_organised.pcd",
         b"# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z rgb\nSIZE 4 4 4 4\nTYPE F F F F\n"
         b"COUNT 1 1 1 1\nWIDTH 2\nHEIGHT 2\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 4\nDATA ascii\n"
-        b"0 0 1 4.808e+06\nnan nan nan 0\n0.1 0 1 4.808e+06\n0.1 0.1 1 4.808e+06\n"
+        b"0 0 1 4.808e+06\nnan nan nan 0\n0.1 0 1 4.808e+06\n0.1 0.1 1 4.808e+06\n",
     )
-    add(folder / "pcl_organised.pcd")
-    (folder / "faces_with_list.ply").write_bytes(
+    put(
+        "faces_with_list.ply",
         b"ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
-        b"element face 2\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n3 0 1 2\n3 1 3 2\n"
+        b"element face 2\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n3 0 1 2\n3 1 3 2\n",
     )
-    add(folder / "faces_with_list.ply")
     # template databases
     grasp = graspxfer.Grasp(np.eye(4), 0.05, "top")
     for k, npts in enumerate((30, 25)):
@@ -124,24 +129,22 @@ def make_seeds(folder: str | os.PathLike) -> list[str]:
     for ext in ("json", "yaml"):
         cfg.save(folder / f"config.{ext}")
         add(folder / f"config.{ext}")
-    (folder / "small.yaml").write_bytes(
+    put(
+        "small.yaml",
         b"ik_seed: [0, 0, 0, 0, -1.5, 0]\nrecognition:\n  align:\n    fine_points: 300\n"
-        b"    beta: 2.0\n  unknown_threshold: 0.01\nnum_threads: 1\n"
+        b"    beta: 2.0\n  unknown_threshold: 0.01\nnum_threads: 1\n",
     )
-    add(folder / "small.yaml")
-    (folder / "small.json").write_bytes(
-        b'{"ik_seed": [0, 0, 0, 0, -1.5, 0], "num_threads": 1, "recognition": {"align": {"keep": 3, "w": 0.1}}}'
+    put(
+        "small.json",
+        b'{"ik_seed": [0, 0, 0, 0, -1.5, 0], "num_threads": 1, "recognition": {"align": {"keep": 3, "w": 0.1}}}',
     )
-    add(folder / "small.json")
     # depth images, colour images, frames and intrinsics (RGB-D input)
     from graspxfer import _png
 
     depth_mm = (600 + 10 * rng.integers(0, 20, size=(6, 8))).astype(np.uint16)
     depth_mm[0, 0] = 0
-    (folder / "depth16.png").write_bytes(_png.encode_png(depth_mm))
-    add(folder / "depth16.png")
-    (folder / "rgb8.png").write_bytes(_png.encode_png(rng.integers(0, 256, size=(6, 8, 3)).astype(np.uint8)))
-    add(folder / "rgb8.png")
+    put("depth16.png", _png.encode_png(depth_mm))
+    put("rgb8.png", _png.encode_png(rng.integers(0, 256, size=(6, 8, 3)).astype(np.uint8)))
     np.save(folder / "depth_m.npy", depth_mm.astype(np.float32) / 1000.0)
     add(folder / "depth_m.npy")
     K = np.array([[50.0, 0, 4], [0, 50.0, 3], [0, 0, 1]])
@@ -160,15 +163,12 @@ def make_seeds(folder: str | os.PathLike) -> list[str]:
         allow_pickle=True,
     )
     add(folder / "frame_dict.npy")
-    (folder / "intrinsics_fx.json").write_bytes(
-        b'{"fx": 50, "fy": 50, "cx": 4, "cy": 3, "width": 8, "height": 6, "depth_scale": 0.001}'
-    )
-    add(folder / "intrinsics_fx.json")
-    (folder / "intrinsics_ros.yaml").write_bytes(
+    put("intrinsics_fx.json", b'{"fx": 50, "fy": 50, "cx": 4, "cy": 3, "width": 8, "height": 6, "depth_scale": 0.001}')
+    put(
+        "intrinsics_ros.yaml",
         b"image_width: 8\nimage_height: 6\ncamera_matrix:\n  rows: 3\n"
-        b"  cols: 3\n  data: [50, 0, 4, 0, 50, 3, 0, 0, 1]\n"
+        b"  cols: 3\n  data: [50, 0, 4, 0, 50, 3, 0, 0, 1]\n",
     )
-    add(folder / "intrinsics_ros.yaml")
     # the shipped robot, one of its link meshes (binary STL), an ASCII STL, and a small arm whose
     # links carry a mesh (beside it), a box, a cylinder and a sphere
     robots = Path(graspxfer.__file__).resolve().parent / "data" / "robots"
@@ -180,18 +180,17 @@ def make_seeds(folder: str | os.PathLike) -> list[str]:
     if link.is_file():
         shutil.copy(link, folder / "link.stl")
         add(folder / "link.stl")
-    (folder / "ascii.stl").write_bytes(
+    put(
+        "ascii.stl",
         b"solid t\n"
         + b"".join(
             b"facet normal 0 0 1\n outer loop\n  vertex 0 0 0\n  vertex 0.1 0 0\n  vertex 0 %s 0\n"
             b" endloop\nendfacet\n" % v
             for v in (b"0.1", b"0.2")
         )
-        + b"endsolid t\n"
+        + b"endsolid t\n",
     )
-    add(folder / "ascii.stl")
-    (folder / "arm.urdf").write_bytes(ARM_URDF)
-    add(folder / "arm.urdf")
+    put("arm.urdf", ARM_URDF)
     return seeds
 
 

@@ -1,6 +1,6 @@
 """Helpers shared by the hardening tests (test_hardening_*.py, issue 14): run a call in a fresh
-interpreter, so that a crash or a hang fails one test instead of killing pytest, and a small
-box-shaped cloud.
+interpreter, so that a crash or a hang fails one test instead of killing pytest, a small
+box-shaped cloud, and a config tree that sets one dotted key.
 """
 
 from __future__ import annotations
@@ -50,3 +50,14 @@ def box(n=60, seed=0):
     k = rng.integers(0, 3, n)
     p[np.arange(n), k] = np.sign(p[np.arange(n), k])
     return p * [0.04, 0.03, 0.05]
+
+
+def config_tree(key: str, value) -> dict:
+    """The nested config dict that sets one dotted key: config_tree("ik.seed", v) == {"ik": {"seed": v}}."""
+    tree: dict = {}
+    node = tree
+    parts = key.split(".")
+    for k in parts[:-1]:
+        node = node.setdefault(k, {})
+    node[parts[-1]] = value
+    return tree

@@ -1,8 +1,30 @@
-"""Synthetic test shapes and rotations shared by the Python tests (metres, radians)."""
+"""Synthetic test shapes, rotations, grasp frames and the plan CLI's inputs shared by the Python tests
+(metres, radians)."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
+
+#: The published FANUC LR Mate 200iD/7L kinematics (the xacro macro's joint origins and axes, all
+#: rpy zero), base_link -> link_6: (joint origin xyz, axis) per joint.
+FANUC_JOINTS = [
+    ((0, 0, 0.330), (0, 0, 1)),
+    ((0.050, 0, 0), (0, 1, 0)),
+    ((0, 0, 0.440), (0, -1, 0)),
+    ((0, 0, 0.035), (-1, 0, 0)),
+    ((0.420, 0, 0), (0, -1, 0)),
+    ((0.080, 0, 0), (-1, 0, 0)),
+]
+
+#: The 12 triangles of a box whose corners go round the bottom face counter-clockwise seen from
+#: above, (-x, -y), (+x, -y), (+x, +y), (-x, +y), then the same round the top face (corners 4-7),
+#: wound counter-clockwise seen from outside (outward normals).
+CUBE_TRIANGLES = (
+    *((0, 2, 1), (0, 3, 2), (4, 5, 6), (4, 6, 7)),  # bottom (-z), top (+z)
+    *((0, 1, 5), (0, 5, 4), (1, 2, 6), (1, 6, 5), (2, 3, 7), (2, 7, 6), (3, 0, 4), (3, 4, 7)),  # the sides
+)
 
 
 def mug(
@@ -32,3 +54,53 @@ def rot(rx: float, ry: float, rz: float) -> np.ndarray:
     Ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
     Rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
     return Rz @ Ry @ Rx
+
+
+def rodrigues(axis, angle: float) -> np.ndarray:
+    """The rotation by `angle` about `axis` (any length)."""
+    k = np.asarray(axis, float) / np.linalg.norm(axis)
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+
+def standing_box(h: float = 0.002) -> np.ndarray:
+    """Surface of [-0.02, 0.02]^2 x [0, 0.1] on a grid of step h (standing on the table z = 0)."""
+    g = [np.round(np.arange(lo, hi + 1e-12, h), 9) for lo, hi in [(-0.02, 0.02), (-0.02, 0.02), (0.0, 0.1)]]
+    X, Y, Z = np.meshgrid(*g, indexing="ij")
+    p = np.c_[X.ravel(), Y.ravel(), Z.ravel()]
+    on = (
+        np.isclose(np.abs(p[:, 0]), 0.02)
+        | np.isclose(np.abs(p[:, 1]), 0.02)
+        | np.isclose(p[:, 2], 0.0)
+        | np.isclose(p[:, 2], 0.1)
+    )
+    return p[on]
+
+
+def grasp_frame(approach, centre) -> np.ndarray:
+    """Grasp pose at `centre`: approach (z) along `approach`, closing (y) along world y."""
+    T = np.eye(4)
+    T[:3, 1] = [0, 1, 0]
+    T[:3, 2] = np.asarray(approach, float) / np.linalg.norm(approach)
+    T[:3, 0] = np.cross(T[:3, 1], T[:3, 2])
+    T[:3, 3] = centre
+    return T
+
+
+def top_down(centre=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """Grasp frame above `centre`: approach straight down (z = -world z), closing along world y."""
+    return grasp_frame([0, 0, -1], centre)
+
+
+def cup_scene_plan_argv(folder: Path, templates, config) -> tuple[object, list[str]]:
+    """Writes the inputs of `graspxfer plan` into `folder`: the database of `templates` (TemplateSpecs),
+    a one-cup scene cloud (sim.scene_cloud seed 4) and `config`. Returns the scene and the argv
+    (--scene, --templates, --config, --out plan.json), to which a test adds its own options."""
+    from graspxfer import demo, io, sim
+
+    demo.demo_database(templates).save(str(folder / "templates"))
+    scene = sim.scene_cloud(["cup"], seed=4)
+    io.write_cloud(str(folder / "scene.pcd"), scene.cloud)
+    config.save(str(folder / "cell.yaml"))
+    argv = ["plan", "--scene", str(folder / "scene.pcd"), "--templates", str(folder / "templates")]
+    return scene, argv + ["--config", str(folder / "cell.yaml"), "--out", str(folder / "plan.json")]

@@ -13,30 +13,16 @@ import graspxfer as gx
 from graspxfer import Robot
 from graspxfer.arm import ArmModel, ArmOptions, ArmScene, LinkPair, arm_path
 from graspxfer.kinematics import FANUC_LR_MATE_200ID_7L_URDF, ROBOTS_DIR
+from shapes import FANUC_JOINTS, rodrigues
 
-# The xacro macro's joint origins and axes (all rpy zero), base_link -> link_6.
-XACRO = [
-    ((0, 0, 0.330), (0, 0, 1)),
-    ((0.050, 0, 0), (0, 1, 0)),
-    ((0, 0, 0.440), (0, -1, 0)),
-    ((0, 0, 0.035), (-1, 0, 0)),
-    ((0.420, 0, 0), (0, -1, 0)),
-    ((0.080, 0, 0), (-1, 0, 0)),
-]
 LINKS = ["base_link"] + [f"link_{i}" for i in range(1, 7)]
 
 
-def rodrigues(axis, angle):
-    k = np.asarray(axis, float) / np.linalg.norm(axis)
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
-
-
 def xacro_frames(q):
-    """T_base_link of base_link .. link_6, composed from the xacro's numbers."""
+    """T_base_link of base_link .. link_6, composed from the xacro's numbers (shapes.FANUC_JOINTS)."""
     T = np.eye(4)
     out = [T.copy()]
-    for (xyz, axis), qi in zip(XACRO, q):
+    for (xyz, axis), qi in zip(FANUC_JOINTS, q):
         step = np.eye(4)
         step[:3, :3] = rodrigues(axis, qi)
         step[:3, 3] = xyz

@@ -10,6 +10,7 @@ import pytest
 
 import graspxfer
 from graspxfer import cli, demo, io, report, sim
+from shapes import CUBE_TRIANGLES
 
 T_CT = sim.default_T_camera_table()
 T_BC = demo.T_BASE_TABLE @ np.linalg.inv(T_CT)
@@ -39,23 +40,7 @@ def depth_image(cloud, K, shape):
 def box_mesh(size=(0.08, 0.05, 0.03), inward=False):
     x, y, z = (s / 2 for s in size)
     v = np.array([[-x, -y, -z], [x, -y, -z], [x, y, -z], [-x, y, -z], [-x, -y, z], [x, -y, z], [x, y, z], [-x, y, z]])
-    f = np.array(
-        [
-            [0, 2, 1],
-            [0, 3, 2],
-            [4, 5, 6],
-            [4, 6, 7],
-            [0, 1, 5],
-            [0, 5, 4],
-            [1, 2, 6],
-            [1, 6, 5],
-            [2, 3, 7],
-            [2, 7, 6],
-            [3, 0, 4],
-            [3, 4, 7],
-        ],
-        np.int32,
-    )
+    f = np.array(CUBE_TRIANGLES, np.int32)
     return io.Mesh(v, f[:, ::-1] if inward else f)
 
 
@@ -393,6 +378,13 @@ def test_picture_of_a_plan_that_chose_draws_that_grasp(db_dir):
 REAL = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "real"
 
 
+def _plan_builtin(*inputs: str) -> tuple[int, dict]:
+    """`graspxfer plan` of `inputs` with the built-in templates and the camera pose from the table,
+    writing plan.json in the working folder: (exit code, that plan)."""
+    rc = cli.main(["plan", *inputs, "--templates", "builtin", "--T-base-camera", "table", "--out", "plan.json"])
+    return rc, json.loads(Path("plan.json").read_text())
+
+
 @pytest.mark.skipif(
     not (REAL / "scenes" / "graspnet6dof_blue_mug.npy").exists(), reason="../shared/data/real is absent (a fresh clone)"
 )
@@ -425,22 +417,7 @@ def test_the_graspnet_mug_gets_an_executable_grasp_with_lccp(tmp_path, monkeypat
     executable grasp."""
     (tmp_path / "lccp.yaml").write_text("segmentation:\n  method: lccp\n")
     monkeypatch.chdir(tmp_path)
-    rc = cli.main(
-        [
-            "plan",
-            "--depth",
-            str(REAL / "scenes" / "graspnet6dof_blue_mug.npy"),
-            "--templates",
-            "builtin",
-            "--T-base-camera",
-            "table",
-            "--config",
-            "lccp.yaml",
-            "--out",
-            "plan.json",
-        ]
-    )
-    plan = json.loads((tmp_path / "plan.json").read_text())
+    rc, plan = _plan_builtin("--depth", str(REAL / "scenes" / "graspnet6dof_blue_mug.npy"), "--config", "lccp.yaml")
     assert rc == 0 and plan["status"] == "ok"
     assert len(plan["objects"]) == 1
     mug = plan["objects"][0]
@@ -459,20 +436,7 @@ def test_the_pcl_stereo_mug_gets_an_executable_grasp(tmp_path, monkeypatch):
     a cup and gets an executable grasp with a good antipodal score; the 22-voxel fluff beside it is
     too small to be anything."""
     monkeypatch.chdir(tmp_path)
-    rc = cli.main(
-        [
-            "plan",
-            "--scene",
-            str(REAL / "scenes" / "pcl_table_scene_mug_stereo_textured.pcd"),
-            "--templates",
-            "builtin",
-            "--T-base-camera",
-            "table",
-            "--out",
-            "plan.json",
-        ]
-    )
-    plan = json.loads((tmp_path / "plan.json").read_text())
+    rc, plan = _plan_builtin("--scene", str(REAL / "scenes" / "pcl_table_scene_mug_stereo_textured.pcd"))
     assert rc == 0 and plan["status"] == "ok"
     cups = [o for o in plan["objects"] if o["category"] == "cup"]
     assert len(cups) == 1 and cups[0]["status"] == "ok"

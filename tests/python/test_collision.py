@@ -7,29 +7,7 @@ import pytest
 
 import graspxfer
 from graspxfer import collision
-
-
-def standing_box(h: float = 0.002) -> np.ndarray:
-    """Surface of [-0.02, 0.02]^2 x [0, 0.1] on a grid (standing on the table z = 0)."""
-    g = [np.round(np.arange(lo, hi + 1e-12, h), 9) for lo, hi in [(-0.02, 0.02), (-0.02, 0.02), (0.0, 0.1)]]
-    X, Y, Z = np.meshgrid(*g, indexing="ij")
-    p = np.c_[X.ravel(), Y.ravel(), Z.ravel()]
-    on = (
-        np.isclose(np.abs(p[:, 0]), 0.02)
-        | np.isclose(np.abs(p[:, 1]), 0.02)
-        | np.isclose(p[:, 2], 0.0)
-        | np.isclose(p[:, 2], 0.1)
-    )
-    return p[on]
-
-
-def pose(approach, centre) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, 1] = [0, 1, 0]
-    T[:3, 2] = np.asarray(approach, float) / np.linalg.norm(approach)
-    T[:3, 0] = np.cross(T[:3, 1], T[:3, 2])
-    T[:3, 3] = centre
-    return T
+from shapes import grasp_frame, standing_box
 
 
 @pytest.fixture(scope="module")
@@ -40,12 +18,12 @@ def scene() -> collision.CollisionScene:
 
 
 def test_straddle_palm_and_fingers(scene):
-    above = pose([0, 0, -1], [0, 0, 0.09])
+    above = grasp_frame([0, 0, -1], [0, 0, 0.09])
     free = scene.check(above, 0.04, compute_distance=True)
     assert not free.collides and not free and free.hits == []
     assert 0.002 - 1e-9 <= free.min_distance <= 0.005 + 1e-9
     assert free.nearest.obstacle == collision.Obstacle.Object
-    palm = scene.check(pose([0, 0, -1], [0, 0, 0.05]), 0.04)
+    palm = scene.check(grasp_frame([0, 0, -1], [0, 0, 0.05]), 0.04)
     assert [(h.part, h.obstacle) for h in palm.hits] == [(collision.GripperPart.Palm, collision.Obstacle.Object)]
     tight = scene.check(above, 0.02)
     assert {h.part for h in tight.hits} == {collision.GripperPart.FingerNegative, collision.GripperPart.FingerPositive}
@@ -53,13 +31,13 @@ def test_straddle_palm_and_fingers(scene):
 
 
 def test_table_plane(scene):
-    low = scene.check(pose([1, 0, 0], [0, 0, 0.005]), 0.04)
+    low = scene.check(grasp_frame([1, 0, 0], [0, 0, 0.005]), 0.04)
     assert {h.obstacle for h in low.hits} == {collision.Obstacle.Table}
     assert len(low.hits) == 3
     table_only = collision.CollisionScene(
         np.zeros((0, 3)), options=collision.CollisionSceneOptions(table_plane=[0, 0, 1, 0])
     )
-    r = table_only.check(pose([1, 0, 0], [0, 0, 0.05]), 0.04, compute_distance=True)
+    r = table_only.check(grasp_frame([1, 0, 0], [0, 0, 0.05]), 0.04, compute_distance=True)
     assert r.min_distance == pytest.approx(0.02, abs=1e-12)
     assert r.nearest.part == collision.GripperPart.Palm
 
@@ -80,7 +58,7 @@ def test_gripper_model_is_configurable():
 
 
 def test_batch_matches_single(scene):
-    poses = np.stack([pose([0, 0, -1], [0.004 * (i % 7 - 3), 0, 0.03 + 0.002 * i]) for i in range(40)])
+    poses = np.stack([grasp_frame([0, 0, -1], [0.004 * (i % 7 - 3), 0, 0.03 + 0.002 * i]) for i in range(40)])
     widths = [0.02 + 0.001 * (i % 30) for i in range(40)]
     batch = scene.check(poses, widths)
     assert [r.collides for r in batch] == [scene.collides(T, w) for T, w in zip(poses, widths)]

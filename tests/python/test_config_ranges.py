@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import graspxfer
+from hardening_helpers import config_tree
 
 FAR_CAMERA = [[1, 0, 0, 1e300], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
 
@@ -31,14 +32,8 @@ FAR_CAMERA = [[1, 0, 0, 1e300], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
     ],
 )
 def test_values_no_cell_has_are_refused_at_load_naming_the_field(tmp_path, key, value, field):
-    tree: dict = {}
-    node = tree
-    parts = key.split(".")
-    for k in parts[:-1]:
-        node = node.setdefault(k, {})
-    node[parts[-1]] = value
     p = tmp_path / "cell.json"
-    p.write_text(json.dumps(tree))
+    p.write_text(json.dumps(config_tree(key, value)))
     with pytest.raises(graspxfer.ConfigError) as e:
         graspxfer.PlannerConfig.load(p)
     assert "cell.json" in str(e.value) and field in str(e.value), str(e.value)

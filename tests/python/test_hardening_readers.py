@@ -118,6 +118,13 @@ def test_f4_shipped_robot_still_loads():
 PLY_HEAD = "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
 
 
+def _refused(path: Path, text: str, match: str, read=io.read_cloud) -> None:
+    """Reading `text`, written to `path`, with `read` raises a FileFormatError matching `match`."""
+    path.write_text(text)
+    with pytest.raises(graspxfer.FileFormatError, match=match):
+        read(path)
+
+
 def test_f5_ply_mixed_colour_types(tmp_path):
     p = tmp_path / "c.ply"
     p.write_text(
@@ -136,13 +143,11 @@ def test_f6_ply_huge_element_without_properties(tmp_path):
 
 
 def test_f9_ply_obj_info_does_not_invent_points(tmp_path):
-    p = tmp_path / "c.ply"
-    p.write_text(
+    text = (
         "ply\nformat ascii 1.0\nobj_info num_cols 60\nelement vertex 2\nproperty float x\n"
         "property float y\nproperty float z\nend_header\n0 0 0\n1 1 1\n"
     )
-    with pytest.raises(graspxfer.FileFormatError, match="num_cols"):
-        io.read_cloud(p)
+    _refused(tmp_path / "c.ply", text, "num_cols")
 
 
 def test_f9_organised_ply_written_by_pcl_reads_back(tmp_path):
@@ -153,30 +158,27 @@ def test_f9_organised_ply_written_by_pcl_reads_back(tmp_path):
 
 
 def test_f9_ply_data_after_last_element(tmp_path):
-    p = tmp_path / "c.ply"
-    p.write_text(PLY_HEAD + "end_header\n0 0 0\n1 1 1\n2 2 2\n")
-    with pytest.raises(graspxfer.FileFormatError, match="after the last"):
-        io.read_cloud(p)
+    _refused(tmp_path / "c.ply", PLY_HEAD + "end_header\n0 0 0\n1 1 1\n2 2 2\n", "after the last")
     io.write_cloud(tmp_path / "b.ply", box(5), binary=True)
     (tmp_path / "b.ply").write_bytes((tmp_path / "b.ply").read_bytes() + b"\x01\x02\x03\x04")
     with pytest.raises(graspxfer.FileFormatError, match="after the last"):
         io.read_cloud(tmp_path / "b.ply")
 
 
-def test_f9_ply_shrunk_property_type(tmp_path):
-    io.write_cloud(tmp_path / "b.ply", box(5), binary=True)
-    data = (tmp_path / "b.ply").read_bytes().replace(b"property float z", b"property uchar z", 1)
-    (tmp_path / "b.ply").write_bytes(data)
+@pytest.mark.parametrize(
+    "name,binary,old,new",
+    [
+        ("b.ply", True, b"property float z", b"property uchar z"),
+        ("a.ply", False, b"format ascii", b"format binary_little_endian"),
+    ],
+    ids=["shrunk_property_type", "ascii_relabelled_binary"],
+)
+def test_f9_ply_header_edited_to_lie(tmp_path, name, binary, old, new):
+    io.write_cloud(tmp_path / name, box(5), binary=binary)
+    data = (tmp_path / name).read_bytes().replace(old, new, 1)
+    (tmp_path / name).write_bytes(data)
     with pytest.raises(graspxfer.FileFormatError):
-        io.read_cloud(tmp_path / "b.ply")
-
-
-def test_f9_ply_ascii_relabelled_binary(tmp_path):
-    io.write_cloud(tmp_path / "a.ply", box(5), binary=False)
-    data = (tmp_path / "a.ply").read_bytes().replace(b"format ascii", b"format binary_little_endian", 1)
-    (tmp_path / "a.ply").write_bytes(data)
-    with pytest.raises(graspxfer.FileFormatError):
-        io.read_cloud(tmp_path / "a.ply")
+        io.read_cloud(tmp_path / name)
 
 
 # ---------------------------------------------------------------------------- 7: exception types
@@ -267,13 +269,11 @@ def test_f15_fifo_does_not_block(tmp_path):
 
 
 def test_f15_pcd_width_beyond_int(tmp_path):
-    p = tmp_path / "w.pcd"
-    p.write_text(
+    text = (
         "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2147483648\nHEIGHT 0\n"
         "POINTS 0\nDATA ascii\n"
     )
-    with pytest.raises(graspxfer.FileFormatError, match="WIDTH"):
-        io.read_cloud_data(p)
+    _refused(tmp_path / "w.pcd", text, "WIDTH", io.read_cloud_data)
 
 
 def test_fuzz_finds_ply_indented_header_line_and_range_grid_overflow(tmp_path):

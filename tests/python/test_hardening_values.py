@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import graspxfer
-from hardening_helpers import box, expect_child_raises
+from hardening_helpers import box, config_tree, expect_child_raises
 
 # ---------------------------------------------------------------------------- 3: huge coordinates
 
@@ -71,15 +71,10 @@ def test_f3_limit_is_generous():
 )
 @pytest.mark.parametrize("ext", ["json", "yaml"])
 def test_f10_config_values_fail_at_load_naming_file_and_key(tmp_path, key, value, ext):
-    tree: dict = {}
-    node = tree
     parts = key.split(".")
-    for k in parts[:-1]:
-        node = node.setdefault(k, {})
-    node[parts[-1]] = value
     p = tmp_path / f"cell.{ext}"
     if ext == "json":
-        p.write_text(json.dumps(tree))
+        p.write_text(json.dumps(config_tree(key, value)))
     else:
         text, indent = "", ""
         for k in parts[:-1]:

@@ -11,6 +11,7 @@ import pytest
 
 import graspxfer
 from graspxfer import io
+from shapes import CUBE_TRIANGLES
 
 REAL = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "real"
 needs_real = pytest.mark.skipif(not REAL.is_dir(), reason=f"shared data not found at {REAL}")
@@ -84,7 +85,13 @@ def test_file_errors_are_file_format_errors_and_oserrors_and_ioerror_is_a_deprec
         assert graspxfer.IOError is graspxfer.FileFormatError
 
 
-def _expect_file_format_error(path: Path, what: str, mesh: bool = False):
+def _expect_file_format_error(path: Path, what: str, mesh: bool = False, data: str | bytes | None = None):
+    """Reading `path` (after writing `data` there, text or bytes, when given) raises a
+    FileFormatError naming the path and `what`."""
+    if isinstance(data, str):
+        path.write_text(data)
+    elif data is not None:
+        path.write_bytes(data)
     with pytest.raises(graspxfer.FileFormatError) as e:
         io.read_mesh(path) if mesh else io.read_cloud(path)
     assert str(path) in str(e.value)
@@ -95,39 +102,34 @@ def test_malformed_files_raise_file_format_error(tmp_path):
     rng = np.random.default_rng(7)
     noise = rng.integers(0, 256, 4096, dtype=np.uint8).tobytes()
     for ext in ("pcd", "ply"):
-        (tmp_path / f"r.{ext}").write_bytes(noise)
-        _expect_file_format_error(tmp_path / f"r.{ext}", "not a P")
-    (tmp_path / "r.obj").write_bytes(noise)
-    _expect_file_format_error(tmp_path / "r.obj", "not a text OBJ", mesh=True)
-    (tmp_path / "e.pcd").write_bytes(b"")
-    _expect_file_format_error(tmp_path / "e.pcd", "empty file")
+        _expect_file_format_error(tmp_path / f"r.{ext}", "not a P", data=noise)
+    _expect_file_format_error(tmp_path / "r.obj", "not a text OBJ", mesh=True, data=noise)
+    _expect_file_format_error(tmp_path / "e.pcd", "empty file", data=b"")
     _expect_file_format_error(tmp_path / "missing.ply", "no such file")
-    (tmp_path / "c.xyz").write_text("1 2 3\n")
-    _expect_file_format_error(tmp_path / "c.xyz", "unknown extension")
+    _expect_file_format_error(tmp_path / "c.xyz", "unknown extension", data="1 2 3\n")
 
     head = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
-    (tmp_path / "lie.pcd").write_text(head + "WIDTH 4\nHEIGHT 1\nPOINTS 4\nDATA ascii\n1 2 3\n")
-    _expect_file_format_error(tmp_path / "lie.pcd", "truncated ascii body")
+    short = head + "WIDTH 4\nHEIGHT 1\nPOINTS 4\nDATA ascii\n1 2 3\n"
+    _expect_file_format_error(tmp_path / "lie.pcd", "truncated ascii body", data=short)
 
-    io.write_cloud(tmp_path / "good.pcd", rng.normal(size=(50, 3)), binary=True)
-    raw = (tmp_path / "good.pcd").read_bytes()
+    def written(name: str, **kwargs) -> bytes:
+        """The bytes of 50 random points written to `name`."""
+        io.write_cloud(tmp_path / name, rng.normal(size=(50, 3)), **kwargs)
+        return (tmp_path / name).read_bytes()
+
+    raw = written("good.pcd", binary=True)
     body = raw.index(b"DATA binary\n") + 12
-    (tmp_path / "cut.pcd").write_bytes(raw[: body + 100])
-    _expect_file_format_error(tmp_path / "cut.pcd", "truncated binary body")
+    _expect_file_format_error(tmp_path / "cut.pcd", "truncated binary body", data=raw[: body + 100])
     lie = raw.replace(b"WIDTH 50", b"WIDTH 70").replace(b"POINTS 50", b"POINTS 70")
-    (tmp_path / "lie2.pcd").write_bytes(lie[: body + 600])  # PCL pads files to a page: cut the padding
-    _expect_file_format_error(tmp_path / "lie2.pcd", "header promises 70 points")
+    # PCL pads files to a page: cut the padding
+    _expect_file_format_error(tmp_path / "lie2.pcd", "header promises 70 points", data=lie[: body + 600])
 
-    io.write_cloud(tmp_path / "good_c.pcd", rng.normal(size=(50, 3)), compressed=True)
-    raw = (tmp_path / "good_c.pcd").read_bytes()
+    raw = written("good_c.pcd", compressed=True)
     body = raw.index(b"DATA binary_compressed\n") + 23
-    (tmp_path / "cut_c.pcd").write_bytes(raw[: body + 30])
-    _expect_file_format_error(tmp_path / "cut_c.pcd", "truncated binary_compressed body")
+    _expect_file_format_error(tmp_path / "cut_c.pcd", "truncated binary_compressed body", data=raw[: body + 30])
 
-    io.write_cloud(tmp_path / "good.ply", rng.normal(size=(50, 3)))
-    raw = (tmp_path / "good.ply").read_bytes()
-    (tmp_path / "cut.ply").write_bytes(raw[:-30])
-    _expect_file_format_error(tmp_path / "cut.ply", "truncated binary body")
+    raw = written("good.ply")
+    _expect_file_format_error(tmp_path / "cut.ply", "truncated binary body", data=raw[:-30])
 
 
 def test_meshes_and_sampling(tmp_path):
@@ -149,8 +151,8 @@ def test_meshes_and_sampling(tmp_path):
     np.testing.assert_array_equal(io.sample_surface(mesh, 100, seed=4), pts[:100])
     with pytest.raises(ValueError, match="triangle"):
         io.sample_surface(io.Mesh(v, [[0, 1, 9]]), 10)
-    (tmp_path / "bad.obj").write_text("v 0 0 0\nv 1 0 0\nf 1 2 3\n")
-    _expect_file_format_error(tmp_path / "bad.obj", "refers to vertex 3 of 2", mesh=True)
+    bad = "v 0 0 0\nv 1 0 0\nf 1 2 3\n"
+    _expect_file_format_error(tmp_path / "bad.obj", "refers to vertex 3 of 2", mesh=True, data=bad)
 
 
 @needs_real
@@ -178,22 +180,7 @@ def test_real_scene_and_objects():
 def test_mesh_type_methods_pickle_and_bad_triangles():
     # A unit cube, wound counter-clockwise seen from outside: volume 1, outward face normals, areas 1/2.
     v = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]], float)
-    f = np.array(
-        [
-            [0, 2, 1],
-            [0, 3, 2],
-            [4, 5, 6],
-            [4, 6, 7],
-            [0, 1, 5],
-            [0, 5, 4],
-            [1, 2, 6],
-            [1, 6, 5],
-            [2, 3, 7],
-            [2, 7, 6],
-            [3, 0, 4],
-            [3, 4, 7],
-        ]
-    )
+    f = np.array(CUBE_TRIANGLES)
     cube = io.Mesh(v, f)
     np.testing.assert_array_equal(cube.faces, cube.triangles)  # trimesh's name for the same array
     assert cube.faces.dtype == np.int32

@@ -11,23 +11,9 @@ import pytest
 import graspxfer
 from graspxfer import Robot
 from graspxfer.kinematics import FANUC_LR_MATE_200ID_7L_URDF, IkMethod, IkStatus
+from shapes import FANUC_JOINTS, rodrigues
 
 DEG = np.pi / 180
-# The published FANUC LR Mate 200iD/7L kinematics: (joint origin xyz, axis) per joint.
-FANUC_JOINTS = [
-    ((0, 0, 0.330), (0, 0, 1)),
-    ((0.050, 0, 0), (0, 1, 0)),
-    ((0, 0, 0.440), (0, -1, 0)),
-    ((0, 0, 0.035), (-1, 0, 0)),
-    ((0.420, 0, 0), (0, -1, 0)),
-    ((0.080, 0, 0), (-1, 0, 0)),
-]
-
-
-def rodrigues(axis, angle: float) -> np.ndarray:
-    k = np.asarray(axis, float) / np.linalg.norm(axis)
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
 
 
 def fanuc_fk_oracle(q) -> np.ndarray:

@@ -7,15 +7,11 @@ import pytest
 
 import graspxfer
 from graspxfer import orientation_search
+from shapes import grasp_frame, standing_box
 
 
 def grasp(approach, centre, width, name=""):
-    T = np.eye(4)
-    T[:3, 1] = [0, 1, 0]
-    T[:3, 2] = np.asarray(approach, float) / np.linalg.norm(approach)
-    T[:3, 0] = np.cross(T[:3, 1], T[:3, 2])
-    T[:3, 3] = centre
-    return graspxfer.Grasp(T, width, name=name)
+    return graspxfer.Grasp(grasp_frame(approach, centre), width, name=name)
 
 
 def downward_ik(cone_deg, log=None):
@@ -30,19 +26,6 @@ def downward_ik(cone_deg, log=None):
         return list(z)
 
     return ik
-
-
-def standing_box():
-    g = [np.round(np.arange(lo, hi + 1e-12, 0.002), 9) for lo, hi in [(-0.02, 0.02), (-0.02, 0.02), (0.0, 0.1)]]
-    X, Y, Z = np.meshgrid(*g, indexing="ij")
-    p = np.c_[X.ravel(), Y.ravel(), Z.ravel()]
-    on = (
-        np.isclose(np.abs(p[:, 0]), 0.02)
-        | np.isclose(np.abs(p[:, 1]), 0.02)
-        | np.isclose(p[:, 2], 0.0)
-        | np.isclose(p[:, 2], 0.1)
-    )
-    return p[on]
 
 
 T_BASE_OBJECT = np.array([[1.0, 0, 0, 0.5], [0, 1, 0, 0.1], [0, 0, 1, 0], [0, 0, 0, 1]])

@@ -13,6 +13,7 @@ import pytest
 import graspxfer
 from graspxfer import Planner, PlannerConfig, Robot, demo, io, sim
 from graspxfer.cli import main as cli_main
+from shapes import cup_scene_plan_argv
 
 
 @pytest.fixture(scope="module")
@@ -99,27 +100,8 @@ def test_demo_reduced_writes_a_sane_report(tmp_path, monkeypatch):
 
 def test_cli_plan_on_a_pcd_scene(tmp_path, small_demo, capsys):
     d, _ = small_demo
-    db_dir = tmp_path / "templates"
-    demo.demo_database(d.templates).save(str(db_dir))
-    scene = sim.scene_cloud(["cup"], seed=4)
-    io.write_cloud(str(tmp_path / "scene.pcd"), scene.cloud)
-    cfg = demo.demo_config(d.T_camera_table)
-    cfg.save(str(tmp_path / "cell.yaml"))
-    rc = cli_main(
-        [
-            "plan",
-            "--scene",
-            str(tmp_path / "scene.pcd"),
-            "--templates",
-            str(db_dir),
-            "--config",
-            str(tmp_path / "cell.yaml"),
-            "--out",
-            str(tmp_path / "plan.json"),
-            "--picture",
-            str(tmp_path / "plan.png"),
-        ]
-    )
+    _, argv = cup_scene_plan_argv(tmp_path, d.templates, demo.demo_config(d.T_camera_table))
+    rc = cli_main(argv + ["--picture", str(tmp_path / "plan.png")])
     plan = json.loads((tmp_path / "plan.json").read_text())
     assert rc == 0, plan["message"]
     assert plan["status"] == "ok"

@@ -10,6 +10,7 @@ import pytest
 
 import graspxfer
 from graspxfer import quality
+from shapes import top_down
 
 ACRONYM = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "real" / "grasps" / "acronym_mug"
 
@@ -33,16 +34,6 @@ def box(A: float, B: float, C: float, h: float) -> tuple[np.ndarray, np.ndarray]
     p, n = np.vstack(pts), np.vstack(nrm)
     _, idx = np.unique(np.round(p / h).astype(int), axis=0, return_index=True)  # edges once
     return p[idx], n[idx]
-
-
-def top_down(t=(0.0, 0.0, 0.0)) -> np.ndarray:
-    """Gripper y along world y, approach along world -z."""
-    T = np.eye(4)
-    T[:3, 1] = [0, 1, 0]
-    T[:3, 2] = [0, 0, -1]
-    T[:3, 0] = np.cross(T[:3, 1], T[:3, 2])
-    T[:3, 3] = t
-    return T
 
 
 def test_box_isotropy_closed_form_and_grasp_type():

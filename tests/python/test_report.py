@@ -3,7 +3,6 @@ blank), confusion percentages, timings, scenes, markdown/HTML pages, bad input."
 
 from __future__ import annotations
 
-import builtins
 import os
 import re
 import struct
@@ -427,15 +426,8 @@ def test_import_does_not_load_matplotlib():
     assert out.stdout.strip() == "False"
 
 
-def test_a_picture_without_matplotlib_names_the_extra_and_pages_still_work(monkeypatch, tmp_path):
-    real_import = builtins.__import__
-
-    def no_matplotlib(name, *args, **kwargs):
-        if name == "matplotlib" or name.startswith("matplotlib."):
-            raise ImportError("No module named 'matplotlib'")
-        return real_import(name, *args, **kwargs)
-
-    monkeypatch.setattr(builtins, "__import__", no_matplotlib)
+def test_a_picture_without_matplotlib_names_the_extra_and_pages_still_work(hide_module, tmp_path):
+    hide_module("matplotlib")
     with pytest.raises(graspxfer.MissingDependencyError, match=r"pip install 'graspxfer\[report\]'") as e:
         rp.plot_confusion(tmp_path / "c.png", [[1, 0], [0, 1]], ["a", "b"])
     assert isinstance(e.value, graspxfer.Error) and isinstance(e.value, ImportError)

@@ -5,7 +5,6 @@ them at the chosen pose, the flange axes, the colours; atomic replacement; bad a
 
 from __future__ import annotations
 
-import builtins
 import errno
 import subprocess
 import sys
@@ -17,6 +16,7 @@ import pytest
 import graspxfer
 from graspxfer import Planner, Robot, demo, sim
 from graspxfer import report as rp
+from shapes import cup_scene_plan_argv
 
 rr = pytest.importorskip("rerun", reason="rerun-sdk (the [viz] extra) not installed")
 
@@ -266,16 +266,9 @@ def test_bad_arguments_name_what_is_wrong(planned, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "folder.rrd"]  # nothing written
 
 
-def test_without_rerun_the_error_names_the_extra(planned, tmp_path, monkeypatch):
+def test_without_rerun_the_error_names_the_extra(planned, tmp_path, hide_module):
     planner, cloud, plan, _, _ = planned
-    real_import = builtins.__import__
-
-    def no_rerun(name, *args, **kwargs):
-        if name == "rerun" or name.startswith("rerun."):
-            raise ImportError("No module named 'rerun'")
-        return real_import(name, *args, **kwargs)
-
-    monkeypatch.setattr(builtins, "__import__", no_rerun)
+    hide_module("rerun")
     with pytest.raises(graspxfer.MissingDependencyError, match=r"pip install 'graspxfer\[viz\]'") as e:
         rp.write_rerun(tmp_path / "p.rrd", plan, object_cloud=cloud, config=planner.config)
     assert isinstance(e.value, graspxfer.Error) and isinstance(e.value, ImportError)
@@ -302,31 +295,12 @@ def test_score_colours_run_from_red_through_yellow_to_green():
 
 
 def test_cli_plan_writes_the_recording_beside_the_json(planned, tmp_path):
-    from graspxfer import io
     from graspxfer.cli import main as cli_main
 
     planner, _, _, _, _ = planned
     d = sim.make_demo(seed=0, n_per_category=1)
-    db_dir = tmp_path / "templates"
-    demo.demo_database(d.templates).save(str(db_dir))
-    scene = sim.scene_cloud(["cup"], seed=4)
-    io.write_cloud(str(tmp_path / "scene.pcd"), scene.cloud)
-    planner.config.save(str(tmp_path / "cell.yaml"))
-    rc = cli_main(
-        [
-            "plan",
-            "--scene",
-            str(tmp_path / "scene.pcd"),
-            "--templates",
-            str(db_dir),
-            "--config",
-            str(tmp_path / "cell.yaml"),
-            "--out",
-            str(tmp_path / "plan.json"),
-            "--rerun",
-            str(tmp_path / "plan.rrd"),
-        ]
-    )
+    scene, argv = cup_scene_plan_argv(tmp_path, d.templates, planner.config)
+    rc = cli_main(argv + ["--rerun", str(tmp_path / "plan.rrd")])
     assert rc == 0
     rec = read(tmp_path / "plan.rrd")
     assert len(vec3(rec["scene/points"]["positions"])) == np.isfinite(scene.cloud).all(axis=1).sum()

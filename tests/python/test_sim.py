@@ -3,26 +3,16 @@ fields, the decomposition cache, determinism and bad input. Needs mujoco (the [s
 
 from __future__ import annotations
 
-import builtins
 import sys
 
 import numpy as np
 import pytest
 
 import graspxfer
+from shapes import top_down
 
 sim = pytest.importorskip("graspxfer.sim", reason="graspxfer.sim (the [sim] extra) could not be imported")
 pytest.importorskip("mujoco", reason="graspxfer.sim needs mujoco: pip install 'graspxfer[sim]'")
-
-
-def top_down(centre) -> np.ndarray:
-    """Grasp frame above `centre`: approach straight down (z = -world z), closing along world y."""
-    T = np.eye(4)
-    T[:3, 1] = [0, 1, 0]
-    T[:3, 2] = [0, 0, -1]
-    T[:3, 0] = np.cross(T[:3, 1], T[:3, 2])
-    T[:3, 3] = centre
-    return T
 
 
 BOX = sim.meshes._box([0.05, 0.05, 0.05], sim.meshes._pose(t=[0, 0, 0.025]))  # 5 cm cube on the table
@@ -268,16 +258,9 @@ def test_convex_mesh_is_its_own_hull(tmp_path):
     assert d.methods == ["convex"] and len(d.parts) == 1 and d.path is None
 
 
-def test_missing_mujoco_raises_library_error(monkeypatch):
-    real_import = builtins.__import__
-
-    def no_mujoco(name, *args, **kwargs):
-        if name == "mujoco" or name.startswith("mujoco."):
-            raise ImportError("No module named 'mujoco'")
-        return real_import(name, *args, **kwargs)
-
+def test_missing_mujoco_raises_library_error(monkeypatch, hide_module):
     monkeypatch.delitem(sys.modules, "mujoco", raising=False)
-    monkeypatch.setattr(builtins, "__import__", no_mujoco)
+    hide_module("mujoco")
     with pytest.raises(sim.MissingDependencyError, match=r"pip install 'graspxfer\[sim\]'") as e:
         sim.simulate_grasp(BOX, np.eye(4), top_down([0, 0, 0.025]), 0.05)
     assert isinstance(e.value, graspxfer.Error) and isinstance(e.value, ImportError)
