@@ -128,9 +128,20 @@ def _moved() -> dict[str, str]:
     for stage in "collision completion planner quality recognition templates transfer".split():
         moved.update(dict.fromkeys(getattr(_core, stage).__all__, f"graspxfer.{stage}"))
     moved.update(dict.fromkeys((n for n in _core.__all__ if n in cpd.__all__), "graspxfer.cpd"))
-    for name in __all__:
+    for name in (*__all__, *_BOUND_AFTER_0_2):
         moved.pop(name, None)
     return moved
+
+
+# Names the stages bind that 0.2.0's top level never had: no deprecated alias for them.
+_BOUND_AFTER_0_2 = (
+    "CollisionHit",
+    "CollisionResult",
+    "GripperBox",
+    "ferrari_canny_l1",
+    "grasp_map",
+    "primitive_wrenches",
+)
 
 
 _MOVED = _moved()

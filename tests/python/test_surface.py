@@ -261,6 +261,8 @@ def test_the_alias_table_follows_the_submodules():
     # built from the submodules' __all__; it holds every old name, each at its home
     table = graspxfer._MOVED
     assert {n: table.get(n) for n in MOVED} == {n: f"graspxfer.{h}" for n, h in MOVED.items()}
+    # and nothing else: a name bound since 0.2.0 was never top level (__init__._BOUND_AFTER_0_2)
+    assert set(table) == set(MOVED)
     for name, home in table.items():
         assert name in importlib.import_module(home).__all__ and name not in CURATED
 
