@@ -128,6 +128,20 @@ void run_em(const Cloud& X, const Cloud& Y, const Options& o, Model& model, Clou
   }
 }
 
+// The M-step's weighted means of source and target and their cross-covariance, shared by the
+// rigid and the affine M-step (Myronenko & Song 2010, Fig. 2 and 3), from the E-step's sums.
+struct WeightedMoments {
+  Eigen::Vector3d mu_x, mu_y;
+  Eigen::Matrix3d A;
+};
+WeightedMoments weighted_moments(const Cloud& X, const Cloud& Y, const EStepOutput& e) {
+  WeightedMoments m;
+  m.mu_y = (Y.transpose() * e.Pt1) / e.Np;
+  m.mu_x = (X.transpose() * e.P1) / e.Np;
+  m.A = e.PX.transpose() * X - e.Np * m.mu_y * m.mu_x.transpose();
+  return m;
+}
+
 struct RigidModel {
   const Cloud& X;
   const Cloud& Y;
@@ -137,9 +151,7 @@ struct RigidModel {
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
   double penalty() const { return 0.0; }
   void mstep(const EStepOutput& e, double, Cloud& TX) {
-    const Eigen::Vector3d mu_y = (Y.transpose() * e.Pt1) / e.Np;
-    const Eigen::Vector3d mu_x = (X.transpose() * e.P1) / e.Np;
-    const Eigen::Matrix3d A = e.PX.transpose() * X - e.Np * mu_y * mu_x.transpose();
+    const auto [mu_x, mu_y, A] = weighted_moments(X, Y, e);
     Eigen::JacobiSVD<Eigen::Matrix3d> svd(A, Eigen::ComputeFullU | Eigen::ComputeFullV);
     Eigen::Matrix3d C = Eigen::Matrix3d::Identity();
     C(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0.0 ? -1.0 : 1.0;
@@ -160,9 +172,7 @@ struct AffineModel {
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
   double penalty() const { return 0.0; }
   void mstep(const EStepOutput& e, double, Cloud& TX) {
-    const Eigen::Vector3d mu_y = (Y.transpose() * e.Pt1) / e.Np;
-    const Eigen::Vector3d mu_x = (X.transpose() * e.P1) / e.Np;
-    const Eigen::Matrix3d A = e.PX.transpose() * X - e.Np * mu_y * mu_x.transpose();
+    const auto [mu_x, mu_y, A] = weighted_moments(X, Y, e);
     const Eigen::Matrix3d S =
         X.transpose() * (X.array().colwise() * e.P1.array()).matrix() - e.Np * mu_x * mu_x.transpose();
     B = S.transpose().colPivHouseholderQr().solve(A.transpose()).transpose();  // B S = A
