@@ -38,6 +38,33 @@ constexpr const char* kCommonDoc = R"doc(
 
 namespace {
 
+// .transform(points) and .jacobian(points) of a class with transform/jacobian on clouds (a Warp,
+// a registration's Result), without the GIL.
+template <class Cls>
+void def_transform_and_jacobian(Cls& cls, const char* transform_doc, const char* jacobian_doc) {
+  using T = typename Cls::type;
+  cls.def(
+         "transform",
+         [](const T& w, const py::object& points) {
+           const CloudArray a = cloud_array(points, "points");
+           py::gil_scoped_release nogil;
+           return w.transform(view(a));
+         },
+         py::arg("points"), transform_doc)
+      .def(
+          "jacobian",
+          [](const T& w, const py::object& points) {
+            const CloudArray a = cloud_array(points, "points");
+            Matrix3dList J;
+            {
+              py::gil_scoped_release nogil;
+              J = w.jacobian(view(a));
+            }
+            return to_array(J);
+          },
+          py::arg("points"), jacobian_doc);
+}
+
 // cpd.<name>(source, target, options=None, **overrides): the options object (default Options())
 // with the keyword overrides set on a copy, then the registration without the GIL.
 template <class Options, class Result>
@@ -72,34 +99,15 @@ void bind_cpd_rigid_affine(py::module_& m) {
         "The instruction set of the CPD kernels picked for this CPU: 'avx512', 'avx2' or 'generic'.");
 
   auto warp_of = [](const cpd::Result& r) { return std::const_pointer_cast<Warp>(r.warp); };
-  py::class_<cpd::Result>(m, "Result", "What every CPD registration returns.")
-      .def_readonly("warped", &cpd::Result::warped, "The source moved onto the target (M, 3).")
+  py::class_<cpd::Result> result(m, "Result", "What every CPD registration returns.");
+  def_transform_and_jacobian(result, "T(z) for any points (K, 3).", "Analytic dT/dz at any points, (K, 3, 3).");
+  result.def_readonly("warped", &cpd::Result::warped, "The source moved onto the target (M, 3).")
       .def_property_readonly("warp", warp_of, "The fitted map, usable on any point.")
       .def_readonly("sigma2", &cpd::Result::sigma2, "Final variance (caller units squared).")
       .def_readonly("iterations", &cpd::Result::iterations)
       .def_readonly("converged", &cpd::Result::converged)
       .def_readonly("objective", &cpd::Result::objective, "Objective after each E-step (EM units).")
-      .def_readonly("seconds", &cpd::Result::seconds, "Wall time of the registration.")
-      .def(
-          "transform",
-          [](const cpd::Result& r, const py::object& points) {
-            const CloudArray a = cloud_array(points, "points");
-            py::gil_scoped_release nogil;
-            return r.transform(view(a));
-          },
-          py::arg("points"), "T(z) for any points (K, 3).")
-      .def(
-          "jacobian",
-          [](const cpd::Result& r, const py::object& points) {
-            const CloudArray a = cloud_array(points, "points");
-            Matrix3dList J;
-            {
-              py::gil_scoped_release nogil;
-              J = r.jacobian(view(a));
-            }
-            return to_array(J);
-          },
-          py::arg("points"), "Analytic dT/dz at any points, (K, 3, 3).");
+      .def_readonly("seconds", &cpd::Result::seconds, "Wall time of the registration.");
   py::class_<cpd::RigidResult, cpd::Result>(m, "RigidResult")
       .def_readonly("scale", &cpd::RigidResult::scale)
       .def_readonly("rotation", &cpd::RigidResult::rotation)
@@ -170,28 +178,10 @@ Parameters
 }  // namespace
 
 void bind_registration(py::module_& root) {
-  py::class_<Warp, std::shared_ptr<Warp>>(root, "Warp", "A smooth map of R^3 onto itself, with its Jacobian.")
-      .def(
-          "transform",
-          [](const Warp& w, const py::object& points) {
-            const CloudArray a = cloud_array(points, "points");
-            py::gil_scoped_release nogil;
-            return w.transform(view(a));
-          },
-          py::arg("points"), "T(z) for every row of `points` (K, 3) -> (K, 3).")
-      .def(
-          "jacobian",
-          [](const Warp& w, const py::object& points) {
-            const CloudArray a = cloud_array(points, "points");
-            Matrix3dList J;
-            {
-              py::gil_scoped_release nogil;
-              J = w.jacobian(view(a));
-            }
-            return to_array(J);
-          },
-          py::arg("points"), "dT/dz at every row of `points`: (K, 3, 3), entry [k, i, j] = dT_i/dz_j.")
-      .def_property_readonly("kind", &Warp::kind);
+  py::class_<Warp, std::shared_ptr<Warp>> warp(root, "Warp", "A smooth map of R^3 onto itself, with its Jacobian.");
+  def_transform_and_jacobian(warp, "T(z) for every row of `points` (K, 3) -> (K, 3).",
+                             "dT/dz at every row of `points`: (K, 3, 3), entry [k, i, j] = dT_i/dz_j.");
+  warp.def_property_readonly("kind", &Warp::kind);
 
   py::class_<RigidWarp, Warp, std::shared_ptr<RigidWarp>>(root, "RigidWarp", "T(z) = scale * R z + t.")
       .def(py::init<double, const Eigen::Matrix3d&, const Eigen::Vector3d&>(), py::arg("scale"), py::arg("rotation"),
