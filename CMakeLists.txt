@@ -32,6 +32,13 @@ endfunction()
 set(GX_SRC ${PROJECT_SOURCE_DIR}/cpp/src)
 set(GX_PCL_INCLUDES ${PCL_INCLUDE_DIRS})
 
+# PCL's headers (as system headers: their warnings are not ours) and definitions, for a layer whose
+# files include them; the PCL libraries it links are listed with the layer.
+function(graspxfer_use_pcl target)
+  target_include_directories(${target} SYSTEM PRIVATE ${GX_PCL_INCLUDES})
+  target_compile_definitions(${target} PRIVATE ${PCL_DEFINITIONS})
+endfunction()
+
 # Settings every layer shares: C++ include roots, warnings, Eigen kept single-threaded.
 function(graspxfer_layer target export_name)
   add_library(graspxfer::${export_name} ALIAS ${target})
@@ -64,8 +71,7 @@ target_include_directories(graspxfer_core PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/cpp/include>
   $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_include_directories(graspxfer_core SYSTEM PRIVATE ${GX_PCL_INCLUDES})
-target_compile_definitions(graspxfer_core PRIVATE ${PCL_DEFINITIONS})
+graspxfer_use_pcl(graspxfer_core)
 target_link_libraries(graspxfer_core PUBLIC Eigen3::Eigen
   PRIVATE pcl_common pcl_io yaml-cpp $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 
@@ -93,8 +99,7 @@ add_library(graspxfer_perception
   ${GX_SRC}/perception/lccp.cpp
   ${GX_SRC}/perception/segment.cpp)
 graspxfer_layer(graspxfer_perception perception)
-target_include_directories(graspxfer_perception SYSTEM PRIVATE ${GX_PCL_INCLUDES})
-target_compile_definitions(graspxfer_perception PRIVATE ${PCL_DEFINITIONS})
+graspxfer_use_pcl(graspxfer_perception)
 target_link_libraries(graspxfer_perception PUBLIC graspxfer_core
   PRIVATE pcl_common pcl_kdtree pcl_search pcl_filters pcl_segmentation pcl_features pcl_sample_consensus pcl_octree)
 
@@ -109,8 +114,7 @@ add_library(graspxfer_recognition
   ${GX_SRC}/recognition/shortlist.cpp
   ${GX_SRC}/recognition/recognizer.cpp)
 graspxfer_layer(graspxfer_recognition recognition)
-target_include_directories(graspxfer_recognition SYSTEM PRIVATE ${GX_PCL_INCLUDES})
-target_compile_definitions(graspxfer_recognition PRIVATE ${PCL_DEFINITIONS})
+graspxfer_use_pcl(graspxfer_recognition)
 target_link_libraries(graspxfer_recognition PUBLIC graspxfer_core graspxfer_registration
   PRIVATE OpenMP::OpenMP_CXX pcl_common pcl_kdtree pcl_search pcl_features $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 
@@ -124,8 +128,7 @@ add_library(graspxfer_grasping
   ${GX_SRC}/grasping/pose_refinement.cpp
   ${GX_SRC}/grasping/sampling.cpp)
 graspxfer_layer(graspxfer_grasping grasping)
-target_include_directories(graspxfer_grasping SYSTEM PRIVATE ${GX_PCL_INCLUDES})
-target_compile_definitions(graspxfer_grasping PRIVATE ${PCL_DEFINITIONS})
+graspxfer_use_pcl(graspxfer_grasping)
 target_link_libraries(graspxfer_grasping PUBLIC graspxfer_core graspxfer_recognition
   PRIVATE OpenMP::OpenMP_CXX pcl_common pcl_kdtree fcl)
 
