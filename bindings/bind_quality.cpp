@@ -13,7 +13,12 @@ ContactPair pair_of(const py::object& obj, const char* name) {
 
 std::vector<Grasp> grasp_list(const py::iterable& grasps) {
   std::vector<Grasp> out;
-  for (const auto& g : grasps) out.push_back(g.cast<Grasp>());
+  for (const auto& g : grasps) {
+    if (!py::isinstance<Grasp>(g))
+      throw py::type_error("grasps[" + std::to_string(out.size()) + "]: expected a graspxfer.Grasp, got " +
+                           std::string(py::str(py::type::of(g).attr("__name__"))));
+    out.push_back(g.cast<Grasp>());
+  }
   return out;
 }
 

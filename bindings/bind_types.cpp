@@ -43,6 +43,10 @@ void bind_types(py::module_& m) {
       set_error(PyExc_ValueError, e.what());
     } catch (const std::length_error& e) {
       set_error(PyExc_ValueError, e.what());
+    } catch (const py::cast_error& e) {
+      // An argument of the wrong kind deep inside a container (a list of grasps holding an array):
+      // a TypeError, as for a wrong argument at the top level, not pybind11's RuntimeError.
+      set_error(PyExc_TypeError, e.what());
     } catch (const std::bad_alloc&) {
       PyErr_SetString(PyExc_MemoryError, "out of memory");
     }

@@ -3,6 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
+#include <vector>
+
 using namespace graspxfer;
 using namespace graspxfer::perception;
 using namespace perception_scenes;
@@ -114,6 +117,32 @@ TEST(Segment, StatusAndErrors) {
   bad = SegmentationConfig();
   bad.crop = true;  // a zero-size box
   EXPECT_THROW(segment(s.points, bad), std::invalid_argument);
+}
+
+// Non-finite rows are missing returns and are skipped; a finite row beyond +-1e9 m is refused by
+// every step that takes a scene, naming the row, before it reaches PCL's float32 kd-tree (which
+// asserted on the infinity it becomes and aborted the process).
+TEST(Segment, ARowBeyondFloatRangeIsRefusedNamingIt) {
+  const Synthetic s = tabletop();
+  Cloud scene = s.points;
+  scene.row(3).setConstant(kNaN);
+  EXPECT_NO_THROW(segment(scene));
+  scene.row(7) << 0.1, 1e39, 0.2;
+  for (const auto& step : std::vector<std::function<void()>>{
+           [&] { segment(scene); },
+           [&] { segment(s.points, SegmentationConfig(), &scene); },
+           [&] { lccp(scene, 0.005, SegmentationConfig()); },
+           [&] { voxel_grid(scene, 0.01); },
+           [&] { remove_outliers(scene, 8, 1.0); },
+           [&] { remove_background(s.points, scene, 0.01); },
+       }) {
+    try {
+      step();
+      ADD_FAILURE() << "no exception";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("point 7 is out of range"), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(Segment, FlatPartsComeBackFromThePlanesBand) {

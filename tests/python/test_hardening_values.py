@@ -28,6 +28,16 @@ from hardening_helpers import box, config_tree, expect_child_raises
         "graspxfer.recognition.recognize(X, db)",
         "graspxfer.recognition.Recognizer(db).recognize(X)",
         "planner.plan(X)",
+        # The perception steps skip non-finite rows (missing returns) but refuse finite ones beyond
+        # float range: PCL's kd-tree asserted on them and aborted the process (found by sweeping
+        # every public function with hostile arguments).
+        "graspxfer.perception.segment(X)",
+        "graspxfer.perception.segment(Y, background=X)",
+        "graspxfer.perception.lccp(X, 0.005, graspxfer.perception.SegmentationConfig())",
+        "graspxfer.perception.voxel_grid(X, 0.01)",
+        "graspxfer.perception.remove_outliers(X, 8, 1.0)",
+        "graspxfer.perception.remove_plane(X)",
+        "graspxfer.perception.remove_background(Y, X, 0.01)",
     ],
 )
 def test_f3_coordinates_beyond_float_range(call):
@@ -41,6 +51,23 @@ planner = graspxfer.Planner(db, graspxfer.Robot.fanuc_lr_mate_200id_7l())
 """
     out = expect_child_raises(setup, call, "ValueError")
     assert "1e9 m" in out or "within" in out
+
+
+def test_f3_a_scene_with_holes_and_one_point_beyond_range_names_that_point():
+    rng = np.random.default_rng(1)
+    scene = rng.uniform(-0.2, 0.2, (500, 3))
+    scene[::7] = np.nan  # missing returns: skipped, as before
+    graspxfer.perception.segment(scene)
+    scene[123] = [0.1, 4e38, 0.2]
+    with pytest.raises(ValueError, match=r"scene: point 123 is out of range .*1e9 m"):
+        graspxfer.perception.segment(scene)
+
+
+def test_a_list_of_grasps_holding_something_else_is_a_type_error_naming_the_item():
+    Y = box()
+    N = Y / np.linalg.norm(Y, axis=1, keepdims=True)
+    with pytest.raises(TypeError, match=r"grasps\[1\]: expected a graspxfer.Grasp, got ndarray"):
+        graspxfer.quality.evaluate_grasps(Y, N, [graspxfer.Grasp(np.eye(4), 0.05, "g"), np.eye(4)])
 
 
 def test_f3_limit_is_generous():
