@@ -399,6 +399,13 @@ def test_bad_input_names_the_argument():
         sim.make_test_set("cup", -1)
     with pytest.raises(ValueError, match="T_camera_table"):
         sim.make_test_set("cup", 1, T_camera_table=np.eye(3))
+    # A camera pose that is not rigid rendered a silently wrong scene.
+    with pytest.raises(ValueError, match="T_camera_table: the last row"):
+        sim.make_demo(0, 1, T_camera_table=2 * np.eye(4))
+    with pytest.raises(ValueError, match="T_camera_table: the rotation part is not a rotation"):
+        sim.make_test_set("cup", 1, T_camera_table=np.diag([1.0, 1.0, -1.0, 1.0]))
+    with pytest.raises(ValueError, match="T_camera_table: not all finite"):
+        sim.sense_mesh(sim.make_object("cup", 0).mesh, np.eye(4), T_camera_table=np.full((4, 4), np.nan))
     with pytest.raises(ValueError, match="categories"):
         sim.scene_cloud(["cup"], table_size=(0.05, 0.05))
 

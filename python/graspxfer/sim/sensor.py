@@ -23,6 +23,7 @@ from typing import Literal, Optional
 
 import numpy as np
 
+from ._sim_options import _pose as _checked_pose
 from .meshes import Mesh, RngLike, _inv, _look_at, _pose, _rng, _transform
 
 VIEWS: tuple[str, ...] = ("full", "stereo", "partial")
@@ -264,10 +265,10 @@ def _check_sensor_args(view: str, voxel: float, noise: float) -> None:
 def _camera(T_camera_table: Optional[np.ndarray]) -> np.ndarray:
     if T_camera_table is None:
         return default_T_camera_table()
-    T = np.asarray(T_camera_table, dtype=float)
-    if T.shape != (4, 4):
-        raise ValueError(f"T_camera_table: expected a (4, 4) array, got shape {T.shape}")
-    return T
+    # A camera pose that is not rigid (a scale, a reflection, NaN) would render a silently wrong scene.
+    # Checked only: the pose is used as given (the check's re-orthonormalised copy differs in the last bit).
+    _checked_pose(T_camera_table, "T_camera_table")
+    return np.asarray(T_camera_table, dtype=float)
 
 
 def _face_eye(T_camera_table: np.ndarray, view: str, baseline: float) -> Optional[np.ndarray]:
