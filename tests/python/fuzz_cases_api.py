@@ -46,6 +46,8 @@ API_CASES = [
     "depth_bad_scale",
     "depth_pickle_exploit",
     "depth_rgb_shape",
+    "scene_huge",
+    "grasps_not_grasps",
 ]
 
 
@@ -129,6 +131,26 @@ def _api_case(name: str, work: Path, rng: random.Random) -> None:
             planner.plan(cloud * big)
         else:
             planner.plan(cloud, _normals_of(cloud) * rng.choice([2.0, np.nan, 0.0]))
+    elif name == "scene_huge":
+        # a scene with missing returns and one finite point beyond float range (PCL asserted on it)
+        scene = np.vstack([cloud, np.full((5, 3), np.nan), cloud[:1] * big])
+        step = rng.choice(["segment", "lccp", "voxel_grid", "remove_outliers", "plan_scene"])
+        if step == "segment":
+            graspxfer.perception.segment(scene)
+        elif step == "lccp":
+            graspxfer.perception.lccp(scene, 0.005, graspxfer.perception.SegmentationConfig())
+        elif step == "voxel_grid":
+            graspxfer.perception.voxel_grid(scene, 0.01)
+        elif step == "remove_outliers":
+            graspxfer.perception.remove_outliers(scene, 8, 1.0)
+        else:
+            t = graspxfer.Template("c", "n", cloud, None, [grasp])
+            planner = graspxfer.Planner(graspxfer.TemplateDatabase([t]), graspxfer.Robot.fanuc_lr_mate_200id_7l())
+            planner.plan_scene(scene)
+    elif name == "grasps_not_grasps":
+        graspxfer.quality.evaluate_grasps(
+            cloud, _normals_of(cloud), [grasp, rng.choice([np.eye(4), None, "g", (np.eye(4), 0.05)])]
+        )
     elif name == "read_fifo":
         p = work / "x.pcd"
         os.mkfifo(p)
