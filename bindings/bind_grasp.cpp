@@ -10,7 +10,17 @@ namespace {
 std::vector<std::string> tags_from(const py::object& tags) {
   if (tags.is_none()) return {};
   if (py::isinstance<py::str>(tags)) throw std::invalid_argument("tags: expected a list of strings, got a string");
-  return tags.cast<std::vector<std::string>>();
+  if (!py::isinstance<py::iterable>(tags))
+    throw py::type_error("tags: expected a list of strings, got " +
+                         std::string(py::str(py::type::of(tags).attr("__name__"))));
+  std::vector<std::string> out;
+  for (const py::handle t : tags) {
+    if (!py::isinstance<py::str>(t))
+      throw py::type_error("tags[" + std::to_string(out.size()) + "]: expected a string, got " +
+                           std::string(py::str(py::type::of(t).attr("__name__"))));
+    out.push_back(t.cast<std::string>());
+  }
+  return out;
 }
 Grasp make_grasp(const std::string& name, const Eigen::Matrix4d& pose, double width, const py::object& tags) {
   Grasp g;

@@ -70,6 +70,16 @@ def test_a_list_of_grasps_holding_something_else_is_a_type_error_naming_the_item
         graspxfer.quality.evaluate_grasps(Y, N, [graspxfer.Grasp(np.eye(4), 0.05, "g"), np.eye(4)])
 
 
+@pytest.mark.parametrize(
+    "tags, match",
+    [(5, r"tags: expected a list of strings, got int"), ([1, 2], r"tags\[0\]: expected a string, got int")],
+)
+def test_grasp_tags_of_the_wrong_kind_are_a_type_error_naming_them(tags, match):
+    with pytest.raises(TypeError, match=match):
+        graspxfer.Grasp(np.eye(4), 0.05, "g", tags=tags)
+    assert graspxfer.Grasp(np.eye(4), 0.05, "g", tags=("a", "b")).tags == ["a", "b"]
+
+
 def test_f3_limit_is_generous():
     graspxfer.Template("c", "n", box() + 1e5)  # 100 km away: still accepted
 
