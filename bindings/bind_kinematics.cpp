@@ -1,5 +1,6 @@
 #include <graspxfer/robot/kinematics.hpp>
 
+#include <cstdint>
 #include <map>
 #include <random>
 #include <sstream>
@@ -299,7 +300,12 @@ void bind_robot_kinematics(py::class_<Robot>& robot) {
               std::random_device device;
               return r.random_configuration((std::uint64_t{device()} << 32) ^ device());
             }
-            return r.random_configuration(seed.cast<std::uint64_t>());
+            const std::string got = std::string(py::str(py::repr(seed))).substr(0, 80);
+            if (!py::hasattr(seed, "__index__")) throw py::type_error("seed: expected an integer, got " + got);
+            const py::object v = seed.attr("__index__")();
+            if (v < py::int_(0) || v > py::int_(UINT64_MAX))
+              throw std::invalid_argument("seed: expected an integer in [0, 2**64), got " + got);
+            return r.random_configuration(v.cast<std::uint64_t>());
           },
           py::arg("seed") = py::none(),
           "A configuration drawn uniformly within the limits (continuous joints in [-pi, pi)); `seed` (int) makes it "

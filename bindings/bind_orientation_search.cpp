@@ -138,6 +138,11 @@ void bind_refine_orientation(py::module_& m) {
         std::vector<double> dq;
         bool structured = true;
         for (const auto& q : qualities) {
+          if (!py::isinstance<GraspQuality>(q) && !py::isinstance<py::float_>(q) && !py::isinstance<py::int_>(q) &&
+              !py::hasattr(q, "__float__"))
+            throw py::type_error("qualities[" + std::to_string(gq.size() + dq.size()) +
+                                 "]: expected a GraspQuality or a number, got " +
+                                 std::string(py::str(py::type::of(q).attr("__name__"))));
           if (structured && py::isinstance<GraspQuality>(q)) {
             gq.push_back(q.cast<GraspQuality>());
           } else {

@@ -80,6 +80,20 @@ def test_grasp_tags_of_the_wrong_kind_are_a_type_error_naming_them(tags, match):
     assert graspxfer.Grasp(np.eye(4), 0.05, "g", tags=("a", "b")).tags == ["a", "b"]
 
 
+def test_random_configuration_seed_and_search_qualities_name_what_is_wrong():
+    robot = graspxfer.Robot.fanuc_lr_mate_200id_7l()
+    with pytest.raises(ValueError, match=r"seed: expected an integer in \[0, 2\*\*64\), got -1"):
+        robot.random_configuration(-1)
+    with pytest.raises(TypeError, match=r"seed: expected an integer, got 1.5"):
+        robot.random_configuration(1.5)
+    q = robot.random_configuration(np.int64(3))  # numpy integers are integers
+    np.testing.assert_array_equal(q, robot.random_configuration(3))
+    with pytest.raises(TypeError, match=r"qualities\[1\]: expected a GraspQuality or a number, got str"):
+        graspxfer.orientation_search.search_orientations(
+            [graspxfer.Grasp(np.eye(4), 0.03, "g")] * 2, [0.5, "x"], np.eye(4), robot
+        )
+
+
 def test_f3_limit_is_generous():
     graspxfer.Template("c", "n", box() + 1e5)  # 100 km away: still accepted
 
