@@ -173,6 +173,13 @@ def pointcloud2_to_numpy(msg: Any) -> tuple[np.ndarray, Optional[np.ndarray]]:
     """(points (N, 3) float64 with NaN rows kept, colours (N, 3) uint8 or None) of a
     `sensor_msgs/PointCloud2`: a message read from a bag, or one an rclpy node receives (the same
     fields), so a live node and a recorded bag decode alike (docs/ros2.md)."""
+    missing = [
+        a
+        for a in ("width", "height", "point_step", "row_step", "data", "fields", "is_bigendian")
+        if not hasattr(msg, a)
+    ]
+    if missing:
+        raise TypeError(f"msg: expected a sensor_msgs/PointCloud2, got {type(msg).__name__} (no {', '.join(missing)})")
     return _cloud_from_msg(msg, "PointCloud2")
 
 

@@ -208,6 +208,8 @@ def parse_transform(
     text: str, where: str = "transform", parent: Optional[str] = None, child: Optional[str] = None
 ) -> CellTransform:
     """A transform from the text of one of the formats above (see the module's doc)."""
+    if not isinstance(text, str):
+        raise TypeError(f"{where}: expected the text of a transform (a str), got {type(text).__name__}")
     s = text.strip()
     if not s:
         raise ConfigError(f"{where}: empty")

@@ -473,6 +473,8 @@ def mesh_cloud(mesh: _Any, n: int = 2000, seed: int = 0, scale: _Optional[float]
 def mesh_signed_volume(mesh: Mesh) -> float:
     """Signed volume of a mesh (m^3; > 0 when its triangles wind counter-clockwise seen from outside):
     ``mesh.volume``."""
+    if not isinstance(mesh, Mesh):
+        raise TypeError(f"mesh: expected a graspxfer.io.Mesh, got {type(mesh).__name__}")
     return float(mesh.volume)
 
 

@@ -17,6 +17,8 @@ __all__ = _core_planner.__all__ + ["config_from_dict", "config_to_dict", "config
 
 def config_to_dict(config: PlannerConfig) -> dict[str, Any]:
     """Every field of a PlannerConfig as plain Python data (the JSON file format)."""
+    if not isinstance(config, PlannerConfig):
+        raise TypeError(f"config: expected a PlannerConfig, got {type(config).__name__}")
     return json.loads(config.to_json())
 
 
@@ -47,6 +49,8 @@ def config_yaml(config: PlannerConfig | None = None, header: str = "") -> str:
 
     from ._option_docs import NESTED
 
+    if not isinstance(header, str):
+        raise TypeError(f"header: expected a str, got {type(header).__name__}")
     tree = config_to_dict(config if config is not None else PlannerConfig())
     out: list[str] = [f"# {line}" if line else "#" for line in header.splitlines()]
     if out:
