@@ -52,6 +52,9 @@ Parameters
     min_tip_reach : float
         m; the fingertips must still reach this far past the grasp centre, which bounds the backoff
         at gripper.finger_tip - min_tip_reach.
+    prefer_full_depth : bool
+        Search every orientation of a candidate at its own depth before any backed-off one (a
+        gripper drawn back holds the part with the ends of its pads); on by default.
     min_pad_cover : float
         In [0, 1]; backing off keeps at least this fraction of the object's extent along the
         approach between the pads (CollisionScene.pad_span) covered by the pads; 0 = no such bound.

@@ -377,6 +377,8 @@ orientation_search:
   min_tip_reach: 0.0
   # N, samples over 360 deg about the grasp axis (the original included)
   num_rotations: 36
+  # search every orientation without backing off before any with it
+  prefer_full_depth: true
   # skip candidates whose quality is negative (rejected by the quality stage)
   skip_negative_quality: true
 # A known object whose transferred grasps (every template tried) give no executable grasp: also try

@@ -356,6 +356,7 @@ DOCS: dict[str, dict[str, str]] = {
         'min_pad_cover': "backing off keeps at least this fraction of the object's extent along the approach between the pads covered by the pads (0 = no such bound)",
         'min_tip_reach': 'm, the fingertips must still reach this far past the grasp centre along the approach',
         'num_rotations': 'N, samples over 360 deg about the grasp axis (the original included)',
+        'prefer_full_depth': 'search every orientation without backing off before any with it',
         'skip_negative_quality': 'skip candidates whose quality is negative (rejected by the quality stage)',
     },
     'OrientationSearchResult': {

@@ -260,6 +260,48 @@ TEST(OrientationSearch, BacksOffAlongTheApproachToClearTheTableUnderAFlatPart) {
             OrientationSearchStatus::NoneFeasible);
 }
 
+TEST(OrientationSearch, ATurnAtFullDepthIsPreferredToABackedOffGrasp) {
+  // A grasp across the top of the standing box, 5 mm below its top, from above; a 2 mm keep-out
+  // cube next to the +y fingertip (10 mm along x, 9 mm below the centre) blocks the grasp as
+  // given and the turns of 10 degrees, and a 2 mm backoff frees it. Backing off holds the part with
+  // the ends of the pads, so every turn at full depth is searched first: the 20-degree turn is free.
+  CollisionSceneOptions copt;
+  copt.table_plane = Eigen::Vector4d(0, 0, 1, 0);
+  KeepOutBox cube;
+  cube.center = Eigen::Vector3d(0.010, 0.03, 0.086);
+  cube.extents = Eigen::Vector3d(0.002, 0.02, 0.002);
+  copt.keep_out = {cube};
+  const CollisionScene scene(standing_box(), GripperModel{}, copt);
+  const Grasp g = grasp_with(-Eigen::Vector3d::UnitZ(), Eigen::Vector3d(0, 0, 0.095), 0.04, "top");
+  ASSERT_TRUE(scene.collides(g.pose, g.width));
+  const IkFunction any = [](const Eigen::Isometry3d&) -> std::optional<Eigen::VectorXd> {
+    return Eigen::VectorXd::Zero(6);
+  };
+  OrientationSearchOptions backed;
+  backed.prefer_full_depth = false;
+  const OrientationSearchResult before =
+      search_orientations({g}, std::vector<double>{0.5}, object_on_table(), any, &scene, backed);
+  ASSERT_TRUE(before.ok()) << before.message;
+  EXPECT_EQ(before.angle, 0.0);
+  EXPECT_NEAR(before.backoff, 0.002, 1e-12);
+  const OrientationSearchResult r = search_orientations({g}, std::vector<double>{0.5}, object_on_table(), any, &scene);
+  ASSERT_TRUE(r.ok()) << r.message;
+  EXPECT_NEAR(std::abs(r.angle), 20.0 * M_PI / 180.0, 1e-12);
+  EXPECT_EQ(r.backoff, 0.0);
+  EXPECT_EQ(r.candidates[0].samples_evaluated, 4);  // 0, +-10 (in collision), then the 20-degree turn
+  EXPECT_EQ(r.candidates[0].backed_off, 0);
+  EXPECT_FALSE(scene.collides(r.grasp.pose, g.width));
+  EXPECT_NEAR((r.grasp.pose.translation() - g.pose.translation()).norm(), 0.0, 1e-12);  // the contacts stay
+  // Where no turn is free at full depth, backing off still follows (the flat bar of the test above
+  // is the same either way).
+  const CollisionScene bar = flat_bar_on_the_table();
+  const Grasp across = grasp_with(-Eigen::Vector3d::UnitZ(), Eigen::Vector3d(0, 0, 0.0035), 0.03, "across");
+  const OrientationSearchResult low =
+      search_orientations({across}, std::vector<double>{0.5}, object_on_table(), downward_ik(0.6), &bar);
+  ASSERT_TRUE(low.ok()) << low.message;
+  EXPECT_NEAR(low.backoff, 0.007, 1e-12);
+}
+
 TEST(OrientationSearch, BackingOffKeepsThePadsOnThePart) {
   // The bar of the test above (6 mm tall), grasped 4 mm above the table with the closing axis
   // tilted 6 degrees out of the table plane, as a one-view registration leaves a flat part: the

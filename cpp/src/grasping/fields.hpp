@@ -133,6 +133,7 @@ struct Fields<OrientationSearchOptions> {
     GX_FIELD(exhaustive);
     GX_FIELD(backoff_step, non_negative);
     GX_FIELD(min_tip_reach, in(-1, 1, "finite and within +- 1 m (metres)"));
+    GX_FIELD(prefer_full_depth);
     GX_FIELD(min_pad_cover, in(0, 1));
     GX_FIELD(approach_distance, in(0, 2, "in [0, 2] m"));
     GX_FIELD_AS(T_grasp_tcp, nullptr, kPython);  // the planner uses PlannerConfig::T_flange_grasp

@@ -235,8 +235,14 @@ OrientationSearchResult search(const std::vector<Grasp>& candidates, const std::
     }
     ++searched;
     const Grasp& g = candidates[static_cast<std::size_t>(idx)];
-    const std::optional<Eigen::VectorXd> joints =
-        search_candidate(g, rep, backoffs, T_base_object, ik, scene, o, arm, res.ik_calls);
+    std::optional<Eigen::VectorXd> joints;
+    if (o.prefer_full_depth && backoffs.size() > 1) {
+      // Every orientation at the grasp's own depth first; backing off only when none is feasible.
+      CandidateReport full = rep;
+      joints = search_candidate(g, full, {0.0}, T_base_object, ik, scene, o, arm, res.ik_calls);
+      if (full.feasible) rep = std::move(full);
+    }
+    if (!rep.feasible) joints = search_candidate(g, rep, backoffs, T_base_object, ik, scene, o, arm, res.ik_calls);
     if (rep.feasible) {
       accept(res, rep, idx, g, *joints, T_base_object, o);
       res.candidates.push_back(std::move(rep));

@@ -90,6 +90,9 @@ class OrientationSearchOptions:
         min_tip_reach : float
             m; the fingertips must still reach this far past the grasp centre, which bounds the backoff
             at gripper.finger_tip - min_tip_reach.
+        prefer_full_depth : bool
+            Search every orientation of a candidate at its own depth before any backed-off one (a
+            gripper drawn back holds the part with the ends of its pads); on by default.
         min_pad_cover : float
             In [0, 1]; backing off keeps at least this fraction of the object's extent along the
             approach between the pads (CollisionScene.pad_span) covered by the pads; 0 = no such bound.
@@ -99,8 +102,8 @@ class OrientationSearchOptions:
         T_grasp_tcp : (4, 4) array
             The robot's TCP frame in the gripper frame; IK gets T_base_object @ T_object_grasp @ T_grasp_tcp.
     """
-    _field_keys: typing.ClassVar[dict] = {'num_rotations': 'num_rotations', 'include_flipped': 'include_flipped', 'infeasible_cost': 'infeasible_cost', 'skip_negative_quality': 'skip_negative_quality', 'max_candidates': 'max_candidates', 'exhaustive': 'exhaustive', 'backoff_step': 'backoff_step', 'min_tip_reach': 'min_tip_reach', 'min_pad_cover': 'min_pad_cover', 'approach_distance': 'approach_distance', 'T_grasp_tcp': 'T_grasp_tcp', 'approach_cone_axis': 'approach_cone_axis', 'approach_cone_angle': 'approach_cone_angle', 'min_approach_elevation': 'min_approach_elevation'}
-    def __init__(self, *, num_rotations: typing.SupportsInt | typing.SupportsIndex = ..., include_flipped: bool = ..., infeasible_cost: typing.SupportsFloat | typing.SupportsIndex = ..., skip_negative_quality: bool = ..., max_candidates: typing.SupportsInt | typing.SupportsIndex = ..., exhaustive: bool = ..., backoff_step: typing.SupportsFloat | typing.SupportsIndex = ..., min_tip_reach: typing.SupportsFloat | typing.SupportsIndex = ..., min_pad_cover: typing.SupportsFloat | typing.SupportsIndex = ..., approach_distance: typing.SupportsFloat | typing.SupportsIndex = ..., T_grasp_tcp: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"] = ..., approach_cone_axis: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ..., approach_cone_angle: typing.SupportsFloat | typing.SupportsIndex = ..., min_approach_elevation: typing.SupportsFloat | typing.SupportsIndex = ...) -> None:
+    _field_keys: typing.ClassVar[dict] = {'num_rotations': 'num_rotations', 'include_flipped': 'include_flipped', 'infeasible_cost': 'infeasible_cost', 'skip_negative_quality': 'skip_negative_quality', 'max_candidates': 'max_candidates', 'exhaustive': 'exhaustive', 'backoff_step': 'backoff_step', 'min_tip_reach': 'min_tip_reach', 'prefer_full_depth': 'prefer_full_depth', 'min_pad_cover': 'min_pad_cover', 'approach_distance': 'approach_distance', 'T_grasp_tcp': 'T_grasp_tcp', 'approach_cone_axis': 'approach_cone_axis', 'approach_cone_angle': 'approach_cone_angle', 'min_approach_elevation': 'min_approach_elevation'}
+    def __init__(self, *, num_rotations: typing.SupportsInt | typing.SupportsIndex = ..., include_flipped: bool = ..., infeasible_cost: typing.SupportsFloat | typing.SupportsIndex = ..., skip_negative_quality: bool = ..., max_candidates: typing.SupportsInt | typing.SupportsIndex = ..., exhaustive: bool = ..., backoff_step: typing.SupportsFloat | typing.SupportsIndex = ..., min_tip_reach: typing.SupportsFloat | typing.SupportsIndex = ..., prefer_full_depth: bool = ..., min_pad_cover: typing.SupportsFloat | typing.SupportsIndex = ..., approach_distance: typing.SupportsFloat | typing.SupportsIndex = ..., T_grasp_tcp: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"] = ..., approach_cone_axis: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ..., approach_cone_angle: typing.SupportsFloat | typing.SupportsIndex = ..., min_approach_elevation: typing.SupportsFloat | typing.SupportsIndex = ...) -> None:
         ...
     @property
     def T_grasp_tcp(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 4]"]:
@@ -205,6 +208,14 @@ class OrientationSearchOptions:
         """
     @num_rotations.setter
     def num_rotations(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def prefer_full_depth(self) -> bool:
+        """
+        search every orientation without backing off before any with it
+        """
+    @prefer_full_depth.setter
+    def prefer_full_depth(self, arg0: bool) -> None:
         ...
     @property
     def skip_negative_quality(self) -> bool:

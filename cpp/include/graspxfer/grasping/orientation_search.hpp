@@ -21,6 +21,12 @@
 /// `min_pad_cover` must stay covered by the pads, so a flat part on a table is not held by its top
 /// edges with the last millimetres of the pads.
 ///
+/// With `prefer_full_depth` (on), a candidate's orientations are first all searched at the grasp's
+/// own depth, and backing off is tried only when none of them is feasible: a gripper drawn back
+/// holds the part with the ends of its pads (a cup's rim pinched so turns in the pads and drops in a
+/// shake), so another turn about the closing axis at full depth is preferred to a backed-off one
+/// of less deviation.
+///
 /// Approach: a robot reaches the grasp along a straight line from a pre-grasp `approach_distance`
 /// behind it (along -z). A sample is feasible only when the gripper's boxes swept over that line
 /// are free too (a nearly horizontal approach that rises onto the grasp must not start in the
@@ -68,6 +74,7 @@ struct OrientationSearchOptions {
   bool exhaustive = false;            ///< evaluate every sample (IK and collision) of each searched candidate
   double backoff_step = 0.001;        ///< m, step of the approach-depth search on collision; 0 = never back off
   double min_tip_reach = 0.0;  ///< m, the fingertips must still reach this far past the grasp centre along the approach
+  bool prefer_full_depth = true;  ///< search every orientation without backing off before any with it
   double min_pad_cover = 0.5;  ///< backing off keeps at least this fraction of the object's extent along the approach
                                ///< between the pads covered by the pads (0 = no such bound)
   double approach_distance = 0.05;  ///< m, the straight approach starts this far behind the grasp; the gripper swept
