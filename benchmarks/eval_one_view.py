@@ -33,7 +33,9 @@ many of those held in graspxfer.sim; and the sampling stage's median time.
 
 --strict runs that physics with SimOptions.strict() (1 s hold; shake about world x, y and the approach
 axis; a 20 mm vertical jerk) and prints held-after-shake and lifted apart, per split part (tune/eval:
-eval_open_set.split(), every other file in sorted order).
+eval_open_set.split(), every other file in sorted order). The plans with the category right are the
+main count; the last column also simulates the executable plans of a wrong category (a part no
+template explains gets a sampled grasp) and counts the trials held whatever the plan called it.
 
 --physics replays every executable plan of the "no_table_rules", "no_fallback", "no_extra_starts", "after"
 and "no_sample_on_failure" configurations in graspxfer.sim (when it is installed) and prints the lift success per object ("lifted k/m": held / simulated) and overall.
@@ -274,6 +276,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     # The tuning / evaluation split of eval_open_set.split(): every other file in sorted order.
     part_of = {str(f): ("tune" if i % 2 == 0 else "eval") for i, f in enumerate(files)}
     parts = {n: {"tune": [0, 0, 0], "eval": [0, 0, 0]} for n in PHYSICS}  # held, simulated, trials
+    any_category = {n: {"tune": 0, "eval": 0} for n in PHYSICS}  # held with the category right or not
     sim_options = sim.SimOptions.strict() if args.strict else None
     rows = []
     for path in files:
@@ -291,7 +294,7 @@ def main(argv: Optional[list[str]] = None) -> int:
                 right = plan.category == cat
                 row[n][0] += right
                 row[n][1] += right and plan.ok()
-                if n in PHYSICS and args.physics and right and plan.ok():
+                if n in PHYSICS and args.physics and plan.ok():
                     from graspxfer import sim as gsim
 
                     T_world_object = T_table_mesh
@@ -299,6 +302,10 @@ def main(argv: Optional[list[str]] = None) -> int:
                     r = gsim.simulate_grasp(
                         mesh, T_world_object, T_world_grasp, plan.grasp.width, config.gripper, sim_options
                     )
+                    # What the cell sees: the part held, whatever the plan called it.
+                    any_category[n][part_of[str(path)]] += bool(r.success)
+                    if not right:
+                        continue
                     held[n][0] += bool(r.success)
                     held[n][1] += 1
                     lifted_only[n] += bool(r.lifted)
@@ -336,6 +343,8 @@ def main(argv: Optional[list[str]] = None) -> int:
                 f"  {p}: held {parts[n][p][0]}/{parts[n][p][1]}, of trials {parts[n][p][0]}/{parts[n][p][2]}"
                 for p in ("tune", "eval")
             )
+            + "; held whatever the category (a wrong one with a sampled grasp included):"
+            + "".join(f"  {p} {any_category[n][p]}/{parts[n][p][2]}" for p in ("tune", "eval"))
         )
     return 0
 
