@@ -35,6 +35,7 @@ from typing import Any, Optional, Union
 import numpy as np
 
 from ._core import ConfigError
+from ._poses import checked_pose
 from ._yaml_subset import parse_yaml_subset
 
 __all__ = [
@@ -117,19 +118,7 @@ def _checked_matrix(values, where: str) -> np.ndarray:
         T = np.asarray(values, dtype=float).reshape(4, 4)
     except (TypeError, ValueError) as e:
         raise ConfigError(f"{where}: expected a 4x4 matrix (16 numbers, row-major): {e}") from None
-    if not np.isfinite(T).all():
-        raise ConfigError(f"{where}: the matrix is not all finite (NaN or inf)")
-    if not np.allclose(T[3], [0, 0, 0, 1]):
-        raise ConfigError(f"{where}: the last row of a pose is 0 0 0 1, got {T[3].tolist()}")
-    R = T[:3, :3]
-    ortho = float(np.abs(R.T @ R - np.eye(3)).max())
-    det = float(np.linalg.det(R))
-    if ortho > _ROTATION_TOL or abs(det - 1.0) > _ROTATION_TOL:
-        raise ConfigError(
-            f"{where}: the rotation block is not a rotation (|R^T R - I| = {ortho:.3g}, "
-            f"det {det:.6g}); a pose is a rotation and a translation"
-        )
-    return T
+    return checked_pose(T, where, error=ConfigError, tol=_ROTATION_TOL)
 
 
 # ---------------------------------------------------------------------------- formats

@@ -15,6 +15,8 @@ from typing import TYPE_CHECKING, Any, Optional, Union
 
 import numpy as np
 
+from .._poses import checked_pose
+
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
 
@@ -46,21 +48,8 @@ def _points(name: str, a: Any, allow_empty: bool = False) -> np.ndarray:
 
 
 def _pose(name: str, T: Any) -> np.ndarray:
-    try:
-        M = np.asarray(T, dtype=float)
-    except (TypeError, ValueError) as e:
-        raise ValueError(f"{name}: expected a (4, 4) pose, got {type(T).__name__}") from e
-    if M.shape != (4, 4):
-        raise ValueError(f"{name}: expected shape (4, 4), got {M.shape}")
-    if not np.all(np.isfinite(M)):
-        raise ValueError(f"{name}: contains nan or inf")
-    R = M[:3, :3]
     # Transferred grasps come out of an SVD, so anything not a rotation is a caller's mistake.
-    if np.abs(R @ R.T - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
-        raise ValueError(f"{name}: rotation part is not a proper rotation")
-    if np.abs(M[3] - [0, 0, 0, 1]).max() > 1e-9:
-        raise ValueError(f"{name}: last row must be [0, 0, 0, 1], got {M[3].tolist()}")
-    return M
+    return checked_pose(T, name, tol=1e-6)
 
 
 def _length(name: str, v: Any, positive: bool = False) -> float:

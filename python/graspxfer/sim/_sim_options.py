@@ -8,26 +8,14 @@ from typing import Any, Optional
 
 import numpy as np
 
+from .._poses import checked_pose
 from .decompose import DecompositionOptions
 
 
 def _pose(T, name: str) -> np.ndarray:
-    try:
-        T = np.asarray(T, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a 4x4 pose, got {type(T).__name__}") from None
-    if T.shape != (4, 4):
-        raise ValueError(f"{name}: expected a (4, 4) pose, got shape {T.shape}")
-    if not np.isfinite(T).all():
-        raise ValueError(f"{name}: not all finite (NaN or inf)")
+    """graspxfer._poses.checked_pose, its rotation made exactly orthonormal for the physics."""
+    T = checked_pose(T, name)
     R = T[:3, :3]
-    if not np.allclose(T[3], [0, 0, 0, 1], atol=1e-9):
-        raise ValueError(f"{name}: the last row must be [0, 0, 0, 1], got {T[3].tolist()}")
-    err = float(np.abs(R.T @ R - np.eye(3)).max())
-    if err > 1e-5 or np.linalg.det(R) < 0:
-        raise ValueError(
-            f"{name}: the rotation part is not a rotation (|R^T R - I| = {err:.2e}, det = {np.linalg.det(R):.3f})"
-        )
     # Re-orthonormalise the tiny residue so the physics gets an exact rotation.
     U, _, Vt = np.linalg.svd(R)
     out = T.copy()

@@ -23,7 +23,7 @@ from typing import Literal, Optional
 
 import numpy as np
 
-from ._sim_options import _pose as _checked_pose
+from .._poses import checked_pose as _checked_pose
 from .meshes import Mesh, RngLike, _inv, _look_at, _pose, _rng, _transform
 
 VIEWS: tuple[str, ...] = ("full", "stereo", "partial")
