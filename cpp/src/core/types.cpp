@@ -5,6 +5,22 @@
 
 namespace graspxfer {
 
+namespace {
+
+// The one message of a refused point: not finite, or beyond +-kMaxCoordinate.
+[[noreturn]] void bad_point(const CloudRef& points, Eigen::Index i, const char* name, bool finite,
+                            bool skips_non_finite) {
+  std::ostringstream msg;
+  msg << name << ": point " << i << (finite ? " is out of range" : " is not finite") << " (" << points(i, 0) << ", "
+      << points(i, 1) << ", " << points(i, 2) << "); coordinates must be "
+      << (skips_non_finite ? "within +-1e9 m (non-finite points are missing returns and are skipped; "
+                           : "finite and within +-1e9 m (")
+      << "the neighbour searches work in float32 and square the coordinates)";
+  throw std::invalid_argument(msg.str());
+}
+
+}  // namespace
+
 void check_cloud(const CloudRef& points, const char* name, Eigen::Index min_points) {
   if (points.rows() < min_points) {
     std::ostringstream msg;
@@ -13,14 +29,14 @@ void check_cloud(const CloudRef& points, const char* name, Eigen::Index min_poin
   }
   for (Eigen::Index i = 0; i < points.rows(); ++i) {
     const bool finite = points.row(i).allFinite();
-    if (!finite || points.row(i).cwiseAbs().maxCoeff() > kMaxCoordinate) {
-      std::ostringstream msg;
-      msg << name << ": point " << i << (finite ? " is out of range" : " is not finite") << " (" << points(i, 0) << ", "
-          << points(i, 1) << ", " << points(i, 2) << "); coordinates must be finite and within +-1e9 m (the "
-          << "neighbour searches work in float32 and square the coordinates)";
-      throw std::invalid_argument(msg.str());
-    }
+    if (!finite || points.row(i).cwiseAbs().maxCoeff() > kMaxCoordinate) bad_point(points, i, name, finite, false);
   }
+}
+
+void check_cloud_in_range(const CloudRef& points, const char* name) {
+  for (Eigen::Index i = 0; i < points.rows(); ++i)
+    if (points.row(i).allFinite() && points.row(i).cwiseAbs().maxCoeff() > kMaxCoordinate)
+      bad_point(points, i, name, true, true);
 }
 
 void check_normals(const CloudRef& normals, const char* name, double tol) {

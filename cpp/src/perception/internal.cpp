@@ -35,16 +35,6 @@ bool finite_row(const CloudRef& p, Eigen::Index i) {
   return std::isfinite(p(i, 0)) && std::isfinite(p(i, 1)) && std::isfinite(p(i, 2));
 }
 
-void check_finite_rows_in_range(const CloudRef& points, const char* name) {
-  for (Eigen::Index i = 0; i < points.rows(); ++i) {
-    if (!finite_row(points, i) || points.row(i).cwiseAbs().maxCoeff() <= kMaxCoordinate) continue;
-    std::ostringstream s;
-    s << name << ": point " << i << " is out of range (" << points(i, 0) << ", " << points(i, 1) << ", " << points(i, 2)
-      << "); coordinates must be within +-1e9 m (non-finite points are missing returns and are skipped)";
-    throw std::invalid_argument(s.str());
-  }
-}
-
 [[noreturn]] void bad(const std::string& name, const std::string& what, double value) {
   std::ostringstream s;
   s << name << ": " << what << " (got " << value << ")";

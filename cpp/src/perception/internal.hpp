@@ -31,11 +31,6 @@ struct Voxels {
 
 bool finite_row(const CloudRef& p, Eigen::Index i);
 
-// Scenes may hold non-finite rows (missing returns, skipped by every step); a finite row beyond
-// +-kMaxCoordinate is not a measurement and is refused, naming the row: the neighbour searches work
-// in float32, where such a coordinate is infinite (PCL asserts on it).
-void check_finite_rows_in_range(const CloudRef& points, const char* name);
-
 [[noreturn]] void bad(const std::string& name, const std::string& what, double value);
 
 void check_positive(double v, const char* name);

@@ -269,7 +269,7 @@ LccpResult lccp(const CloudRef& points, double resolution, const SegmentationCon
   if (colors && colors->rows() != points.rows())
     throw std::invalid_argument("colors: expected one row per point (" + std::to_string(points.rows()) + "), got " +
                                 std::to_string(colors->rows()));
-  check_finite_rows_in_range(points, "points");
+  check_cloud_in_range(points, "points");
   LccpResult out;
   out.labels.assign(static_cast<std::size_t>(points.rows()), -1);
   const std::vector<int> rows = finite_rows(points);
@@ -344,7 +344,7 @@ int merge_containers(const CloudRef& points, std::vector<int>& labels, const Seg
                      const Eigen::Vector3d& up, const Colors* colors) {
   quiet_pcl();
   if (!up.allFinite()) throw std::invalid_argument("up: must be finite");
-  check_finite_rows_in_range(points, "points");
+  check_cloud_in_range(points, "points");
   if (labels.size() != static_cast<std::size_t>(points.rows()))
     throw std::invalid_argument("labels: expected one per point (" + std::to_string(points.rows()) + "), got " +
                                 std::to_string(labels.size()));

@@ -199,8 +199,8 @@ SegmentationResult segment(const CloudRef& scene, const SegmentationConfig& conf
   if (colors && colors->rows() != scene.rows())
     throw std::invalid_argument("colors: expected one row per scene row (" + std::to_string(scene.rows()) + "), got " +
                                 std::to_string(colors->rows()));
-  check_finite_rows_in_range(scene, "scene");
-  if (background) check_finite_rows_in_range(*background, "background");
+  check_cloud_in_range(scene, "scene");
+  if (background) check_cloud_in_range(*background, "background");
   const auto t_start = Clock::now();
   SegmentationResult res;
   const auto step = [&](const char* name, std::size_t points, Clock::time_point t0) {

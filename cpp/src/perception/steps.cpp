@@ -72,7 +72,7 @@ std::vector<int> crop_box(const CloudRef& points, const OrientedBox& box, const 
   if (!box.extents.allFinite() || (box.extents.array() < 0).any())
     throw std::invalid_argument("box.extents: must be finite and non-negative");
   check_pose(T_frame_points.matrix(), "T_frame_points");
-  check_finite_rows_in_range(points, "points");
+  check_cloud_in_range(points, "points");
   // Points straight into box coordinates: q = R^T (T p - c).
   const Eigen::Matrix3d A = box.rotation.transpose() * T_frame_points.linear();
   const Eigen::Vector3d b = box.rotation.transpose() * (T_frame_points.translation() - box.center);
@@ -89,8 +89,8 @@ std::vector<int> crop_box(const CloudRef& points, const OrientedBox& box, const 
 std::vector<int> remove_background(const CloudRef& points, const CloudRef& background, double distance) {
   quiet_pcl();
   check_background_args(distance);
-  check_finite_rows_in_range(points, "points");
-  check_finite_rows_in_range(background, "background");
+  check_cloud_in_range(points, "points");
+  check_cloud_in_range(background, "background");
   const std::vector<int> rows = finite_rows(points);
   const std::vector<int> bg = finite_rows(background);
   if (bg.empty()) return rows;
@@ -110,7 +110,7 @@ PlaneResult remove_plane(const CloudRef& points, double distance, double noise_s
   if (!viewpoint.allFinite()) throw std::invalid_argument("viewpoint: must be finite");
   if (!axis.allFinite()) throw std::invalid_argument("axis: must be finite");
   check_non_negative(angle, "angle");
-  check_finite_rows_in_range(points, "points");
+  check_cloud_in_range(points, "points");
   const std::vector<int> rows = finite_rows(points);
   return plane_of(points, rows, distance, noise_sigmas, max_iterations,
                   static_cast<std::size_t>(std::ceil(min_fraction * static_cast<double>(rows.size()))), remove_below,
@@ -119,7 +119,7 @@ PlaneResult remove_plane(const CloudRef& points, double distance, double noise_s
 
 VoxelGridResult voxel_grid(const CloudRef& points, double voxel_size) {
   check_non_negative(voxel_size, "voxel_size");
-  check_finite_rows_in_range(points, "points");
+  check_cloud_in_range(points, "points");
   Voxels v = voxelise(points, voxel_size);
   VoxelGridResult r;
   r.points = std::move(v.centroids);
@@ -132,7 +132,7 @@ std::vector<int> remove_outliers(const CloudRef& points, int neighbours, double 
   quiet_pcl();
   if (neighbours < 1) bad("neighbours", "must be at least 1", neighbours);
   check_non_negative(std_ratio, "std_ratio");
-  check_finite_rows_in_range(points, "points");
+  check_cloud_in_range(points, "points");
   return sor(points, finite_rows(points), neighbours, std_ratio);
 }
 

@@ -47,6 +47,11 @@ constexpr double kMaxCoordinate = 1e9;
 /// within +-kMaxCoordinate, and there are at least `min_points` rows.
 void check_cloud(const CloudRef& points, const char* name, Eigen::Index min_points = 1);
 
+/// The range half of check_cloud for clouds that may hold non-finite rows (a scene's missing
+/// returns, which the perception steps skip): throws std::invalid_argument naming the first finite
+/// row beyond +-kMaxCoordinate (in float32, where the neighbour searches work, it is infinite).
+void check_cloud_in_range(const CloudRef& points, const char* name);
+
 /// Throws std::invalid_argument("<name>: row i ...") unless every row is a finite unit vector
 /// (length within 1 +- tol).
 void check_normals(const CloudRef& normals, const char* name, double tol = 1e-3);
