@@ -302,6 +302,52 @@ TEST(OrientationSearch, ATurnAtFullDepthIsPreferredToABackedOffGrasp) {
   EXPECT_NEAR(low.backoff, 0.007, 1e-12);
 }
 
+TEST(OrientationSearch, BackingOffAfterFullDepthRepeatsNoCheck) {
+  // A grasp over the flat bar with its fingertips 0.5 mm above the table: free as given, but its
+  // IK fails (the arm here reaches no pose within 1 degree of straight down); its first turns tilt
+  // a fingertip into the table. No turn is feasible at full depth, so the search backs off. The
+  // second pass takes what the first found for the samples that were free at the grasp (they fail
+  // as before) and backs the others off from the first step: its report is that of the search that
+  // backs off at once, and the only IK calls beyond the full-depth pass are the backed-off samples'.
+  const CollisionScene bar = flat_bar_on_the_table();
+  const double tip = GripperModel{}.finger_tip;
+  const Grasp over = grasp_with(-Eigen::Vector3d::UnitZ(), Eigen::Vector3d(0, 0, tip + 0.0005), 0.03, "over");
+  ASSERT_FALSE(bar.collides(over.pose, over.width));
+  int calls = 0;
+  const IkFunction not_straight_down = [&](const Eigen::Isometry3d& T) -> std::optional<Eigen::VectorXd> {
+    ++calls;
+    const double tilt = std::acos(std::clamp(-T.linear().col(2).z(), -1.0, 1.0));
+    if (tilt < M_PI / 180.0 || tilt > 0.6) return std::nullopt;
+    return Eigen::VectorXd(T.linear().col(2));
+  };
+  auto run = [&](const OrientationSearchOptions& o) {
+    calls = 0;
+    OrientationSearchResult r =
+        search_orientations({over}, std::vector<double>{0.5}, object_on_table(), not_straight_down, &bar, o);
+    EXPECT_EQ(r.ik_calls, calls);
+    return r;
+  };
+  OrientationSearchOptions at_once;
+  at_once.prefer_full_depth = false;
+  OrientationSearchOptions full_only;
+  full_only.backoff_step = 0.0;
+  const OrientationSearchResult a = run(at_once), f = run(full_only), r = run(OrientationSearchOptions{});
+  ASSERT_TRUE(a.ok() && r.ok()) << a.message << " / " << r.message;
+  ASSERT_EQ(f.status, OrientationSearchStatus::NoneFeasible);
+  EXPECT_GT(f.ik_calls, 0);  // the grasp as given (and any turn free at full depth) was tried
+  EXPECT_GT(r.backoff, 0.0);
+  EXPECT_EQ(r.angle, a.angle);
+  EXPECT_EQ(r.backoff, a.backoff);
+  const CandidateReport &ra = a.candidates[0], &rr = r.candidates[0];
+  EXPECT_EQ(rr.samples_evaluated, ra.samples_evaluated);
+  EXPECT_EQ(rr.collisions, ra.collisions);
+  EXPECT_EQ(rr.backed_off, ra.backed_off);
+  EXPECT_EQ(rr.ik_failures, ra.ik_failures);
+  EXPECT_EQ(rr.best_sample, ra.best_sample);
+  EXPECT_EQ(r.ik_calls, f.ik_calls + rr.backed_off);
+  EXPECT_LT(r.ik_calls, f.ik_calls + a.ik_calls);  // what searching both passes afresh would call
+}
+
 TEST(OrientationSearch, BackingOffKeepsThePadsOnThePart) {
   // The bar of the test above (6 mm tall), grasped 4 mm above the table with the closing axis
   // tilted 6 degrees out of the table plane, as a one-view registration leaves a flat part: the

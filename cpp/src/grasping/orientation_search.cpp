@@ -60,12 +60,14 @@ std::vector<double> backoff_steps(const CollisionScene* scene, const Orientation
 
 // The sample's gripper against the scene: drawn back along its approach by the first backoff that
 // frees it (the pads still covering min_pad_cover of the part), then its straight approach checked.
+// `first` > 0 starts at that backoff (the ones before it are known to collide).
 void clear_by_backing_off(OrientationSample& smp, const Grasp& g, const std::vector<double>& backoffs,
-                          const CollisionScene& scene, const OrientationSearchOptions& o) {
+                          const CollisionScene& scene, const OrientationSearchOptions& o, std::size_t first = 0) {
   const Eigen::Isometry3d T0 = smp.T_object_grasp;
   const double tip = scene.gripper().finger_tip;
   double limit = std::numeric_limits<double>::infinity();  // of the backoff, set when first needed
-  for (std::size_t k = 0; k < backoffs.size(); ++k) {
+  smp.collides = first > 0;  // as the known steps left it (at the grasp, T0)
+  for (std::size_t k = first; k < backoffs.size(); ++k) {
     double d = backoffs[k];
     if (d > 0.0 && std::isinf(limit)) {
       limit = tip - o.min_tip_reach;
@@ -97,16 +99,39 @@ void clear_by_backing_off(OrientationSample& smp, const Grasp& g, const std::vec
 // One candidate's orientation samples in order of deviation, until the first feasible one (all of
 // them when exhaustive): approach limits, collision (backing off), IK, the arm. Fills rep; returns
 // the joints of its cheapest feasible sample.
+//
+// `at_full_depth`: the same candidate's infeasible search without backing off (prefer_full_depth's
+// first pass, every sample evaluated). A sample that did not collide at the grasp there gives the
+// same result again (backing off starts only from a collision) and is taken from it; one that did
+// is backed off from the first step on: no collision query or IK call is repeated.
 std::optional<Eigen::VectorXd> search_candidate(const Grasp& g, CandidateReport& rep,
                                                 const std::vector<double>& backoffs,
                                                 const Eigen::Isometry3d& T_base_object, const IkFunction& ik,
                                                 const CollisionScene* scene, const OrientationSearchOptions& o,
-                                                const ArmCheckFunction& arm, int& ik_calls) {
+                                                const ArmCheckFunction& arm, int& ik_calls,
+                                                const CandidateReport* at_full_depth = nullptr) {
   rep.samples = orientation_samples(g, o);
   double best_cost = std::numeric_limits<double>::infinity();
   std::optional<Eigen::VectorXd> best_joints;
   for (std::size_t s = 0; s < rep.samples.size(); ++s) {
     OrientationSample& smp = rep.samples[s];
+    const OrientationSample* known =
+        at_full_depth && s < at_full_depth->samples.size() ? &at_full_depth->samples[s] : nullptr;
+    const bool collided_at_grasp = known && known->evaluated && known->collides && !known->approach_blocked;
+    if (known && known->evaluated && !collided_at_grasp) {
+      smp = *known;  // infeasible as it was; counted below as if evaluated again
+      ++rep.samples_evaluated;
+      if (smp.outside_limits) ++rep.outside_limits;
+      rep.collisions += smp.collides;
+      rep.approach_collisions += smp.approach_blocked;
+      rep.ik_failures += smp.ik_tried && !smp.ik_ok;
+      if (smp.arm_blocked && !rep.arm_collisions++) rep.arm_reason = at_full_depth->arm_reason;
+      if (smp.cost < best_cost) {
+        best_cost = smp.cost;
+        rep.best_sample = static_cast<int>(s);
+      }
+      continue;
+    }
     smp.evaluated = true;
     ++rep.samples_evaluated;
     if (!within_approach_limits((T_base_object.linear() * smp.T_object_grasp.linear()).col(2), o)) {
@@ -120,7 +145,7 @@ std::optional<Eigen::VectorXd> search_candidate(const Grasp& g, CandidateReport&
       continue;
     }
     if (scene) {
-      clear_by_backing_off(smp, g, backoffs, *scene, o);
+      clear_by_backing_off(smp, g, backoffs, *scene, o, collided_at_grasp ? 1 : 0);
       rep.collisions += smp.collides;
       rep.approach_collisions += smp.approach_blocked;
       rep.backed_off += !smp.collides && smp.backoff > 0.0;
@@ -240,9 +265,13 @@ OrientationSearchResult search(const std::vector<Grasp>& candidates, const std::
       // Every orientation at the grasp's own depth first; backing off only when none is feasible.
       CandidateReport full = rep;
       joints = search_candidate(g, full, {0.0}, T_base_object, ik, scene, o, arm, res.ik_calls);
-      if (full.feasible) rep = std::move(full);
+      if (full.feasible)
+        rep = std::move(full);
+      else
+        joints = search_candidate(g, rep, backoffs, T_base_object, ik, scene, o, arm, res.ik_calls, &full);
+    } else {
+      joints = search_candidate(g, rep, backoffs, T_base_object, ik, scene, o, arm, res.ik_calls);
     }
-    if (!rep.feasible) joints = search_candidate(g, rep, backoffs, T_base_object, ik, scene, o, arm, res.ik_calls);
     if (rep.feasible) {
       accept(res, rep, idx, g, *joints, T_base_object, o);
       res.candidates.push_back(std::move(rep));
