@@ -114,15 +114,17 @@ void bind_sampling_functions(py::module_& m) {
   m.def(
       "support_completion",
       [](const py::object& cloud, const py::object& normals, const std::optional<Eigen::Vector4d>& table_plane,
-         const SamplingOptions& o) {
+         const SamplingOptions& o, const std::optional<Eigen::Vector3d>& viewpoint) {
         const CloudArray c = cloud_array(cloud, "cloud");
         const CloudArray n = cloud_array(normals, "normals");
         py::gil_scoped_release nogil;
-        return support_completion(view(c), view(n), table_plane, o);
+        return support_completion(view(c), view(n), table_plane, o, viewpoint);
       },
       py::arg("cloud"), py::arg("normals"), py::arg("table_plane") = py::none(), py::arg("options") = SamplingOptions{},
+      py::arg("viewpoint") = py::none(),
       "The observed cloud completed down to the table plane (a, b, c, d): the footprint's outline swept up to the seen "
-      "height.");
+      "height; with the camera's position (viewpoint), a limb's wall is swept down where a round part's far side would "
+      "be.");
   m.def(
       "sample_grasps",
       [](const SupportModel& model, const GraspEvaluator& evaluator, const std::optional<Eigen::Vector4d>& table_plane,

@@ -24,6 +24,36 @@ void box_top(const Eigen::Vector3d& size, const Eigen::Vector2d& centre, int n, 
 
 const Eigen::Vector4d kTable(0, 0, 1, 0);
 
+// A ball of radius r resting on the table z = 0 at the origin, as a camera at `eye` sees it: the
+// points of a Fibonacci lattice whose surface faces the camera by more than the sensor's grazing
+// limit (|cos| 0.12), radial normals.
+void ball_seen_from(double r, const Eigen::Vector3d& eye, Cloud& p, Cloud& nrm) {
+  const Eigen::Vector3d c(0, 0, r);
+  const int n = 6000;
+  std::vector<Eigen::RowVector3d> pts, ns;
+  for (int i = 0; i < n; ++i) {
+    const double z = 1.0 - 2.0 * (i + 0.5) / n, a = i * M_PI * (3.0 - std::sqrt(5.0));
+    const Eigen::Vector3d u(std::sqrt(1.0 - z * z) * std::cos(a), std::sqrt(1.0 - z * z) * std::sin(a), z);
+    const Eigen::Vector3d x = c + r * u;
+    if (x.z() < 0.002 || u.dot((eye - x).normalized()) < 0.12) continue;
+    pts.push_back(x.transpose());
+    ns.push_back(u.transpose());
+  }
+  p.resize(static_cast<Eigen::Index>(pts.size()), 3);
+  nrm.resize(p.rows(), 3);
+  for (Eigen::Index i = 0; i < p.rows(); ++i) {
+    p.row(i) = pts[static_cast<std::size_t>(i)];
+    nrm.row(i) = ns[static_cast<std::size_t>(i)];
+  }
+}
+
+// The ball's chord through the grasp centre along its closing axis (0 when the axis misses it).
+double chord(const Grasp& g, double r) {
+  const Eigen::Vector3d c(0, 0, r), y = g.pose.linear().col(1), o = g.pose.translation();
+  const double d2 = ((c - o) - (c - o).dot(y) * y).squaredNorm();
+  return d2 < r * r ? 2.0 * std::sqrt(r * r - d2) : 0.0;
+}
+
 }  // namespace
 
 TEST(SupportCompletion, SweepsTheFootprintOutlineDownToTheTable) {
@@ -88,6 +118,51 @@ TEST(SampleGrasps, FindsAntipodalTopDownGraspsAcrossABoxSeenFromAbove) {
   const SampledGrasps again = sample_grasps(m, ev, kTable, Eigen::Vector3d(0, 0, 0.6), o);
   ASSERT_EQ(again.grasps.size(), s.grasps.size());
   EXPECT_TRUE(again.grasps.front().pose.isApprox(best.pose, 0.0));
+}
+
+TEST(SupportCompletion, SweepsALimbsWallDownWhereARoundPartsFarSideIs) {
+  // A 37 mm ball seen at 45 degrees: the footprint of what the camera sees ends at the ball's far
+  // limb, well inside its true outline. A wall swept down from there lies inside the ball, and
+  // grasps closing onto it are narrower than the ball (the gripper pushes it on the approach).
+  // With the camera's position the limb's wall goes where the far side of a ball of the limb's
+  // height is: every wall point then lies on the ball's outline, and every sampled grasp closes on
+  // the ball's own surface.
+  const double r = 0.037;
+  const Eigen::Vector3d eye = Eigen::Vector3d(0, 0, r) + 0.6 * Eigen::Vector3d(-std::sqrt(0.5), 0, std::sqrt(0.5));
+  Cloud p, n;
+  ball_seen_from(r, eye, p, n);
+  SamplingOptions o;
+  QualityOptions q;
+  const SupportModel walls = support_completion(p, n, kTable, o);
+  const SupportModel limbs = support_completion(p, n, kTable, o, eye);
+  ASSERT_EQ(limbs.completed_count, walls.completed_count);
+  int inside = 0, moved = 0;
+  for (Eigen::Index i = walls.observed_count; i < walls.points.rows(); ++i) {
+    inside += walls.points.row(i).head<2>().norm() < r - 0.008;
+    moved += (limbs.points.row(i) - walls.points.row(i)).norm() > 1e-9;
+    EXPECT_GT(limbs.points.row(i).head<2>().norm(), r - 0.006) << limbs.points.row(i);
+    EXPECT_LT(limbs.points.row(i).head<2>().norm(), r + 0.006) << limbs.points.row(i);
+  }
+  EXPECT_GT(inside, 20);  // the walls swept down from the limb
+  EXPECT_GE(moved, inside);
+  auto narrowest = [&](const SupportModel& m) {  // the least width - chord over the sampled grasps
+    const GraspEvaluator ev(m.points, m.normals, q);
+    const SampledGrasps s = sample_grasps(m, ev, kTable, eye, o);
+    EXPECT_FALSE(s.grasps.empty());
+    double worst = std::numeric_limits<double>::infinity();
+    for (const Grasp& g : s.grasps) worst = std::min(worst, g.width - chord(g, r));
+    return worst;
+  };
+  EXPECT_LT(narrowest(walls), -0.01);   // a far contact on the wall inside the ball
+  EXPECT_GT(narrowest(limbs), -0.006);  // within a cell and a half of the ball
+  // The top face of a box seen at 45 degrees faces the camera at its far edge: an edge, its walls
+  // stay where they were.
+  Cloud bp, bn;
+  box_top(Eigen::Vector3d(0.06, 0.04, 0.05), Eigen::Vector2d(0.0, 0.0), 1500, 3, bp, bn);
+  const Eigen::Vector3d box_eye(-0.42, 0.0, 0.47);
+  EXPECT_TRUE(support_completion(bp, bn, kTable, o, box_eye)
+                  .points.isApprox(support_completion(bp, bn, kTable, o).points, 0.0));
+  EXPECT_THROW(support_completion(p, n, kTable, o, Eigen::Vector3d(std::nan(""), 0, 0)), std::invalid_argument);
 }
 
 TEST(SampleGrasps, RejectsBadOptionsNamingTheField) {

@@ -52,6 +52,46 @@ def test_support_completion_and_sampled_grasps_on_a_box_seen_from_above():
     assert len(gx.completion.sample_grasps(top, gx.quality.GraspEvaluator(top.points, top.normals), None).grasps) == 0
 
 
+def ball_seen_from(r, eye, n=6000):
+    """A ball of radius r resting on the table at the origin, the part a camera at eye sees."""
+    i = np.arange(n) + 0.5
+    z = 1.0 - 2.0 * i / n
+    a = i * np.pi * (3.0 - np.sqrt(5.0))
+    u = np.column_stack([np.sqrt(1 - z * z) * np.cos(a), np.sqrt(1 - z * z) * np.sin(a), z])
+    x = np.array([0.0, 0.0, r]) + r * u
+    to_eye = eye - x
+    seen = (x[:, 2] > 0.002) & (np.einsum("ij,ij->i", u, to_eye) / np.linalg.norm(to_eye, axis=1) > 0.12)
+    return np.ascontiguousarray(x[seen]), np.ascontiguousarray(u[seen])
+
+
+def test_support_completion_sweeps_a_limbs_wall_down_where_a_balls_far_side_is():
+    r = 0.037
+    eye = np.array([0.0, 0.0, r]) + 0.6 * np.array([-np.sqrt(0.5), 0.0, np.sqrt(0.5)])
+    cloud, normals = ball_seen_from(r, eye)
+    walls = gx.completion.support_completion(cloud, normals, TABLE)
+    limbs = gx.completion.support_completion(cloud, normals, TABLE, viewpoint=eye)
+    assert limbs.completed_count == walls.completed_count
+    k = walls.observed_count
+    assert np.sum(np.linalg.norm(walls.points[k:, :2], axis=1) < r - 0.008) > 20  # walls inside the ball
+    assert np.all(np.abs(np.linalg.norm(limbs.points[k:, :2], axis=1) - r) < 0.006)  # on its outline
+
+    def narrowest(model):  # the least (width - the ball's chord along the closing axis), m
+        ev = gx.quality.GraspEvaluator(model.points, model.normals)
+        res = gx.completion.sample_grasps(model, ev, TABLE, eye)
+        assert len(res.grasps) > 0
+        out = []
+        for g in res.grasps:
+            o, y = g.pose[:3, 3], g.pose[:3, 1]
+            d = np.array([0.0, 0.0, r]) - o
+            d2 = np.sum((d - d.dot(y) * y) ** 2)
+            out.append(g.width - (2 * np.sqrt(r * r - d2) if d2 < r * r else 0.0))
+        return min(out)
+
+    assert narrowest(walls) < -0.01 and narrowest(limbs) > -0.006
+    with pytest.raises(ValueError, match="viewpoint"):
+        gx.completion.support_completion(cloud, normals, TABLE, viewpoint=np.array([np.nan, 0.0, 0.0]))
+
+
 def test_sampling_rejects_bad_input_with_a_clear_error():
     cloud, normals = box_top(n=200)
     bad = cloud.copy()

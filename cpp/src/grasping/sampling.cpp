@@ -20,6 +20,10 @@ namespace {
 // More swept points than this is no object on a table (a 1 m tall 1 m wide box at 4 mm is ~4e5).
 constexpr double kMaxCompletionPoints = 4e6;
 
+// A seen surface whose normals make more than about 70 degrees with the camera's rays, on
+// average, turns away from the camera: a limb, not an edge (support_completion()).
+constexpr double kLimbCos = 0.35;
+
 // Indices of a farthest-point subsample of at most k rows (starts from the point farthest from
 // the centroid: the result depends only on the points).
 std::vector<Eigen::Index> farthest_indices(const Cloud& p, Eigen::Index k) {
@@ -84,8 +88,10 @@ void check_sampling_options(const SamplingOptions& o, const char* name) {
 }
 
 SupportModel support_completion(const CloudRef& cloud, const CloudRef& normals,
-                                const std::optional<Eigen::Vector4d>& table_plane, const SamplingOptions& o) {
+                                const std::optional<Eigen::Vector4d>& table_plane, const SamplingOptions& o,
+                                const std::optional<Eigen::Vector3d>& viewpoint) {
   check_cloud(cloud, "cloud");
+  if (viewpoint && !viewpoint->allFinite()) throw std::invalid_argument("viewpoint: must be finite");
   if (normals.rows() != cloud.rows())
     throw std::invalid_argument("normals: " + std::to_string(normals.rows()) + " rows for " +
                                 std::to_string(cloud.rows()) + " points");
@@ -114,6 +120,7 @@ SupportModel support_completion(const CloudRef& cloud, const CloudRef& normals,
     double top = -std::numeric_limits<double>::infinity();
     Eigen::Vector2d centre = Eigen::Vector2d::Zero();
     int count = 0;
+    double grazing = 0.0;  // sum over its points of |cos| between the normal and the camera ray
   };
   // (i, j) as one 64-bit key, i in the high half (both within +-2^30, two's complement 32 bits).
   auto key = [](long i, long j) {
@@ -135,6 +142,11 @@ SupportModel support_completion(const CloudRef& cloud, const CloudRef& normals,
     c.top = std::max(c.top, h);
     c.centre += q;
     ++c.count;
+    if (viewpoint) {
+      const Eigen::Vector3d ray = p - *viewpoint;
+      const double len = ray.norm() * m.normals.row(r).norm();
+      c.grazing += len > 0.0 ? std::abs(m.normals.row(r).dot(ray.transpose())) / len : 1.0;
+    }
   }
   // Close one-cell holes of the sampling (a sparse view leaves gaps between points): a cell with
   // occupied cells on both sides along a grid axis counts as occupied for the outline test.
@@ -155,7 +167,18 @@ SupportModel support_completion(const CloudRef& cloud, const CloudRef& normals,
       << " m above the table plane); clouds are in metres and the plane must be the one the object rests on";
     throw std::invalid_argument(m.str());
   }
-  std::vector<Eigen::RowVector3d> pts, nrm;
+  // The outline: per boundary cell its outward direction; with a viewpoint, whether it is a limb.
+  struct Edge {
+    long i, j;
+    Eigen::Vector2d out, q;
+    double top;
+    bool hidden = false;   // faces away from the camera, with the table beyond it unseen
+    double grazing = 1.0;  // mean |cos| of the ray and the seen normals over its 3 x 3 cells
+    bool limb = false;
+    Eigen::Vector2d away = Eigen::Vector2d::Zero();  // the ray's direction across the table
+    double depth = 0.0;                              // how far a round part goes on behind it
+  };
+  std::vector<Edge> edges;
   for (const auto& [k, c] : grid) {
     const long i = static_cast<long>(static_cast<std::int32_t>(static_cast<std::uint32_t>(k >> 32)));
     const long j = static_cast<long>(static_cast<std::int32_t>(static_cast<std::uint32_t>(k & 0xffffffffu)));
@@ -171,12 +194,65 @@ SupportModel support_completion(const CloudRef& cloud, const CloudRef& normals,
         }
       }
     if (!boundary || out.norm() < 1e-9) continue;
-    out.normalize();
-    const Eigen::Vector2d q = c.centre / c.count;
-    const Eigen::Vector3d n = out.x() * ex + out.y() * ey;
+    Edge e{i, j, out.normalized(), c.centre / c.count, c.top};
+    if (viewpoint) {
+      // The camera ray to the cell's top: a boundary that faces away from it (within 60 degrees)
+      // hides the table beyond it for top / tan(elevation); more than two cells of that is unseen.
+      const Eigen::Vector3d top_point = e.q.x() * ex + e.q.y() * ey + (e.top - d0) * up;
+      const Eigen::Vector3d ray = top_point - *viewpoint;
+      const double down = -ray.dot(up);
+      const Eigen::Vector3d across = ray + down * up;
+      const Eigen::Vector2d v(across.dot(ex), across.dot(ey));
+      if (v.norm() > 1e-9 && e.out.dot(v.normalized()) > 0.5) {
+        e.hidden = !(down > 0.0) || e.top * v.norm() > 2.0 * step * down;
+        e.away = v.normalized();
+        // A ball of radius R on the table seen at elevation el has its limb at R (1 + cos el) and
+        // its far side R (1 - sin el) beyond it (a can lying across the view the same).
+        const double sin_e = std::max(0.0, down) / ray.norm(), cos_e = v.norm() / ray.norm();
+        e.depth = e.top * (1.0 - sin_e) / (1.0 + cos_e);
+      }
+      double sum = 0.0;
+      int n = 0;
+      for (long di = -1; di <= 1; ++di)
+        for (long dj = -1; dj <= 1; ++dj) {
+          const auto it = grid.find(key(i + di, j + dj));
+          if (it == grid.end()) continue;
+          sum += it->second.grazing;
+          n += it->second.count;
+        }
+      e.grazing = n > 0 ? sum / n : 1.0;
+    }
+    edges.push_back(e);
+  }
+  if (viewpoint) {
+    // A hidden boundary where the seen surface turns away from the camera (the median over the
+    // hidden boundary cells within two cells of the mean |cos| under kLimbCos) is a limb: the
+    // part goes on behind it, unseen, and a wall swept down from it would lie inside the part.
+    std::unordered_map<std::uint64_t, std::size_t> hidden_at;
+    for (std::size_t e = 0; e < edges.size(); ++e)
+      if (edges[e].hidden) hidden_at.emplace(key(edges[e].i, edges[e].j), e);
+    std::vector<double> near;
+    for (Edge& e : edges) {
+      if (!e.hidden) continue;
+      near.clear();
+      for (long di = -2; di <= 2; ++di)
+        for (long dj = -2; dj <= 2; ++dj) {
+          const auto it = hidden_at.find(key(e.i + di, e.j + dj));
+          if (it != hidden_at.end()) near.push_back(edges[it->second].grazing);
+        }
+      std::nth_element(near.begin(), near.begin() + static_cast<std::ptrdiff_t>(near.size() / 2), near.end());
+      e.limb = near[near.size() / 2] < kLimbCos;
+    }
+  }
+  std::vector<Eigen::RowVector3d> pts, nrm;
+  for (const Edge& e : edges) {
+    // A limb's wall goes where a round part (a ball, a can lying down) resting on the table would
+    // have its far side: `depth` further along the ray.
+    const Eigen::Vector2d q = e.limb ? Eigen::Vector2d(e.q + e.depth * e.away) : e.q;
+    const Eigen::Vector3d n = e.out.x() * ex + e.out.y() * ey;
     const Eigen::Vector3d base = q.x() * ex + q.y() * ey - d0 * up;  // on the table plane
     // The column from just above the table up to below the top seen point (that one is observed).
-    for (double h = 0.5 * step; h < c.top - 0.5 * step; h += step) {
+    for (double h = 0.5 * step; h < e.top - 0.5 * step; h += step) {
       pts.emplace_back((base + h * up).transpose());
       nrm.emplace_back(n.transpose());
     }

@@ -1,6 +1,8 @@
 // The stages of Planner::plan for one object (what each does: stages.hpp).
 #include "planner/stages.hpp"
 
+#include "graspxfer/core/visibility.hpp"
+
 #include "core/detail/parallel.hpp"
 #include "core/detail/timer.hpp"
 
@@ -397,7 +399,12 @@ bool plan_sampled(const PlanContext& ctx, GraspPlan& plan) {
   plan.candidates.clear();
   plan.completion = CompletedObject{};
   plan.orientation_search = OrientationSearchResult{};
-  plan.sampled_model = support_completion(ctx.cloud, ctx.normals, ctx.plane, config.sampling);
+  // Limbs are told from edges only in one camera's view: a cloud fused from all round was not seen
+  // from the viewpoint.
+  const Eigen::Vector3d& eye = config.completion.viewpoint;
+  const std::optional<Eigen::Vector3d> camera =
+      is_single_view(ctx.cloud, eye) ? std::optional<Eigen::Vector3d>(eye) : std::nullopt;
+  plan.sampled_model = support_completion(ctx.cloud, ctx.normals, ctx.plane, config.sampling, camera);
   QualityOptions qopt = config.quality;
   qopt.num_threads = 1;
   const GraspEvaluator evaluator(plan.sampled_model.points, plan.sampled_model.normals, qopt);

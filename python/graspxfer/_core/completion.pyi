@@ -529,9 +529,9 @@ def sample_grasps(model: SupportModel, evaluator: graspxfer._core.quality.GraspE
     """
     Antipodal grasps sampled on a model (support_completion()'s) without a template, best first.
     """
-def support_completion(cloud: typing.Any, normals: typing.Any, table_plane: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 1]"] | None = None, options: SamplingOptions = ...) -> SupportModel:
+def support_completion(cloud: typing.Any, normals: typing.Any, table_plane: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 1]"] | None = None, options: SamplingOptions = ..., viewpoint: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] | None = None) -> SupportModel:
     """
-    The observed cloud completed down to the table plane (a, b, c, d): the footprint's outline swept up to the seen height.
+    The observed cloud completed down to the table plane (a, b, c, d): the footprint's outline swept up to the seen height; with the camera's position (viewpoint), a limb's wall is swept down where a round part's far side would be.
     """
 def visible_points(points: typing.Any, normals: typing.Any = None, options: VisibilityOptions = ...) -> typing.Annotated[numpy.typing.NDArray[numpy.bool], "[m, 1]"]:
     """

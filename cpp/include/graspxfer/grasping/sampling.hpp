@@ -11,7 +11,18 @@
 /// the highest point seen over it, with the outline's outward normal (horizontal). A box seen from
 /// straight above gets its four walls, a can seen from one side its far side. Where the object
 /// overhangs (a handle, a bowl's rim) the completion is conservative: it fills the space below,
-/// which the collision check then keeps the fingers out of.
+/// which the collision check then keeps the fingers out of. With the camera's position
+/// (`viewpoint`), an outline cell that faces away from the camera and hides more than two cells of
+/// table beyond it is a limb when the surface seen around it turns away from the camera's rays
+/// (mean |cos| under 0.35, the median over its hidden neighbours within two cells): an apple or a
+/// can lying down seen at 45 degrees, whose far side goes on behind what the camera sees. A wall
+/// swept down from the limb would lie inside the part (grasps closing on it are too narrow and
+/// push the part on the approach), so a limb's wall goes where the far side of a round part of
+/// that height would be: h (1 - sin el) / (1 + cos el) further along the ray, h the limb's height
+/// above the table, el the ray's elevation (exact for a ball or a can lying across the view). The
+/// far edge of a box's top face, which the camera sees face on, keeps its wall. The planner passes
+/// its viewpoint (CompletionOptions::viewpoint) only for a cloud that is one camera's view
+/// (is_single_view, visibility.hpp); a cloud fused from all round keeps every wall.
 ///
 /// Candidates (sample_grasps): seed points spread over the model (farthest-point subsample), each
 /// with its outward normal n; the closing axis is y = -n (the -y jaw presses on the seed), the far
@@ -67,9 +78,12 @@ struct SupportModel {
 
 /// The observed cloud (camera frame) with its normals completed down to `table_plane` (a, b, c, d;
 /// (a, b, c) away from the table) as the class comment says; without a plane (or with
-/// options.support_completion off) the observation alone. Throws std::invalid_argument on bad input.
+/// options.support_completion off) the observation alone. `viewpoint` (the camera, in the cloud's
+/// frame): limbs are told from edges; without it every outline cell gets its wall. Throws
+/// std::invalid_argument on bad input.
 SupportModel support_completion(const CloudRef& cloud, const CloudRef& normals,
-                                const std::optional<Eigen::Vector4d>& table_plane, const SamplingOptions& options = {});
+                                const std::optional<Eigen::Vector4d>& table_plane, const SamplingOptions& options = {},
+                                const std::optional<Eigen::Vector3d>& viewpoint = std::nullopt);
 
 /// Sampled grasps on a model, best first.
 struct SampledGrasps {
