@@ -386,7 +386,7 @@ orientation_search:
 # "sampled", is better for the cell than none). false: no grasp then (the behaviour before).
 sample_on_failure: true
 # Model-free grasps (sampling.hpp) for objects no template explains (unknown_objects) and, with
-# sample_on_failure, for known objects whose transferred grasps all fail. finger_tip is the gripper's.
+# sample_on_failure, for known objects whose transferred grasps all fail. finger_tip and finger_width are the gripper's.
 sampling:
   # ranking: antipodal score - com_weight * |centre - centroid| / rms_radius
   com_weight: 0.5

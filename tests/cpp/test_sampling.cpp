@@ -165,6 +165,58 @@ TEST(SupportCompletion, SweepsALimbsWallDownWhereARoundPartsFarSideIs) {
   EXPECT_THROW(support_completion(p, n, kTable, o, Eigen::Vector3d(std::nan(""), 0, 0)), std::invalid_argument);
 }
 
+TEST(SampleGrasps, TheJawsPassThePartWhereItIsWidest) {
+  // A bar 40 mm wide and 8 mm tall with a 20 mm rib along its top, as a model with outward
+  // normals (its walls and the bar's top beside the rib): the rib's sides are antipodal 20 mm apart, but jaws closing
+  // on them less than a finger's reach (10 mm) above the bar meet the bar. Those grasps are opened over the bar (40 mm)
+  // and centred on it; grasps higher up on the rib keep the rib's width.
+  std::vector<Eigen::RowVector3d> pts, ns;
+  for (double x = -0.05; x <= 0.05 + 1e-9; x += 0.002)
+    for (int side = -1; side <= 1; side += 2) {
+      for (double z = 0.0085; z < 0.0215 + 1e-9; z += 0.001) {
+        pts.emplace_back(x, side * 0.010, z);
+        ns.emplace_back(0, side, 0);
+      }
+      for (double z = 0.001; z < 0.0075 + 1e-9; z += 0.001) {
+        pts.emplace_back(x, side * 0.020, z);
+        ns.emplace_back(0, side, 0);
+      }
+      for (double y = 0.011; y < 0.0195 + 1e-9; y += 0.001) {  // the bar's top beside the rib
+        pts.emplace_back(x, side * y, 0.008);
+        ns.emplace_back(0, 0, 1);
+      }
+    }
+  SupportModel m;
+  m.points.resize(static_cast<Eigen::Index>(pts.size()), 3);
+  m.normals.resize(m.points.rows(), 3);
+  for (Eigen::Index i = 0; i < m.points.rows(); ++i) {
+    m.points.row(i) = pts[static_cast<std::size_t>(i)];
+    m.normals.row(i) = ns[static_cast<std::size_t>(i)];
+  }
+  m.completed_count = m.points.rows();  // outward normals as given
+  SamplingOptions o;
+  o.num_seeds = 600;
+  o.max_grasps = 200;
+  o.min_separation = 0.0;
+  const GraspEvaluator ev(m.points, m.normals, QualityOptions{});
+  const SampledGrasps s = sample_grasps(m, ev, kTable, Eigen::Vector3d(0, 0, 0.6), o);
+  int low = 0, high = 0;
+  for (const Grasp& g : s.grasps) {
+    if (std::abs(g.pose.linear().col(1).y()) < 0.99) continue;  // along the bar: wider than the opening
+    EXPECT_LT(std::abs(g.pose.translation().y()), 0.001) << g.name;
+    const double z = g.pose.translation().z();
+    if (z - o.finger_tip <= 0.008 + 1e-9) {  // the fingertips reach down to the bar's top
+      ++low;
+      EXPECT_GT(g.width, 0.0375) << g.name << " at " << z;  // over the bar (its top reaches 19 mm out)
+    } else {
+      ++high;
+      EXPECT_NEAR(g.width, 0.020, 1e-3) << g.name << " at " << z;
+    }
+  }
+  EXPECT_GT(low, 0);
+  EXPECT_GT(high, 0);
+}
+
 TEST(SampleGrasps, RejectsBadOptionsNamingTheField) {
   SamplingOptions o;
   o.num_seeds = 0;

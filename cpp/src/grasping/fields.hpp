@@ -159,6 +159,7 @@ struct Fields<SamplingOptions> {
     GX_FIELD(completion_step, in(5e-4, 0.1, "in [0.0005, 0.1] m"));
     GX_FIELD(tip_clearance, non_negative);
     GX_FIELD_AS(finger_tip, nullptr, kPython, non_negative);  // the planner uses GripperModel::finger_tip
+    GX_FIELD_AS(finger_width, nullptr, kPython, positive);    // the planner uses GripperModel::finger_width
   }
 };
 

@@ -66,7 +66,7 @@ void clear_by_backing_off(OrientationSample& smp, const Grasp& g, const std::vec
   const Eigen::Isometry3d T0 = smp.T_object_grasp;
   const double tip = scene.gripper().finger_tip;
   double limit = std::numeric_limits<double>::infinity();  // of the backoff, set when first needed
-  smp.collides = first > 0;  // as the known steps left it (at the grasp, T0)
+  smp.collides = first > 0;                                // as the known steps left it (at the grasp, T0)
   for (std::size_t k = first; k < backoffs.size(); ++k) {
     double d = backoffs[k];
     if (d > 0.0 && std::isinf(limit)) {

@@ -24,6 +24,10 @@ constexpr double kMaxCompletionPoints = 4e6;
 // average, turns away from the camera: a limb, not an edge (support_completion()).
 constexpr double kLimbCos = 0.35;
 
+// A gap in the part along the closing axis narrower than this admits no finger (5 mm: half the
+// thickness of the default gripper's fingers).
+constexpr double kFingerGap = 0.005;
+
 // Indices of a farthest-point subsample of at most k rows (starts from the point farthest from
 // the centroid: the result depends only on the points).
 std::vector<Eigen::Index> farthest_indices(const Cloud& p, Eigen::Index k) {
@@ -317,6 +321,7 @@ SampledGrasps sample_grasps(const SupportModel& model, const GraspEvaluator& eva
     double score;
   };
   std::vector<Cand> cands;
+  std::vector<double> along;
   for (const Eigen::Index s : seeds) {
     const Eigen::Vector3d p = P.row(s).transpose();
     Eigen::Vector3d n = N.row(s).transpose();
@@ -361,6 +366,42 @@ SampledGrasps sample_grasps(const SupportModel& model, const GraspEvaluator& eva
       if (mq.ok()) {
         g = std::move(moved);
         gq = std::move(mq);
+        centre = g.pose.translation();
+      }
+    }
+    // The jaws pass the part where it is widest: the model's extent along the axis, within the
+    // pads' width and above the fingertips, that joins the contacts without a gap a finger fits.
+    {
+      const Eigen::Vector3d x = g.pose.linear().col(0);
+      const double half = 0.5 * g.width;
+      along.clear();
+      tree.for_each_within(centre.transpose(), (reach + o.finger_tip) * (reach + o.finger_tip), [&](Eigen::Index r) {
+        const Eigen::Vector3d d = P.row(r).transpose() - centre;
+        const double t = d.dot(y);
+        if (std::abs(d.dot(x)) <= 0.5 * o.finger_width && d.dot(z) <= o.finger_tip && std::abs(t) <= reach)
+          along.push_back(t);
+      });
+      std::sort(along.begin(), along.end());
+      double lo = -half, hi = half;
+      for (double t : along)  // outwards from the contacts, until a gap a finger fits
+        if (t > hi) {
+          if (t - hi > kFingerGap) break;
+          hi = t;
+        }
+      for (auto it = along.rbegin(); it != along.rend(); ++it)
+        if (*it < lo) {
+          if (lo - *it > kFingerGap) break;
+          lo = *it;
+        }
+      if (hi - lo > g.width + 1e-3) {
+        if (hi - lo > reach) continue;
+        Grasp wide = g;
+        wide.width = hi - lo;
+        wide.pose.translation() = centre + 0.5 * (lo + hi) * y;
+        GraspQuality wq = evaluator.evaluate(wide);
+        if (!wq.ok()) continue;
+        g = std::move(wide);
+        gq = std::move(wq);
         centre = g.pose.translation();
       }
     }

@@ -73,6 +73,7 @@ PlannerConfig effective_config(const TemplateDatabase& database, const Robot& ro
   config.recognition.num_threads = config.num_threads;
   config.orientation_search.T_grasp_tcp = config.T_flange_grasp.inverse();
   config.sampling.finger_tip = config.gripper.finger_tip;
+  config.sampling.finger_width = config.gripper.finger_width;
   return config;
 }
 

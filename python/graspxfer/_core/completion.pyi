@@ -287,8 +287,8 @@ class SamplingOptions:
     """
     Model-free grasp sampling (sample_grasps, support_completion); keyword arguments set fields.
     """
-    _field_keys: typing.ClassVar[dict] = {'num_seeds': 'num_seeds', 'max_grasps': 'max_grasps', 'min_width': 'min_width', 'min_separation': 'min_separation', 'max_axis_tilt': 'max_axis_tilt', 'com_weight': 'com_weight', 'support_completion': 'support_completion', 'completion_step': 'completion_step', 'tip_clearance': 'tip_clearance', 'finger_tip': 'finger_tip'}
-    def __init__(self, *, num_seeds: typing.SupportsInt | typing.SupportsIndex = ..., max_grasps: typing.SupportsInt | typing.SupportsIndex = ..., min_width: typing.SupportsFloat | typing.SupportsIndex = ..., min_separation: typing.SupportsFloat | typing.SupportsIndex = ..., max_axis_tilt: typing.SupportsFloat | typing.SupportsIndex = ..., com_weight: typing.SupportsFloat | typing.SupportsIndex = ..., support_completion: bool = ..., completion_step: typing.SupportsFloat | typing.SupportsIndex = ..., tip_clearance: typing.SupportsFloat | typing.SupportsIndex = ..., finger_tip: typing.SupportsFloat | typing.SupportsIndex = ...) -> None:
+    _field_keys: typing.ClassVar[dict] = {'num_seeds': 'num_seeds', 'max_grasps': 'max_grasps', 'min_width': 'min_width', 'min_separation': 'min_separation', 'max_axis_tilt': 'max_axis_tilt', 'com_weight': 'com_weight', 'support_completion': 'support_completion', 'completion_step': 'completion_step', 'tip_clearance': 'tip_clearance', 'finger_tip': 'finger_tip', 'finger_width': 'finger_width'}
+    def __init__(self, *, num_seeds: typing.SupportsInt | typing.SupportsIndex = ..., max_grasps: typing.SupportsInt | typing.SupportsIndex = ..., min_width: typing.SupportsFloat | typing.SupportsIndex = ..., min_separation: typing.SupportsFloat | typing.SupportsIndex = ..., max_axis_tilt: typing.SupportsFloat | typing.SupportsIndex = ..., com_weight: typing.SupportsFloat | typing.SupportsIndex = ..., support_completion: bool = ..., completion_step: typing.SupportsFloat | typing.SupportsIndex = ..., tip_clearance: typing.SupportsFloat | typing.SupportsIndex = ..., finger_tip: typing.SupportsFloat | typing.SupportsIndex = ..., finger_width: typing.SupportsFloat | typing.SupportsIndex = ...) -> None:
         ...
     @property
     def com_weight(self) -> float:
@@ -313,6 +313,14 @@ class SamplingOptions:
         """
     @finger_tip.setter
     def finger_tip(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def finger_width(self) -> float:
+        """
+        the pads' extent across the closing axis (the planner sets GripperModel::finger_width)
+        """
+    @finger_width.setter
+    def finger_width(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
     def max_axis_tilt(self) -> float:

@@ -490,7 +490,7 @@ class PlannerConfig:
     @property
     def sampling(self) -> graspxfer._core.completion.SamplingOptions:
         """
-        Model-free grasps (sampling.hpp) for objects no template explains (unknown_objects) and, with sample_on_failure, for known objects whose transferred grasps all fail. finger_tip is the gripper's.
+        Model-free grasps (sampling.hpp) for objects no template explains (unknown_objects) and, with sample_on_failure, for known objects whose transferred grasps all fail. finger_tip and finger_width are the gripper's.
         """
     @sampling.setter
     def sampling(self, arg0: graspxfer._core.completion.SamplingOptions) -> None:

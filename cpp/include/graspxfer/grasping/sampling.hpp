@@ -30,7 +30,11 @@
 /// atan(friction); the grasp centre lies midway (then on the midpoint of the two contacts the
 /// evaluator finds, so that both jaws touch at once), the approach z is the direction perpendicular to
 /// y nearest straight down onto the table (without a plane: away from the viewpoint), and near the
-/// table the centre is raised so that the fingertips clear it. With a table, seeds whose normal
+/// table the centre is raised so that the fingertips clear it. The jaws must pass the part where it
+/// is widest: where the model, within the pads' width and above the fingertips, reaches further
+/// along the axis than the contacts without a gap a finger could enter (the rounded top edge of a
+/// flat bar is narrower than the bar), the grasp is widened and centred on that extent, or dropped
+/// beyond the opening (the region between the fingers holds the part, as GPD asks). With a table, seeds whose normal
 /// leaves the table plane by more than `max_axis_tilt` are skipped (the jaws close across the part,
 /// not top to bottom). Each candidate is evaluated (quality.hpp) on the model; valid ones are
 /// ranked by their antipodal score minus `com_weight` times the distance of the grasp centre from
@@ -63,6 +67,8 @@ struct SamplingOptions {
   double tip_clearance = 0.003;    ///< with a table: the grasp centre is raised to finger_tip + this above it
   double finger_tip =
       0.010;  ///< how far the fingertips reach beyond the grasp centre (the planner sets GripperModel::finger_tip)
+  double finger_width =
+      0.022;  ///< the pads' extent across the closing axis (the planner sets GripperModel::finger_width)
 };
 
 /// Throws std::invalid_argument naming the first invalid field of `options` (prefixed by `name`).

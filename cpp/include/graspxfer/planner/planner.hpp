@@ -77,7 +77,8 @@ struct PlannerConfig {
   /// the approach and the lift; the plan carries that joint path (GraspPlan::trajectory).
   ArmOptions arm;
   /// Model-free grasps (sampling.hpp) for objects no template explains (unknown_objects) and, with
-  /// sample_on_failure, for known objects whose transferred grasps all fail. finger_tip is the gripper's.
+  /// sample_on_failure, for known objects whose transferred grasps all fail. finger_tip and
+  /// finger_width are the gripper's.
   SamplingOptions sampling;
   /// An unknown object: sample grasps on its own cloud (sample, the default: the cell is not
   /// stuck, and no other category's grasp is executed on it) or give no grasp (skip).
