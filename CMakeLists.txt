@@ -97,6 +97,7 @@ add_library(graspxfer_perception
   ${GX_SRC}/perception/internal.cpp
   ${GX_SRC}/perception/steps.cpp
   ${GX_SRC}/perception/lccp.cpp
+  ${GX_SRC}/perception/occlusion.cpp
   ${GX_SRC}/perception/segment.cpp)
 graspxfer_layer(graspxfer_perception perception)
 graspxfer_use_pcl(graspxfer_perception)

@@ -92,6 +92,8 @@ def main(argv: list[str] | None = None) -> int:
         "container_score",
         "container_distance",
         "seam_color_distance",
+        "occluded_gap",
+        "occluded_color_distance",
     ):
         ap.add_argument("--" + name.replace("_", "-"), type=float, default=getattr(defaults, name))
     for name in (

@@ -434,6 +434,11 @@ segmentation:
   crease_fraction: 0.3
   # keep only points inside `roi`
   crop: false
+  # Pieces of one object seen around an occluder (method Lccp, with colours): two segments of at
+  # least min_cluster_points that do not touch join when nearer than occluded_gap, each of one colour
+  # and of nearly the same chromaticity (occluded_color_distance), and the gap between them hidden
+  # from the camera by something nearer (never seen through onto the table).
+  join_occluded: true
   # LCCP cuts at any concave supervoxel connection, also inside one part (the joint of pliers): two
   # segments join again when fewer than crease_fraction of the point pairs within cluster_eps across
   # their seam meet in a sharp concave crease (crease_angle), as DBSCAN's crease test
@@ -461,6 +466,11 @@ segmentation:
   # m; PCL normal estimation radius
   normal_radius: 0.015
   # k of the mean k-NN distance; 0 switches the step off
+  # pieces with no seam between them are one object only on strong colour evidence: a tighter bound
+  # than seam_color_distance
+  occluded_color_distance: 0.02
+  # m; pieces farther apart stay apart (0 = off)
+  occluded_gap: 0.05
   outlier_neighbours: 10
   # drop points whose mean distance exceeds mean + ratio * stddev
   outlier_std_ratio: 2.0

@@ -219,6 +219,86 @@ TEST(Lccp, TheInsideOfACupJoinsItsOutside) {
   EXPECT_THROW(merge_containers(P, nan_up, cfg, Eigen::Vector3d(NAN, 0.0, 0.0)), std::invalid_argument);
 }
 
+TEST(Lccp, PiecesAnOccluderSplitsJoin) {
+  // A red bar on a table 0.8 m below the camera (at the origin, looking along +z), its middle hidden
+  // by a blue box 10 cm nearer the camera: the camera sees two red pieces 4 cm apart
+  // (join_occluded joins them). The same pieces with nothing in front, the table seen between them,
+  // are two objects; so are pieces of two colours, pieces without colours, and pieces farther apart
+  // than occluded_gap.
+  SegmentationConfig cfg;
+  const double h = 0.005, z_table = 0.8, z_bar = 0.78, z_box = 0.68;
+  const auto hidden = [&](double x, double y, double z) {  // behind the box, seen from the origin
+    return std::abs(x * z_box / z) <= 0.015 && std::abs(y * z_box / z) <= 0.04;
+  };
+  std::vector<Eigen::Vector3d> pts;
+  std::vector<int> labels;
+  for (double x = -0.12; x <= 0.12 + 1e-9; x += h)
+    for (double y = -0.01; y <= 0.01 + 1e-9; y += h)
+      if (!hidden(x, y, z_bar)) {
+        pts.emplace_back(x, y, z_bar);
+        labels.push_back(x < 0 ? 0 : 1);
+      }
+  const auto n_bar = static_cast<Eigen::Index>(pts.size());
+  for (double x = -0.015; x <= 0.015 + 1e-9; x += h)
+    for (double y = -0.04; y <= 0.04 + 1e-9; y += h) {
+      pts.emplace_back(x, y, z_box);
+      labels.push_back(2);
+    }
+  const Cloud P = rows_of(pts);
+  std::vector<Eigen::Vector3d> table, open_table;
+  for (double x = -0.2; x <= 0.2 + 1e-9; x += h)
+    for (double y = -0.15; y <= 0.15 + 1e-9; y += h) {
+      const bool under_bar = std::abs(x) <= 0.12 && std::abs(y) <= 0.01;
+      if (!under_bar) open_table.emplace_back(x, y, z_table);
+      if (!under_bar && !hidden(x, y, z_table)) table.emplace_back(x, y, z_table);
+    }
+  Cloud scene(P.rows() + static_cast<Eigen::Index>(table.size()), 3);
+  scene << P, rows_of(table);
+  Colors colours(P.rows(), 3), two(P.rows(), 3);
+  for (Eigen::Index i = 0; i < P.rows(); ++i) {
+    const bool bar = i < n_bar;
+    colours.row(i) << (bar ? 200 : 30), 40, (bar ? 40 : 200);
+    two.row(i) << (bar ? 200 : 30), (bar && labels[static_cast<std::size_t>(i)] == 1 ? 200 : 40), (bar ? 40 : 200);
+  }
+  std::vector<int> joined = labels;
+  EXPECT_EQ(join_occluded(P, joined, scene, cfg, &colours), 2);
+  EXPECT_EQ(joined.front(), joined[static_cast<std::size_t>(n_bar - 1)]);  // the left and right pieces
+  EXPECT_NE(joined.front(), joined.back());                                // and the box apart
+  // The bar's pieces alone, the table seen between them: apart.
+  const Cloud bar = P.topRows(n_bar);
+  Cloud seen(n_bar + static_cast<Eigen::Index>(open_table.size()), 3);
+  seen << bar, rows_of(open_table);
+  std::vector<int> bar_labels(labels.begin(), labels.begin() + n_bar);
+  const Colors bar_colours = colours.topRows(n_bar);
+  EXPECT_EQ(join_occluded(bar, bar_labels, seen, cfg, &bar_colours), 2);
+  std::vector<int> two_colours = labels, no_colours = labels, far_apart = labels;
+  EXPECT_EQ(join_occluded(P, two_colours, scene, cfg, &two), 3);
+  EXPECT_EQ(join_occluded(P, no_colours, scene, cfg, nullptr), 3);
+  SegmentationConfig near = cfg;
+  near.occluded_gap = 0.03;
+  EXPECT_EQ(join_occluded(P, far_apart, scene, near, &colours), 3);
+  // segment() joins them by default, with the table in the scene.
+  Colors scene_colours(scene.rows(), 3);
+  scene_colours.topRows(P.rows()) = colours;
+  for (Eigen::Index i = P.rows(); i < scene.rows(); ++i) scene_colours.row(i) << 120, 120, 120;
+  const SegmentationResult with = segment(scene, cfg, nullptr, &scene_colours);
+  SegmentationConfig off = cfg;
+  off.join_occluded = false;
+  const SegmentationResult without = segment(scene, off, nullptr, &scene_colours);
+  ASSERT_EQ(with.status, SegmentationStatus::Ok);
+  EXPECT_EQ(with.objects.size(), 2u);
+  EXPECT_EQ(without.objects.size(), 3u);
+  // Bad input is refused with the name of what is wrong.
+  std::vector<int> short_labels(3, 0);
+  EXPECT_THROW(join_occluded(P, short_labels, scene, cfg, &colours), std::invalid_argument);
+  const Colors few(3, 3);
+  std::vector<int> bad_colours = labels;
+  EXPECT_THROW(join_occluded(P, bad_colours, scene, cfg, &few), std::invalid_argument);
+  SegmentationConfig negative = cfg;
+  negative.occluded_gap = -0.01;
+  EXPECT_THROW(check_config(negative), std::invalid_argument);
+}
+
 // ------------------------------------------------------------------ single steps
 
 TEST(VoxelGrid, CentroidsCountsAndMapping) {

@@ -187,3 +187,30 @@ def test_touching_objects_of_different_colours_stay_apart_in_a_pile(meshes):
             found[gate] += score(scene, [o.indices for o in res.objects], 150)[1]
     assert perception.SegmentationConfig().seam_color_distance == 0.08
     assert found[0.08] >= found[0.0] + 5, found
+
+
+@needs_mujoco
+def test_pieces_of_one_object_an_occluder_splits_join_in_a_pile(meshes):
+    """join_occluded: on six physics piles of the demo objects (seeds 0-5, 10-12 objects) the pieces
+    that another object in front splits off join their object again: 93 -> 73 clusters for 46 -> 45
+    objects found whole when this was written (precision 49 -> 62 %)."""
+    import sys
+    from pathlib import Path
+
+    from graspxfer import perception
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+    from segment_piles import score
+
+    totals = {True: np.zeros(4, int), False: np.zeros(4, int)}
+    for seed in range(6):
+        scene = pile.pile_scene(meshes, n=10 + seed % 3, seed=seed)
+        for on in totals:
+            config = perception.SegmentationConfig(join_occluded=on)
+            res = perception.segment(scene.points(), config, colors=scene.colors())
+            totals[on] += np.array(score(scene, [o.indices for o in res.objects], 150))
+    assert perception.SegmentationConfig().join_occluded
+    on, off = totals[True], totals[False]
+    assert on[2] <= off[2] - 12, (on, off)  # fewer clusters
+    assert on[1] >= off[1] - 2, (on, off)  # objects found whole: about as many
+    assert on[3] / on[2] >= off[3] / off[2] + 0.08, (on, off)  # precision up

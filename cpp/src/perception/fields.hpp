@@ -60,6 +60,9 @@ struct Fields<perception::SegmentationConfig> {
     GX_FIELD(merge_containers);
     GX_FIELD(container_score, in(-1, 1));
     GX_FIELD(container_distance, non_negative);
+    GX_FIELD(join_occluded);
+    GX_FIELD(occluded_gap, non_negative);
+    GX_FIELD(occluded_color_distance, non_negative);
     GX_FIELD(min_cluster_points, at_least(1));
     GX_FIELD(max_cluster_points, at_least(1));
     GX_FIELD(normal_radius, positive);

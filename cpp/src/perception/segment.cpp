@@ -130,8 +130,8 @@ struct Labels {
 };
 
 // Step 5: the clusters of P (rows inl of the voxel grid vox): LCCP on supervoxels with the seam and
-// container joins, or DBSCAN with the crease cut.
-Labels cluster(const Cloud& P, const Voxels& vox, const std::vector<int>& inl, const Colors* colors,
+// container joins (and, with colours, the pieces an occluder splits), or DBSCAN with the crease cut.
+Labels cluster(const Cloud& P, const Cloud& V, const Voxels& vox, const std::vector<int>& inl, const Colors* colors,
                const SegmentationConfig& config, const SegmentationResult& res) {
   Labels out;
   if (config.method != ClusterMethod::Lccp) {
@@ -156,6 +156,7 @@ Labels cluster(const Cloud& P, const Voxels& vox, const std::vector<int>& inl, c
     const Eigen::Vector3d up = res.planes.empty() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(res.planes[0].head<3>());
     out.clusters = merge_containers(P, out.of_point, config, up, pc);
   }
+  if (config.join_occluded && pc) out.clusters = join_occluded(P, out.of_point, V, config, pc);
   return out;
 }
 
@@ -251,7 +252,7 @@ SegmentationResult segment(const CloudRef& scene, const SegmentationConfig& conf
   // 5. clusters and the size limits.
   t0 = Clock::now();
   const Cloud P = gather(V, inl);
-  const Labels labels = cluster(P, vox, inl, colors, config, res);
+  const Labels labels = cluster(P, V, vox, inl, colors, config, res);
   res.clusters = labels.clusters;
   const std::vector<std::vector<int>> kept = sized_clusters(labels, config);
   std::size_t clustered = 0;

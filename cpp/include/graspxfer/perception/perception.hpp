@@ -131,6 +131,23 @@ struct SegmentationConfig {
   /// this distance (a rim seen edge-on leaves a gap of a few centimetres between inside and outside)
   double container_distance = 0.04;
 
+  // pieces of one object seen around an occluder (method Lccp, with colours)
+  /// An object partly hidden behind another is seen as separate pieces. Two segments of at least
+  /// min_cluster_points that do not touch (their nearest points more than cluster_eps apart) join
+  /// when they are nearer than
+  /// `occluded_gap`, their mean chromaticities differ by at most `occluded_color_distance`, and the
+  /// camera saw the gap between them as hidden: along the line between their nearest points, the
+  /// scene (every point, the table included) lies nearer the camera by more than cluster_eps at
+  /// least once and never farther (the camera did not see past the gap, onto the table). Without
+  /// colours nothing joins; nor does a segment too dark for its hue (mean channel below 50 of 255)
+  /// or of many colours (the median distance of its points' chromaticities from its mean above
+  /// twice occluded_color_distance: two objects in one segment, a printed box).
+  bool join_occluded = true;
+  double occluded_gap = 0.05;  ///< m; pieces farther apart stay apart (0 = off)
+  /// Pieces with no seam between them are one object only on strong colour evidence: a tighter bound
+  /// than seam_color_distance.
+  double occluded_color_distance = 0.02;
+
   // cluster size limits, in points of the voxelised cloud
   int min_cluster_points = 20;
   int max_cluster_points = 25000;
@@ -304,6 +321,13 @@ LccpResult lccp(const CloudRef& points, double resolution, const SegmentationCon
 /// `labels` (one per row of `points`, -1 = none) are relabelled in place to 0..k-1; returns k.
 int merge_containers(const CloudRef& points, std::vector<int>& labels, const SegmentationConfig& config,
                      const Eigen::Vector3d& up = Eigen::Vector3d::Zero(), const Colors* colors = nullptr);
+
+/// Joins pieces of one object that an occluder splits (see SegmentationConfig::join_occluded).
+/// `points` and `labels` as merge_containers; `scene` is everything the camera saw (the table and
+/// the other objects included, same frame, camera at config.viewpoint); `colors` one row per point
+/// (without them nothing joins). Relabels in place to 0..k-1; returns k.
+int join_occluded(const CloudRef& points, std::vector<int>& labels, const CloudRef& scene,
+                  const SegmentationConfig& config, const Colors* colors);
 
 /// The whole chain. `background` (optional) is a snapshot of the empty workspace in the scene's
 /// frame; when given, it replaces the plane removal. `colors` (optional) has one row per scene row
