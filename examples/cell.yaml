@@ -416,6 +416,9 @@ segmentation:
   cluster_min_points: 6
   # weight of colour (RGB distance / 255) in supervoxel growth; used when colours are given
   color_importance: 0.2
+  # A segment is of one colour when the median distance of its points' chromaticities
+  # (r, g, b) / (r + g + b) from its mean chromaticity is at most this.
+  color_uniformity: 0.04
   # rad; two adjacent supervoxels whose surfaces meet concavely at more than this angle are not joined
   # (LCCP's concavity tolerance; convex connections always join)
   concavity_tolerance: 0.35
@@ -507,6 +510,10 @@ segmentation:
   seam_color_distance: 0.08
   # weight of distance in supervoxel growth
   spatial_importance: 1.0
+  # A segment of two colours splits in two by its points' chromaticities when the two means differ
+  # by more than seam_color_distance, each part has min_cluster_points, and the boundary between
+  # them is a crease or a step (crease_angle, crease_fraction), not a print on one smooth surface.
+  split_colours: true
   # m; spacing of the supervoxel seeds (LCCP's paper: 3 cm)
   supervoxel_seed: 0.025
   # sensor position in the scene frame (camera origin)

@@ -219,6 +219,47 @@ TEST(Lccp, TheInsideOfACupJoinsItsOutside) {
   EXPECT_THROW(merge_containers(P, nan_up, cfg, Eigen::Vector3d(NAN, 0.0, 0.0)), std::invalid_argument);
 }
 
+TEST(Lccp, ASegmentOfTwoColoursSplitsWhereItsColourBoundaryIsACrease) {
+  // A floor and a wall meeting in a concave crease, in one segment: red floor and blue wall are two
+  // objects (split_colours parts them); the same two colours printed on one flat patch, or one
+  // colour over the crease, stay one segment.
+  SegmentationConfig cfg;
+  cfg.viewpoint = Eigen::Vector3d(0.3, 0.0, 0.4);
+  const std::vector<Eigen::Vector3d> fw = floor_and_wall();
+  const Cloud P = rows_of(fw);
+  Colors two(P.rows(), 3), one(P.rows(), 3);
+  for (Eigen::Index i = 0; i < P.rows(); ++i) {
+    const bool wall = P(i, 0) < 1e-9 && P(i, 2) > 1e-9;
+    two.row(i) << (wall ? 30 : 200), 40, (wall ? 200 : 40);
+    one.row(i) << 200, 40, 40;
+  }
+  std::vector<int> labels(static_cast<std::size_t>(P.rows()), 0);
+  std::vector<int> split = labels, uniform = labels, no_colours = labels;
+  EXPECT_EQ(split_colours(P, split, cfg, &two), 2);
+  for (Eigen::Index i = 0; i < P.rows(); ++i)  // the parts are the floor and the wall
+    EXPECT_EQ(split[static_cast<std::size_t>(i)], split[0] == 0 ? two(i, 0) < 100 : two(i, 0) >= 100);
+  EXPECT_EQ(split_colours(P, uniform, cfg, &one), 1);
+  EXPECT_EQ(split_colours(P, no_colours, cfg, nullptr), 1);
+  // One flat patch, its left half red and its right half blue: a print, not two objects.
+  std::vector<Eigen::Vector3d> flat;
+  patch(flat, 0.0, 0.2, -0.1, 0.1, 0.0, 0.005);
+  const Cloud F = rows_of(flat);
+  Colors printed(F.rows(), 3);
+  for (Eigen::Index i = 0; i < F.rows(); ++i)
+    printed.row(i) << (F(i, 0) < 0.1 ? 200 : 30), 40, (F(i, 0) < 0.1 ? 40 : 200);
+  std::vector<int> print(static_cast<std::size_t>(F.rows()), 0);
+  EXPECT_EQ(split_colours(F, print, cfg, &printed), 1);
+  EXPECT_TRUE(cfg.split_colours);
+  const Colors few(3, 3);
+  std::vector<int> bad = labels;
+  EXPECT_THROW(split_colours(P, bad, cfg, &few), std::invalid_argument);
+  std::vector<int> short_labels(3, 0);
+  EXPECT_THROW(split_colours(P, short_labels, cfg, &two), std::invalid_argument);
+  SegmentationConfig negative = cfg;
+  negative.color_uniformity = -1.0;
+  EXPECT_THROW(check_config(negative), std::invalid_argument);
+}
+
 TEST(Lccp, PiecesAnOccluderSplitsJoin) {
   // A red bar on a table 0.8 m below the camera (at the origin, looking along +z), its middle hidden
   // by a blue box 10 cm nearer the camera: the camera sees two red pieces 4 cm apart

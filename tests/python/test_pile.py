@@ -214,3 +214,29 @@ def test_pieces_of_one_object_an_occluder_splits_join_in_a_pile(meshes):
     assert on[2] <= off[2] - 12, (on, off)  # fewer clusters
     assert on[1] >= off[1] - 2, (on, off)  # objects found whole: about as many
     assert on[3] / on[2] >= off[3] / off[2] + 0.08, (on, off)  # precision up
+
+
+@needs_mujoco
+def test_a_segment_of_two_colours_splits_where_they_meet_in_a_crease_in_a_pile(meshes):
+    """split_colours: on six physics piles of the demo objects (seeds 0-5, 10-12 objects) touching
+    objects of two colours that LCCP kept in one segment come apart: 45 -> 55 of 66 objects found
+    whole when this was written, precision 62 -> 65 %."""
+    import sys
+    from pathlib import Path
+
+    from graspxfer import perception
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+    from segment_piles import score
+
+    totals = {True: np.zeros(4, int), False: np.zeros(4, int)}
+    for seed in range(6):
+        scene = pile.pile_scene(meshes, n=10 + seed % 3, seed=seed)
+        for on in totals:
+            config = perception.SegmentationConfig(split_colours=on)
+            res = perception.segment(scene.points(), config, colors=scene.colors())
+            totals[on] += np.array(score(scene, [o.indices for o in res.objects], 150))
+    assert perception.SegmentationConfig().split_colours
+    on, off = totals[True], totals[False]
+    assert on[1] >= off[1] + 6, (on, off)  # objects found whole
+    assert on[3] / on[2] >= off[3] / off[2], (on, off)  # precision not lower

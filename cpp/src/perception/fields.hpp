@@ -60,6 +60,8 @@ struct Fields<perception::SegmentationConfig> {
     GX_FIELD(merge_containers);
     GX_FIELD(container_score, in(-1, 1));
     GX_FIELD(container_distance, non_negative);
+    GX_FIELD(color_uniformity, non_negative);
+    GX_FIELD(split_colours);
     GX_FIELD(join_occluded);
     GX_FIELD(occluded_gap, non_negative);
     GX_FIELD(occluded_color_distance, non_negative);

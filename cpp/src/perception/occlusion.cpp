@@ -1,4 +1,6 @@
-// Pieces of one object seen around an occluder (SegmentationConfig::join_occluded).
+// Colour in the segmentation after LCCP: segments of two colours whose colour boundary is a crease
+// or a step split (SegmentationConfig::split_colours), and the pieces of one object seen around an
+// occluder join (SegmentationConfig::join_occluded).
 #include "core/detail/point_search.hpp"
 #include "perception/internal.hpp"
 
@@ -83,7 +85,149 @@ class RangeImage {
   std::unordered_map<std::int64_t, double> nearest_;
 };
 
+// Chromaticity of a colour; NaN for black.
+Eigen::Vector3d chromaticity(const Colors& colors, Eigen::Index row) {
+  const Eigen::Vector3d c = colors.row(row).transpose().cast<double>();
+  const double total = c.sum();
+  return total > 0.0 ? Eigen::Vector3d(c / total) : Eigen::Vector3d::Constant(std::nan(""));
+}
+
+// Per segment the median distance of its points' chromaticities from its mean `chroma` (NaN where
+// that is NaN: too dark).
+std::vector<double> colour_deviation(const std::vector<int>& labels, const Colors& colors,
+                                     const std::vector<Eigen::Vector3d>& chroma) {
+  std::vector<std::vector<double>> d(chroma.size());
+  for (std::size_t i = 0; i < labels.size(); ++i) {
+    const int a = labels[i];
+    if (a < 0 || !chroma[static_cast<std::size_t>(a)].allFinite()) continue;
+    const Eigen::Vector3d c = chromaticity(colors, static_cast<Eigen::Index>(i));
+    if (c.allFinite()) d[static_cast<std::size_t>(a)].push_back((c - chroma[static_cast<std::size_t>(a)]).norm());
+  }
+  std::vector<double> out(chroma.size(), std::nan(""));
+  for (std::size_t a = 0; a < d.size(); ++a) {
+    if (d[a].empty()) continue;
+    std::nth_element(d[a].begin(), d[a].begin() + static_cast<std::ptrdiff_t>(d[a].size() / 2), d[a].end());
+    out[a] = d[a][d[a].size() / 2];
+  }
+  return out;
+}
+
+// Two colours in `c` (chromaticities; NaN = black): 2-means from the one farthest from `mean` and the
+// one farthest from that; in_b says which points take the second. Returns the distance between the
+// two means.
+double two_colours(const std::vector<Eigen::Vector3d>& c, const Eigen::Vector3d& mean, std::vector<char>& in_b) {
+  const auto farthest = [&](const Eigen::Vector3d& from) {
+    std::size_t best = 0;
+    double d = -1.0;
+    for (std::size_t r = 0; r < c.size(); ++r)
+      if (c[r].allFinite() && (c[r] - from).norm() > d) {
+        d = (c[r] - from).norm();
+        best = r;
+      }
+    return c[best];
+  };
+  Eigen::Vector3d ca = farthest(mean);
+  Eigen::Vector3d cb = farthest(ca);
+  in_b.assign(c.size(), 0);
+  for (int it = 0; it < 10; ++it) {
+    Eigen::Vector3d sa = Eigen::Vector3d::Zero(), sb = Eigen::Vector3d::Zero();
+    int na = 0, nb = 0;
+    for (std::size_t r = 0; r < c.size(); ++r) {
+      if (!c[r].allFinite()) continue;  // black: stays with the first colour
+      in_b[r] = (c[r] - cb).norm() < (c[r] - ca).norm();
+      if (in_b[r]) {
+        sb += c[r];
+        ++nb;
+      } else {
+        sa += c[r];
+        ++na;
+      }
+    }
+    if (na == 0 || nb == 0) return 0.0;
+    ca = sa / na;
+    cb = sb / nb;
+  }
+  return (ca - cb).norm();
+}
+
 }  // namespace
+
+int split_colours(const CloudRef& points, std::vector<int>& labels, const SegmentationConfig& config,
+                  const Colors* colors) {
+  check_cloud_in_range(points, "points");
+  if (labels.size() != static_cast<std::size_t>(points.rows()))
+    throw std::invalid_argument("labels: expected one per point (" + std::to_string(points.rows()) + "), got " +
+                                std::to_string(labels.size()));
+  if (colors && colors->rows() != points.rows())
+    throw std::invalid_argument("colors: expected one row per point (" + std::to_string(points.rows()) + "), got " +
+                                std::to_string(colors->rows()));
+  int k = 0;
+  for (std::size_t i = 0; i < labels.size(); ++i) {
+    if (labels[i] >= 0 && !internal::finite_row(points, static_cast<Eigen::Index>(i))) labels[i] = -1;
+    k = std::max(k, labels[i] + 1);
+  }
+  if (k < 1 || !colors || !(config.seam_color_distance > 0.0) || !(config.crease_angle > 0.0))
+    return internal::compact_labels(labels);
+  const std::vector<Eigen::Vector3d> chroma = internal::segment_chromaticity(labels, *colors, k);
+  const std::vector<double> deviation = colour_deviation(labels, *colors, chroma);
+  const Cloud P = points;
+  Cloud N;  // crease normals, computed once some segment is of two colours
+  std::unique_ptr<pcl::KdTreeFLANN<pcl::PointXYZ>> tree;
+  internal::XYZ::Ptr cloud;
+  std::vector<std::vector<int>> members(static_cast<std::size_t>(k));
+  for (std::size_t i = 0; i < labels.size(); ++i)
+    if (labels[i] >= 0) members[static_cast<std::size_t>(labels[i])].push_back(static_cast<int>(i));
+  const double sin_crease = std::sin(config.crease_angle), cos_crease = std::cos(config.crease_angle);
+  int next = k;
+  for (int a = 0; a < k; ++a) {
+    const auto ua = static_cast<std::size_t>(a);
+    const std::vector<int>& m = members[ua];
+    if (static_cast<int>(m.size()) < 2 * config.min_cluster_points || !(deviation[ua] > config.color_uniformity))
+      continue;
+    std::vector<Eigen::Vector3d> c(m.size());
+    for (std::size_t r = 0; r < m.size(); ++r) c[r] = chromaticity(*colors, m[r]);
+    std::vector<char> in_b;
+    if (!(two_colours(c, chroma[ua], in_b) > config.seam_color_distance)) continue;
+    int nb = 0;
+    for (const char b : in_b) nb += b;
+    const int na = static_cast<int>(m.size()) - nb;
+    if (na < config.min_cluster_points || nb < config.min_cluster_points) continue;
+    // The colour boundary must be a crease or a step too (touching objects), not a print on one
+    // smooth surface: of the point pairs within cluster_eps across it, at least crease_fraction
+    // leave both points' tangent planes by more than crease_angle or meet in a sharp concave crease.
+    if (!tree) {
+      N = internal::crease_normals(P, config);
+      cloud = internal::to_pcl(P);
+      tree = std::make_unique<pcl::KdTreeFLANN<pcl::PointXYZ>>(false);
+      tree->setInputCloud(cloud);
+    }
+    std::vector<int> part(labels.size(), -1);  // 0 / 1 within this segment
+    for (std::size_t r = 0; r < m.size(); ++r) part[static_cast<std::size_t>(m[r])] = in_b[r];
+    long pairs = 0, sharp = 0;
+    pcl::Indices nbr;
+    std::vector<float> d2;
+    for (std::size_t r = 0; r < m.size(); ++r) {
+      if (in_b[r]) continue;
+      tree->radiusSearch((*cloud)[static_cast<std::size_t>(m[r])], config.cluster_eps, nbr, d2);
+      const Eigen::RowVector3d np = N.row(m[r]), xp = P.row(m[r]);
+      for (const auto q : nbr) {
+        if (part[static_cast<std::size_t>(q)] != 1) continue;
+        ++pairs;
+        const Eigen::RowVector3d nq = N.row(q), d = P.row(q) - xp;
+        if (np.squaredNorm() == 0 || nq.squaredNorm() == 0 || d.squaredNorm() == 0) continue;
+        const Eigen::RowVector3d u = d.normalized();
+        const bool step = std::abs(np.dot(u)) > sin_crease && std::abs(nq.dot(u)) > sin_crease;
+        const bool crease = (np - nq).dot(-d) < 0 && np.dot(nq) < cos_crease;
+        if (step || crease) ++sharp;
+      }
+    }
+    if (pairs == 0 || static_cast<double>(sharp) < config.crease_fraction * static_cast<double>(pairs)) continue;
+    for (std::size_t r = 0; r < m.size(); ++r)
+      if (in_b[r]) labels[static_cast<std::size_t>(m[r])] = next;
+    ++next;
+  }
+  return internal::compact_labels(labels);
+}
 
 int join_occluded(const CloudRef& points, std::vector<int>& labels, const CloudRef& scene,
                   const SegmentationConfig& config, const Colors* colors) {
@@ -104,25 +248,12 @@ int join_occluded(const CloudRef& points, std::vector<int>& labels, const CloudR
   if (k < 2 || !colors || !(config.occluded_gap > 0.0)) return internal::compact_labels(labels);
   std::vector<Eigen::Vector3d> chroma = internal::segment_chromaticity(labels, *colors, k);
   // A piece of many colours (two objects LCCP did not part, a printed box) has no one colour to
-  // match: its mean could be anyone's. Pieces whose points' chromaticities lie farther than twice
-  // occluded_color_distance from their mean (the median over the piece) take no part.
+  // match: its mean could be anyone's. Such pieces (color_uniformity) take no part.
   {
-    std::vector<std::vector<double>> deviation(static_cast<std::size_t>(k));
-    for (std::size_t i = 0; i < labels.size(); ++i) {
-      const int a = labels[i];
-      if (a < 0 || !chroma[static_cast<std::size_t>(a)].allFinite()) continue;
-      const Eigen::Vector3d c = colors->row(static_cast<Eigen::Index>(i)).transpose().cast<double>();
-      const double total = c.sum();
-      if (total > 0.0)
-        deviation[static_cast<std::size_t>(a)].push_back((c / total - chroma[static_cast<std::size_t>(a)]).norm());
-    }
-    for (int a = 0; a < k; ++a) {
-      auto& d = deviation[static_cast<std::size_t>(a)];
-      if (d.empty()) continue;
-      std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
-      if (d[d.size() / 2] > 2.0 * config.occluded_color_distance)
+    const std::vector<double> deviation = colour_deviation(labels, *colors, chroma);
+    for (int a = 0; a < k; ++a)
+      if (!(deviation[static_cast<std::size_t>(a)] <= config.color_uniformity))
         chroma[static_cast<std::size_t>(a)].setConstant(std::nan(""));
-    }
   }
   std::vector<Cloud> piece(static_cast<std::size_t>(k));
   {

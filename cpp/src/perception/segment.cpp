@@ -156,6 +156,7 @@ Labels cluster(const Cloud& P, const Cloud& V, const Voxels& vox, const std::vec
     const Eigen::Vector3d up = res.planes.empty() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(res.planes[0].head<3>());
     out.clusters = merge_containers(P, out.of_point, config, up, pc);
   }
+  if (config.split_colours && pc) out.clusters = split_colours(P, out.of_point, config, pc);
   if (config.join_occluded && pc) out.clusters = join_occluded(P, out.of_point, V, config, pc);
   return out;
 }

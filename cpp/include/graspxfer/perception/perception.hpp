@@ -131,7 +131,18 @@ struct SegmentationConfig {
   /// this distance (a rim seen edge-on leaves a gap of a few centimetres between inside and outside)
   double container_distance = 0.04;
 
-  // pieces of one object seen around an occluder (method Lccp, with colours)
+  // colour after the joins (method Lccp, with colours)
+  /// A segment is of one colour when the median distance of its points' chromaticities
+  /// (r, g, b) / (r + g + b) from its mean chromaticity is at most this.
+  double color_uniformity = 0.04;
+  /// A segment of two colours (not of one colour, color_uniformity) splits in two by its points'
+  /// chromaticities (2-means) when the two mean chromaticities differ by more than
+  /// seam_color_distance, each part has min_cluster_points, and the boundary between them is a
+  /// crease or a step, not a print on one smooth surface: of the point pairs within cluster_eps
+  /// across it, at least crease_fraction leave both points' tangent planes by more than crease_angle
+  /// or meet in a sharp concave crease (touching objects of two colours that LCCP did not part).
+  bool split_colours = true;
+
   /// An object partly hidden behind another is seen as separate pieces. Two segments of at least
   /// min_cluster_points that do not touch (their nearest points more than cluster_eps apart) join
   /// when they are nearer than
@@ -140,8 +151,7 @@ struct SegmentationConfig {
   /// scene (every point, the table included) lies nearer the camera by more than cluster_eps at
   /// least once and never farther (the camera did not see past the gap, onto the table). Without
   /// colours nothing joins; nor does a segment too dark for its hue (mean channel below 50 of 255)
-  /// or of many colours (the median distance of its points' chromaticities from its mean above
-  /// twice occluded_color_distance: two objects in one segment, a printed box).
+  /// or not of one colour (color_uniformity: two objects in one segment, a printed box).
   bool join_occluded = true;
   double occluded_gap = 0.05;  ///< m; pieces farther apart stay apart (0 = off)
   /// Pieces with no seam between them are one object only on strong colour evidence: a tighter bound
@@ -321,6 +331,12 @@ LccpResult lccp(const CloudRef& points, double resolution, const SegmentationCon
 /// `labels` (one per row of `points`, -1 = none) are relabelled in place to 0..k-1; returns k.
 int merge_containers(const CloudRef& points, std::vector<int>& labels, const SegmentationConfig& config,
                      const Eigen::Vector3d& up = Eigen::Vector3d::Zero(), const Colors* colors = nullptr);
+
+/// Splits segments of two colours whose colour boundary is a crease or a step (see
+/// SegmentationConfig::split_colours). `points`, `labels` and `colors` as join_occluded (without
+/// colours nothing splits). Relabels in place to 0..k-1; returns k.
+int split_colours(const CloudRef& points, std::vector<int>& labels, const SegmentationConfig& config,
+                  const Colors* colors);
 
 /// Joins pieces of one object that an occluder splits (see SegmentationConfig::join_occluded).
 /// `points` and `labels` as merge_containers; `scene` is everything the camera saw (the table and
