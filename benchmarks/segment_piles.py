@@ -11,7 +11,7 @@ when it matches an object with IoU >= 0.5. Seeds 0-9 are the tuning part, 10-19 
 part (written before anything was tuned); both are printed.
 
     python benchmarks/segment_piles.py [--seeds 0-19] [--no-color] [--method lccp|dbscan] [--bin]
-        [--seam-color-distance 0.08] [--no-join-occluded] [--no-split-colours]
+        [--seam-color-distance 0.08] [--no-join-occluded] [--split-colours]
 """
 
 from __future__ import annotations
@@ -67,7 +67,7 @@ def main(argv: Optional[list[str]] = None) -> int:
         help="segmentation.seam_color_distance (0: colour ignored in the joins after LCCP)",
     )
     ap.add_argument("--no-join-occluded", action="store_true", help="segmentation.join_occluded off")
-    ap.add_argument("--no-split-colours", action="store_true", help="segmentation.split_colours off")
+    ap.add_argument("--split-colours", action="store_true", help="segmentation.split_colours on (off by default)")
     args = ap.parse_args(argv)
     if not sim.available():
         print("skipped: MuJoCo is not installed (pip install 'graspxfer[sim]')")
@@ -77,7 +77,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     if args.seam_color_distance is not None:
         config.seam_color_distance = args.seam_color_distance
     config.join_occluded = not args.no_join_occluded
-    config.split_colours = not args.no_split_colours
+    config.split_colours = args.split_colours
     if args.method:
         config.method = perception.ClusterMethod.Lccp if args.method == "lccp" else perception.ClusterMethod.Dbscan
     totals = {"tune": np.zeros(4, int), "eval": np.zeros(4, int)}

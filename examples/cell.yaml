@@ -513,7 +513,8 @@ segmentation:
   # A segment of two colours splits in two by its points' chromaticities when the two means differ
   # by more than seam_color_distance, each part has min_cluster_points, and the boundary between
   # them is a crease or a step (crease_angle, crease_fraction), not a print on one smooth surface.
-  split_colours: true
+  # Off by default: more objects found whole in physics piles, fewer picked in the pile clearing.
+  split_colours: false
   # m; spacing of the supervoxel seeds (LCCP's paper: 3 cm)
   supervoxel_seed: 0.025
   # sensor position in the scene frame (camera origin)

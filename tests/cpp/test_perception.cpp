@@ -249,7 +249,7 @@ TEST(Lccp, ASegmentOfTwoColoursSplitsWhereItsColourBoundaryIsACrease) {
     printed.row(i) << (F(i, 0) < 0.1 ? 200 : 30), 40, (F(i, 0) < 0.1 ? 40 : 200);
   std::vector<int> print(static_cast<std::size_t>(F.rows()), 0);
   EXPECT_EQ(split_colours(F, print, cfg, &printed), 1);
-  EXPECT_TRUE(cfg.split_colours);
+  EXPECT_FALSE(cfg.split_colours);  // off by default (benchmarks/README.md)
   const Colors few(3, 3);
   std::vector<int> bad = labels;
   EXPECT_THROW(split_colours(P, bad, cfg, &few), std::invalid_argument);

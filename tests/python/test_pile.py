@@ -236,7 +236,7 @@ def test_a_segment_of_two_colours_splits_where_they_meet_in_a_crease_in_a_pile(m
             config = perception.SegmentationConfig(split_colours=on)
             res = perception.segment(scene.points(), config, colors=scene.colors())
             totals[on] += np.array(score(scene, [o.indices for o in res.objects], 150))
-    assert perception.SegmentationConfig().split_colours
+    assert not perception.SegmentationConfig().split_colours  # off by default (benchmarks/README.md)
     on, off = totals[True], totals[False]
     assert on[1] >= off[1] + 6, (on, off)  # objects found whole
     assert on[3] / on[2] >= off[3] / off[2], (on, off)  # precision not lower

@@ -520,7 +520,7 @@ class SegmentationConfig:
     @property
     def split_colours(self) -> bool:
         """
-        A segment of two colours (not of one colour, color_uniformity) splits in two by its points' chromaticities (2-means) when the two mean chromaticities differ by more than seam_color_distance, each part has min_cluster_points, and the boundary between them is a crease or a step, not a print on one smooth surface: of the point pairs within cluster_eps across it, at least crease_fraction leave both points' tangent planes by more than crease_angle or meet in a sharp concave crease (touching objects of two colours that LCCP did not part).
+        A segment of two colours (not of one colour, color_uniformity) splits in two by its points' chromaticities (2-means) when the two mean chromaticities differ by more than seam_color_distance, each part has min_cluster_points, and the boundary between them is a crease or a step, not a print on one smooth surface: of the point pairs within cluster_eps across it, at least crease_fraction leave both points' tangent planes by more than crease_angle or meet in a sharp concave crease (touching objects of two colours that LCCP did not part). Off by default: it finds more objects whole in physics piles but the pile clearing picked fewer with it (benchmarks/README.md, "Segments of two colours split").
         """
     @split_colours.setter
     def split_colours(self, arg0: bool) -> None:

@@ -141,7 +141,9 @@ struct SegmentationConfig {
   /// crease or a step, not a print on one smooth surface: of the point pairs within cluster_eps
   /// across it, at least crease_fraction leave both points' tangent planes by more than crease_angle
   /// or meet in a sharp concave crease (touching objects of two colours that LCCP did not part).
-  bool split_colours = true;
+  /// Off by default: it finds more objects whole in physics piles but the pile clearing picked fewer
+  /// with it (benchmarks/README.md, "Segments of two colours split").
+  bool split_colours = false;
 
   /// An object partly hidden behind another is seen as separate pieces. Two segments of at least
   /// min_cluster_points that do not touch (their nearest points more than cluster_eps apart) join
