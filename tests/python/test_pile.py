@@ -189,11 +189,9 @@ def test_touching_objects_of_different_colours_stay_apart_in_a_pile(meshes):
     assert found[0.08] >= found[0.0] + 5, found
 
 
-@needs_mujoco
-def test_pieces_of_one_object_an_occluder_splits_join_in_a_pile(meshes):
-    """join_occluded: on six physics piles of the demo objects (seeds 0-5, 10-12 objects) the pieces
-    that another object in front splits off join their object again: 93 -> 73 clusters for 46 -> 45
-    objects found whole when this was written (precision 49 -> 62 %)."""
+def segment_totals(meshes, switch: str) -> dict:
+    """(objects seen, found whole, clusters, correct) summed over six demo piles (seeds 0-5, 10-12
+    objects), with the segmentation step `switch` on (True) and off (False)."""
     import sys
     from pathlib import Path
 
@@ -206,9 +204,20 @@ def test_pieces_of_one_object_an_occluder_splits_join_in_a_pile(meshes):
     for seed in range(6):
         scene = pile.pile_scene(meshes, n=10 + seed % 3, seed=seed)
         for on in totals:
-            config = perception.SegmentationConfig(join_occluded=on)
+            config = perception.SegmentationConfig(**{switch: on})
             res = perception.segment(scene.points(), config, colors=scene.colors())
             totals[on] += np.array(score(scene, [o.indices for o in res.objects], 150))
+    return totals
+
+
+@needs_mujoco
+def test_pieces_of_one_object_an_occluder_splits_join_in_a_pile(meshes):
+    """join_occluded: on six physics piles of the demo objects (seeds 0-5, 10-12 objects) the pieces
+    that another object in front splits off join their object again: 93 -> 73 clusters for 46 -> 45
+    objects found whole when this was written (precision 49 -> 62 %)."""
+    from graspxfer import perception
+
+    totals = segment_totals(meshes, "join_occluded")
     assert perception.SegmentationConfig().join_occluded
     on, off = totals[True], totals[False]
     assert on[2] <= off[2] - 12, (on, off)  # fewer clusters
@@ -221,21 +230,9 @@ def test_a_segment_of_two_colours_splits_where_they_meet_in_a_crease_in_a_pile(m
     """split_colours: on six physics piles of the demo objects (seeds 0-5, 10-12 objects) touching
     objects of two colours that LCCP kept in one segment come apart: 45 -> 55 of 66 objects found
     whole when this was written, precision 62 -> 65 %."""
-    import sys
-    from pathlib import Path
-
     from graspxfer import perception
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
-    from segment_piles import score
-
-    totals = {True: np.zeros(4, int), False: np.zeros(4, int)}
-    for seed in range(6):
-        scene = pile.pile_scene(meshes, n=10 + seed % 3, seed=seed)
-        for on in totals:
-            config = perception.SegmentationConfig(split_colours=on)
-            res = perception.segment(scene.points(), config, colors=scene.colors())
-            totals[on] += np.array(score(scene, [o.indices for o in res.objects], 150))
+    totals = segment_totals(meshes, "split_colours")
     assert not perception.SegmentationConfig().split_colours  # off by default (benchmarks/README.md)
     on, off = totals[True], totals[False]
     assert on[1] >= off[1] + 6, (on, off)  # objects found whole

@@ -150,10 +150,9 @@ double two_colours(const std::vector<Eigen::Vector3d>& c, const Eigen::Vector3d&
   return (ca - cb).norm();
 }
 
-}  // namespace
-
-int split_colours(const CloudRef& points, std::vector<int>& labels, const SegmentationConfig& config,
-                  const Colors* colors) {
+// The inputs of the steps checked (labels and colours one per point); labels of non-finite points
+// set to -1. Returns the number of labels (the largest + 1).
+int checked_segments(const CloudRef& points, std::vector<int>& labels, const Colors* colors) {
   check_cloud_in_range(points, "points");
   if (labels.size() != static_cast<std::size_t>(points.rows()))
     throw std::invalid_argument("labels: expected one per point (" + std::to_string(points.rows()) + "), got " +
@@ -166,6 +165,14 @@ int split_colours(const CloudRef& points, std::vector<int>& labels, const Segmen
     if (labels[i] >= 0 && !internal::finite_row(points, static_cast<Eigen::Index>(i))) labels[i] = -1;
     k = std::max(k, labels[i] + 1);
   }
+  return k;
+}
+
+}  // namespace
+
+int split_colours(const CloudRef& points, std::vector<int>& labels, const SegmentationConfig& config,
+                  const Colors* colors) {
+  const int k = checked_segments(points, labels, colors);
   if (k < 1 || !colors || !(config.seam_color_distance > 0.0) || !(config.crease_angle > 0.0))
     return internal::compact_labels(labels);
   const std::vector<Eigen::Vector3d> chroma = internal::segment_chromaticity(labels, *colors, k);
@@ -231,19 +238,8 @@ int split_colours(const CloudRef& points, std::vector<int>& labels, const Segmen
 
 int join_occluded(const CloudRef& points, std::vector<int>& labels, const CloudRef& scene,
                   const SegmentationConfig& config, const Colors* colors) {
-  check_cloud_in_range(points, "points");
   check_cloud_in_range(scene, "scene");
-  if (labels.size() != static_cast<std::size_t>(points.rows()))
-    throw std::invalid_argument("labels: expected one per point (" + std::to_string(points.rows()) + "), got " +
-                                std::to_string(labels.size()));
-  if (colors && colors->rows() != points.rows())
-    throw std::invalid_argument("colors: expected one row per point (" + std::to_string(points.rows()) + "), got " +
-                                std::to_string(colors->rows()));
-  int k = 0;
-  for (std::size_t i = 0; i < labels.size(); ++i) {
-    if (labels[i] >= 0 && !internal::finite_row(points, static_cast<Eigen::Index>(i))) labels[i] = -1;
-    k = std::max(k, labels[i] + 1);
-  }
+  const int k = checked_segments(points, labels, colors);
   // Without colours there is no evidence that two pieces apart are one object.
   if (k < 2 || !colors || !(config.occluded_gap > 0.0)) return internal::compact_labels(labels);
   std::vector<Eigen::Vector3d> chroma = internal::segment_chromaticity(labels, *colors, k);
