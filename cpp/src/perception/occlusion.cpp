@@ -40,9 +40,10 @@ class RangeImage {
     cell_ = voxel / ranges[ranges.size() / 2];
     for (Eigen::Index i = 0; i < scene.rows(); ++i) {
       const Eigen::Vector3d p = scene.row(i).transpose();
-      std::int64_t key = 0;
+      std::int64_t u = 0, v = 0;
       double r = 0.0;
-      if (!locate(p, key, r)) continue;
+      if (!locate(p, u, v, r)) continue;
+      const std::uint64_t key = pack(u, v);
       const auto it = nearest_.find(key);
       if (it == nearest_.end() || r < it->second) nearest_[key] = r;
     }
@@ -51,10 +52,9 @@ class RangeImage {
   // The nearest range seen in the 3 x 3 cells around the ray through p (infinity: no return there),
   // and p's own range in *range.
   double nearest_around(const Eigen::Vector3d& p, double* range) const {
-    std::int64_t key = 0;
+    std::int64_t u = 0, v = 0;
     double best = std::numeric_limits<double>::infinity();
-    if (!locate(p, key, *range)) return best;
-    const std::int64_t u = key >> 32, v = static_cast<std::int32_t>(key & 0xffffffff);
+    if (!locate(p, u, v, *range)) return best;
     for (std::int64_t du = -1; du <= 1; ++du)
       for (std::int64_t dv = -1; dv <= 1; ++dv) {
         const auto it = nearest_.find(pack(u + du, v + dv));
@@ -64,10 +64,11 @@ class RangeImage {
   }
 
  private:
-  static std::int64_t pack(std::int64_t u, std::int64_t v) {
-    return (u << 32) | static_cast<std::int64_t>(static_cast<std::uint32_t>(static_cast<std::int32_t>(v)));
+  // Two signed cell coordinates in one key, without shifting a negative value.
+  static std::uint64_t pack(std::int64_t u, std::int64_t v) {
+    return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(u)) << 32) | static_cast<std::uint32_t>(v);
   }
-  bool locate(const Eigen::Vector3d& p, std::int64_t& key, double& range) const {
+  bool locate(const Eigen::Vector3d& p, std::int64_t& iu, std::int64_t& iv, double& range) const {
     if (!(cell_ > 0.0)) return false;
     const Eigen::Vector3d d = p - eye_;
     range = d.norm();
@@ -75,14 +76,15 @@ class RangeImage {
     if (!(w > 0.1 * range)) return false;  // behind or beside the camera: not in its image
     const double u = std::floor(d.dot(e1_) / w / cell_), v = std::floor(d.dot(e2_) / w / cell_);
     if (!(std::abs(u) < 1e9 && std::abs(v) < 1e9)) return false;
-    key = pack(static_cast<std::int64_t>(u), static_cast<std::int64_t>(v));
+    iu = static_cast<std::int64_t>(u);
+    iv = static_cast<std::int64_t>(v);
     return true;
   }
 
   Eigen::Vector3d eye_, axis_ = Eigen::Vector3d::UnitZ(), e1_ = Eigen::Vector3d::UnitX(),
                         e2_ = Eigen::Vector3d::UnitY();
   double cell_ = 0.0;
-  std::unordered_map<std::int64_t, double> nearest_;
+  std::unordered_map<std::uint64_t, double> nearest_;
 };
 
 // Chromaticity of a colour; NaN for black.
