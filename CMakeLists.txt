@@ -235,6 +235,8 @@ if(GRASPXFER_BUILD_TESTS)
     graspxfer_set_warnings(test_${name})
     gtest_discover_tests(test_${name} DISCOVERY_TIMEOUT 60)
   endforeach()
+  # test_planner also tests the planner's internal stages (cpp/src/planner/stages.hpp).
+  target_include_directories(test_planner PRIVATE ${GX_SRC})
   target_compile_definitions(test_io PRIVATE GRASPXFER_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real")
   target_compile_definitions(test_kinematics PRIVATE GRASPXFER_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
   # No file of a layer includes a header of a layer above it (docs/design.md, "Layers").

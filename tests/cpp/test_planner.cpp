@@ -2,6 +2,9 @@
 #include <graspxfer/graspxfer.hpp>
 #include <graspxfer/planner/planner.hpp>
 
+#include "../../cpp/src/planner/stages.hpp"
+#include "perception_scenes.hpp"
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -274,4 +277,47 @@ TEST(Planner, RefinesTheTransferredGraspsWhenNoneIsExecutable) {
   EXPECT_LT(std::max(c.quality.cone_angles(0), c.quality.cone_angles(1)), std::atan(0.5));
   EXPECT_NE(plan.message.find("no transferred pose was executable"), std::string::npos) << plan.message;
   EXPECT_NE(to_json(plan).find("\"refined_as_fallback\": true"), std::string::npos);
+}
+
+// The object's own cut (PlannerConfig::local_cut) may not take in what the scene's segmentation
+// gave another object: here the scene's box is split in two halves (as a scene segmentation with
+// more context, an occluder outside the cut, might keep two touching parts apart); the box's cut
+// holds both halves, so it is refused and the scene's half stands. Unsplit, the cut is the box.
+TEST(LocalCut, TakesInNoOtherObjectOfTheScene) {
+  using namespace perception_scenes;
+  const Synthetic s = tabletop();
+  perception::SegmentationConfig c;
+  c.viewpoint = Eigen::Vector3d(0.0, 0.0, 1.0);
+  c.outlier_neighbours = 0;
+  const perception::SegmentationResult r = perception::segment(s.points, c);
+  ASSERT_EQ(r.status, perception::SegmentationStatus::Ok) << r.message;
+  ASSERT_EQ(r.objects.size(), 3u);
+  const std::optional<Eigen::Vector4d> plane = r.planes.front();
+  std::vector<perception::SegmentedObject> split = r.objects;  // the box first (largest)
+  perception::SegmentedObject half = split[0], other = split[0];
+  half.indices.clear();
+  other.indices.clear();
+  for (const int i : split[0].indices) (s.points(i, 0) < 0.1 ? half : other).indices.push_back(i);
+  ASSERT_GT(half.indices.size(), 300u);
+  ASSERT_GT(other.indices.size(), 300u);
+  split[0] = half;
+  split.push_back(other);
+
+  // Without the scene's owners (the rule before): the half's cut is the whole box.
+  const auto loose = detail::local_cut(s.points, half, plane, c, nullptr, nullptr);
+  ASSERT_TRUE(loose.has_value());
+  EXPECT_EQ(loose->object.indices.size(), r.objects[0].indices.size());
+  // With them: refused in its first round, so no cut (the scene's half is planned).
+  const std::vector<int> owners = detail::scene_owners(s.points.rows(), split);
+  ASSERT_EQ(owners.size(), static_cast<std::size_t>(s.points.rows()));
+  EXPECT_EQ(owners[static_cast<std::size_t>(other.indices.front())], 3);
+  EXPECT_FALSE(detail::local_cut(s.points, half, plane, c, nullptr, nullptr, &owners, 0).has_value());
+  // The unsplit scene: every object's cut is itself, row for row.
+  const std::vector<int> whole = detail::scene_owners(s.points.rows(), r.objects);
+  for (int k = 0; k < 3; ++k) {
+    const auto cut =
+        detail::local_cut(s.points, r.objects[static_cast<std::size_t>(k)], plane, c, nullptr, nullptr, &whole, k);
+    ASSERT_TRUE(cut.has_value()) << k;
+    EXPECT_EQ(cut->object.indices, r.objects[static_cast<std::size_t>(k)].indices) << k;
+  }
 }

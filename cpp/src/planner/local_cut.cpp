@@ -26,6 +26,7 @@ constexpr double kMinMargin = 0.06;     // m, table kept around the object: enou
 constexpr double kMarginOfSize = 0.25;  // of the object's largest extent, when that is more
 constexpr double kMaxPlaneTilt = 0.17;  // rad (about 10 degrees) between the local and the scene's support
 constexpr int kMaxRounds = 4;
+constexpr double kMaxForeign = 0.1;  // of the cut's object's rows that the scene gave other objects
 
 struct Box {
   Eigen::Vector3d lo, hi;
@@ -74,12 +75,31 @@ std::size_t overlap(const std::vector<int>& a, const std::vector<int>& b) {
   return n;
 }
 
+// How many of `rows` the scene's segmentation gave an object other than `self`.
+std::size_t foreign(const std::vector<int>& rows, const std::vector<int>& owners, int self) {
+  std::size_t n = 0;
+  for (const int i : rows) {
+    const int o = i >= 0 && static_cast<std::size_t>(i) < owners.size() ? owners[static_cast<std::size_t>(i)] : -1;
+    n += o >= 0 && o != self;
+  }
+  return n;
+}
+
 }  // namespace
+
+std::vector<int> scene_owners(Eigen::Index rows, const std::vector<perception::SegmentedObject>& objects) {
+  std::vector<int> owner(static_cast<std::size_t>(std::max<Eigen::Index>(rows, 0)), -1);
+  for (std::size_t k = 0; k < objects.size(); ++k)
+    for (const int i : objects[k].indices)
+      if (i >= 0 && static_cast<std::size_t>(i) < owner.size())
+        owner[static_cast<std::size_t>(i)] = static_cast<int>(k);
+  return owner;
+}
 
 std::optional<LocalCut> local_cut(const CloudRef& scene, const perception::SegmentedObject& object,
                                   const std::optional<Eigen::Vector4d>& scene_plane,
                                   const perception::SegmentationConfig& config, const Cloud* background,
-                                  const Colors* colors) {
+                                  const Colors* colors, const std::vector<int>* owners, int self) {
   if (object.indices.empty()) return std::nullopt;
   perception::SegmentationConfig local = config;
   local.max_planes = std::min(config.max_planes, 1);  // only the support: a flat side of the object is no table
@@ -118,6 +138,9 @@ std::optional<LocalCut> local_cut(const CloudRef& scene, const perception::Segme
     }
     // Half of the followed object at least, else the cut found something else: keep the last.
     if (best < 0 || 2 * best_overlap < target.size()) return cut;
+    // Nor may it take in what the scene's segmentation gave another object (its context, the
+    // occluders outside the box, kept them apart): the plan would be of both, reported as this one.
+    if (owners && foreign(best_rows, *owners, self) > kMaxForeign * static_cast<double>(best_rows.size())) return cut;
     LocalCut c;
     c.object = std::move(r.objects[static_cast<std::size_t>(best)]);
     c.object.indices = best_rows;

@@ -211,14 +211,17 @@ ScenePlan Planner::plan_scene(const CloudRef& scene_cloud, const Cloud* backgrou
   const detail::SceneOrder order = detail::scene_order(objects, plane, config_);
   out.covered = order.covered;
   out.top_height = order.top;
+  const std::vector<int> owners =
+      config_.local_cut ? detail::scene_owners(scene_cloud.rows(), objects) : std::vector<int>();
   double best = -std::numeric_limits<double>::infinity();
   for (const int k : order.order) {
     const auto& obj = objects[static_cast<std::size_t>(k)];
     // The other objects are obstacles for the gripper and the arm.
     const Cloud others = config_.avoid_other_objects ? detail::other_objects(objects, k) : Cloud();
     const std::optional<detail::LocalCut> cut =
-        config_.local_cut ? detail::local_cut(scene_cloud, obj, plane, config_.segmentation, background, colors)
-                          : std::nullopt;
+        config_.local_cut
+            ? detail::local_cut(scene_cloud, obj, plane, config_.segmentation, background, colors, &owners, k)
+            : std::nullopt;
     GraspPlan p = cut ? plan_object(cut->object.cloud, &cut->object.normals, cut->plane, &others)
                       : plan_object(obj.cloud, &obj.normals, plane, &others);
     p.timings.insert(p.timings.begin(), {"segmentation", t_seg});

@@ -155,11 +155,16 @@ struct LocalCut {
 /// The object's own cut (PlannerConfig::local_cut): the box is the object's extent grown by a margin
 /// (6 cm, or a quarter of its largest extent) on a 2 cm lattice of the scene frame, re-derived from
 /// each cut until it is unchanged (at most 4 rounds); the cut's object is the one sharing the most
-/// scene rows with the object followed (at least half of them). Nullopt when no cut finds it.
+/// scene rows with the object followed (at least half of them) and, given `owners` (the scene
+/// segmentation's object per scene row, scene_owners), taking at most a tenth of its rows from
+/// objects other than `self`; a cut that fails either keeps the previous round's. Nullopt when no
+/// cut finds it (the scene's segmentation then stands).
 std::optional<LocalCut> local_cut(const CloudRef& scene, const perception::SegmentedObject& object,
                                   const std::optional<Eigen::Vector4d>& scene_plane,
                                   const perception::SegmentationConfig& config, const Cloud* background,
-                                  const Colors* colors);
+                                  const Colors* colors, const std::vector<int>* owners = nullptr, int self = -1);
+/// The object of `objects` each of `rows` scene rows belongs to (-1: none), for local_cut.
+std::vector<int> scene_owners(Eigen::Index rows, const std::vector<perception::SegmentedObject>& objects);
 
 /// The outcome of the transferred-grasp stages: Ok, or the first template's failure and why.
 struct TransferOutcome {

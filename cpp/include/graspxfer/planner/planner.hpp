@@ -137,7 +137,9 @@ struct PlannerConfig {
   /// plan_scene(): each object is planned from its own cut of the scene: segmented again from the
   /// raw points in a box about it (its extent grown by 6 cm or a quarter of its size, on a fixed 2 cm
   /// lattice), with that cut's support plane. Points added outside the box (another part 30 cm
-  /// away) then leave its plan bit-identical. False: the cloud and plane of the scene's segmentation.
+  /// away) then leave its plan bit-identical. A cut whose object takes more than a tenth of its
+  /// points from other objects of the scene's segmentation (two parts the scene kept apart) is not
+  /// used: the scene's segmentation stands. False: the cloud and plane of the scene's segmentation.
   bool local_cut = true;
   /// plan_scene(): the gripper (at the grasp and on its approach) and the arm's links keep clear of
   /// the scene's other segmented objects (their points as octrees). False: each object is planned
