@@ -15,9 +15,10 @@ current render; once an attempt has failed, the best plan (the planner's own rul
 planned) whose segment's centroid is over 3 cm from every failed attempt's (clear_pile's
 retry_elsewhere; --avoid-by grasp: the grasp's position instead of the centroid;
 --no-retry-elsewhere: always the planner's choice and 2 failures in a row end it, the clearing
-before the option); the grasp is on the pile object whose label covers most of
-the chosen segment's points; it fails "grasp on the table" when that is the table, "collided
-with a neighbour" when the gripper's boxes (opened for the grasp, swept back along the approach
+before the option); the grasp is on the pile object with the most surface between the pads
+(clearing.between_fingers; "two objects between the fingers" when a second one has a quarter as
+much), with nothing between them on the one whose label covers most of the chosen segment's
+points; it fails "grasp on the table" when that is the table, "collided with a neighbour" when the gripper's boxes (opened for the grasp, swept back along the approach
 by the simulator's 10 cm backoff) reach more than 2 mm into another pile object's surface;
 otherwise that object alone is simulated at its settled pose (sim.Simulator, the pile's density
 400 kg/m^3 and friction 0.8, the planner's gripper; --strict: SimOptions.strict()); on the table
@@ -31,7 +32,8 @@ leaves the pile as it was.
 Reported per seed and per part (seeds 0-9 tuning, 10-19 evaluation, as segment_piles.py):
 objects cleared / objects in the piles (clearance), picks / attempts (success per attempt),
 failed attempts by reason, attempts that passed over a failed target (elsewhere: picks / such
-attempts), wall time.
+attempts), attempts whose fingers closed on another object than most of the chosen segment's
+(off the segment's object: picks / such attempts; "o" in -v), wall time.
 
     python benchmarks/pile_clearing.py [--seeds 0-19] [--strict] [--max-attempts N] [--max-failures N]
         [--no-retry-elsewhere] [--no-real] [--out results.json] [-v]
@@ -96,7 +98,7 @@ def run_seed(
         if verbose:
             print(
                 f"      {a.index:2d} {a.remaining:2d} left  {a.reason:26s} {a.target or '-':28s} "
-                f"{a.category:16s} {a.source:11s} avoided {a.avoided}{'*' if a.exhausted else ' '} "
+                f"{a.category:16s} {a.source:11s} avoided {a.avoided}{'*' if a.exhausted else ' '}{'o' if a.off_segment else ' '} "
                 f"plan {a.plan_seconds:4.1f} s  {a.message[:70]}",
                 flush=True,
             )
@@ -129,6 +131,7 @@ def totals(rows) -> dict:
     lifted = sum(a.lifted for _, r in rows for a in r.attempts)
     leaning = [a for _, r in rows for a in r.attempts if a.leaning]
     elsewhere = [a for _, r in rows for a in r.attempts if a.avoided]
+    off = [a for _, r in rows for a in r.attempts if a.off_segment]
     return dict(
         objects=objects,
         cleared=cleared,
@@ -140,6 +143,8 @@ def totals(rows) -> dict:
         elsewhere_attempts=len(elsewhere),
         elsewhere_picks=sum(a.reason == "picked" for a in elsewhere),
         exhausted=sum(a.exhausted for _, r in rows for a in r.attempts),
+        off_segment_attempts=len(off),
+        off_segment_picks=sum(a.reason == "picked" for a in off),
         clearance=cleared / objects if objects else 0.0,
         success_per_attempt=cleared / attempts if attempts else 0.0,
         seconds=sum(r.seconds for _, r in rows),
@@ -221,7 +226,8 @@ def main(argv: Optional[list[str]] = None) -> int:
             f"{part}: cleared {t['cleared']}/{t['objects']} ({t['clearance']:.1%}), picks per attempt "
             f"{t['cleared']}/{t['attempts']} ({t['success_per_attempt']:.1%}), lifted {t['lifted']}, leaning "
             f"{t['leaning_picks']}/{t['leaning_attempts']}, elsewhere {t['elsewhere_picks']}/"
-            f"{t['elsewhere_attempts']} (exhausted {t['exhausted']}); "
+            f"{t['elsewhere_attempts']} (exhausted {t['exhausted']}), off the segment's object "
+            f"{t['off_segment_picks']}/{t['off_segment_attempts']}; "
             f"failures: {fmt_failures(t['failures'])}; {t['seconds']:.0f} s"
         )
     plan_s = [a.plan_seconds for rs in rows.values() for _, r in rs for a in r.attempts]

@@ -219,6 +219,32 @@ def test_gripper_boxes_reaching_into_a_neighbour_are_found():
     assert clearing.neighbour_hits(g, moved, 0.04, clouds) == []
 
 
+def test_what_lies_between_the_pads_is_measured_by_its_surface_area():
+    from graspxfer.sim.meshes import _box
+
+    g = gx.GripperModel()  # pads 22 mm wide (x), from 40 mm behind the grasp to the tips 10 mm past it
+    cube = _box([0.02, 0.02, 0.02], np.eye(4))  # 20 mm: 24 cm^2 of surface
+    p, each = clearing.area_samples(cube, 3000)
+    assert p.shape == (3000, 3) and each * 3000 == pytest.approx(6 * 4e-4)
+    assert np.abs(p).max() <= 0.01 + 1e-12
+    assert np.array_equal(clearing.area_samples(cube, 3000)[0], p)  # the same points every call
+
+    def at(x, y, z):
+        return p + [x, y, z], each
+
+    # Opened for 40 mm about the cube 5 mm behind the grasp: all of it lies between the pads.
+    samples = {1: at(0.0, 0.0, -0.005), 2: at(0.0, 0.0, 0.1), 3: at(0.0, 0.05, 0.0)}
+    out = clearing.between_fingers(g, np.eye(4), 0.04, samples)
+    assert set(out) == {1} and out[1] == pytest.approx(24e-4, rel=1e-9)
+    # Half of it outside the opening (y from 10 to 30 mm against the pads' inner faces at 20 mm):
+    # the part inside, 40 % of the top, bottom and front, back faces plus one side face.
+    out = clearing.between_fingers(g, np.eye(4), 0.04, {1: at(0.0, 0.02, -0.005)})
+    assert out[1] == pytest.approx(4 * 0.5 * 4e-4 + 4e-4, rel=0.1)
+    # Beyond the tips (z > 10 mm) or past the pads' width (|x| > 11 mm): nothing between them.
+    assert clearing.between_fingers(g, np.eye(4), 0.04, {1: at(0.0, 0.0, 0.021)}) == {}
+    assert clearing.between_fingers(g, np.eye(4), 0.04, {1: at(0.03, 0.0, 0.0)}) == {}
+
+
 def test_resettle_lets_an_object_left_in_the_air_fall_onto_the_table():
     from graspxfer.sim.meshes import _box
 

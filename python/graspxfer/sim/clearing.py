@@ -6,10 +6,15 @@ take the lifted object away, let the rest settle, look again, repeat.
 1. ``planner.plan_scene`` on the current render's points and colours; its chosen plan is the
    grasp tried (none: the attempt fails with ``"no plan"`` and the clearing stops), unless an
    earlier attempt failed (``retry_elsewhere``, below).
-2. The grasp is on the pile object whose label covers most of the chosen segment's points (the
-   segment's indices are rows of ``PileScene.points()``, one row per pixel, row-major, so they
-   index ``label_array()`` directly); a segment mostly on the table fails as
-   ``"grasp on the table"``.
+2. The grasp is on the pile object the fingers close on: the one with the most surface area
+   between the pads (``between_fingers``; ``Attempt.between``); when a second one has at least
+   ``TWO_OBJECTS`` (a quarter) as many, the fingers close on both and the attempt fails as
+   ``"two objects between the fingers"``. With nothing between them, the object whose label
+   covers most of the chosen segment's points (the segment's indices are rows of
+   ``PileScene.points()``, one row per pixel, row-major, so they index ``label_array()``
+   directly; the grasp misses it in physics); a segment mostly on the table fails as
+   ``"grasp on the table"``. ``Attempt.off_segment``: the fingers closed on another object than
+   the segment's (a segment of two objects, a grasp on the other one's part).
 3. The gripper's boxes (``GripperModel.boxes`` at the planned pose, lengthened by the simulator's
    approach ``backoff`` towards the pre-grasp) are tested against points on every other pile
    object's surface: one more than ``neighbour_depth`` inside a box fails the attempt as
@@ -90,6 +95,9 @@ __all__ = [
     "target_point",
     "surface_points",
     "table_depth",
+    "area_samples",
+    "between_fingers",
+    "TWO_OBJECTS",
 ]
 
 #: The reason of a successful attempt.
@@ -98,7 +106,19 @@ PICKED = "picked"
 #: standing by itself (more: it leaned on a neighbour).
 LEAN_TOLERANCE = 0.003
 #: Every reason an attempt can fail, in the order the clearing tests them.
-REASONS = ("no plan", "grasp on the table", "collided with a neighbour", "collision", "missed", "slipped", "dropped")
+REASONS = (
+    "no plan",
+    "two objects between the fingers",
+    "grasp on the table",
+    "collided with a neighbour",
+    "collision",
+    "missed",
+    "slipped",
+    "dropped",
+)
+#: A second object with at least this share of the first's surface area between the pads: the
+#: fingers close on both (``"two objects between the fingers"``).
+TWO_OBJECTS = 0.25
 
 
 @dataclass
@@ -116,6 +136,8 @@ class Attempt:
     category: str = ""  #: the plan's category
     source: str = ""  #: 'transferred' or 'sampled'
     neighbours: list = field(default_factory=list)  #: names of the objects the gripper boxes reach into
+    between: dict = field(default_factory=dict)  #: label -> m^2 of that object's surface between the pads
+    off_segment: bool = False  #: the fingers close on another object than most of the chosen segment
     lifted: bool = False  #: the simulated object rose with the gripper (held after the lift)
     leaning: bool = False  #: it leaned on a neighbour: simulated without the table (see the module docstring)
     avoided: int = 0  #: executable plans passed over as near an earlier failure (retry_elsewhere)
@@ -326,6 +348,33 @@ def neighbour_hits(
     return hit
 
 
+def area_samples(mesh, n: int = 3000) -> tuple:
+    """`n` points spread over the mesh's faces by area (object frame, the same every call; the
+    last `n` rows of ``surface_points``) and the area each stands for (m^2)."""
+    p = surface_points(mesh, n)[-n:]
+    v, f = np.asarray(mesh.vertices, float), np.asarray(mesh.faces)
+    area = 0.5 * np.linalg.norm(np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]), axis=1).sum()
+    return p, float(area) / n
+
+
+def between_fingers(gripper, T_world_grasp: np.ndarray, width: float, samples: dict) -> dict:
+    """The surface area (m^2) of each object between the pads opened for `width` at
+    `T_world_grasp`: within the pads' width across them (grasp x), inside the opening (y), along
+    the pads from their tips back (z from finger_tip - finger_length to finger_tip). `samples`:
+    key -> (world points spread by area, the area each stands for), ``area_samples``. Keys with
+    none between the pads are left out."""
+    T = np.asarray(T_world_grasp, float)
+    half = np.array([0.5 * gripper.finger_width, 0.5 * float(width)])
+    z0, z1 = gripper.finger_tip - gripper.finger_length, gripper.finger_tip
+    out = {}
+    for key, (pts, each) in samples.items():
+        local = (np.asarray(pts, float) - T[:3, 3]) @ T[:3, :3]
+        inside = (np.abs(local[:, :2]) < half).all(axis=1) & (local[:, 2] > z0) & (local[:, 2] < z1)
+        if inside.any():
+            out[key] = float(inside.sum()) * float(each)
+    return out
+
+
 def leans(obj: PileObject, parts: Optional[list] = None) -> bool:
     """Whether `obj` moves more than LEAN_TOLERANCE (any vertex) when settled alone on the table
     from where it lies in the pile: it rests on a neighbour."""
@@ -385,7 +434,7 @@ def _attempt(
     by: str = "segment",
 ) -> tuple[Attempt, Optional[np.ndarray]]:
     """Plans on `scene` and executes the chosen grasp; `sims` caches one Simulator per label,
-    `clouds` each object's surface points, `pieces` holds the pile's convex pieces per label.
+    `clouds` each object's surface points and area samples, `pieces` holds the pile's convex pieces per label.
     `failed`: camera-frame points (``target_point`` with `by`) of earlier failed attempts
     (retry_elsewhere; None or empty: the planner's choice); emptied here when every executable
     plan lies near one. Returns the attempt and its chosen plan's point (None: nothing chosen)."""
@@ -411,6 +460,29 @@ def _attempt(
     plan = r.objects[c]
     att.category, att.source = str(plan.category), str(plan.source)
     att.label, att.share = _target(scene, r.segmentation.objects[r.object_indices[c]].indices)
+    T_world_grasp = scene.T_world_camera @ np.asarray(plan.T_camera_grasp)
+    width = float(plan.grasp.width)
+    world, spread = {}, {}
+    for o in objects:
+        if o.label not in clouds:
+            clouds[o.label] = (surface_points(o.mesh), area_samples(o.mesh))
+        (pts, (p, each)), R, t = clouds[o.label], o.T_world_object[:3, :3], o.T_world_object[:3, 3]
+        world[o.label] = pts @ R.T + t
+        spread[o.label] = (p @ R.T + t, each)
+    att.between = between_fingers(gripper, T_world_grasp, width, spread)
+    if att.between:
+        # What the fingers close on is what is grasped, whichever object the segment mostly was.
+        ranked = sorted(att.between.items(), key=lambda kv: -kv[1])
+        if ranked[0][0] != att.label:
+            att.label, att.off_segment = ranked[0][0], True
+        if len(ranked) > 1 and ranked[1][1] >= TWO_OBJECTS * ranked[0][1]:
+            by_name = {o.label: o.name for o in objects}
+            att.target = by_name[att.label]
+            att.reason = "two objects between the fingers"
+            att.message = "the fingers close on " + " and ".join(
+                f"{by_name[k]} ({1e4 * a:.1f} cm^2)" for k, a in ranked[:2]
+            )
+            return att, point
     by_label = {o.label: o for o in objects}
     if att.label not in by_label:
         att.reason = "grasp on the table"
@@ -418,13 +490,7 @@ def _attempt(
         return att, point
     obj = by_label[att.label]
     att.target = obj.name
-    T_world_grasp = scene.T_world_camera @ np.asarray(plan.T_camera_grasp)
-    width = float(plan.grasp.width)
-    others = {}
-    for o in objects:
-        if o.label != obj.label:
-            pts = clouds.setdefault(o.label, surface_points(o.mesh))
-            others[f"{o.name}#{o.label}"] = pts @ o.T_world_object[:3, :3].T + o.T_world_object[:3, 3]
+    others = {f"{o.name}#{o.label}": world[o.label] for o in objects if o.label != obj.label}
     att.neighbours = neighbour_hits(gripper, T_world_grasp, width, others, sweep=options.backoff, depth=neighbour_depth)
     if att.neighbours:
         att.reason = "collided with a neighbour"
