@@ -370,7 +370,7 @@ class PlannerConfig:
     @property
     def local_cut(self) -> bool:
         """
-        plan_scene(): each object is planned from its own cut of the scene: segmented again from the raw points in a box about it (its extent grown by 6 cm or a quarter of its size, on a fixed 2 cm lattice), with that cut's support plane. Points added outside the box (another part 30 cm away) then leave its plan bit-identical. False: the cloud and plane of the scene's segmentation.
+        plan_scene(): each object is planned from its own cut of the scene: segmented again from the raw points in a box about it (its extent grown by 6 cm or a quarter of its size, on a fixed 2 cm lattice), with that cut's support plane. Points added outside the box (another part 30 cm away) then leave its plan bit-identical. A cut whose object takes more than a tenth of its points from other objects of the scene's segmentation (two parts the scene kept apart) is not used: the scene's segmentation stands. False: the cloud and plane of the scene's segmentation.
         """
     @local_cut.setter
     def local_cut(self, arg0: bool) -> None:
