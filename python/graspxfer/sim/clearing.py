@@ -73,6 +73,7 @@ import numpy as np
 
 from ._retry import AVOID_BY, AVOID_RADIUS, choose_plan, target_point
 from ._retry import planning_everything as _planning_everything
+from ._surfaces import area_samples, between_fingers, neighbour_hits, surface_points
 from .decompose import DecompositionOptions, decompose
 from .grasp import SimOptions, Simulator, _mesh_arrays, _mesh_volume, _require_mujoco
 from .pile import PileObject, PileScene, _colour_image, _pile_xml, _sensor_depth, render_depth
@@ -311,68 +312,6 @@ def pile_pieces(objects: list, meshes) -> dict:
 
 # ----------------------------------------------------------------------------------------------
 # One attempt
-
-
-def surface_points(mesh, n: int = 3000) -> np.ndarray:
-    """The mesh's vertices and `n` points spread over its faces by area (object frame; the same
-    points every call)."""
-    v, f = np.asarray(mesh.vertices, float), np.asarray(mesh.faces)
-    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
-    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
-    rng = np.random.default_rng(0)
-    t = rng.choice(len(f), size=n, p=area / area.sum())
-    r1, r2 = np.sqrt(rng.random(n)), rng.random(n)
-    p = (1 - r1)[:, None] * a[t] + (r1 * (1 - r2))[:, None] * b[t] + (r1 * r2)[:, None] * c[t]
-    return np.vstack([v, p])
-
-
-def neighbour_hits(
-    gripper, T_world_grasp: np.ndarray, width: float, clouds: dict, *, sweep: float = 0.0, depth: float = 0.002
-) -> list:
-    """Names of the objects (``clouds``: name -> (N, 3) world points on its surface) with a point
-    more than `depth` (m) inside one of the gripper's boxes opened for `width` at `T_world_grasp`,
-    each box lengthened by `sweep` (m) towards -z (the straight approach from that far back)."""
-    hit = []
-    boxes = [
-        (np.asarray(T_world_grasp) @ np.asarray(b.T_grasp_box), 0.5 * np.asarray(b.size) - depth)
-        for b in gripper.boxes(float(width), float(sweep))
-    ]
-    for name, pts in clouds.items():
-        for T, half in boxes:
-            if (half <= 0).any():
-                continue
-            local = (pts - T[:3, 3]) @ T[:3, :3]
-            if (np.abs(local) < half).all(axis=1).any():
-                hit.append(name)
-                break
-    return hit
-
-
-def area_samples(mesh, n: int = 3000) -> tuple:
-    """`n` points spread over the mesh's faces by area (object frame, the same every call; the
-    last `n` rows of ``surface_points``) and the area each stands for (m^2)."""
-    p = surface_points(mesh, n)[-n:]
-    v, f = np.asarray(mesh.vertices, float), np.asarray(mesh.faces)
-    area = 0.5 * np.linalg.norm(np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]), axis=1).sum()
-    return p, float(area) / n
-
-
-def between_fingers(gripper, T_world_grasp: np.ndarray, width: float, samples: dict) -> dict:
-    """The surface area (m^2) of each object between the pads opened for `width` at
-    `T_world_grasp`: within the pads' width across them (grasp x), inside the opening (y), along
-    the pads from their tips back (z from finger_tip - finger_length to finger_tip). `samples`:
-    key -> (world points spread by area, the area each stands for), ``area_samples``. Keys with
-    none between the pads are left out."""
-    T = np.asarray(T_world_grasp, float)
-    half = np.array([0.5 * gripper.finger_width, 0.5 * float(width)])
-    z0, z1 = gripper.finger_tip - gripper.finger_length, gripper.finger_tip
-    out = {}
-    for key, (pts, each) in samples.items():
-        local = (np.asarray(pts, float) - T[:3, 3]) @ T[:3, :3]
-        inside = (np.abs(local[:, :2]) < half).all(axis=1) & (local[:, 2] > z0) & (local[:, 2] < z1)
-        if inside.any():
-            out[key] = float(inside.sum()) * float(each)
-    return out
 
 
 def leans(obj: PileObject, parts: Optional[list] = None) -> bool:
